@@ -1,0 +1,14 @@
+//! The MakeHuman hm08 body: bundle, macro shape, rig and skinning.
+
+pub mod bundle;
+pub mod import;
+pub mod macros;
+mod model;
+pub mod rig;
+pub mod skinning;
+
+pub use bundle::BodyBundle;
+pub use macros::MacroParams;
+pub use model::{BodyModel, MeshId, PosedBody, ShapedBody};
+pub use rig::{PosedSkeleton, RootFrame, Skeleton};
+pub use skinning::{BoneTransforms, SkinningMethod};

@@ -1,0 +1,24 @@
+//! deepcloth: the core of DeepCloth (Su, Yu, Wang, Liu, TPAMI 2022) on the MakeHuman hm08 body.
+//!
+//! This crate has no ECS dependency. It holds the body model (shape, rig, skinning), pose streams
+//! (BVH, retargeting, sampling, channels), the body's UV-space maps and the IO around them. The
+//! bevy runtime and the command-line tool live in the `deepcloth-systems` crate.
+
+pub mod assets;
+pub mod body;
+pub mod error;
+pub mod io;
+pub mod mesh;
+pub mod motion;
+pub mod render;
+pub mod uv;
+
+pub use error::{Error, Result};
+
+/// Commonly used types.
+pub mod prelude {
+    pub use crate::body::{BodyModel, MacroParams, PosedBody, ShapedBody};
+    pub use crate::error::{Error, Result};
+    pub use crate::motion::{Bvh, Pose, Retargeter};
+    pub use crate::uv::{BodyMaps, BodyUvRaster, MapResolution};
+}

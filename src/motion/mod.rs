@@ -1,0 +1,14 @@
+//! Motion: poses, BVH clips, retargeting onto the cmu_mb rig, random poses and pose streams.
+
+mod bvh;
+mod joint_map;
+mod pose;
+mod retarget;
+mod sampler;
+pub mod stream;
+
+pub use bvh::{Bvh, BvhJoint, Channel};
+pub use joint_map::{JointMap, SourceKind};
+pub use pose::Pose;
+pub use retarget::{RetargetCheck, RetargetedClip, Retargeter};
+pub use sampler::{JointLimit, PoseSampler};

@@ -1,0 +1,294 @@
+//! Retargeting a BVH clip onto the cmu_mb rig of a shaped hm08 body.
+//!
+//! 1. A global alignment `R0` maps the source's rest frame (up: hips to neck, left: right to
+//!    left hip) onto the target's, and a scale `s` is the ratio of leg lengths.
+//! 2. Per target bone, a correction `C` is the shortest arc from the source's rest bone
+//!    direction to the target's (this absorbs the source T-pose against hm08's A-pose).
+//! 3. Per frame, with `Q` the source joint's world rotation (identity at rest),
+//!    the target bone's world rotation is `R0 Q R0^-1 C^-1`, so each target bone points where
+//!    its source bone points. Unmapped bones follow their parent.
+//! 4. Root motion is the source root scaled by `s`, the ratio of rest leg lengths, with heights
+//!    measured from the lowest the feet get in the clip.
+
+use crate::body::Skeleton;
+use crate::motion::{Bvh, JointMap, Pose};
+use crate::{Error, Result};
+use glam::{Mat3, Quat, Vec3};
+
+/// A retargeting set up for one source skeleton and one target skeleton.
+#[derive(Debug, Clone)]
+pub struct Retargeter {
+    /// Source joint driving each target bone.
+    pub source_joint: Vec<Option<usize>>,
+    /// Global alignment of the source frame onto the target's.
+    pub align: Quat,
+    /// Metres of target per source unit.
+    pub scale: f32,
+    corrections: Vec<Quat>,
+    source_ground: f32,
+    target_ground: f32,
+    target: Skeleton,
+    /// The joint map used.
+    pub map: JointMap,
+}
+
+/// A clip retargeted onto the rig.
+#[derive(Debug, Clone)]
+pub struct RetargetedClip {
+    /// One pose a frame.
+    pub poses: Vec<Pose>,
+    /// Seconds per frame.
+    pub frame_time: f32,
+}
+
+/// Retargeting quality over a clip.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct RetargetCheck {
+    /// Frames measured.
+    pub frames: usize,
+    /// Mean distance between source (aligned, scaled) and target joints, mm.
+    pub mean_joint_error_mm: f32,
+    /// Largest such distance, mm.
+    pub max_joint_error_mm: f32,
+    /// Mean angle between each mapped bone and its source bone (direction from the joint to the
+    /// next mapped joint), degrees: the rotation transfer itself, free of proportions.
+    pub mean_bone_direction_error_deg: f32,
+    /// Largest such angle, degrees.
+    pub max_bone_direction_error_deg: f32,
+    /// Mean horizontal slide of a foot in ground contact, mm per frame, on the target.
+    pub foot_sliding_mm_per_frame: f32,
+    /// The same on the (scaled) source, for comparison.
+    pub source_foot_sliding_mm_per_frame: f32,
+    /// Metres per source unit.
+    pub scale_m_per_unit: f32,
+}
+
+const FEET: [&str; 4] = ["LeftToeBase", "RightToeBase", "LeftFoot", "RightFoot"];
+
+impl Retargeter {
+    /// Sets up retargeting of `bvh` (joint map `map`) onto `target`.
+    pub fn new(bvh: &Bvh, map: JointMap, target: &Skeleton) -> Result<Self> {
+        let n = target.len();
+        let mut source_joint = vec![None; n];
+        for (t, s) in &map.pairs {
+            if let (Some(b), Some(j)) = (target.bone(t), bvh.joint(s)) {
+                source_joint[b] = Some(j);
+            }
+        }
+        let need = |name: &str| -> Result<(usize, usize)> {
+            let b = target.bone(name).ok_or_else(|| Error::InvalidArgument(format!("target rig has no bone `{name}`")))?;
+            let j = source_joint[b].ok_or_else(|| {
+                Error::parse(&bvh.path, crate::error::Place::Whole, format!("no source joint drives `{name}`; the joint map does not fit this file"))
+            })?;
+            Ok((b, j))
+        };
+        let (_, src_rest) = bvh.world_transforms(None);
+        let (hb, hj) = need("Hips")?;
+        let (lb, lj) = need("LeftUpLeg")?;
+        let (rb, rj) = need("RightUpLeg")?;
+        let (nb, nj) = need("Neck").or_else(|_| need("Spine1"))?;
+        let frame = |hips: Vec3, neck: Vec3, l: Vec3, r: Vec3| {
+            let up = (neck - hips).normalize();
+            let left = (l - r).reject_from_normalized(up).normalize();
+            Mat3::from_cols(left, up, left.cross(up))
+        };
+        let fs = frame(src_rest[hj], src_rest[nj], src_rest[lj], src_rest[rj]);
+        let ft = frame(target.heads[hb], target.heads[nb], target.heads[lb], target.heads[rb]);
+        let align = Quat::from_mat3(&(ft * fs.transpose())).normalize();
+
+        let feet_src: Vec<usize> = FEET.iter().filter_map(|f| target.bone(f).and_then(|b| source_joint[b])).collect();
+        let source_ground = feet_src.iter().map(|&j| (align * src_rest[j]).y).fold(f32::INFINITY, f32::min);
+        let target_ground = FEET
+            .iter()
+            .filter_map(|f| target.bone(f))
+            .map(|b| target.heads[b].y)
+            .fold(f32::INFINITY, f32::min);
+        // Scale: leg length (hip, knee, ankle) in both rest poses; robust to legs that are
+        // splayed in one rest pose and not in the other.
+        let leg = |a: Vec3, b: Vec3, c: Vec3| a.distance(b) + b.distance(c);
+        let (_, llj) = need("LeftLeg")?;
+        let (_, lfj) = need("LeftFoot")?;
+        let src_leg = leg(src_rest[lj], src_rest[llj], src_rest[lfj]);
+        let tl = |name: &str| target.heads[target.bone(name).unwrap_or(0)];
+        let tgt_leg = leg(tl("LeftUpLeg"), tl("LeftLeg"), tl("LeftFoot"));
+        if src_leg <= 1e-6 || !source_ground.is_finite() {
+            return Err(Error::parse(&bvh.path, crate::error::Place::Whole, "the source's left leg has zero length"));
+        }
+        let scale = tgt_leg / src_leg;
+        // Heights are re-based on the lowest the feet get in the clip (the floor), which in
+        // mocap is not where the constructed rest pose puts them.
+        let mut source_ground = source_ground;
+        for f in 0..bvh.frames() {
+            let (_, pos) = bvh.world_transforms(Some(f));
+            for &j in &feet_src {
+                source_ground = source_ground.min((align * pos[j]).y);
+            }
+        }
+
+        // Per-bone rest directions, measured between matching joints of both skeletons.
+        let mut corrections = vec![Quat::IDENTITY; n];
+        for b in 0..n {
+            let Some(sj) = source_joint[b] else { continue };
+            let (dt, ds) = match nearest_mapped_descendant(target, &source_joint, b) {
+                Some(d) => (target.heads[d] - target.heads[b], src_rest[source_joint[d].unwrap()] - src_rest[sj]),
+                None => {
+                    let ds = bvh.joints[sj].end_site.or_else(|| {
+                        bvh.joints.iter().find(|j| j.parent == Some(sj)).map(|j| j.offset)
+                    });
+                    (target.tails[b] - target.heads[b], ds.unwrap_or(Vec3::ZERO))
+                }
+            };
+            let ds = align * ds;
+            if ds.length() > 1e-6 && dt.length() > 1e-6 {
+                corrections[b] = Quat::from_rotation_arc(ds.normalize(), dt.normalize()).inverse();
+            }
+        }
+
+        Ok(Retargeter { source_joint, align, scale, corrections, source_ground, target_ground, target: target.clone(), map })
+    }
+
+    /// A source point (file units, world) in the target's world.
+    pub fn source_point(&self, p: Vec3) -> Vec3 {
+        let q = self.align * p;
+        Vec3::new(q.x * self.scale, (q.y - self.source_ground) * self.scale + self.target_ground, q.z * self.scale)
+    }
+
+    /// The target pose at `frame`.
+    pub fn pose(&self, bvh: &Bvh, frame: usize) -> Result<Pose> {
+        if frame >= bvh.frames() {
+            return Err(Error::InvalidArgument(format!("frame {frame} is past the clip's {} frames", bvh.frames())));
+        }
+        let (rot, pos) = bvh.world_transforms(Some(frame));
+        let t = &self.target;
+        let n = t.len();
+        let mut world = vec![Quat::IDENTITY; n];
+        let mut pose = Pose::rest(n);
+        let inv_align = self.align.inverse();
+        for b in 0..n {
+            let parent = t.parents[b].map(|p| world[p]).unwrap_or(Quat::IDENTITY);
+            world[b] = match self.source_joint[b] {
+                Some(j) => (self.align * rot[j] * inv_align * self.corrections[b]).normalize(),
+                None => parent,
+            };
+            pose.rotations[b] = (parent.inverse() * world[b]).normalize();
+        }
+        let root = t.root();
+        if let Some(j) = self.source_joint[root] {
+            pose.root_translation = self.source_point(pos[j]) - t.heads[root];
+        }
+        pose.validate(n).map_err(|e| match e {
+            Error::InvalidPose { message, .. } => Error::InvalidPose { frame: Some(frame), message },
+            other => other,
+        })?;
+        Ok(pose)
+    }
+
+    /// Every frame of the clip.
+    pub fn clip(&self, bvh: &Bvh) -> Result<RetargetedClip> {
+        let poses = (0..bvh.frames()).map(|f| self.pose(bvh, f)).collect::<Result<Vec<_>>>()?;
+        Ok(RetargetedClip { poses, frame_time: bvh.frame_time })
+    }
+
+    /// Joint errors and foot sliding over frames `frames` of the clip.
+    pub fn check(&self, bvh: &Bvh, frames: impl Iterator<Item = usize>) -> Result<RetargetCheck> {
+        let t = &self.target;
+        let feet: Vec<usize> = FEET[..2].iter().filter_map(|f| t.bone(f)).collect();
+        let (mut sum, mut count, mut max) = (0f64, 0usize, 0f32);
+        let (mut tgt_feet, mut src_feet) = (Vec::new(), Vec::new());
+        let pairs: Vec<(usize, usize)> = (0..t.len())
+            .filter(|&b| self.source_joint[b].is_some())
+            .filter_map(|b| nearest_mapped_descendant(t, &self.source_joint, b).map(|d| (b, d)))
+            .collect();
+        let (mut ang_sum, mut ang_n, mut ang_max) = (0f64, 0usize, 0f32);
+        let mut used = 0;
+        for f in frames {
+            let pose = self.pose(bvh, f)?;
+            let posed = t.forward(&pose);
+            let (_, pos) = bvh.world_transforms(Some(f));
+            for b in 0..t.len() {
+                if let Some(j) = self.source_joint[b] {
+                    let e = posed.heads[b].distance(self.source_point(pos[j]));
+                    sum += e as f64;
+                    count += 1;
+                    max = max.max(e);
+                }
+            }
+            for &(b, d) in &pairs {
+                let dt = posed.heads[d] - posed.heads[b];
+                let ds = self.source_point(pos[self.source_joint[d].unwrap()]) - self.source_point(pos[self.source_joint[b].unwrap()]);
+                if dt.length() > 1e-6 && ds.length() > 1e-6 {
+                    let a = dt.angle_between(ds).to_degrees();
+                    ang_sum += a as f64;
+                    ang_n += 1;
+                    ang_max = ang_max.max(a);
+                }
+            }
+            tgt_feet.push(feet.iter().map(|&b| posed.heads[b]).collect::<Vec<_>>());
+            src_feet.push(feet.iter().filter_map(|&b| self.source_joint[b]).map(|j| self.source_point(pos[j])).collect::<Vec<_>>());
+            used += 1;
+        }
+        let (slide, slide_n) = foot_sliding(&tgt_feet);
+        let (src_slide, src_n) = foot_sliding(&src_feet);
+        let mm = |s: f64, n: usize| if n == 0 { 0.0 } else { (s / n as f64 * 1000.0) as f32 };
+        Ok(RetargetCheck {
+            frames: used,
+            mean_joint_error_mm: mm(sum, count),
+            max_joint_error_mm: max * 1000.0,
+            mean_bone_direction_error_deg: if ang_n == 0 { 0.0 } else { (ang_sum / ang_n as f64) as f32 },
+            max_bone_direction_error_deg: ang_max,
+            foot_sliding_mm_per_frame: mm(slide, slide_n),
+            source_foot_sliding_mm_per_frame: mm(src_slide, src_n),
+            scale_m_per_unit: self.scale,
+        })
+    }
+}
+
+/// Summed horizontal slide (m) of feet in ground contact between consecutive frames, and the
+/// number of such steps. A foot is in contact within 3 cm of the lowest height that foot reaches.
+fn foot_sliding(frames: &[Vec<Vec3>]) -> (f64, usize) {
+    const CONTACT_M: f32 = 0.03;
+    let feet = frames.first().map(Vec::len).unwrap_or(0);
+    let (mut sum, mut n) = (0f64, 0usize);
+    for k in 0..feet {
+        let ground = frames.iter().map(|f| f[k].y).fold(f32::INFINITY, f32::min);
+        for w in frames.windows(2) {
+            let (a, b) = (w[0][k], w[1][k]);
+            if a.y < ground + CONTACT_M && b.y < ground + CONTACT_M {
+                sum += Vec3::new(b.x - a.x, 0.0, b.z - a.z).length() as f64;
+                n += 1;
+            }
+        }
+    }
+    (sum, n)
+}
+
+/// The closest descendant of `b` that has a source joint, searching through unmapped bones,
+/// preferring the one that lies along the bone (its head nearest the bone's tail).
+fn nearest_mapped_descendant(t: &Skeleton, source: &[Option<usize>], b: usize) -> Option<usize> {
+    let mut frontier: Vec<usize> = t.children(b).collect();
+    while !frontier.is_empty() {
+        let mapped: Vec<usize> = frontier.iter().copied().filter(|&c| source[c].is_some() && source[c] != source[b]).collect();
+        if let Some(best) = mapped.into_iter().min_by(|&x, &y| {
+            t.heads[x].distance(t.tails[b]).total_cmp(&t.heads[y].distance(t.tails[b]))
+        }) {
+            return Some(best);
+        }
+        frontier = frontier.iter().flat_map(|&c| t.children(c)).collect();
+    }
+    None
+}
+
+impl RetargetedClip {
+    /// Duration in seconds.
+    pub fn duration(&self) -> f64 {
+        self.poses.len().saturating_sub(1) as f64 * self.frame_time as f64
+    }
+
+    /// The pose at time `t` (seconds), slerped between frames and clamped to the clip.
+    pub fn sample(&self, t: f64) -> Pose {
+        let x = (t / self.frame_time as f64).clamp(0.0, self.poses.len().saturating_sub(1) as f64);
+        let i = x.floor() as usize;
+        let j = (i + 1).min(self.poses.len() - 1);
+        self.poses[i].interpolate(&self.poses[j], (x - i as f64) as f32)
+    }
+}

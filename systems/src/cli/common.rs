@@ -1,0 +1,49 @@
+//! Shared helpers of the subcommands: load the body, find a clip, pose a frame.
+
+use deepcloth::body::{BodyModel, MacroParams, PosedBody, ShapedBody, SkinningMethod};
+use deepcloth::motion::{Bvh, JointMap, Pose, Retargeter};
+use deepcloth::Result;
+use std::path::PathBuf;
+
+/// A clip name in `assets/poses` (without `.bvh`) or a path.
+pub fn clip_path(name_or_path: &str) -> PathBuf {
+    let p = PathBuf::from(name_or_path);
+    if p.extension().is_some() || p.exists() {
+        p
+    } else {
+        deepcloth::assets::pose_clip_path(name_or_path)
+    }
+}
+
+/// Reads a BVH clip, printing its warnings.
+pub fn read_clip(name_or_path: &str) -> Result<Bvh> {
+    let path = clip_path(name_or_path);
+    if !path.exists() {
+        return Err(deepcloth::Error::MissingAsset { path, hint: "name a clip in assets/poses (01_01, 01_03, Boxing_Toes) or a BVH file".into() });
+    }
+    let bvh = Bvh::read(&path)?;
+    for w in &bvh.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(bvh)
+}
+
+/// The default body model and a shaped body from a `name=value,...` spec.
+pub fn shaped_body(shape: &str) -> Result<(BodyModel, ShapedBody)> {
+    let model = BodyModel::load_default()?;
+    let params = MacroParams::parse(shape)?;
+    let body = model.shape(&params)?;
+    Ok((model, body))
+}
+
+/// The pose of `frame` of `bvh` retargeted onto `body`.
+pub fn clip_pose(bvh: &Bvh, body: &ShapedBody, frame: usize) -> Result<(Retargeter, Pose)> {
+    let rt = Retargeter::new(bvh, JointMap::detect(bvh), &body.skeleton)?;
+    let pose = rt.pose(bvh, frame)?;
+    Ok((rt, pose))
+}
+
+/// Poses a body.
+pub fn pose_body(body: &ShapedBody, pose: &Pose, dqs: bool) -> Result<PosedBody> {
+    body.pose(pose, if dqs { SkinningMethod::DualQuaternion } else { SkinningMethod::Linear })
+}

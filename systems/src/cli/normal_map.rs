@@ -1,0 +1,65 @@
+//! `deepcloth normal-map`: the root-frame body normal map of a BVH frame as PNG.
+
+use crate::cli::common::{clip_pose, pose_body, read_clip, shaped_body};
+use clap::Args;
+use deepcloth::io::write_png_rgb;
+use deepcloth::uv::{BodyUvRaster, MapResolution, normal_map_rgb};
+use deepcloth::Result;
+use glam::Vec3;
+use std::path::PathBuf;
+
+/// Arguments of `normal-map`.
+#[derive(Debug, Args)]
+pub struct NormalMapArgs {
+    /// Shape, e.g. `gender=0.2,weight=0.7`.
+    #[arg(long, default_value = "")]
+    pub shape: String,
+    /// BVH clip: a name in assets/poses or a path.
+    #[arg(long, default_value = "01_01")]
+    pub bvh: String,
+    /// Frame, 0-based.
+    #[arg(long, default_value_t = 0)]
+    pub frame: usize,
+    /// Resolution: 64, 128 or 256.
+    #[arg(long, default_value_t = 128)]
+    pub res: usize,
+    /// Output PNG.
+    #[arg(long, default_value = "nm.png")]
+    pub out: PathBuf,
+    /// Also write the position map, coloured by the body's bounding box.
+    #[arg(long)]
+    pub positions: Option<PathBuf>,
+}
+
+/// Runs `normal-map`.
+pub fn run(a: NormalMapArgs) -> Result<()> {
+    let res = MapResolution::from_texels(a.res)?;
+    let (model, body) = shaped_body(&a.shape)?;
+    let bvh = read_clip(&a.bvh)?;
+    let (_, pose) = clip_pose(&bvh, &body, a.frame)?;
+    let posed = pose_body(&body, &pose, false)?;
+    let raster = BodyUvRaster::new(&model, res);
+    let maps = raster.render_new(&model, &posed);
+    let r = res.texels() as u32;
+    write_png_rgb(&a.out, r, r, &normal_map_rgb(&maps))?;
+    println!("wrote {} ({r}x{r}, {} texels on the body)", a.out.display(), raster.plan.covered);
+    if let Some(p) = &a.positions {
+        let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+        for (i, q) in maps.positions.iter().enumerate() {
+            if maps.coverage[i] != 0 {
+                lo = lo.min(*q);
+                hi = hi.max(*q);
+            }
+        }
+        let mut rgb = vec![0u8; maps.positions.len() * 3];
+        for (i, q) in maps.positions.iter().enumerate() {
+            if maps.coverage[i] != 0 {
+                let c = (*q - lo) / (hi - lo).max(Vec3::splat(1e-6)) * 255.0;
+                rgb[i * 3..i * 3 + 3].copy_from_slice(&[c.x as u8, c.y as u8, c.z as u8]);
+            }
+        }
+        write_png_rgb(p, r, r, &rgb)?;
+        println!("wrote {}", p.display());
+    }
+    Ok(())
+}

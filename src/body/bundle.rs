@@ -163,7 +163,13 @@ impl BodyBundle {
         w.u32s(&self.skin.offsets);
         w.u16s(&self.skin.bones);
         w.f32s(&self.skin.weights);
-        let payload = zstd::bulk::compress(&w.0, 19).expect("zstd compression of a memory buffer");
+        // The frame carries a content checksum, so a corrupted file fails to load.
+        let payload = (|| {
+            let mut c = zstd::bulk::Compressor::new(19)?;
+            c.include_checksum(true)?;
+            c.compress(&w.0)
+        })()
+        .expect("zstd compression of a memory buffer");
         let mut out = Vec::with_capacity(payload.len() + 16);
         out.extend_from_slice(MAGIC);
         out.extend_from_slice(&BUNDLE_VERSION.to_le_bytes());

@@ -1,0 +1,58 @@
+//! Retargeting the committed clips onto hm08, and streaming one.
+
+use deepcloth::body::{BodyModel, MacroParams};
+use deepcloth::motion::stream::{Pacing, StreamState, pose_channel, spawn_clip_producer};
+use deepcloth::motion::{Bvh, JointMap, Retargeter, SourceKind};
+use std::sync::Arc;
+
+fn skeleton() -> deepcloth::body::Skeleton {
+    BodyModel::load_default().unwrap().shape(&MacroParams::default()).unwrap().skeleton
+}
+
+#[test]
+fn every_committed_clip_retargets_with_bones_pointing_where_the_source_points() {
+    let s = skeleton();
+    for (name, kind, frames) in [("01_01", SourceKind::Cmu, 2752), ("01_03", SourceKind::Cmu, 4511), ("Boxing_Toes", SourceKind::BoxingToes, 3070)] {
+        let bvh = Bvh::read(&deepcloth::assets::pose_clip_path(name)).unwrap();
+        assert_eq!(bvh.frames(), frames, "{name}");
+        let map = JointMap::detect(&bvh);
+        assert_eq!(map.kind, kind, "{name}");
+        let rt = Retargeter::new(&bvh, map, &s).unwrap();
+        let c = rt.check(&bvh, (0..bvh.frames()).step_by(5)).unwrap();
+        assert!(c.max_bone_direction_error_deg < 0.5, "{name}: {c:?}");
+        // Retargeting must not add much foot sliding to what the source already has.
+        assert!(c.foot_sliding_mm_per_frame < c.source_foot_sliding_mm_per_frame * 1.5 + 1.0, "{name}: {c:?}");
+        let clip = rt.clip(&bvh).unwrap();
+        assert_eq!(clip.poses.len(), frames);
+    }
+}
+
+#[test]
+fn boxing_declares_one_frame_less_than_it_has() {
+    let bvh = Bvh::read(&deepcloth::assets::pose_clip_path("Boxing_Toes")).unwrap();
+    assert_eq!(bvh.warnings.len(), 1, "{:?}", bvh.warnings);
+    assert!(bvh.warnings[0].contains("3069") && bvh.warnings[0].contains("3070"));
+}
+
+#[test]
+fn a_cmu_clip_streams_through_a_producer_thread_and_resamples_to_30_fps() {
+    let s = skeleton();
+    let bvh = Bvh::read(&deepcloth::assets::pose_clip_path("01_01")).unwrap();
+    let rt = Retargeter::new(&bvh, JointMap::detect(&bvh), &s).unwrap();
+    let mut clip = rt.clip(&bvh).unwrap();
+    clip.poses.truncate(240); // two seconds at 120 fps
+    let clip = Arc::new(clip);
+    let (tx, mut rx) = pose_channel(s.len(), 512);
+    spawn_clip_producer(clip.clone(), tx, Pacing::Unpaced, 1).join().unwrap().unwrap();
+    for k in 0..60 {
+        let t = k as f64 / 30.0;
+        let (p, state) = rx.sample(t);
+        assert_eq!(state, StreamState::Live, "frame {k}");
+        // 30 fps lands on every fourth 120 fps frame exactly.
+        let want = &clip.poses[k * 4];
+        for (a, b) in p.rotations.iter().zip(&want.rotations) {
+            assert!(a.dot(*b).abs() > 0.99999, "frame {k}");
+        }
+    }
+    assert_eq!(rx.sample(10.0).1, StreamState::Closed);
+}

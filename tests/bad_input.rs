@@ -1,9 +1,9 @@
 //! Bad input gets a typed error naming the file and the place, never a panic.
 
+use deepcloth::Error;
 use deepcloth::body::{BodyBundle, BodyModel, MacroParams};
 use deepcloth::error::Place;
 use deepcloth::motion::{Bvh, JointMap, Pose, Retargeter};
-use deepcloth::Error;
 use std::path::Path;
 
 #[test]
@@ -12,7 +12,11 @@ fn truncated_real_bvh_names_the_line() {
     // Cut in the middle of the last row.
     let cut = &text[..text.trim_end().len() - 20];
     match Bvh::parse(cut, Path::new("01_01.bvh")) {
-        Err(Error::Parse { place: Place::Line(l), path, .. }) => {
+        Err(Error::Parse {
+            place: Place::Line(l),
+            path,
+            ..
+        }) => {
             assert_eq!(path, Path::new("01_01.bvh"));
             assert_eq!(l, text.trim_end().lines().count());
         }
@@ -20,7 +24,10 @@ fn truncated_real_bvh_names_the_line() {
     }
     // Any prefix at all is an error or a shorter clip, never a panic.
     for frac in [0.01, 0.05, 0.2, 0.5] {
-        let _ = Bvh::parse(&text[..(text.len() as f64 * frac) as usize], Path::new("x.bvh"));
+        let _ = Bvh::parse(
+            &text[..(text.len() as f64 * frac) as usize],
+            Path::new("x.bvh"),
+        );
     }
 }
 
@@ -35,7 +42,10 @@ fn missing_and_corrupt_bundles_are_typed_errors() {
     }
     let bytes = std::fs::read(deepcloth::assets::body_bundle_path()).unwrap();
     for cut in [3, 20, bytes.len() / 2] {
-        assert!(matches!(BodyBundle::decode(&bytes[..cut], Path::new("b.dcbody")), Err(Error::Parse { .. })));
+        assert!(matches!(
+            BodyBundle::decode(&bytes[..cut], Path::new("b.dcbody")),
+            Err(Error::Parse { .. })
+        ));
     }
     let mut flipped = bytes.clone();
     flipped[100] ^= 0xff;
@@ -45,11 +55,20 @@ fn missing_and_corrupt_bundles_are_typed_errors() {
 #[test]
 fn nan_pose_and_bad_shape_are_refused() {
     let m = BodyModel::load_default().unwrap();
-    assert!(matches!(m.shape(&MacroParams { age: 1.2, ..Default::default() }), Err(Error::ShapeParameter { .. })));
+    assert!(matches!(
+        m.shape(&MacroParams {
+            age: 1.2,
+            ..Default::default()
+        }),
+        Err(Error::ShapeParameter { .. })
+    ));
     let body = m.shape(&MacroParams::default()).unwrap();
     let mut pose = Pose::rest(body.skeleton.len());
     pose.rotations[5].y = f32::NAN;
-    assert!(matches!(body.pose(&pose, Default::default()), Err(Error::InvalidPose { .. })));
+    assert!(matches!(
+        body.pose(&pose, Default::default()),
+        Err(Error::InvalidPose { .. })
+    ));
     assert!(body.pose(&Pose::rest(3), Default::default()).is_err());
 }
 
@@ -57,7 +76,11 @@ fn nan_pose_and_bad_shape_are_refused() {
 fn a_bvh_the_joint_map_does_not_fit_is_an_error() {
     let text = "HIERARCHY\nROOT Root\n{\nOFFSET 0 0 0\nCHANNELS 3 Xrotation Yrotation Zrotation\nEnd Site\n{\nOFFSET 0 1 0\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0\n";
     let bvh = Bvh::parse(text, Path::new("odd.bvh")).unwrap();
-    let s = BodyModel::load_default().unwrap().shape(&MacroParams::default()).unwrap().skeleton;
+    let s = BodyModel::load_default()
+        .unwrap()
+        .shape(&MacroParams::default())
+        .unwrap()
+        .skeleton;
     match Retargeter::new(&bvh, JointMap::detect(&bvh), &s) {
         Err(Error::Parse { path, .. }) => assert_eq!(path, Path::new("odd.bvh")),
         other => panic!("{other:?}"),

@@ -8,7 +8,13 @@ use deepcloth::uv::{BodyUvRaster, MapResolution, sample_bilinear};
 use glam::{Quat, Vec3};
 use std::collections::{HashMap, HashSet};
 
-fn setup(frame: usize) -> (BodyModel, deepcloth::body::ShapedBody, deepcloth::motion::Pose) {
+fn setup(
+    frame: usize,
+) -> (
+    BodyModel,
+    deepcloth::body::ShapedBody,
+    deepcloth::motion::Pose,
+) {
     let m = BodyModel::load_default().unwrap();
     let body = m.shape(&MacroParams::default()).unwrap();
     let bvh = Bvh::read(&deepcloth::assets::pose_clip_path("01_01")).unwrap();
@@ -28,7 +34,11 @@ fn normals_are_unit_and_agree_with_face_normals() {
     let mut agree = 0;
     for s in &raster.plan.samples[..raster.plan.covered] {
         let n = maps.normals[s.texel as usize];
-        assert!((n.length() - 1.0).abs() < 1e-4, "texel {} normal {n:?}", s.texel);
+        assert!(
+            (n.length() - 1.0).abs() < 1e-4,
+            "texel {} normal {n:?}",
+            s.texel
+        );
         let [a, b, c] = raster.corners[s.triangle as usize].map(|i| p[i as usize]);
         let f = rf.dir_to_root(face_normal(a, b, c));
         if n.dot(f) > 0.8 {
@@ -36,8 +46,14 @@ fn normals_are_unit_and_agree_with_face_normals() {
         }
     }
     let frac = agree as f32 / raster.plan.covered as f32;
-    assert!(frac > 0.97, "map normals agree with face normals on {frac} of texels");
-    assert!(raster.plan.covered > 128 * 128 / 3, "the chart covers a good part of the square");
+    assert!(
+        frac > 0.97,
+        "map normals agree with face normals on {frac} of texels"
+    );
+    assert!(
+        raster.plan.covered > 128 * 128 / 3,
+        "the chart covers a good part of the square"
+    );
 }
 
 #[test]
@@ -50,9 +66,22 @@ fn maps_are_the_same_wherever_the_character_stands_and_faces() {
     let root = body.skeleton.root();
     moved.rotations[root] = (Quat::from_rotation_y(2.1) * moved.rotations[root]).normalize();
     let b = raster.render_new(&m, &body.pose(&moved, SkinningMethod::Linear).unwrap());
-    let dp = a.positions.iter().zip(&b.positions).map(|(x, y)| x.distance(*y)).fold(0.0, f32::max);
-    let dn = a.normals.iter().zip(&b.normals).map(|(x, y)| x.distance(*y)).fold(0.0, f32::max);
-    assert!(dp < 1e-4 && dn < 1e-3, "maps changed with root motion: {dp} m, {dn}");
+    let dp = a
+        .positions
+        .iter()
+        .zip(&b.positions)
+        .map(|(x, y)| x.distance(*y))
+        .fold(0.0, f32::max);
+    let dn = a
+        .normals
+        .iter()
+        .zip(&b.normals)
+        .map(|(x, y)| x.distance(*y))
+        .fold(0.0, f32::max);
+    assert!(
+        dp < 1e-4 && dn < 1e-3,
+        "maps changed with root motion: {dp} m, {dn}"
+    );
 }
 
 /// Bilinear read-back error at the vertices' UVs (vertices with one UV, off the chart border):
@@ -74,7 +103,11 @@ fn read_back_error(res: MapResolution) -> (f32, f32, usize) {
             *edge_count.entry((a.min(b), a.max(b))).or_default() += 1;
         }
     }
-    let border_uv: HashSet<u32> = edge_count.iter().filter(|(_, n)| **n == 1).flat_map(|((a, b), _)| [*a, *b]).collect();
+    let border_uv: HashSet<u32> = edge_count
+        .iter()
+        .filter(|(_, n)| **n == 1)
+        .flat_map(|((a, b), _)| [*a, *b])
+        .collect();
     let p = posed.mesh_positions(&m, MeshId::Body);
     let mut errs: Vec<f32> = uvs_of
         .iter()
@@ -82,7 +115,11 @@ fn read_back_error(res: MapResolution) -> (f32, f32, usize) {
         .map(|(v, set)| (*v, *set.iter().next().unwrap()))
         .filter(|(_, uv)| !border_uv.contains(uv))
         .map(|(v, uv)| {
-            let got = sample_bilinear(&maps.positions, res.texels(), raster.chart.to_square(mesh.uvs[uv as usize]));
+            let got = sample_bilinear(
+                &maps.positions,
+                res.texels(),
+                raster.chart.to_square(mesh.uvs[uv as usize]),
+            );
             got.distance(rf.point_to_root(p[v as usize]))
         })
         .collect();
@@ -99,7 +136,8 @@ fn texel_centres_inside_triangles_are_exact() {
     let rf = posed.root.unwrap();
     let p = posed.mesh_positions(&m, MeshId::Body);
     for s in raster.plan.samples.iter().step_by(17) {
-        let [a, b, c] = raster.corners[s.triangle as usize].map(|i| rf.point_to_root(p[i as usize]));
+        let [a, b, c] =
+            raster.corners[s.triangle as usize].map(|i| rf.point_to_root(p[i as usize]));
         let want = a * s.bary.x + b * s.bary.y + c * s.bary.z;
         assert!(maps.positions[s.texel as usize].distance(want) < 2e-5);
     }
@@ -112,9 +150,20 @@ fn position_map_reads_back_the_vertices_and_converges() {
     // 01_01 frame 900: see BENCHMARKS.md. The goal (1 mm max at 256) is not met there.
     let (max128, p99_128, n) = read_back_error(MapResolution::R128);
     let (max256, p99_256, _) = read_back_error(MapResolution::R256);
-    eprintln!("read-back over {n} vertices: R128 max {:.2} mm p99 {:.2} mm; R256 max {:.2} mm p99 {:.2} mm",
-        max128 * 1e3, p99_128 * 1e3, max256 * 1e3, p99_256 * 1e3);
+    eprintln!(
+        "read-back over {n} vertices: R128 max {:.2} mm p99 {:.2} mm; R256 max {:.2} mm p99 {:.2} mm",
+        max128 * 1e3,
+        p99_128 * 1e3,
+        max256 * 1e3,
+        p99_256 * 1e3
+    );
     assert!(n > 3500, "only {n} vertices checked");
-    assert!(p99_256 < 0.003 && max256 < 0.010, "R256: p99 {p99_256} m, max {max256} m");
-    assert!(p99_256 < 0.75 * p99_128, "error must shrink with resolution: {p99_128} -> {p99_256}");
+    assert!(
+        p99_256 < 0.003 && max256 < 0.010,
+        "R256: p99 {p99_256} m, max {max256} m"
+    );
+    assert!(
+        p99_256 < 0.75 * p99_128,
+        "error must shrink with resolution: {p99_128} -> {p99_256}"
+    );
 }

@@ -15,21 +15,96 @@ fn tmp(name: &str) -> std::path::PathBuf {
 #[test]
 fn body_normal_map_and_retarget_check_write_their_files() {
     let obj = tmp("body.obj");
-    run(Cli::parse_from(["deepcloth", "body", "--shape", "gender=0.2,weight=0.7", "--bvh", "01_01", "--frame", "10", "--out", obj.to_str().unwrap(), "--helpers"])).unwrap();
+    run(Cli::parse_from([
+        "deepcloth",
+        "body",
+        "--shape",
+        "gender=0.2,weight=0.7",
+        "--bvh",
+        "01_01",
+        "--frame",
+        "10",
+        "--out",
+        obj.to_str().unwrap(),
+        "--helpers",
+    ]))
+    .unwrap();
     let back = deepcloth::io::read_obj(&obj).unwrap();
     assert_eq!(back.positions.len(), 13380 + 2674 + 720);
     let png = tmp("nm.png");
-    run(Cli::parse_from(["deepcloth", "normal-map", "--bvh", "Boxing_Toes", "--frame", "100", "--res", "64", "--out", png.to_str().unwrap()])).unwrap();
+    run(Cli::parse_from([
+        "deepcloth",
+        "normal-map",
+        "--bvh",
+        "Boxing_Toes",
+        "--frame",
+        "100",
+        "--res",
+        "64",
+        "--out",
+        png.to_str().unwrap(),
+    ]))
+    .unwrap();
     let img = image::open(&png).unwrap();
     assert_eq!((img.width(), img.height()), (64, 64));
     let sheet = tmp("sheet.png");
-    run(Cli::parse_from(["deepcloth", "retarget-check", "--bvh", "01_03", "--tiles", "3", "--png", sheet.to_str().unwrap()])).unwrap();
+    run(Cli::parse_from([
+        "deepcloth",
+        "retarget-check",
+        "--bvh",
+        "01_03",
+        "--tiles",
+        "3",
+        "--png",
+        sheet.to_str().unwrap(),
+    ]))
+    .unwrap();
     assert!(image::open(&sheet).unwrap().width() > 0);
     // Bad arguments are errors, not panics.
-    assert!(run(Cli::parse_from(["deepcloth", "normal-map", "--res", "100", "--out", png.to_str().unwrap()])).is_err());
-    assert!(run(Cli::parse_from(["deepcloth", "body", "--shape", "gender=2", "--out", obj.to_str().unwrap()])).is_err());
-    assert!(run(Cli::parse_from(["deepcloth", "body", "--frame", "99999", "--out", obj.to_str().unwrap()])).is_err());
-    assert!(run(Cli::parse_from(["deepcloth", "body", "--bvh", "/nonexistent.bvh", "--out", obj.to_str().unwrap()])).is_err());
+    assert!(
+        run(Cli::parse_from([
+            "deepcloth",
+            "normal-map",
+            "--res",
+            "100",
+            "--out",
+            png.to_str().unwrap()
+        ]))
+        .is_err()
+    );
+    assert!(
+        run(Cli::parse_from([
+            "deepcloth",
+            "body",
+            "--shape",
+            "gender=2",
+            "--out",
+            obj.to_str().unwrap()
+        ]))
+        .is_err()
+    );
+    assert!(
+        run(Cli::parse_from([
+            "deepcloth",
+            "body",
+            "--frame",
+            "99999",
+            "--out",
+            obj.to_str().unwrap()
+        ]))
+        .is_err()
+    );
+    assert!(
+        run(Cli::parse_from([
+            "deepcloth",
+            "body",
+            "--bvh",
+            "/nonexistent.bvh",
+            "--out",
+            obj.to_str().unwrap()
+        ]))
+        .is_err()
+    );
 }
 
 fn fnv1a(hash: &mut u64, bytes: &[u8]) {
@@ -42,10 +117,14 @@ fn fnv1a(hash: &mut u64, bytes: &[u8]) {
 #[test]
 fn golden_hash_of_a_posed_body_and_its_maps() {
     let m = BodyModel::load_default().unwrap();
-    let body = m.shape(&MacroParams::parse("gender=0.3,weight=0.6,muscle=0.7").unwrap()).unwrap();
+    let body = m
+        .shape(&MacroParams::parse("gender=0.3,weight=0.6,muscle=0.7").unwrap())
+        .unwrap();
     let bvh = Bvh::read(&deepcloth::assets::pose_clip_path("01_01")).unwrap();
     let rt = Retargeter::new(&bvh, JointMap::detect(&bvh), &body.skeleton).unwrap();
-    let posed = body.pose(&rt.pose(&bvh, 1234).unwrap(), SkinningMethod::Linear).unwrap();
+    let posed = body
+        .pose(&rt.pose(&bvh, 1234).unwrap(), SkinningMethod::Linear)
+        .unwrap();
     let maps = BodyUvRaster::new(&m, MapResolution::R64).render_new(&m, &posed);
     let mut h = 0xcbf29ce484222325u64;
     // Quantized to 0.1 mm so that harmless float reassociation does not change the hash.

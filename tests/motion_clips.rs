@@ -6,13 +6,21 @@ use deepcloth::motion::{Bvh, JointMap, Retargeter, SourceKind};
 use std::sync::Arc;
 
 fn skeleton() -> deepcloth::body::Skeleton {
-    BodyModel::load_default().unwrap().shape(&MacroParams::default()).unwrap().skeleton
+    BodyModel::load_default()
+        .unwrap()
+        .shape(&MacroParams::default())
+        .unwrap()
+        .skeleton
 }
 
 #[test]
 fn every_committed_clip_retargets_with_bones_pointing_where_the_source_points() {
     let s = skeleton();
-    for (name, kind, frames) in [("01_01", SourceKind::Cmu, 2752), ("01_03", SourceKind::Cmu, 4511), ("Boxing_Toes", SourceKind::BoxingToes, 3070)] {
+    for (name, kind, frames) in [
+        ("01_01", SourceKind::Cmu, 2752),
+        ("01_03", SourceKind::Cmu, 4511),
+        ("Boxing_Toes", SourceKind::BoxingToes, 3070),
+    ] {
         let bvh = Bvh::read(&deepcloth::assets::pose_clip_path(name)).unwrap();
         assert_eq!(bvh.frames(), frames, "{name}");
         let map = JointMap::detect(&bvh);
@@ -21,7 +29,10 @@ fn every_committed_clip_retargets_with_bones_pointing_where_the_source_points() 
         let c = rt.check(&bvh, (0..bvh.frames()).step_by(5)).unwrap();
         assert!(c.max_bone_direction_error_deg < 0.5, "{name}: {c:?}");
         // Retargeting must not add much foot sliding to what the source already has.
-        assert!(c.foot_sliding_mm_per_frame < c.source_foot_sliding_mm_per_frame * 1.5 + 1.0, "{name}: {c:?}");
+        assert!(
+            c.foot_sliding_mm_per_frame < c.source_foot_sliding_mm_per_frame * 1.5 + 1.0,
+            "{name}: {c:?}"
+        );
         let clip = rt.clip(&bvh).unwrap();
         assert_eq!(clip.poses.len(), frames);
     }
@@ -43,7 +54,10 @@ fn a_cmu_clip_streams_through_a_producer_thread_and_resamples_to_30_fps() {
     clip.poses.truncate(240); // two seconds at 120 fps
     let clip = Arc::new(clip);
     let (tx, mut rx) = pose_channel(s.len(), 512);
-    spawn_clip_producer(clip.clone(), tx, Pacing::Unpaced, 1).join().unwrap().unwrap();
+    spawn_clip_producer(clip.clone(), tx, Pacing::Unpaced, 1)
+        .join()
+        .unwrap()
+        .unwrap();
     for k in 0..60 {
         let t = k as f64 / 30.0;
         let (p, state) = rx.sample(t);

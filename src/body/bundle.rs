@@ -196,7 +196,11 @@ impl BodyBundle {
         }
         let raw = zstd::bulk::decompress(&bytes[16..], size)
             .map_err(|e| bad(format!("corrupt payload: {e}")))?;
-        let mut r = Reader { b: &raw, at: 0, path };
+        let mut r = Reader {
+            b: &raw,
+            at: 0,
+            path,
+        };
         let rest = r.vec3s()?;
         let source_index = r.u32s()?;
         let mut meshes = Vec::new();
@@ -298,10 +302,16 @@ impl BodyBundle {
                 return Err(bad(format!("mesh {} runs past the rows", m.name)));
             }
             if m.triangles.iter().flatten().any(|&i| i >= m.row_count) {
-                return Err(bad(format!("mesh {} has a triangle past its vertices", m.name)));
+                return Err(bad(format!(
+                    "mesh {} has a triangle past its vertices",
+                    m.name
+                )));
             }
             if m.triangle_uvs.len() != m.triangles.len()
-                || m.triangle_uvs.iter().flatten().any(|&i| i as usize >= m.uvs.len())
+                || m.triangle_uvs
+                    .iter()
+                    .flatten()
+                    .any(|&i| i as usize >= m.uvs.len())
             {
                 return Err(bad(format!("mesh {} has bad UV indices", m.name)));
             }
@@ -319,7 +329,11 @@ impl BodyBundle {
             if b.head_rows.is_empty() || b.tail_rows.is_empty() {
                 return Err(bad(format!("bone {} has an empty joint rule", b.name)));
             }
-            if b.head_rows.iter().chain(&b.tail_rows).any(|&r| r as usize >= n) {
+            if b.head_rows
+                .iter()
+                .chain(&b.tail_rows)
+                .any(|&r| r as usize >= n)
+            {
                 return Err(bad(format!("bone {} points past the rows", b.name)));
             }
         }
@@ -349,19 +363,23 @@ impl Writer {
     }
     fn u32s(&mut self, v: &[u32]) {
         self.u32(v.len() as u32);
-        v.iter().for_each(|x| self.0.extend_from_slice(&x.to_le_bytes()));
+        v.iter()
+            .for_each(|x| self.0.extend_from_slice(&x.to_le_bytes()));
     }
     fn u16s(&mut self, v: &[u16]) {
         self.u32(v.len() as u32);
-        v.iter().for_each(|x| self.0.extend_from_slice(&x.to_le_bytes()));
+        v.iter()
+            .for_each(|x| self.0.extend_from_slice(&x.to_le_bytes()));
     }
     fn i16s(&mut self, v: &[i16]) {
         self.u32(v.len() as u32);
-        v.iter().for_each(|x| self.0.extend_from_slice(&x.to_le_bytes()));
+        v.iter()
+            .for_each(|x| self.0.extend_from_slice(&x.to_le_bytes()));
     }
     fn f32s(&mut self, v: &[f32]) {
         self.u32(v.len() as u32);
-        v.iter().for_each(|x| self.0.extend_from_slice(&x.to_le_bytes()));
+        v.iter()
+            .for_each(|x| self.0.extend_from_slice(&x.to_le_bytes()));
     }
     fn vec3s(&mut self, v: &[Vec3]) {
         self.f32s(&v.iter().flat_map(|p| p.to_array()).collect::<Vec<_>>());

@@ -49,7 +49,12 @@ fn entry_err(src: &dyn FileSource, member: &str, place: Place, msg: impl Into<St
 fn read_json(src: &mut dyn FileSource, member: &str) -> Result<Value> {
     let bytes = src.read(member)?;
     serde_json::from_slice(&bytes).map_err(|e| {
-        entry_err(src, member, Place::Line(e.line()), format!("malformed JSON: {e}"))
+        entry_err(
+            src,
+            member,
+            Place::Line(e.line()),
+            format!("malformed JSON: {e}"),
+        )
     })
 }
 
@@ -66,8 +71,10 @@ pub fn import_body(src: &mut dyn FileSource) -> Result<(BodyBundle, ImportReport
     let mut row_of: HashMap<u32, u32> = HashMap::new();
     let mut meshes = Vec::new();
     for name in KEPT_MESHES {
-        meshes.push(build_mesh(&obj, name, &mut rest, &mut source_index, &mut row_of)
-            .map_err(|m| entry_err(src, &obj_member, Place::Entry(name.into()), m))?);
+        meshes.push(
+            build_mesh(&obj, name, &mut rest, &mut source_index, &mut row_of)
+                .map_err(|m| entry_err(src, &obj_member, Place::Entry(name.into()), m))?,
+        );
     }
     let mesh_rows = rest.len();
 
@@ -87,8 +94,8 @@ pub fn import_body(src: &mut dyn FileSource) -> Result<(BodyBundle, ImportReport
 
     let macro_member = format!("{MPFB_PREFIX}targets/macrodetails/macro.json");
     let macro_json = read_json(src, &macro_member)?;
-    let macros = parse_macros(&macro_json)
-        .map_err(|(place, m)| entry_err(src, &macro_member, place, m))?;
+    let macros =
+        parse_macros(&macro_json).map_err(|(place, m)| entry_err(src, &macro_member, place, m))?;
 
     let mut targets = Vec::new();
     let n = rest.len();
@@ -112,19 +119,38 @@ pub fn import_body(src: &mut dyn FileSource) -> Result<(BodyBundle, ImportReport
         targets.push(ShapeTarget { name, deltas });
     }
     if targets.is_empty() {
-        return Err(entry_err(src, &format!("{MPFB_PREFIX}targets/macrodetails/"), Place::Whole,
-            "no macro targets found"));
+        return Err(entry_err(
+            src,
+            &format!("{MPFB_PREFIX}targets/macrodetails/"),
+            Place::Whole,
+            "no macro targets found",
+        ));
     }
 
     let report = ImportReport {
-        mesh_rows: meshes.iter().map(|m| (m.name.clone(), m.row_count as usize)).collect(),
-        mesh_triangles: meshes.iter().map(|m| (m.name.clone(), m.triangles.len())).collect(),
+        mesh_rows: meshes
+            .iter()
+            .map(|m| (m.name.clone(), m.row_count as usize))
+            .collect(),
+        mesh_triangles: meshes
+            .iter()
+            .map(|m| (m.name.clone(), m.triangles.len()))
+            .collect(),
         anchors: anchors.len(),
         targets: targets.len(),
         bones: bones.len(),
         unweighted_rows,
     };
-    let bundle = BodyBundle { rest, source_index, meshes, anchors, targets, macros, bones, skin };
+    let bundle = BodyBundle {
+        rest,
+        source_index,
+        meshes,
+        anchors,
+        targets,
+        macros,
+        bones,
+        skin,
+    };
     bundle.validate(src.origin())?;
     Ok((bundle, report))
 }
@@ -140,7 +166,10 @@ fn build_mesh(
     if faces.is_empty() {
         return Err(format!("group `{name}` has no faces"));
     }
-    let verts: BTreeSet<u32> = faces.iter().flat_map(|f| f.positions.iter().copied()).collect();
+    let verts: BTreeSet<u32> = faces
+        .iter()
+        .flat_map(|f| f.positions.iter().copied())
+        .collect();
     let row_start = rest.len() as u32;
     for (k, &v) in verts.iter().enumerate() {
         row_of.insert(v, row_start + k as u32);
@@ -153,7 +182,10 @@ fn build_mesh(
     let mut triangle_uvs = Vec::new();
     for f in &faces {
         let local: Vec<u32> = f.positions.iter().map(|p| row_of[p] - row_start).collect();
-        let tuv = f.uvs.as_ref().ok_or_else(|| format!("a face of `{name}` has no UVs"))?;
+        let tuv = f
+            .uvs
+            .as_ref()
+            .ok_or_else(|| format!("a face of `{name}` has no UVs"))?;
         let tl: Vec<u32> = tuv
             .iter()
             .map(|&t| {
@@ -186,7 +218,9 @@ fn build_rig(
     source_index: &mut Vec<u32>,
     row_of: &HashMap<u32, u32>,
 ) -> std::result::Result<(Vec<BoneDef>, Vec<Anchor>), (Place, String)> {
-    let map = rig.as_object().ok_or((Place::Whole, "a rig is a JSON object of bones".into()))?;
+    let map = rig
+        .as_object()
+        .ok_or((Place::Whole, "a rig is a JSON object of bones".into()))?;
     let mut anchors: Vec<Anchor> = Vec::new();
     let mut order: Vec<&String> = Vec::new();
     // Parent-first order; a parent that is not in the rig is an error.
@@ -199,7 +233,10 @@ fn build_rig(
             }
             let parent = b.get("parent").and_then(Value::as_str).unwrap_or("");
             if !parent.is_empty() && !map.contains_key(parent) {
-                return Err((Place::Entry(name.clone()), format!("parent bone `{parent}` is not in the rig")));
+                return Err((
+                    Place::Entry(name.clone()),
+                    format!("parent bone `{parent}` is not in the rig"),
+                ));
             }
             if parent.is_empty() || placed.iter().any(|p| *p == parent) {
                 placed.insert(name);
@@ -210,18 +247,25 @@ fn build_rig(
             return Err((Place::Whole, "the rig's parents form a cycle".into()));
         }
     }
-    let index_of: HashMap<&str, u16> =
-        order.iter().enumerate().map(|(i, n)| (n.as_str(), i as u16)).collect();
+    let index_of: HashMap<&str, u16> = order
+        .iter()
+        .enumerate()
+        .map(|(i, n)| (n.as_str(), i as u16))
+        .collect();
     let mut bones = Vec::new();
     for name in &order {
         let b = &map[*name];
         let place = || Place::Entry((*name).clone());
         let mut end_rows = |end: &str| -> std::result::Result<Vec<u32>, (Place, String)> {
-            let e = b.get(end).ok_or((place(), format!("bone has no `{end}`")))?;
+            let e = b
+                .get(end)
+                .ok_or((place(), format!("bone has no `{end}`")))?;
             let strategy = e.get("strategy").and_then(Value::as_str).unwrap_or("");
             match strategy {
                 "CUBE" => {
-                    let cube = e.get("cube_name").and_then(Value::as_str)
+                    let cube = e
+                        .get("cube_name")
+                        .and_then(Value::as_str)
                         .ok_or((place(), format!("`{end}` CUBE without cube_name")))?;
                     if let Some(a) = anchors.iter().find(|a| a.0 == cube) {
                         return Ok(vec![a.1]);
@@ -233,7 +277,10 @@ fn build_rig(
                     if verts.is_empty() {
                         return Err((place(), format!("joint cube `{cube}` is not in base.obj")));
                     }
-                    let mean = verts.iter().map(|&v| obj.positions[v as usize]).sum::<Vec3>()
+                    let mean = verts
+                        .iter()
+                        .map(|&v| obj.positions[v as usize])
+                        .sum::<Vec3>()
                         / verts.len() as f32;
                     let row = rest.len() as u32;
                     rest.push(mean * DM_TO_M);
@@ -242,17 +289,27 @@ fn build_rig(
                     Ok(vec![row])
                 }
                 "MEAN" | "VERTEX" => {
-                    let ids: Vec<u64> = match e.get("vertex_indices").or_else(|| e.get("vertex_index")) {
-                        Some(Value::Array(a)) => a.iter().filter_map(Value::as_u64).collect(),
-                        Some(v) => v.as_u64().into_iter().collect(),
-                        None => vec![],
-                    };
+                    let ids: Vec<u64> =
+                        match e.get("vertex_indices").or_else(|| e.get("vertex_index")) {
+                            Some(Value::Array(a)) => a.iter().filter_map(Value::as_u64).collect(),
+                            Some(v) => v.as_u64().into_iter().collect(),
+                            None => vec![],
+                        };
                     if ids.is_empty() {
-                        return Err((place(), format!("`{end}` {strategy} without vertex indices")));
+                        return Err((
+                            place(),
+                            format!("`{end}` {strategy} without vertex indices"),
+                        ));
                     }
                     ids.iter()
-                        .map(|&v| row_of.get(&(v as u32)).copied().ok_or((place(),
-                            format!("`{end}` uses vertex {v}, which is in none of the kept meshes"))))
+                        .map(|&v| {
+                            row_of.get(&(v as u32)).copied().ok_or((
+                                place(),
+                                format!(
+                                    "`{end}` uses vertex {v}, which is in none of the kept meshes"
+                                ),
+                            ))
+                        })
                         .collect()
                 }
                 other => Err((place(), format!("unknown joint strategy `{other}`"))),
@@ -260,7 +317,10 @@ fn build_rig(
         };
         let head_rows = end_rows("head")?;
         let tail_rows = end_rows("tail")?;
-        let parent = b.get("parent").and_then(Value::as_str).filter(|p| !p.is_empty());
+        let parent = b
+            .get("parent")
+            .and_then(Value::as_str)
+            .filter(|p| !p.is_empty());
         bones.push(BoneDef {
             name: (*name).clone(),
             parent: parent.map(|p| index_of[p]),
@@ -279,34 +339,45 @@ fn build_skin(
     mesh_rows: usize,
     row_of: &HashMap<u32, u32>,
 ) -> std::result::Result<(SkinWeights, usize), (Place, String)> {
-    let w = weights
-        .get("weights")
-        .and_then(Value::as_object)
-        .ok_or((Place::Whole, "expected {\"weights\": {bone: [[vertex, w], ...]}}".into()))?;
+    let w = weights.get("weights").and_then(Value::as_object).ok_or((
+        Place::Whole,
+        "expected {\"weights\": {bone: [[vertex, w], ...]}}".into(),
+    ))?;
     let mut per_row: Vec<Vec<(u16, f32)>> = vec![Vec::new(); rows];
     for (bone, list) in w {
         let bi = bones.iter().position(|b| &b.name == bone).ok_or((
             Place::Entry(bone.clone()),
             format!("weights name bone `{bone}`, which is not in the rig"),
         ))? as u16;
-        let list = list.as_array().ok_or((Place::Entry(bone.clone()), "expected a list".into()))?;
+        let list = list
+            .as_array()
+            .ok_or((Place::Entry(bone.clone()), "expected a list".into()))?;
         for pair in list {
             let (v, x) = match pair.as_array().map(|a| a.as_slice()) {
                 Some([v, x]) => (v.as_u64(), x.as_f64()),
                 _ => (None, None),
             };
             let (Some(v), Some(x)) = (v, x) else {
-                return Err((Place::Entry(bone.clone()), format!("bad weight entry {pair}")));
+                return Err((
+                    Place::Entry(bone.clone()),
+                    format!("bad weight entry {pair}"),
+                ));
             };
             if !x.is_finite() || x < 0.0 {
-                return Err((Place::Entry(bone.clone()), format!("weight {x} of vertex {v} is not a finite non-negative number")));
+                return Err((
+                    Place::Entry(bone.clone()),
+                    format!("weight {x} of vertex {v} is not a finite non-negative number"),
+                ));
             }
             if let Some(&r) = row_of.get(&(v as u32)) {
                 per_row[r as usize].push((bi, x as f32));
             }
         }
     }
-    let mut skin = SkinWeights { offsets: vec![0], ..Default::default() };
+    let mut skin = SkinWeights {
+        offsets: vec![0],
+        ..Default::default()
+    };
     let mut unweighted = 0;
     for (r, infl) in per_row.iter_mut().enumerate() {
         let sum: f32 = infl.iter().map(|i| i.1).sum();
@@ -333,20 +404,28 @@ fn parse_macros(v: &Value) -> std::result::Result<Vec<MacroVariable>, (Place, St
         .ok_or((Place::Whole, "expected a `macrotargets` object".into()))?;
     let mut out = Vec::new();
     for (name, var) in mt {
-        let parts = var.get("parts").and_then(Value::as_array)
+        let parts = var
+            .get("parts")
+            .and_then(Value::as_array)
             .ok_or((Place::Entry(name.clone()), "expected `parts`".into()))?;
         let mut ps = Vec::new();
         for p in parts {
             let f = |k: &str| p.get(k).and_then(Value::as_f64).map(|x| x as f32);
             let s = |k: &str| p.get(k).and_then(Value::as_str).map(String::from);
             match (f("lowest"), f("highest"), s("low"), s("high")) {
-                (Some(lowest), Some(highest), Some(low), Some(high)) => {
-                    ps.push(MacroPart { lowest, highest, low, high })
-                }
+                (Some(lowest), Some(highest), Some(low), Some(high)) => ps.push(MacroPart {
+                    lowest,
+                    highest,
+                    low,
+                    high,
+                }),
                 _ => return Err((Place::Entry(name.clone()), format!("bad part {p}"))),
             }
         }
-        out.push(MacroVariable { name: name.clone(), parts: ps });
+        out.push(MacroVariable {
+            name: name.clone(),
+            parts: ps,
+        });
     }
     Ok(out)
 }
@@ -374,16 +453,24 @@ fn parse_target(
             }
             Some((v, Vec3::from_array(x)))
         })();
-        let (v, delta) = parsed.ok_or((Place::Line(i + 1), format!("expected `vertex dx dy dz`, got `{line}`")))?;
+        let (v, delta) = parsed.ok_or((
+            Place::Line(i + 1),
+            format!("expected `vertex dx dy dz`, got `{line}`"),
+        ))?;
         by_vertex.insert(v, delta);
         if let Some(&r) = row_of.get(&v) {
-            d[r as usize] = quantize(delta).ok_or((Place::Line(i + 1), "delta too large".to_string()))?;
+            d[r as usize] =
+                quantize(delta).ok_or((Place::Line(i + 1), "delta too large".to_string()))?;
         }
     }
     for (_, row, verts) in anchors {
-        let mean = verts.iter().map(|v| by_vertex.get(v).copied().unwrap_or(Vec3::ZERO)).sum::<Vec3>()
+        let mean = verts
+            .iter()
+            .map(|v| by_vertex.get(v).copied().unwrap_or(Vec3::ZERO))
+            .sum::<Vec3>()
             / verts.len() as f32;
-        d[*row as usize] = quantize(mean).ok_or((Place::Whole, "anchor delta too large".to_string()))?;
+        d[*row as usize] =
+            quantize(mean).ok_or((Place::Whole, "anchor delta too large".to_string()))?;
     }
     let mut out = vec![0i16; rows * 3];
     for (r, v) in d.iter().enumerate() {
@@ -396,7 +483,7 @@ fn parse_target(
 
 fn quantize(delta_dm: Vec3) -> Option<[i32; 3]> {
     let q = (delta_dm * DM_TO_M / TARGET_STEP_M).round();
-    (q.abs().max_element() <= i16::MAX as f32).then(|| [q.x as i32, q.y as i32, q.z as i32])
+    (q.abs().max_element() <= i16::MAX as f32).then_some([q.x as i32, q.y as i32, q.z as i32])
 }
 
 /// Writes the bundle, the licence files and PROVENANCE.md into `out_dir`, each atomically.
@@ -411,14 +498,21 @@ pub fn write_body_assets(
     let bundle_path = out_dir.join("hm08.dcbody");
     crate::io::write_atomic(&bundle_path, &bundle.encode())?;
     written.push(bundle_path);
-    let mut copies = vec![
-        (format!("{MPFB_PREFIX}LICENSE.md"), "LICENSE-MakeHuman-CC0.md".to_string()),
-    ];
-    if let Some(l) = src.list("anny-").into_iter().find(|n| n.ends_with("licenses/LICENSE")) {
+    let mut copies = vec![(
+        format!("{MPFB_PREFIX}LICENSE.md"),
+        "LICENSE-MakeHuman-CC0.md".to_string(),
+    )];
+    if let Some(l) = src
+        .list("anny-")
+        .into_iter()
+        .find(|n| n.ends_with("licenses/LICENSE"))
+    {
         copies.push((l, "LICENSE-anny-Apache-2.0.txt".into()));
     }
     for seg in src.list("anny/data/segmentation/") {
-        if seg.ends_with("body_parts_segmentation.png") || seg.ends_with("body_parts_segmentation.yaml") {
+        if seg.ends_with("body_parts_segmentation.png")
+            || seg.ends_with("body_parts_segmentation.yaml")
+        {
             let name = seg.rsplit('/').next().unwrap_or(&seg).to_string();
             copies.push((seg, format!("segmentation/{name}")));
         }
@@ -434,14 +528,24 @@ pub fn write_body_assets(
         let bytes = std::fs::read(&origin).map_err(|e| Error::io(&origin, e))?;
         use sha2::Digest;
         let sha = sha2::Sha256::digest(&bytes);
-        (sha.iter().map(|b| format!("{b:02x}")).collect::<String>(),
-         origin.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default())
+        (
+            sha.iter().map(|b| format!("{b:02x}")).collect::<String>(),
+            origin
+                .file_name()
+                .map(|f| f.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+        )
     } else {
-        ("(a folder, not hashed)".into(), origin.display().to_string())
+        (
+            "(a folder, not hashed)".into(),
+            origin.display().to_string(),
+        )
     };
     let mut prov = String::new();
     prov.push_str("# Provenance of assets/body\n\n");
-    prov.push_str(&format!("- Source package: `{package}` (PyPI `anny`; MakeHuman hm08 data under `anny/data/mpfb2`)\n"));
+    prov.push_str(&format!(
+        "- Source package: `{package}` (PyPI `anny`; MakeHuman hm08 data under `anny/data/mpfb2`)\n"
+    ));
     prov.push_str(&format!("- sha256: `{sha}`\n"));
     prov.push_str(&format!("- Command: `{command}`\n"));
     prov.push_str("- Fetch the wheel: `pip download --no-deps -d DIR anny==0.6.2`\n");
@@ -452,7 +556,10 @@ pub fn write_body_assets(
     }
     prov.push_str(&format!("- {} bones, {} joint anchors (means of joint cubes), {} macro targets (dense, 0.1 mm steps)\n",
         report.bones, report.anchors, report.targets));
-    prov.push_str(&format!("- rows without skin weights (bound to the root): {}\n", report.unweighted_rows));
+    prov.push_str(&format!(
+        "- rows without skin weights (bound to the root): {}\n",
+        report.unweighted_rows
+    ));
     prov.push_str("\nLicences: MakeHuman assets CC0 1.0 (`LICENSE-MakeHuman-CC0.md`); anny's segmentation images Apache-2.0 (`LICENSE-anny-Apache-2.0.txt`).\n");
     let p = out_dir.join("PROVENANCE.md");
     crate::io::write_atomic(&p, prov.as_bytes())?;

@@ -165,7 +165,9 @@ impl MacroParams {
     pub fn label_weights(&self, macros: &[MacroVariable]) -> HashMap<String, f32> {
         let mut w = HashMap::new();
         for var in macros {
-            let Some(v) = self.value_of(&var.name) else { continue };
+            let Some(v) = self.value_of(&var.name) else {
+                continue;
+            };
             for (lo, hi, low, high) in segments(var) {
                 let (wl, wh) = if v < lo || v > hi {
                     (0.0, 0.0)
@@ -237,7 +239,10 @@ mod tests {
 
     fn macros() -> Vec<MacroVariable> {
         vec![
-            MacroVariable { name: "gender".into(), parts: vec![part(-0.01, 1.01, "female", "male")] },
+            MacroVariable {
+                name: "gender".into(),
+                parts: vec![part(-0.01, 1.01, "female", "male")],
+            },
             MacroVariable {
                 name: "age".into(),
                 parts: vec![
@@ -248,7 +253,10 @@ mod tests {
             },
             MacroVariable {
                 name: "height".into(),
-                parts: vec![part(-0.01, 0.49, "minheight", ""), part(0.51, 1.01, "", "maxheight")],
+                parts: vec![
+                    part(-0.01, 0.49, "minheight", ""),
+                    part(0.51, 1.01, "", "maxheight"),
+                ],
             },
         ]
     }
@@ -258,7 +266,9 @@ mod tests {
         let m = macros();
         let mut p = MacroParams::default();
         let w = p.label_weights(&m);
-        assert!((w["young"] - 1.0).abs() < 1e-4 && w["old"].abs() < 1e-4 && w["child"].abs() < 1e-4);
+        assert!(
+            (w["young"] - 1.0).abs() < 1e-4 && w["old"].abs() < 1e-4 && w["child"].abs() < 1e-4
+        );
         p.age = 0.75;
         let w = p.label_weights(&m);
         assert!((w["young"] - 0.5).abs() < 1e-4 && (w["old"] - 0.5).abs() < 1e-4);
@@ -283,7 +293,10 @@ mod tests {
     #[test]
     fn target_weight_is_the_product_of_labels() {
         let m = macros();
-        let p = MacroParams { gender: 0.8, ..Default::default() };
+        let p = MacroParams {
+            gender: 0.8,
+            ..Default::default()
+        };
         let w = p.label_weights(&m);
         let t = MacroParams::target_weight(&w, "caucasian-male-young");
         assert!((t - 0.8 / 3.0).abs() < 1e-5);
@@ -292,10 +305,22 @@ mod tests {
 
     #[test]
     fn out_of_range_is_an_error() {
-        assert!(matches!(MacroParams::parse("gender=1.5"), Err(Error::ShapeParameter { .. })));
-        assert!(matches!(MacroParams::parse("weight=nan"), Err(Error::ShapeParameter { .. })));
-        assert!(matches!(MacroParams::parse("colour=0.5"), Err(Error::InvalidArgument(_))));
-        assert!(matches!(MacroParams::parse("gender"), Err(Error::InvalidArgument(_))));
+        assert!(matches!(
+            MacroParams::parse("gender=1.5"),
+            Err(Error::ShapeParameter { .. })
+        ));
+        assert!(matches!(
+            MacroParams::parse("weight=nan"),
+            Err(Error::ShapeParameter { .. })
+        ));
+        assert!(matches!(
+            MacroParams::parse("colour=0.5"),
+            Err(Error::InvalidArgument(_))
+        ));
+        assert!(matches!(
+            MacroParams::parse("gender"),
+            Err(Error::InvalidArgument(_))
+        ));
         let p = MacroParams::parse("gender=0.2, weight=0.7").unwrap();
         assert_eq!((p.gender, p.weight, p.age), (0.2, 0.7, 0.5));
     }

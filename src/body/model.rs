@@ -1,12 +1,12 @@
 //! The body model: shape a body from macro parameters, then pose it.
 
+use crate::Result;
 use crate::body::bundle::{BodyBundle, MeshPart, TARGET_STEP_M};
 use crate::body::macros::MacroParams;
 use crate::body::rig::{PosedSkeleton, RootFrame, Skeleton};
 use crate::body::skinning::{BoneTransforms, SkinningMethod, skin_dual_quaternion, skin_linear};
 use crate::mesh::vertex_normals_into;
 use crate::motion::Pose;
-use crate::Result;
 use glam::Vec3;
 use std::path::Path;
 use std::sync::Arc;
@@ -52,10 +52,16 @@ impl BodyModel {
                 .iter()
                 .position(|m| m.name == id.name())
                 .ok_or_else(|| {
-                    crate::Error::InvalidArgument(format!("body bundle has no mesh `{}`", id.name()))
+                    crate::Error::InvalidArgument(format!(
+                        "body bundle has no mesh `{}`",
+                        id.name()
+                    ))
                 })?;
         }
-        Ok(BodyModel { bundle: Arc::new(bundle), mesh_index })
+        Ok(BodyModel {
+            bundle: Arc::new(bundle),
+            mesh_index,
+        })
     }
 
     /// Loads a bundle file.
@@ -80,7 +86,12 @@ impl BodyModel {
 
     /// Rows of all meshes (the anchors follow them).
     pub fn mesh_rows(&self) -> usize {
-        self.bundle.meshes.iter().map(|m| (m.row_start + m.row_count) as usize).max().unwrap_or(0)
+        self.bundle
+            .meshes
+            .iter()
+            .map(|m| (m.row_start + m.row_count) as usize)
+            .max()
+            .unwrap_or(0)
     }
 
     /// Row of hm08 vertex `v`, if one of the kept meshes has it.
@@ -109,13 +120,28 @@ impl BodyModel {
                 a[2] += w * zs[r] as f32;
             }
         }
-        let rest: Vec<Vec3> = b.rest.iter().zip(&acc).map(|(p, d)| *p + Vec3::from_array(*d)).collect();
+        let rest: Vec<Vec3> = b
+            .rest
+            .iter()
+            .zip(&acc)
+            .map(|(p, d)| *p + Vec3::from_array(*d))
+            .collect();
         let skeleton = Skeleton::place(&b.bones, &rest);
         let body = self.mesh(MeshId::Body);
         let s = body.row_start as usize;
         let mut rest_normals = Vec::new();
-        vertex_normals_into(&rest[s..s + body.row_count as usize], &body.triangles, &mut rest_normals);
-        Ok(ShapedBody { model: self.clone(), params: *params, rest, skeleton, body_rest_normals: rest_normals })
+        vertex_normals_into(
+            &rest[s..s + body.row_count as usize],
+            &body.triangles,
+            &mut rest_normals,
+        );
+        Ok(ShapedBody {
+            model: self.clone(),
+            params: *params,
+            rest,
+            skeleton,
+            body_rest_normals: rest_normals,
+        })
     }
 }
 
@@ -162,7 +188,12 @@ impl ShapedBody {
     }
 
     /// Like [`ShapedBody::pose`], reusing `out`'s buffers.
-    pub fn pose_into(&self, pose: &Pose, method: SkinningMethod, out: &mut PosedBody) -> Result<()> {
+    pub fn pose_into(
+        &self,
+        pose: &Pose,
+        method: SkinningMethod,
+        out: &mut PosedBody,
+    ) -> Result<()> {
         pose.validate(self.skeleton.len())?;
         let posed = self.skeleton.forward(pose);
         let t = BoneTransforms::new(&self.skeleton, &posed);
@@ -170,12 +201,20 @@ impl ShapedBody {
         out.positions.resize(rows, Vec3::ZERO);
         let weights = &self.model.bundle().skin;
         match method {
-            SkinningMethod::Linear => skin_linear(&self.rest, None, weights, 0, &t, &mut out.positions, None),
-            SkinningMethod::DualQuaternion => skin_dual_quaternion(&self.rest, weights, 0, &t, &mut out.positions),
+            SkinningMethod::Linear => {
+                skin_linear(&self.rest, None, weights, 0, &t, &mut out.positions, None)
+            }
+            SkinningMethod::DualQuaternion => {
+                skin_dual_quaternion(&self.rest, weights, 0, &t, &mut out.positions)
+            }
         }
         let body = self.model.mesh(MeshId::Body);
         let s = body.row_start as usize;
-        vertex_normals_into(&out.positions[s..s + body.row_count as usize], &body.triangles, &mut out.body_normals);
+        vertex_normals_into(
+            &out.positions[s..s + body.row_count as usize],
+            &body.triangles,
+            &mut out.body_normals,
+        );
         out.root = Some(RootFrame::of(&self.skeleton, &posed));
         out.skeleton = Some(posed);
         Ok(())

@@ -186,7 +186,11 @@ mod tests {
         Skeleton {
             names: vec!["a".into(), "b".into(), "c".into()],
             parents: vec![None, Some(0), Some(1)],
-            frames: heads.iter().zip(&tails).map(|(h, t)| bone_frame(*h, *t, 0.0)).collect(),
+            frames: heads
+                .iter()
+                .zip(&tails)
+                .map(|(h, t)| bone_frame(*h, *t, 0.0))
+                .collect(),
             heads,
             tails,
         }
@@ -218,7 +222,11 @@ mod tests {
     #[test]
     fn bone_frame_y_axis_follows_the_bone() {
         let h = Vec3::new(0.1, 0.2, 0.3);
-        for t in [Vec3::new(0.5, 0.2, 0.3), Vec3::new(0.1, -1.0, 0.3), Vec3::new(0.1, 0.2, -2.0)] {
+        for t in [
+            Vec3::new(0.5, 0.2, 0.3),
+            Vec3::new(0.1, -1.0, 0.3),
+            Vec3::new(0.1, 0.2, -2.0),
+        ] {
             for roll in [0.0, 1.0, -2.5] {
                 let f = bone_frame(h, t, roll);
                 assert!((f * Vec3::Y).dot((t - h).normalize()) > 0.99999);

@@ -27,7 +27,8 @@ impl BoneTransforms {
             let r = posed.rotations[b];
             t.rotations.push(r);
             t.matrices.push(Mat3A::from_quat(r));
-            t.translations.push(Vec3A::from(posed.heads[b] - r * rest.heads[b]));
+            t.translations
+                .push(Vec3A::from(posed.heads[b] - r * rest.heads[b]));
         }
         t
     }
@@ -99,8 +100,8 @@ pub fn skin_dual_quaternion(
             let bone = weights.bones[i] as usize;
             // Blend in the hemisphere of the dominant bone.
             let w = weights.weights[i] * t.rotations[bone].dot(pivot).signum();
-            real = real + t.rotations[bone] * w;
-            dual = dual + duals[bone] * w;
+            real += t.rotations[bone] * w;
+            dual += duals[bone] * w;
         }
         let len = real.length();
         let (real, dual) = (real / len, dual / len);
@@ -128,14 +129,22 @@ mod tests {
 
     fn weights() -> SkinWeights {
         // Row 0 on bone a, row 1 half and half, row 2 on bone b.
-        SkinWeights { offsets: vec![0, 1, 3, 4], bones: vec![0, 0, 1, 1], weights: vec![1.0, 0.5, 0.5, 1.0] }
+        SkinWeights {
+            offsets: vec![0, 1, 3, 4],
+            bones: vec![0, 0, 1, 1],
+            weights: vec![1.0, 0.5, 0.5, 1.0],
+        }
     }
 
     #[test]
     fn rest_pose_reproduces_the_rest_mesh() {
         let s = two_bones();
         let t = BoneTransforms::new(&s, &s.forward(&Pose::rest(2)));
-        let rest = [Vec3::new(0.5, 0.1, 0.0), Vec3::new(1.0, 0.1, 0.0), Vec3::new(1.5, -0.1, 0.2)];
+        let rest = [
+            Vec3::new(0.5, 0.1, 0.0),
+            Vec3::new(1.0, 0.1, 0.0),
+            Vec3::new(1.5, -0.1, 0.2),
+        ];
         let mut out = [Vec3::ZERO; 3];
         skin_linear(&rest, None, &weights(), 0, &t, &mut out, None);
         let mut dq = [Vec3::ZERO; 3];
@@ -152,7 +161,11 @@ mod tests {
         let mut pose = Pose::rest(2);
         pose.rotations[1] = Quat::from_rotation_x(std::f32::consts::PI * 0.9);
         let t = BoneTransforms::new(&s, &s.forward(&pose));
-        let rest = [Vec3::new(0.5, 0.1, 0.0), Vec3::new(1.0, 0.1, 0.0), Vec3::new(1.5, 0.1, 0.0)];
+        let rest = [
+            Vec3::new(0.5, 0.1, 0.0),
+            Vec3::new(1.0, 0.1, 0.0),
+            Vec3::new(1.5, 0.1, 0.0),
+        ];
         let mut lbs = [Vec3::ZERO; 3];
         skin_linear(&rest, None, &weights(), 0, &t, &mut lbs, None);
         let mut dq = [Vec3::ZERO; 3];

@@ -73,8 +73,20 @@ mod tests {
         let uv = [Vec2::ZERO, Vec2::X, Vec2::Y];
         let tuv = [[0, 1, 2], [1, 2, 0]];
         let objs = [
-            ObjMesh { name: "a", positions: &p, normals: None, triangles: &tris, uvs: Some((&uv, &tuv)) },
-            ObjMesh { name: "b", positions: &p, normals: Some(&p), triangles: &tris, uvs: None },
+            ObjMesh {
+                name: "a",
+                positions: &p,
+                normals: None,
+                triangles: &tris,
+                uvs: Some((&uv, &tuv)),
+            },
+            ObjMesh {
+                name: "b",
+                positions: &p,
+                normals: Some(&p),
+                triangles: &tris,
+                uvs: None,
+            },
         ];
         write_obj(&path, &objs).unwrap();
         let back = read_obj(&path).unwrap();

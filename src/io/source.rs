@@ -36,7 +36,9 @@ impl FileSource for DirSource {
         let mut out = Vec::new();
         let mut stack = vec![self.root.clone()];
         while let Some(dir) = stack.pop() {
-            let Ok(rd) = std::fs::read_dir(&dir) else { continue };
+            let Ok(rd) = std::fs::read_dir(&dir) else {
+                continue;
+            };
             for e in rd.flatten() {
                 let p = e.path();
                 if p.is_dir() {
@@ -80,11 +82,19 @@ impl FileSource for ZipSource {
     fn read(&mut self, name: &str) -> Result<Vec<u8>> {
         let path = self.path.clone();
         let mut f = self.archive.by_name(name).map_err(|e| {
-            Error::parse(&path, Place::Entry(name.into()), format!("cannot open member: {e}"))
+            Error::parse(
+                &path,
+                Place::Entry(name.into()),
+                format!("cannot open member: {e}"),
+            )
         })?;
         let mut out = Vec::with_capacity(f.size() as usize);
         f.read_to_end(&mut out).map_err(|e| {
-            Error::parse(&path, Place::Entry(name.into()), format!("cannot read member: {e}"))
+            Error::parse(
+                &path,
+                Place::Entry(name.into()),
+                format!("cannot read member: {e}"),
+            )
         })?;
         Ok(out)
     }

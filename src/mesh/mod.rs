@@ -51,10 +51,14 @@ mod tests {
         let centre = Vec3::splat(0.25);
         for (i, ni) in n.iter().enumerate() {
             assert!((ni.length() - 1.0).abs() < 1e-6);
-            assert!(ni.dot(p[i] - centre) > 0.0, "vertex {i} normal points inwards");
+            assert!(
+                ni.dot(p[i] - centre) > 0.0,
+                "vertex {i} normal points inwards"
+            );
         }
         // Vertex 3 = (0,0,1): the mean of faces (0,1,3), (0,3,2) and (1,2,3) normals.
-        let expect = (Vec3::new(0.0, -1.0, 0.0) + Vec3::new(-1.0, 0.0, 0.0) + Vec3::ONE).normalize();
+        let expect =
+            (Vec3::new(0.0, -1.0, 0.0) + Vec3::new(-1.0, 0.0, 0.0) + Vec3::ONE).normalize();
         assert!(n[3].dot(expect) > 0.999);
     }
 

@@ -78,7 +78,10 @@ impl<'a> Tokens<'a> {
         None
     }
     fn current_line(&self) -> usize {
-        self.lines.get(self.line).map(|l| l.0).unwrap_or_else(|| self.lines.last().map(|l| l.0).unwrap_or(0))
+        self.lines
+            .get(self.line)
+            .map(|l| l.0)
+            .unwrap_or_else(|| self.lines.last().map(|l| l.0).unwrap_or(0))
     }
 }
 
@@ -98,23 +101,32 @@ impl Bvh {
             .position(|(_, l)| l.trim() == "MOTION")
             .ok_or_else(|| Error::parse(path, Place::Whole, "no MOTION section"))?;
         let mut tok = Tokens {
-            lines: all[..motion_at].iter().map(|(n, l)| (*n, l.split_whitespace().collect())).collect(),
+            lines: all[..motion_at]
+                .iter()
+                .map(|(n, l)| (*n, l.split_whitespace().collect()))
+                .collect(),
             line: 0,
             word: 0,
         };
         match tok.next() {
             Some((_, "HIERARCHY")) => {}
-            other => return Err(err(other.map(|o| o.0).unwrap_or(1), "expected HIERARCHY".into())),
+            other => {
+                return Err(err(
+                    other.map(|o| o.0).unwrap_or(1),
+                    "expected HIERARCHY".into(),
+                ));
+            }
         }
         let mut joints: Vec<BvhJoint> = Vec::new();
         let mut stack: Vec<Option<usize>> = Vec::new(); // None for an End Site block
         let mut channel_count = 0usize;
         let mut expect_open = false;
-        loop {
-            let Some((no, t)) = tok.next() else { break };
+        while let Some((no, t)) = tok.next() {
             match t {
                 "ROOT" | "JOINT" => {
-                    let (_, name) = tok.next().ok_or_else(|| err(no, format!("{t} without a name")))?;
+                    let (_, name) = tok
+                        .next()
+                        .ok_or_else(|| err(no, format!("{t} without a name")))?;
                     if t == "ROOT" && !joints.is_empty() && stack.is_empty() {
                         return Err(err(no, "a second ROOT is not supported".into()));
                     }
@@ -158,14 +170,23 @@ impl Bvh {
                 "OFFSET" => {
                     let mut v = [0f32; 3];
                     for c in &mut v {
-                        let (n2, s) = tok.next().ok_or_else(|| err(no, "OFFSET needs 3 numbers".into()))?;
-                        *c = s.parse().ok().filter(|x: &f32| x.is_finite())
+                        let (n2, s) = tok
+                            .next()
+                            .ok_or_else(|| err(no, "OFFSET needs 3 numbers".into()))?;
+                        *c = s
+                            .parse()
+                            .ok()
+                            .filter(|x: &f32| x.is_finite())
                             .ok_or_else(|| err(n2, format!("bad OFFSET value `{s}`")))?;
                     }
                     match stack.last() {
                         Some(Some(j)) => joints[*j].offset = Vec3::from_array(v),
                         Some(None) => {
-                            let j = stack.iter().rev().find_map(|s| *s).expect("End Site has a joint");
+                            let j = stack
+                                .iter()
+                                .rev()
+                                .find_map(|s| *s)
+                                .expect("End Site has a joint");
                             joints[j].end_site = Some(Vec3::from_array(v));
                         }
                         None => return Err(err(no, "OFFSET outside a joint".into())),
@@ -175,14 +196,20 @@ impl Bvh {
                     let Some(Some(j)) = stack.last().copied() else {
                         return Err(err(no, "CHANNELS outside a joint".into()));
                     };
-                    let (_, n) = tok.next().ok_or_else(|| err(no, "CHANNELS without a count".into()))?;
-                    let n: usize = n.parse().map_err(|_| err(no, format!("bad channel count `{n}`")))?;
+                    let (_, n) = tok
+                        .next()
+                        .ok_or_else(|| err(no, "CHANNELS without a count".into()))?;
+                    let n: usize = n
+                        .parse()
+                        .map_err(|_| err(no, format!("bad channel count `{n}`")))?;
                     if n > 6 {
                         return Err(err(no, format!("{n} channels; at most 6 are supported")));
                     }
                     let mut chans = Vec::new();
                     for _ in 0..n {
-                        let (n2, c) = tok.next().ok_or_else(|| err(no, "missing channel name".into()))?;
+                        let (n2, c) = tok
+                            .next()
+                            .ok_or_else(|| err(no, "missing channel name".into()))?;
                         chans.push(match c {
                             "Xposition" => Channel::Xposition,
                             "Yposition" => Channel::Yposition,
@@ -201,36 +228,66 @@ impl Bvh {
             }
         }
         if !stack.is_empty() {
-            return Err(err(tok.current_line(), "HIERARCHY ends inside a joint (missing `}`)".into()));
+            return Err(err(
+                tok.current_line(),
+                "HIERARCHY ends inside a joint (missing `}`)".into(),
+            ));
         }
         if joints.is_empty() {
             return Err(Error::parse(path, Place::Whole, "no joints"));
         }
         // MOTION
-        let mut rest = all[motion_at + 1..].iter().filter(|(_, l)| !l.trim().is_empty());
-        let (fl, frames_line) = rest.next().ok_or_else(|| err(all[motion_at].0, "MOTION without `Frames:`".into()))?;
+        let mut rest = all[motion_at + 1..]
+            .iter()
+            .filter(|(_, l)| !l.trim().is_empty());
+        let (fl, frames_line) = rest
+            .next()
+            .ok_or_else(|| err(all[motion_at].0, "MOTION without `Frames:`".into()))?;
         let declared: usize = frames_line
             .trim()
             .strip_prefix("Frames:")
             .and_then(|s| s.trim().parse().ok())
-            .ok_or_else(|| err(*fl, format!("expected `Frames: N`, got `{}`", frames_line.trim())))?;
-        let (tl, time_line) = rest.next().ok_or_else(|| err(*fl, "missing `Frame Time:`".into()))?;
+            .ok_or_else(|| {
+                err(
+                    *fl,
+                    format!("expected `Frames: N`, got `{}`", frames_line.trim()),
+                )
+            })?;
+        let (tl, time_line) = rest
+            .next()
+            .ok_or_else(|| err(*fl, "missing `Frame Time:`".into()))?;
         let frame_time: f32 = time_line
             .trim()
             .strip_prefix("Frame Time:")
             .and_then(|s| s.trim().parse().ok())
             .filter(|t: &f32| t.is_finite() && *t > 0.0)
-            .ok_or_else(|| err(*tl, format!("expected a positive `Frame Time:`, got `{}`", time_line.trim())))?;
+            .ok_or_else(|| {
+                err(
+                    *tl,
+                    format!(
+                        "expected a positive `Frame Time:`, got `{}`",
+                        time_line.trim()
+                    ),
+                )
+            })?;
         let mut values = Vec::with_capacity(declared * channel_count);
         let mut frames = 0usize;
         for (no, line) in rest {
             let before = values.len();
             for s in line.split_whitespace() {
                 let v: f32 = s.parse().map_err(|_| {
-                    Error::parse(path, Place::Line(*no), format!("frame {frames}: `{s}` is not a number"))
+                    Error::parse(
+                        path,
+                        Place::Line(*no),
+                        format!("frame {frames}: `{s}` is not a number"),
+                    )
                 })?;
                 if !v.is_finite() {
-                    return Err(Error::parse(path, Place::Frame(frames), format!("line {no}: value `{s}` is not finite")));
+                    return Err(Error::parse(
+                        path,
+                        Place::Frame(frames),
+                        format!("line {no}: value `{s}` is not finite"),
+                    ));
                 }
                 values.push(v);
             }
@@ -239,7 +296,9 @@ impl Bvh {
                 return Err(Error::parse(
                     path,
                     Place::Line(*no),
-                    format!("frame {frames} has {got} values, the hierarchy declares {channel_count} channels"),
+                    format!(
+                        "frame {frames} has {got} values, the hierarchy declares {channel_count} channels"
+                    ),
                 ));
             }
             frames += 1;
@@ -254,7 +313,14 @@ impl Bvh {
         if frames == 0 {
             return Err(Error::parse(path, Place::Whole, "no frames"));
         }
-        Ok(Bvh { path: path.to_path_buf(), joints, frame_time, values, channel_count, warnings })
+        Ok(Bvh {
+            path: path.to_path_buf(),
+            joints,
+            frame_time,
+            values,
+            channel_count,
+            warnings,
+        })
     }
 
     /// Number of frames.
@@ -343,8 +409,14 @@ mod tests {
     fn rotation_order_follows_the_file() {
         let zx = "HIERARCHY\nROOT A\n{\nOFFSET 0 0 0\nCHANNELS 2 Zrotation Xrotation\n}\nMOTION\nFrames: 1\nFrame Time: 1\n90 90\n";
         let xz = zx.replace("Zrotation Xrotation", "Xrotation Zrotation");
-        let a = Bvh::parse(zx, Path::new("a")).unwrap().local_transforms(Some(0))[0].0;
-        let b = Bvh::parse(&xz, Path::new("b")).unwrap().local_transforms(Some(0))[0].0;
+        let a = Bvh::parse(zx, Path::new("a"))
+            .unwrap()
+            .local_transforms(Some(0))[0]
+            .0;
+        let b = Bvh::parse(&xz, Path::new("b"))
+            .unwrap()
+            .local_transforms(Some(0))[0]
+            .0;
         let rz = Quat::from_rotation_z(std::f32::consts::FRAC_PI_2);
         let rx = Quat::from_rotation_x(std::f32::consts::FRAC_PI_2);
         let v = Vec3::new(0.3, -0.5, 0.8);
@@ -364,12 +436,33 @@ mod tests {
     #[test]
     fn malformed_input_names_the_place() {
         let cases: Vec<(String, Place)> = vec![
-            (SMALL.replace("0 1 0 0 0 0 0 0 0\n", "0 1 0 0 0 0 0 0\n"), Place::Line(19)),
-            (SMALL.replace("1 1 0 0 0 0 90 0 0", "1 1 0 0 x 0 90 0 0"), Place::Line(20)),
-            (SMALL.replace("1 1 0 0 0 0 90 0 0", "1 1 0 0 nan 0 90 0 0"), Place::Frame(1)),
-            (SMALL.replace("OFFSET 0 -1 0\n  CHANNELS", "OFFSET 0 q 0\n  CHANNELS"), Place::Line(8)),
-            (SMALL.replace("Zrotation Xrotation Yrotation", "Zrotation Wrotation Yrotation"), Place::Line(5)),
-            (SMALL.replace("Frame Time: 0.5", "Frame Time: -1"), Place::Line(18)),
+            (
+                SMALL.replace("0 1 0 0 0 0 0 0 0\n", "0 1 0 0 0 0 0 0\n"),
+                Place::Line(19),
+            ),
+            (
+                SMALL.replace("1 1 0 0 0 0 90 0 0", "1 1 0 0 x 0 90 0 0"),
+                Place::Line(20),
+            ),
+            (
+                SMALL.replace("1 1 0 0 0 0 90 0 0", "1 1 0 0 nan 0 90 0 0"),
+                Place::Frame(1),
+            ),
+            (
+                SMALL.replace("OFFSET 0 -1 0\n  CHANNELS", "OFFSET 0 q 0\n  CHANNELS"),
+                Place::Line(8),
+            ),
+            (
+                SMALL.replace(
+                    "Zrotation Xrotation Yrotation",
+                    "Zrotation Wrotation Yrotation",
+                ),
+                Place::Line(5),
+            ),
+            (
+                SMALL.replace("Frame Time: 0.5", "Frame Time: -1"),
+                Place::Line(18),
+            ),
             (SMALL.replace("  }\n }\n}\n", "  }\n }\n"), Place::Line(14)),
             (SMALL.replace("MOTION", "MOTON"), Place::Whole),
         ];

@@ -25,10 +25,35 @@ pub struct JointMap {
 }
 
 const CMU_NAMES: [&str; 29] = [
-    "Hips", "LHipJoint", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RHipJoint",
-    "RightUpLeg", "RightLeg", "RightFoot", "RightToeBase", "LowerBack", "Spine", "Spine1", "Neck",
-    "Neck1", "Head", "LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand", "LeftFingerBase",
-    "LThumb", "RightShoulder", "RightArm", "RightForeArm", "RightHand", "RightFingerBase", "RThumb",
+    "Hips",
+    "LHipJoint",
+    "LeftUpLeg",
+    "LeftLeg",
+    "LeftFoot",
+    "LeftToeBase",
+    "RHipJoint",
+    "RightUpLeg",
+    "RightLeg",
+    "RightFoot",
+    "RightToeBase",
+    "LowerBack",
+    "Spine",
+    "Spine1",
+    "Neck",
+    "Neck1",
+    "Head",
+    "LeftShoulder",
+    "LeftArm",
+    "LeftForeArm",
+    "LeftHand",
+    "LeftFingerBase",
+    "LThumb",
+    "RightShoulder",
+    "RightArm",
+    "RightForeArm",
+    "RightHand",
+    "RightFingerBase",
+    "RThumb",
 ];
 
 const BOXING: [(&str, &str); 21] = [
@@ -67,15 +92,26 @@ impl JointMap {
                     ("RightHandFinger1".into(), "RFingers".into()),
                 ])
                 .collect(),
-            SourceKind::BoxingToes => BOXING.iter().map(|(t, s)| (t.to_string(), s.to_string())).collect(),
+            SourceKind::BoxingToes => BOXING
+                .iter()
+                .map(|(t, s)| (t.to_string(), s.to_string()))
+                .collect(),
             SourceKind::SameNames => Vec::new(),
         };
         let licence = match kind {
-            SourceKind::Cmu => "CMU Graphics Lab Motion Capture Database (free for research and commercial use): \"The data used in this project was obtained from mocap.cs.cmu.edu.\"",
-            SourceKind::BoxingToes => "Boxing_Toes.bvh from Debian assimp-testmodels, BSD-3-Clause (see assets/poses/LICENSE-assimp-testmodels.txt); not CMU data",
+            SourceKind::Cmu => {
+                "CMU Graphics Lab Motion Capture Database (free for research and commercial use): \"The data used in this project was obtained from mocap.cs.cmu.edu.\""
+            }
+            SourceKind::BoxingToes => {
+                "Boxing_Toes.bvh from Debian assimp-testmodels, BSD-3-Clause (see assets/poses/LICENSE-assimp-testmodels.txt); not CMU data"
+            }
             SourceKind::SameNames => "unknown source",
         };
-        JointMap { kind, pairs, licence }
+        JointMap {
+            kind,
+            pairs,
+            licence,
+        }
     }
 
     /// Recognises the source by its joint names.
@@ -87,13 +123,20 @@ impl JointMap {
             JointMap::of(SourceKind::BoxingToes)
         } else {
             let mut m = JointMap::of(SourceKind::SameNames);
-            m.pairs = bvh.joints.iter().map(|j| (j.name.clone(), j.name.clone())).collect();
+            m.pairs = bvh
+                .joints
+                .iter()
+                .map(|j| (j.name.clone(), j.name.clone()))
+                .collect();
             m
         }
     }
 
     /// Source joint of target bone `bone`.
     pub fn source_of(&self, bone: &str) -> Option<&str> {
-        self.pairs.iter().find(|(t, _)| t == bone).map(|(_, s)| s.as_str())
+        self.pairs
+            .iter()
+            .find(|(t, _)| t == bone)
+            .map(|(_, s)| s.as_str())
     }
 }

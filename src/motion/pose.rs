@@ -18,28 +18,48 @@ pub struct Pose {
 impl Pose {
     /// The rest pose of a rig with `bones` bones.
     pub fn rest(bones: usize) -> Self {
-        Pose { root_translation: Vec3::ZERO, rotations: vec![Quat::IDENTITY; bones] }
+        Pose {
+            root_translation: Vec3::ZERO,
+            rotations: vec![Quat::IDENTITY; bones],
+        }
     }
 
     /// Refuses NaN or infinite values, non-unit rotations, an absurd root translation, and a
     /// bone count that does not match the rig.
     pub fn validate(&self, bones: usize) -> Result<()> {
-        let bad = |m: String| Err(Error::InvalidPose { frame: None, message: m });
+        let bad = |m: String| {
+            Err(Error::InvalidPose {
+                frame: None,
+                message: m,
+            })
+        };
         if self.rotations.len() != bones {
-            return bad(format!("{} rotations for a rig of {bones} bones", self.rotations.len()));
+            return bad(format!(
+                "{} rotations for a rig of {bones} bones",
+                self.rotations.len()
+            ));
         }
         if !self.root_translation.is_finite() {
-            return bad(format!("root translation {:?} is not finite", self.root_translation));
+            return bad(format!(
+                "root translation {:?} is not finite",
+                self.root_translation
+            ));
         }
         if self.root_translation.length() > MAX_ROOT_DISTANCE_M {
-            return bad(format!("root translation {:?} is out of range", self.root_translation));
+            return bad(format!(
+                "root translation {:?} is out of range",
+                self.root_translation
+            ));
         }
         for (b, q) in self.rotations.iter().enumerate() {
             if !q.is_finite() {
                 return bad(format!("rotation of bone {b} is not finite"));
             }
             if (q.length() - 1.0).abs() > 1e-3 {
-                return bad(format!("rotation of bone {b} is not a unit quaternion (|q| = {})", q.length()));
+                return bad(format!(
+                    "rotation of bone {b} is not a unit quaternion (|q| = {})",
+                    q.length()
+                ));
             }
         }
         Ok(())

@@ -76,9 +76,17 @@ impl Retargeter {
             }
         }
         let need = |name: &str| -> Result<(usize, usize)> {
-            let b = target.bone(name).ok_or_else(|| Error::InvalidArgument(format!("target rig has no bone `{name}`")))?;
+            let b = target.bone(name).ok_or_else(|| {
+                Error::InvalidArgument(format!("target rig has no bone `{name}`"))
+            })?;
             let j = source_joint[b].ok_or_else(|| {
-                Error::parse(&bvh.path, crate::error::Place::Whole, format!("no source joint drives `{name}`; the joint map does not fit this file"))
+                Error::parse(
+                    &bvh.path,
+                    crate::error::Place::Whole,
+                    format!(
+                        "no source joint drives `{name}`; the joint map does not fit this file"
+                    ),
+                )
             })?;
             Ok((b, j))
         };
@@ -93,11 +101,22 @@ impl Retargeter {
             Mat3::from_cols(left, up, left.cross(up))
         };
         let fs = frame(src_rest[hj], src_rest[nj], src_rest[lj], src_rest[rj]);
-        let ft = frame(target.heads[hb], target.heads[nb], target.heads[lb], target.heads[rb]);
+        let ft = frame(
+            target.heads[hb],
+            target.heads[nb],
+            target.heads[lb],
+            target.heads[rb],
+        );
         let align = Quat::from_mat3(&(ft * fs.transpose())).normalize();
 
-        let feet_src: Vec<usize> = FEET.iter().filter_map(|f| target.bone(f).and_then(|b| source_joint[b])).collect();
-        let source_ground = feet_src.iter().map(|&j| (align * src_rest[j]).y).fold(f32::INFINITY, f32::min);
+        let feet_src: Vec<usize> = FEET
+            .iter()
+            .filter_map(|f| target.bone(f).and_then(|b| source_joint[b]))
+            .collect();
+        let source_ground = feet_src
+            .iter()
+            .map(|&j| (align * src_rest[j]).y)
+            .fold(f32::INFINITY, f32::min);
         let target_ground = FEET
             .iter()
             .filter_map(|f| target.bone(f))
@@ -112,7 +131,11 @@ impl Retargeter {
         let tl = |name: &str| target.heads[target.bone(name).unwrap_or(0)];
         let tgt_leg = leg(tl("LeftUpLeg"), tl("LeftLeg"), tl("LeftFoot"));
         if src_leg <= 1e-6 || !source_ground.is_finite() {
-            return Err(Error::parse(&bvh.path, crate::error::Place::Whole, "the source's left leg has zero length"));
+            return Err(Error::parse(
+                &bvh.path,
+                crate::error::Place::Whole,
+                "the source's left leg has zero length",
+            ));
         }
         let scale = tgt_leg / src_leg;
         // Heights are re-based on the lowest the feet get in the clip (the floor), which in
@@ -130,10 +153,16 @@ impl Retargeter {
         for b in 0..n {
             let Some(sj) = source_joint[b] else { continue };
             let (dt, ds) = match nearest_mapped_descendant(target, &source_joint, b) {
-                Some(d) => (target.heads[d] - target.heads[b], src_rest[source_joint[d].unwrap()] - src_rest[sj]),
+                Some(d) => (
+                    target.heads[d] - target.heads[b],
+                    src_rest[source_joint[d].unwrap()] - src_rest[sj],
+                ),
                 None => {
                     let ds = bvh.joints[sj].end_site.or_else(|| {
-                        bvh.joints.iter().find(|j| j.parent == Some(sj)).map(|j| j.offset)
+                        bvh.joints
+                            .iter()
+                            .find(|j| j.parent == Some(sj))
+                            .map(|j| j.offset)
                     });
                     (target.tails[b] - target.heads[b], ds.unwrap_or(Vec3::ZERO))
                 }
@@ -144,19 +173,35 @@ impl Retargeter {
             }
         }
 
-        Ok(Retargeter { source_joint, align, scale, corrections, source_ground, target_ground, target: target.clone(), map })
+        Ok(Retargeter {
+            source_joint,
+            align,
+            scale,
+            corrections,
+            source_ground,
+            target_ground,
+            target: target.clone(),
+            map,
+        })
     }
 
     /// A source point (file units, world) in the target's world.
     pub fn source_point(&self, p: Vec3) -> Vec3 {
         let q = self.align * p;
-        Vec3::new(q.x * self.scale, (q.y - self.source_ground) * self.scale + self.target_ground, q.z * self.scale)
+        Vec3::new(
+            q.x * self.scale,
+            (q.y - self.source_ground) * self.scale + self.target_ground,
+            q.z * self.scale,
+        )
     }
 
     /// The target pose at `frame`.
     pub fn pose(&self, bvh: &Bvh, frame: usize) -> Result<Pose> {
         if frame >= bvh.frames() {
-            return Err(Error::InvalidArgument(format!("frame {frame} is past the clip's {} frames", bvh.frames())));
+            return Err(Error::InvalidArgument(format!(
+                "frame {frame} is past the clip's {} frames",
+                bvh.frames()
+            )));
         }
         let (rot, pos) = bvh.world_transforms(Some(frame));
         let t = &self.target;
@@ -177,7 +222,10 @@ impl Retargeter {
             pose.root_translation = self.source_point(pos[j]) - t.heads[root];
         }
         pose.validate(n).map_err(|e| match e {
-            Error::InvalidPose { message, .. } => Error::InvalidPose { frame: Some(frame), message },
+            Error::InvalidPose { message, .. } => Error::InvalidPose {
+                frame: Some(frame),
+                message,
+            },
             other => other,
         })?;
         Ok(pose)
@@ -185,8 +233,13 @@ impl Retargeter {
 
     /// Every frame of the clip.
     pub fn clip(&self, bvh: &Bvh) -> Result<RetargetedClip> {
-        let poses = (0..bvh.frames()).map(|f| self.pose(bvh, f)).collect::<Result<Vec<_>>>()?;
-        Ok(RetargetedClip { poses, frame_time: bvh.frame_time })
+        let poses = (0..bvh.frames())
+            .map(|f| self.pose(bvh, f))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(RetargetedClip {
+            poses,
+            frame_time: bvh.frame_time,
+        })
     }
 
     /// Joint errors and foot sliding over frames `frames` of the clip.
@@ -215,7 +268,8 @@ impl Retargeter {
             }
             for &(b, d) in &pairs {
                 let dt = posed.heads[d] - posed.heads[b];
-                let ds = self.source_point(pos[self.source_joint[d].unwrap()]) - self.source_point(pos[self.source_joint[b].unwrap()]);
+                let ds = self.source_point(pos[self.source_joint[d].unwrap()])
+                    - self.source_point(pos[self.source_joint[b].unwrap()]);
                 if dt.length() > 1e-6 && ds.length() > 1e-6 {
                     let a = dt.angle_between(ds).to_degrees();
                     ang_sum += a as f64;
@@ -224,17 +278,32 @@ impl Retargeter {
                 }
             }
             tgt_feet.push(feet.iter().map(|&b| posed.heads[b]).collect::<Vec<_>>());
-            src_feet.push(feet.iter().filter_map(|&b| self.source_joint[b]).map(|j| self.source_point(pos[j])).collect::<Vec<_>>());
+            src_feet.push(
+                feet.iter()
+                    .filter_map(|&b| self.source_joint[b])
+                    .map(|j| self.source_point(pos[j]))
+                    .collect::<Vec<_>>(),
+            );
             used += 1;
         }
         let (slide, slide_n) = foot_sliding(&tgt_feet);
         let (src_slide, src_n) = foot_sliding(&src_feet);
-        let mm = |s: f64, n: usize| if n == 0 { 0.0 } else { (s / n as f64 * 1000.0) as f32 };
+        let mm = |s: f64, n: usize| {
+            if n == 0 {
+                0.0
+            } else {
+                (s / n as f64 * 1000.0) as f32
+            }
+        };
         Ok(RetargetCheck {
             frames: used,
             mean_joint_error_mm: mm(sum, count),
             max_joint_error_mm: max * 1000.0,
-            mean_bone_direction_error_deg: if ang_n == 0 { 0.0 } else { (ang_sum / ang_n as f64) as f32 },
+            mean_bone_direction_error_deg: if ang_n == 0 {
+                0.0
+            } else {
+                (ang_sum / ang_n as f64) as f32
+            },
             max_bone_direction_error_deg: ang_max,
             foot_sliding_mm_per_frame: mm(slide, slide_n),
             source_foot_sliding_mm_per_frame: mm(src_slide, src_n),
@@ -267,9 +336,15 @@ fn foot_sliding(frames: &[Vec<Vec3>]) -> (f64, usize) {
 fn nearest_mapped_descendant(t: &Skeleton, source: &[Option<usize>], b: usize) -> Option<usize> {
     let mut frontier: Vec<usize> = t.children(b).collect();
     while !frontier.is_empty() {
-        let mapped: Vec<usize> = frontier.iter().copied().filter(|&c| source[c].is_some() && source[c] != source[b]).collect();
+        let mapped: Vec<usize> = frontier
+            .iter()
+            .copied()
+            .filter(|&c| source[c].is_some() && source[c] != source[b])
+            .collect();
         if let Some(best) = mapped.into_iter().min_by(|&x, &y| {
-            t.heads[x].distance(t.tails[b]).total_cmp(&t.heads[y].distance(t.tails[b]))
+            t.heads[x]
+                .distance(t.tails[b])
+                .total_cmp(&t.heads[y].distance(t.tails[b]))
         }) {
             return Some(best);
         }

@@ -28,7 +28,13 @@ pub struct JointLimit {
 }
 
 const fn sym(flex: f32, twist: f32, side: f32) -> JointLimit {
-    JointLimit { flex: (-flex, flex), twist: (-twist, twist), side: (-side, side), flex_towards: None, side_towards: None }
+    JointLimit {
+        flex: (-flex, flex),
+        twist: (-twist, twist),
+        side: (-side, side),
+        flex_towards: None,
+        side_towards: None,
+    }
 }
 
 /// The default limits of a cmu_mb bone (mirrored for the right side).
@@ -42,14 +48,40 @@ pub fn default_limit(bone: &str) -> JointLimit {
         "Neck" | "Neck1" => sym(12.0, 20.0, 10.0),
         "Head" => sym(15.0, 25.0, 10.0),
         "Shoulder" => sym(8.0, 0.0, 10.0),
-        "Arm" => JointLimit { flex: (-35.0, 80.0), twist: (-35.0, 35.0), side: (-25.0, 70.0), flex_towards: Some(Vec3::Z), side_towards: Some(Vec3::Y) },
-        "ForeArm" => JointLimit { flex: (0.0, 120.0), twist: (-40.0, 40.0), side: (0.0, 0.0), flex_towards: Some(Vec3::Z), side_towards: None },
+        "Arm" => JointLimit {
+            flex: (-35.0, 80.0),
+            twist: (-35.0, 35.0),
+            side: (-25.0, 70.0),
+            flex_towards: Some(Vec3::Z),
+            side_towards: Some(Vec3::Y),
+        },
+        "ForeArm" => JointLimit {
+            flex: (0.0, 120.0),
+            twist: (-40.0, 40.0),
+            side: (0.0, 0.0),
+            flex_towards: Some(Vec3::Z),
+            side_towards: None,
+        },
         "Hand" => sym(35.0, 10.0, 20.0),
-        "UpLeg" => JointLimit { flex: (-20.0, 85.0), twist: (-25.0, 25.0), side: (-8.0, 35.0), flex_towards: Some(Vec3::Z), side_towards: Some(out) },
-        "Leg" => JointLimit { flex: (0.0, 120.0), twist: (0.0, 0.0), side: (0.0, 0.0), flex_towards: Some(-Vec3::Z), side_towards: None },
+        "UpLeg" => JointLimit {
+            flex: (-20.0, 85.0),
+            twist: (-25.0, 25.0),
+            side: (-8.0, 35.0),
+            flex_towards: Some(Vec3::Z),
+            side_towards: Some(out),
+        },
+        "Leg" => JointLimit {
+            flex: (0.0, 120.0),
+            twist: (0.0, 0.0),
+            side: (0.0, 0.0),
+            flex_towards: Some(-Vec3::Z),
+            side_towards: None,
+        },
         "Foot" => sym(25.0, 5.0, 10.0),
         "ToeBase" => sym(20.0, 0.0, 0.0),
-        _ if base.starts_with("HipJoint") || bone == "LHipJoint" || bone == "RHipJoint" => sym(0.0, 0.0, 0.0),
+        _ if base.starts_with("HipJoint") || bone == "LHipJoint" || bone == "RHipJoint" => {
+            sym(0.0, 0.0, 0.0)
+        }
         _ => sym(12.0, 5.0, 8.0), // fingers and thumbs
     }
 }
@@ -66,12 +98,22 @@ pub struct PoseSampler {
     pub random_heading: bool,
 }
 
-fn resolve(range: (f32, f32), skeleton: &Skeleton, b: usize, axis: Vec3, towards: Option<Vec3>) -> (f32, f32) {
+fn resolve(
+    range: (f32, f32),
+    skeleton: &Skeleton,
+    b: usize,
+    axis: Vec3,
+    towards: Option<Vec3>,
+) -> (f32, f32) {
     let Some(dir) = towards else { return range };
     let (h, t, f) = (skeleton.heads[b], skeleton.tails[b], skeleton.frames[b]);
     let q = Quat::from_axis_angle(f * axis, 10f32.to_radians());
     let moved = h + q * (t - h) - t;
-    if moved.dot(dir) >= 0.0 { range } else { (-range.1, -range.0) }
+    if moved.dot(dir) >= 0.0 {
+        range
+    } else {
+        (-range.1, -range.0)
+    }
 }
 
 impl PoseSampler {
@@ -87,7 +129,13 @@ impl PoseSampler {
                 l
             })
             .collect();
-        PoseSampler { skeleton: skeleton.clone(), limits, rng: ChaCha8Rng::seed_from_u64(seed), amplitude: 0.7, random_heading: true }
+        PoseSampler {
+            skeleton: skeleton.clone(),
+            limits,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            amplitude: 0.7,
+            random_heading: true,
+        }
     }
 
     /// The resolved limits, one a bone (signs fixed for this rig).
@@ -104,15 +152,22 @@ impl PoseSampler {
             let l = self.limits[b];
             let mut draw = |r: (f32, f32)| {
                 let (lo, hi) = (r.0 * a, r.1 * a);
-                if hi > lo { self.rng.random_range(lo..hi).to_radians() } else { lo.to_radians() }
+                if hi > lo {
+                    self.rng.random_range(lo..hi).to_radians()
+                } else {
+                    lo.to_radians()
+                }
             };
             let (x, y, z) = (draw(l.flex), draw(l.twist), draw(l.side));
             let f = self.skeleton.frames[b];
-            pose.rotations[b] = (f * Quat::from_euler(EulerRot::ZXY, z, x, y) * f.inverse()).normalize();
+            pose.rotations[b] =
+                (f * Quat::from_euler(EulerRot::ZXY, z, x, y) * f.inverse()).normalize();
         }
         let root = self.skeleton.root();
         if self.random_heading {
-            let h = self.rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
+            let h = self
+                .rng
+                .random_range(-std::f32::consts::PI..std::f32::consts::PI);
             pose.rotations[root] = (Quat::from_rotation_y(h) * pose.rotations[root]).normalize();
         }
         pose

@@ -56,8 +56,18 @@ pub struct PoseReceiver {
 pub fn pose_channel(bones: usize, capacity: usize) -> (PoseSender, PoseReceiver) {
     let (tx, rx) = bounded(capacity.max(1));
     (
-        PoseSender { tx, bones, last_time: f64::NEG_INFINITY },
-        PoseReceiver { rx, bones, buffer: VecDeque::new(), disconnected: false, stall_after: 0.25 },
+        PoseSender {
+            tx,
+            bones,
+            last_time: f64::NEG_INFINITY,
+        },
+        PoseReceiver {
+            rx,
+            bones,
+            buffer: VecDeque::new(),
+            disconnected: false,
+            stall_after: 0.25,
+        },
     )
 }
 
@@ -67,7 +77,13 @@ impl PoseSender {
     pub fn send(&mut self, time: f64, pose: Pose) -> Result<()> {
         pose.validate(self.bones)?;
         if !time.is_finite() || time < self.last_time {
-            return Err(Error::InvalidPose { frame: None, message: format!("timestamp {time} is not finite or goes back from {}", self.last_time) });
+            return Err(Error::InvalidPose {
+                frame: None,
+                message: format!(
+                    "timestamp {time} is not finite or goes back from {}",
+                    self.last_time
+                ),
+            });
         }
         self.last_time = time;
         self.tx
@@ -94,7 +110,11 @@ impl PoseReceiver {
             self.buffer.pop_front();
         }
         let Some(first) = self.buffer.front() else {
-            let state = if self.disconnected { StreamState::Closed } else { StreamState::Waiting };
+            let state = if self.disconnected {
+                StreamState::Closed
+            } else {
+                StreamState::Waiting
+            };
             return (Pose::rest(self.bones), state);
         };
         if t <= first.time {
@@ -102,7 +122,10 @@ impl PoseReceiver {
         }
         if let Some(next) = self.buffer.get(1) {
             let w = ((t - first.time) / (next.time - first.time).max(1e-12)) as f32;
-            return (first.pose.interpolate(&next.pose, w.clamp(0.0, 1.0)), StreamState::Live);
+            return (
+                first.pose.interpolate(&next.pose, w.clamp(0.0, 1.0)),
+                StreamState::Live,
+            );
         }
         let state = if self.disconnected {
             StreamState::Closed
@@ -129,7 +152,12 @@ pub enum Pacing {
 
 /// Starts a thread that streams `clip` frame by frame (looping `loops` times, time stamps
 /// continuing) and returns when done or when the receiver is dropped.
-pub fn spawn_clip_producer(clip: Arc<RetargetedClip>, mut sender: PoseSender, pacing: Pacing, loops: usize) -> JoinHandle<Result<()>> {
+pub fn spawn_clip_producer(
+    clip: Arc<RetargetedClip>,
+    mut sender: PoseSender,
+    pacing: Pacing,
+    loops: usize,
+) -> JoinHandle<Result<()>> {
     std::thread::spawn(move || {
         let start = Instant::now();
         let dt = clip.frame_time as f64;
@@ -202,7 +230,10 @@ mod tests {
 
     #[test]
     fn producer_thread_streams_a_clip() {
-        let clip = Arc::new(RetargetedClip { poses: (0..10).map(|i| pose_at(i as f32 * 0.1)).collect(), frame_time: 0.01 });
+        let clip = Arc::new(RetargetedClip {
+            poses: (0..10).map(|i| pose_at(i as f32 * 0.1)).collect(),
+            frame_time: 0.01,
+        });
         let (tx, mut rx) = pose_channel(2, 64);
         let h = spawn_clip_producer(clip, tx, Pacing::Unpaced, 1);
         h.join().unwrap().unwrap();
@@ -211,7 +242,10 @@ mod tests {
             let t = k as f64 / 300.0;
             let (p, s) = rx.sample(t);
             assert_eq!(s, StreamState::Live);
-            assert!((p.root_translation.x - (t as f32) * 10.0).abs() < 1e-4, "t {t}");
+            assert!(
+                (p.root_translation.x - (t as f32) * 10.0).abs() < 1e-4,
+                "t {t}"
+            );
         }
         assert_eq!(rx.sample(0.2).1, StreamState::Closed);
     }

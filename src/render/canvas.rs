@@ -26,16 +26,31 @@ pub struct Canvas {
 impl Canvas {
     /// A canvas filled with `background`.
     pub fn new(width: usize, height: usize, background: [u8; 3]) -> Self {
-        Canvas { width, height, rgb: background.repeat(width * height), depth: vec![f32::NEG_INFINITY; width * height] }
+        Canvas {
+            width,
+            height,
+            rgb: background.repeat(width * height),
+            depth: vec![f32::NEG_INFINITY; width * height],
+        }
     }
 
     fn project(&self, v: &OrthoView, p: Vec3) -> Vec3 {
         let q = (p - v.centre) * v.scale;
-        Vec3::new(self.width as f32 * 0.5 + q.x, self.height as f32 * 0.5 - q.y, q.z)
+        Vec3::new(
+            self.width as f32 * 0.5 + q.x,
+            self.height as f32 * 0.5 - q.y,
+            q.z,
+        )
     }
 
     /// Draws a triangle mesh shaded by a fixed light, nearest surface wins.
-    pub fn draw_mesh(&mut self, view: &OrthoView, positions: &[Vec3], triangles: &[[u32; 3]], colour: [u8; 3]) {
+    pub fn draw_mesh(
+        &mut self,
+        view: &OrthoView,
+        positions: &[Vec3],
+        triangles: &[[u32; 3]],
+        colour: [u8; 3],
+    ) {
         let light = Vec3::new(0.35, 0.5, 1.0).normalize();
         for t in triangles {
             let [a, b, c] = t.map(|i| positions[i as usize]);
@@ -54,7 +69,11 @@ impl Canvas {
             return;
         }
         let lo = a2.min(b2).min(c2).floor().max(Vec2::ZERO);
-        let hi = a2.max(b2).max(c2).ceil().min(Vec2::new(self.width as f32 - 1.0, self.height as f32 - 1.0));
+        let hi = a2
+            .max(b2)
+            .max(c2)
+            .ceil()
+            .min(Vec2::new(self.width as f32 - 1.0, self.height as f32 - 1.0));
         if lo.x > hi.x || lo.y > hi.y {
             return;
         }
@@ -116,12 +135,22 @@ mod tests {
     #[test]
     fn nearer_triangle_wins() {
         let mut c = Canvas::new(20, 20, [0, 0, 0]);
-        let v = OrthoView { centre: Vec3::ZERO, scale: 10.0 };
-        let far = [Vec3::new(-1.0, -1.0, 0.0), Vec3::new(1.0, -1.0, 0.0), Vec3::new(0.0, 1.0, 0.0)];
+        let v = OrthoView {
+            centre: Vec3::ZERO,
+            scale: 10.0,
+        };
+        let far = [
+            Vec3::new(-1.0, -1.0, 0.0),
+            Vec3::new(1.0, -1.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+        ];
         let near = far.map(|p| p + Vec3::Z * 0.5);
         c.draw_mesh(&v, &near, &[[0, 1, 2]], [0, 255, 0]);
         c.draw_mesh(&v, &far, &[[0, 1, 2]], [255, 0, 0]);
         let centre = (10 * 20 + 10) * 3;
-        assert!(c.rgb[centre + 1] > 0 && c.rgb[centre] == 0, "the near (green) triangle is visible");
+        assert!(
+            c.rgb[centre + 1] > 0 && c.rgb[centre] == 0,
+            "the near (green) triangle is visible"
+        );
     }
 }

@@ -34,7 +34,9 @@ impl MapResolution {
             64 => Ok(MapResolution::R64),
             128 => Ok(MapResolution::R128),
             256 => Ok(MapResolution::R256),
-            _ => Err(Error::InvalidArgument(format!("map resolution {r}: use 64, 128 or 256"))),
+            _ => Err(Error::InvalidArgument(format!(
+                "map resolution {r}: use 64, 128 or 256"
+            ))),
         }
     }
     /// Rings of texels dilated past the chart border: enough for bilinear reads and seams.
@@ -80,14 +82,24 @@ impl BodyUvRaster {
     pub fn new(model: &BodyModel, res: MapResolution) -> Self {
         let mesh = model.mesh(MeshId::Body);
         let chart = UvChart::main_chart(mesh);
-        let corners: Vec<[u32; 3]> = chart.triangles.iter().map(|&t| mesh.triangles[t as usize]).collect();
+        let corners: Vec<[u32; 3]> = chart
+            .triangles
+            .iter()
+            .map(|&t| mesh.triangles[t as usize])
+            .collect();
         let corner_uvs: Vec<[Vec2; 3]> = chart
             .triangles
             .iter()
             .map(|&t| mesh.triangle_uvs[t as usize].map(|i| chart.to_square(mesh.uvs[i as usize])))
             .collect();
         let plan = rasterize_triangles(&corner_uvs, res.texels(), res.dilation());
-        BodyUvRaster { chart, plan, corners, corner_uvs, res }
+        BodyUvRaster {
+            chart,
+            plan,
+            corners,
+            corner_uvs,
+            res,
+        }
     }
 
     /// Renders both maps of `body` (posed by [`crate::body::ShapedBody::pose`]) into `out`.

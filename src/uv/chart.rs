@@ -43,13 +43,23 @@ impl UvChart {
             }
         }
         let mut area = std::collections::HashMap::<u32, f32>::new();
-        let roots: Vec<u32> = mesh.triangle_uvs.iter().map(|t| find(&mut parent, t[0])).collect();
+        let roots: Vec<u32> = mesh
+            .triangle_uvs
+            .iter()
+            .map(|t| find(&mut parent, t[0]))
+            .collect();
         for (t, r) in mesh.triangle_uvs.iter().zip(&roots) {
             let [a, b, c] = t.map(|i| mesh.uvs[i as usize]);
             *area.entry(*r).or_default() += 0.5 * (b - a).perp_dot(c - a).abs();
         }
-        let best = area.iter().max_by(|x, y| x.1.total_cmp(y.1)).map(|(r, _)| *r).unwrap_or(0);
-        let triangles: Vec<u32> = (0..roots.len() as u32).filter(|&t| roots[t as usize] == best).collect();
+        let best = area
+            .iter()
+            .max_by(|x, y| x.1.total_cmp(y.1))
+            .map(|(r, _)| *r)
+            .unwrap_or(0);
+        let triangles: Vec<u32> = (0..roots.len() as u32)
+            .filter(|&t| roots[t as usize] == best)
+            .collect();
         let (mut min, mut max) = (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY));
         for &t in &triangles {
             for i in mesh.triangle_uvs[t as usize] {
@@ -61,7 +71,13 @@ impl UvChart {
         let scale = (1.0 - 2.0 * CHART_MARGIN) / size;
         // Centre the chart in the square.
         let offset = Vec2::splat(0.5) - (min + max) * 0.5 * scale;
-        UvChart { triangles, min, max, scale, offset }
+        UvChart {
+            triangles,
+            min,
+            max,
+            scale,
+            offset,
+        }
     }
 
     /// A mesh UV in the unit square.
@@ -78,11 +94,18 @@ mod tests {
     fn picks_the_largest_piece_and_fits_it() {
         // Two UV islands: a big square (two triangles) and a small triangle.
         let uvs = vec![
-            Vec2::new(0.0, 0.0), Vec2::new(0.5, 0.0), Vec2::new(0.5, 0.25), Vec2::new(0.0, 0.25),
-            Vec2::new(0.8, 0.8), Vec2::new(0.9, 0.8), Vec2::new(0.8, 0.9),
+            Vec2::new(0.0, 0.0),
+            Vec2::new(0.5, 0.0),
+            Vec2::new(0.5, 0.25),
+            Vec2::new(0.0, 0.25),
+            Vec2::new(0.8, 0.8),
+            Vec2::new(0.9, 0.8),
+            Vec2::new(0.8, 0.9),
         ];
         let mesh = MeshPart {
-            name: "m".into(), row_start: 0, row_count: 7,
+            name: "m".into(),
+            row_start: 0,
+            row_count: 7,
             triangles: vec![[0, 1, 2], [0, 2, 3], [4, 5, 6]],
             uvs,
             triangle_uvs: vec![[0, 1, 2], [0, 2, 3], [4, 5, 6]],

@@ -54,7 +54,10 @@ pub fn rasterize_triangles(triangles: &[[Vec2; 3]], res: usize, dilate: usize) -
     let mut coverage = vec![0u8; res * res];
     let mut owner = vec![u32::MAX; res * res];
     let mut samples = Vec::new();
-    let tex: Vec<[Vec2; 3]> = triangles.iter().map(|t| t.map(|uv| uv_to_texel(uv, res))).collect();
+    let tex: Vec<[Vec2; 3]> = triangles
+        .iter()
+        .map(|t| t.map(|uv| uv_to_texel(uv, res)))
+        .collect();
     for (ti, [a, b, c]) in tex.iter().enumerate() {
         let lo = a.min(*b).min(*c).floor().max(Vec2::ZERO);
         let hi = a.max(*b).max(*c).ceil().min(Vec2::splat(res as f32 - 1.0));
@@ -67,24 +70,40 @@ pub fn rasterize_triangles(triangles: &[[Vec2; 3]], res: usize, dilate: usize) -
                 if coverage[i] != 0 {
                     continue;
                 }
-                let Some(w) = barycentric(Vec2::new(x as f32, y as f32), *a, *b, *c) else { continue };
+                let Some(w) = barycentric(Vec2::new(x as f32, y as f32), *a, *b, *c) else {
+                    continue;
+                };
                 if w.min_element() >= -1e-5 {
                     coverage[i] = 1;
                     owner[i] = ti as u32;
-                    samples.push(TexelSample { texel: i as u32, triangle: ti as u32, bary: w });
+                    samples.push(TexelSample {
+                        texel: i as u32,
+                        triangle: ti as u32,
+                        bary: w,
+                    });
                 }
             }
         }
     }
     let covered = samples.len();
     // Breadth-first rings outwards from the covered texels.
-    let mut queue: VecDeque<(usize, usize)> = samples.iter().map(|s| (s.texel as usize, 0)).collect();
+    let mut queue: VecDeque<(usize, usize)> =
+        samples.iter().map(|s| (s.texel as usize, 0)).collect();
     while let Some((i, d)) = queue.pop_front() {
         if d == dilate {
             continue;
         }
         let (x, y) = ((i % res) as i64, (i / res) as i64);
-        for (dx, dy) in [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (1, -1), (-1, 1), (1, 1)] {
+        for (dx, dy) in [
+            (-1, 0),
+            (1, 0),
+            (0, -1),
+            (0, 1),
+            (-1, -1),
+            (1, -1),
+            (-1, 1),
+            (1, 1),
+        ] {
             let (nx, ny) = (x + dx, y + dy);
             if nx < 0 || ny < 0 || nx >= res as i64 || ny >= res as i64 {
                 continue;
@@ -98,12 +117,21 @@ pub fn rasterize_triangles(triangles: &[[Vec2; 3]], res: usize, dilate: usize) -
             if let Some(w) = barycentric(Vec2::new(nx as f32, ny as f32), a, b, c) {
                 coverage[j] = 2;
                 owner[j] = t;
-                samples.push(TexelSample { texel: j as u32, triangle: t, bary: w });
+                samples.push(TexelSample {
+                    texel: j as u32,
+                    triangle: t,
+                    bary: w,
+                });
                 queue.push_back((j, d + 1));
             }
         }
     }
-    RasterPlan { res, samples, covered, coverage }
+    RasterPlan {
+        res,
+        samples,
+        covered,
+        coverage,
+    }
 }
 
 #[cfg(test)]
@@ -112,7 +140,11 @@ mod tests {
 
     #[test]
     fn a_half_square_covers_half_the_texels_and_interpolates_exactly() {
-        let tri = [[Vec2::new(0.0, 0.0), Vec2::new(1.0, 0.0), Vec2::new(0.0, 1.0)]];
+        let tri = [[
+            Vec2::new(0.0, 0.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(0.0, 1.0),
+        ]];
         let plan = rasterize_triangles(&tri, 32, 0);
         let frac = plan.covered as f32 / (32.0 * 32.0);
         assert!((frac - 0.5).abs() < 0.04, "covered {frac}");
@@ -126,11 +158,18 @@ mod tests {
 
     #[test]
     fn dilation_extrapolates_linearly() {
-        let tri = [[Vec2::new(0.25, 0.25), Vec2::new(0.75, 0.25), Vec2::new(0.25, 0.75)]];
+        let tri = [[
+            Vec2::new(0.25, 0.25),
+            Vec2::new(0.75, 0.25),
+            Vec2::new(0.25, 0.75),
+        ]];
         let plan = rasterize_triangles(&tri, 64, 3);
         assert!(plan.samples.len() > plan.covered);
         for s in &plan.samples[plan.covered..] {
-            let (x, y) = ((s.texel as usize % 64) as f32, (s.texel as usize / 64) as f32);
+            let (x, y) = (
+                (s.texel as usize % 64) as f32,
+                (s.texel as usize / 64) as f32,
+            );
             // u at the corners is (0.25, 0.75, 0.25); extrapolation is exact for a linear field.
             let u = s.bary.dot(Vec3::new(0.25, 0.75, 0.25));
             assert!((u - (x + 0.5) / 64.0).abs() < 1e-5);

@@ -1,1 +1,77 @@
-fn main(){}
+//! Criterion benchmarks of the foundation stages: skinning, body maps, BVH parse + retarget.
+//! Run single-threaded figures with `RAYON_NUM_THREADS=1 cargo bench -p deepcloth-systems`.
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use deepcloth::body::{BodyModel, MacroParams, PosedBody, SkinningMethod};
+use deepcloth::motion::{Bvh, JointMap, Retargeter};
+use deepcloth::uv::{BodyMaps, BodyUvRaster, MapResolution};
+use std::hint::black_box;
+
+fn setup() -> (
+    BodyModel,
+    deepcloth::body::ShapedBody,
+    deepcloth::motion::Pose,
+) {
+    let m = BodyModel::load_default().unwrap();
+    let body = m.shape(&MacroParams::default()).unwrap();
+    let bvh = Bvh::read(&deepcloth::assets::pose_clip_path("01_01")).unwrap();
+    let rt = Retargeter::new(&bvh, JointMap::detect(&bvh), &body.skeleton).unwrap();
+    let pose = rt.pose(&bvh, 900).unwrap();
+    (m, body, pose)
+}
+
+fn skinning(c: &mut Criterion) {
+    let (_, body, pose) = setup();
+    let mut out = PosedBody::default();
+    let mut g = c.benchmark_group("skinning");
+    for (name, method) in [
+        ("lbs", SkinningMethod::Linear),
+        ("dqs", SkinningMethod::DualQuaternion),
+    ] {
+        g.bench_function(name, |b| {
+            b.iter(|| body.pose_into(black_box(&pose), method, &mut out).unwrap())
+        });
+    }
+    g.finish();
+}
+
+fn body_maps(c: &mut Criterion) {
+    let (m, body, pose) = setup();
+    let posed = body.pose(&pose, SkinningMethod::Linear).unwrap();
+    let mut g = c.benchmark_group("body_maps");
+    for res in [MapResolution::R64, MapResolution::R128, MapResolution::R256] {
+        let raster = BodyUvRaster::new(&m, res);
+        let mut maps = BodyMaps::default();
+        g.bench_function(format!("normal_and_position_{}", res.texels()), |b| {
+            b.iter(|| raster.render(&m, black_box(&posed), &mut maps))
+        });
+    }
+    g.bench_function("plan_build_128", |b| {
+        b.iter(|| BodyUvRaster::new(&m, MapResolution::R128))
+    });
+    g.finish();
+}
+
+fn bvh(c: &mut Criterion) {
+    let (_, body, _) = setup();
+    let path = deepcloth::assets::pose_clip_path("01_01");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let parsed = Bvh::parse(&text, &path).unwrap();
+    let mut g = c.benchmark_group("bvh");
+    g.sample_size(10);
+    g.throughput(Throughput::Elements(parsed.frames() as u64));
+    g.bench_function("parse_01_01", |b| {
+        b.iter(|| Bvh::parse(black_box(&text), &path).unwrap())
+    });
+    g.bench_function("parse_and_retarget_01_01", |b| {
+        b.iter(|| {
+            let bvh = Bvh::parse(black_box(&text), &path).unwrap();
+            let rt = Retargeter::new(&bvh, JointMap::detect(&bvh), &body.skeleton).unwrap();
+            rt.clip(&bvh).unwrap()
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, skinning, body_maps, bvh);
+criterion_main!(benches);

@@ -1,9 +1,9 @@
 //! `deepcloth assets ...`: rebuild committed assets from their licence-clean sources.
 
 use clap::{Args, Subcommand};
+use deepcloth::Result;
 use deepcloth::body::import::{import_body, write_body_assets};
 use deepcloth::io::open_source;
-use deepcloth::Result;
 use std::path::PathBuf;
 
 /// Asset commands.
@@ -30,12 +30,21 @@ pub fn run(cmd: AssetsCommand) -> Result<()> {
         AssetsCommand::ImportBody(a) => {
             let mut src = open_source(&a.anny_wheel)?;
             let (bundle, report) = import_body(src.as_mut())?;
-            let command = format!("deepcloth assets import-body --anny-wheel {}", a.anny_wheel.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default());
+            let command = format!(
+                "deepcloth assets import-body --anny-wheel {}",
+                a.anny_wheel
+                    .file_name()
+                    .map(|f| f.to_string_lossy().into_owned())
+                    .unwrap_or_default()
+            );
             let written = write_body_assets(src.as_mut(), &bundle, &report, &a.out, &command)?;
             for (n, r) in &report.mesh_rows {
                 println!("mesh {n}: {r} vertices");
             }
-            println!("{} bones, {} anchors, {} targets, {} unweighted rows", report.bones, report.anchors, report.targets, report.unweighted_rows);
+            println!(
+                "{} bones, {} anchors, {} targets, {} unweighted rows",
+                report.bones, report.anchors, report.targets, report.unweighted_rows
+            );
             for w in written {
                 let size = std::fs::metadata(&w).map(|m| m.len()).unwrap_or(0);
                 println!("wrote {} ({size} bytes)", w.display());

@@ -2,9 +2,9 @@
 
 use crate::cli::common::{clip_pose, pose_body, read_clip, shaped_body};
 use clap::Args;
+use deepcloth::Result;
 use deepcloth::body::MeshId;
 use deepcloth::io::{ObjMesh, write_obj};
-use deepcloth::Result;
 use std::path::PathBuf;
 
 /// Arguments of `body`.
@@ -36,7 +36,11 @@ pub fn run(a: BodyArgs) -> Result<()> {
     let bvh = read_clip(&a.bvh)?;
     let (_, pose) = clip_pose(&bvh, &body, a.frame)?;
     let posed = pose_body(&body, &pose, a.dual_quaternion)?;
-    let ids: &[MeshId] = if a.helpers { &MeshId::ALL } else { &[MeshId::Body] };
+    let ids: &[MeshId] = if a.helpers {
+        &MeshId::ALL
+    } else {
+        &[MeshId::Body]
+    };
     let mut objects = Vec::new();
     for &id in ids {
         let m = model.mesh(id);
@@ -49,6 +53,11 @@ pub fn run(a: BodyArgs) -> Result<()> {
         });
     }
     write_obj(&a.out, &objects)?;
-    println!("wrote {} ({} frame {})", a.out.display(), bvh.path.display(), a.frame);
+    println!(
+        "wrote {} ({} frame {})",
+        a.out.display(),
+        bvh.path.display(),
+        a.frame
+    );
     Ok(())
 }

@@ -1,8 +1,8 @@
 //! Shared helpers of the subcommands: load the body, find a clip, pose a frame.
 
+use deepcloth::Result;
 use deepcloth::body::{BodyModel, MacroParams, PosedBody, ShapedBody, SkinningMethod};
 use deepcloth::motion::{Bvh, JointMap, Pose, Retargeter};
-use deepcloth::Result;
 use std::path::PathBuf;
 
 /// A clip name in `assets/poses` (without `.bvh`) or a path.
@@ -19,7 +19,10 @@ pub fn clip_path(name_or_path: &str) -> PathBuf {
 pub fn read_clip(name_or_path: &str) -> Result<Bvh> {
     let path = clip_path(name_or_path);
     if !path.exists() {
-        return Err(deepcloth::Error::MissingAsset { path, hint: "name a clip in assets/poses (01_01, 01_03, Boxing_Toes) or a BVH file".into() });
+        return Err(deepcloth::Error::MissingAsset {
+            path,
+            hint: "name a clip in assets/poses (01_01, 01_03, Boxing_Toes) or a BVH file".into(),
+        });
     }
     let bvh = Bvh::read(&path)?;
     for w in &bvh.warnings {
@@ -45,5 +48,12 @@ pub fn clip_pose(bvh: &Bvh, body: &ShapedBody, frame: usize) -> Result<(Retarget
 
 /// Poses a body.
 pub fn pose_body(body: &ShapedBody, pose: &Pose, dqs: bool) -> Result<PosedBody> {
-    body.pose(pose, if dqs { SkinningMethod::DualQuaternion } else { SkinningMethod::Linear })
+    body.pose(
+        pose,
+        if dqs {
+            SkinningMethod::DualQuaternion
+        } else {
+            SkinningMethod::Linear
+        },
+    )
 }

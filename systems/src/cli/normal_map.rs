@@ -2,9 +2,9 @@
 
 use crate::cli::common::{clip_pose, pose_body, read_clip, shaped_body};
 use clap::Args;
+use deepcloth::Result;
 use deepcloth::io::write_png_rgb;
 use deepcloth::uv::{BodyUvRaster, MapResolution, normal_map_rgb};
-use deepcloth::Result;
 use glam::Vec3;
 use std::path::PathBuf;
 
@@ -42,7 +42,11 @@ pub fn run(a: NormalMapArgs) -> Result<()> {
     let maps = raster.render_new(&model, &posed);
     let r = res.texels() as u32;
     write_png_rgb(&a.out, r, r, &normal_map_rgb(&maps))?;
-    println!("wrote {} ({r}x{r}, {} texels on the body)", a.out.display(), raster.plan.covered);
+    println!(
+        "wrote {} ({r}x{r}, {} texels on the body)",
+        a.out.display(),
+        raster.plan.covered
+    );
     if let Some(p) = &a.positions {
         let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
         for (i, q) in maps.positions.iter().enumerate() {

@@ -3,11 +3,11 @@
 
 use crate::cli::common::{read_clip, shaped_body};
 use clap::Args;
+use deepcloth::Result;
 use deepcloth::body::{MeshId, RootFrame, SkinningMethod};
 use deepcloth::io::write_png_rgb;
 use deepcloth::motion::{JointMap, Retargeter};
 use deepcloth::render::{Canvas, OrthoView};
-use deepcloth::Result;
 use std::path::PathBuf;
 
 /// Arguments of `retarget-check`.
@@ -43,11 +43,26 @@ pub fn run(a: RetargetCheckArgs) -> Result<()> {
         v["source"] = format!("{:?}", map.kind).into();
         println!("{v}");
     } else {
-        println!("{} ({:?} source, {} frames at {:.1} fps)", bvh.path.display(), map.kind, bvh.frames(), 1.0 / bvh.frame_time);
+        println!(
+            "{} ({:?} source, {} frames at {:.1} fps)",
+            bvh.path.display(),
+            map.kind,
+            bvh.frames(),
+            1.0 / bvh.frame_time
+        );
         println!("  scale: {:.5} m per source unit", check.scale_m_per_unit);
-        println!("  joint position error: mean {:.1} mm, max {:.1} mm", check.mean_joint_error_mm, check.max_joint_error_mm);
-        println!("  bone direction error: mean {:.2} deg, max {:.2} deg", check.mean_bone_direction_error_deg, check.max_bone_direction_error_deg);
-        println!("  foot sliding: {:.2} mm/frame retargeted, {:.2} mm/frame in the scaled source", check.foot_sliding_mm_per_frame, check.source_foot_sliding_mm_per_frame);
+        println!(
+            "  joint position error: mean {:.1} mm, max {:.1} mm",
+            check.mean_joint_error_mm, check.max_joint_error_mm
+        );
+        println!(
+            "  bone direction error: mean {:.2} deg, max {:.2} deg",
+            check.mean_bone_direction_error_deg, check.max_bone_direction_error_deg
+        );
+        println!(
+            "  foot sliding: {:.2} mm/frame retargeted, {:.2} mm/frame in the scaled source",
+            check.foot_sliding_mm_per_frame, check.source_foot_sliding_mm_per_frame
+        );
         println!("  licence: {}", map.licence);
     }
     if let Some(png) = &a.png {
@@ -60,16 +75,30 @@ pub fn run(a: RetargetCheckArgs) -> Result<()> {
             let f = k * (bvh.frames() - 1) / (tiles - 1).max(1);
             let pose = rt.pose(&bvh, f)?;
             let posed = body.pose(&pose, SkinningMethod::Linear)?;
-            let rf = posed.root.unwrap_or_else(|| RootFrame::of(&body.skeleton, posed.skeleton.as_ref().unwrap()));
-            let pts: Vec<_> = posed.mesh_positions(&model, MeshId::Body).iter().map(|p| rf.point_to_root(*p)).collect();
-            let view = OrthoView { centre: glam::Vec3::new(0.0, -0.05, 0.0), scale: th as f32 / 2.0 };
+            let rf = posed
+                .root
+                .unwrap_or_else(|| RootFrame::of(&body.skeleton, posed.skeleton.as_ref().unwrap()));
+            let pts: Vec<_> = posed
+                .mesh_positions(&model, MeshId::Body)
+                .iter()
+                .map(|p| rf.point_to_root(*p))
+                .collect();
+            let view = OrthoView {
+                centre: glam::Vec3::new(0.0, -0.05, 0.0),
+                scale: th as f32 / 2.0,
+            };
             let mut tile = Canvas::new(tw, th, [30, 30, 36]);
             tile.draw_mesh(&view, &pts, &bodymesh.triangles, [200, 190, 175]);
             let (_, src) = bvh.world_transforms(Some(f));
             let sk = posed.skeleton.as_ref().unwrap();
             for b in 0..body.skeleton.len() {
                 if let Some(j) = rt.source_joint[b] {
-                    tile.draw_dot(&view, rf.point_to_root(rt.source_point(src[j])), 3.0, [230, 40, 40]);
+                    tile.draw_dot(
+                        &view,
+                        rf.point_to_root(rt.source_point(src[j])),
+                        3.0,
+                        [230, 40, 40],
+                    );
                 }
                 tile.draw_dot(&view, rf.point_to_root(sk.heads[b]), 2.0, [40, 220, 60]);
             }

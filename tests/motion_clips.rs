@@ -70,3 +70,49 @@ fn a_cmu_clip_streams_through_a_producer_thread_and_resamples_to_30_fps() {
     }
     assert_eq!(rx.sample(10.0).1, StreamState::Closed);
 }
+
+#[test]
+fn retargeted_feet_stand_on_the_floor() {
+    let body = BodyModel::load_default()
+        .unwrap()
+        .shape(&MacroParams::default())
+        .unwrap();
+    let s = &body.skeleton;
+    let toes = [
+        s.bone("LeftToeBase").unwrap(),
+        s.bone("RightToeBase").unwrap(),
+    ];
+    let rest_toe = toes.iter().map(|&b| s.heads[b].y).fold(f32::MAX, f32::min);
+    for name in ["01_01", "01_03", "Boxing_Toes"] {
+        let bvh = Bvh::read(&deepcloth::assets::pose_clip_path(name)).unwrap();
+        let rt = Retargeter::new(&bvh, JointMap::detect(&bvh), s).unwrap();
+        let mut lows: Vec<f32> = (0..bvh.frames())
+            .step_by(10)
+            .map(|f| {
+                let posed = s.forward(&rt.pose(&bvh, f).unwrap());
+                toes.iter()
+                    .map(|&b| posed.heads[b].y)
+                    .fold(f32::MAX, f32::min)
+            })
+            .collect();
+        lows.sort_by(f32::total_cmp);
+        let (lowest, median) = (lows[0], lows[lows.len() / 2]);
+        eprintln!(
+            "{name}: lowest toe {:.1} mm, median {:.1} mm above the rest toe height",
+            (lowest - rest_toe) * 1e3,
+            (median - rest_toe) * 1e3
+        );
+        // The floor is where the toes get lowest in the clip, so some frame touches it.
+        assert!(
+            (lowest - rest_toe).abs() < 0.02,
+            "{name}: lowest toe {lowest}, rest {rest_toe}"
+        );
+        // 01_01 jumps and 01_03 climbs a playground frame; the boxer stays on the floor.
+        if name == "Boxing_Toes" {
+            assert!(
+                (median - rest_toe).abs() < 0.05,
+                "{name}: median toe {median}, rest {rest_toe}"
+            );
+        }
+    }
+}

@@ -26,6 +26,8 @@ pub struct Retargeter {
     pub scale: f32,
     corrections: Vec<Quat>,
     source_ground: f32,
+    /// Height the source floor maps to (the target rest toe height, corrected so that the
+    /// target's own toes reach it).
     target_ground: f32,
     target: Skeleton,
     /// The joint map used.
@@ -113,10 +115,6 @@ impl Retargeter {
             .iter()
             .filter_map(|f| target.bone(f).and_then(|b| source_joint[b]))
             .collect();
-        let source_ground = feet_src
-            .iter()
-            .map(|&j| (align * src_rest[j]).y)
-            .fold(f32::INFINITY, f32::min);
         let target_ground = FEET
             .iter()
             .filter_map(|f| target.bone(f))
@@ -130,7 +128,7 @@ impl Retargeter {
         let src_leg = leg(src_rest[lj], src_rest[llj], src_rest[lfj]);
         let tl = |name: &str| target.heads[target.bone(name).unwrap_or(0)];
         let tgt_leg = leg(tl("LeftUpLeg"), tl("LeftLeg"), tl("LeftFoot"));
-        if src_leg <= 1e-6 || !source_ground.is_finite() {
+        if src_leg <= 1e-6 {
             return Err(Error::parse(
                 &bvh.path,
                 crate::error::Place::Whole,
@@ -140,12 +138,19 @@ impl Retargeter {
         let scale = tgt_leg / src_leg;
         // Heights are re-based on the lowest the feet get in the clip (the floor), which in
         // mocap is not where the constructed rest pose puts them.
-        let mut source_ground = source_ground;
+        let mut source_ground = f32::INFINITY;
         for f in 0..bvh.frames() {
             let (_, pos) = bvh.world_transforms(Some(f));
             for &j in &feet_src {
                 source_ground = source_ground.min((align * pos[j]).y);
             }
+        }
+        if !source_ground.is_finite() {
+            return Err(Error::parse(
+                &bvh.path,
+                crate::error::Place::Whole,
+                "no foot joint to find the floor with",
+            ));
         }
 
         // Per-bone rest directions, measured between matching joints of both skeletons.
@@ -173,7 +178,7 @@ impl Retargeter {
             }
         }
 
-        Ok(Retargeter {
+        let mut rt = Retargeter {
             source_joint,
             align,
             scale,
@@ -182,7 +187,21 @@ impl Retargeter {
             target_ground,
             target: target.clone(),
             map,
-        })
+        };
+        // The target's own legs and feet differ from the scaled source's: shift the root so
+        // that the target's toes, not the source's, reach the floor at their lowest.
+        let toes: Vec<usize> = FEET[..2].iter().filter_map(|f| target.bone(f)).collect();
+        let mut lowest = f32::INFINITY;
+        for f in 0..bvh.frames() {
+            let posed = target.forward(&rt.pose(bvh, f)?);
+            for &b in &toes {
+                lowest = lowest.min(posed.heads[b].y);
+            }
+        }
+        if lowest.is_finite() {
+            rt.target_ground += target_ground - lowest;
+        }
+        Ok(rt)
     }
 
     /// A source point (file units, world) in the target's world.

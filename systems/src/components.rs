@@ -1,0 +1,47 @@
+//! Components of a character's body entity.
+
+use bevy_ecs::prelude::Component;
+use deepcloth::body::{PosedBody, ShapedBody};
+use deepcloth::motion::stream::{PoseReceiver, StreamState};
+use deepcloth::motion::{Pose, RetargetedClip};
+use deepcloth::uv::BodyMaps;
+use std::sync::Arc;
+
+/// The body's shape: its shaped rest mesh and skeleton (shared, immutable).
+#[derive(Component, Debug, Clone)]
+pub struct BodyShape(pub Arc<ShapedBody>);
+
+/// Where a character's poses come from.
+#[derive(Component, Debug)]
+pub enum PoseSource {
+    /// A retargeted clip, sampled at the frame clock's time plus `offset` seconds.
+    Clip {
+        /// The clip.
+        clip: Arc<RetargetedClip>,
+        /// Time offset, seconds.
+        offset: f64,
+        /// Whether the clip loops.
+        looping: bool,
+    },
+    /// A live stream from a producer thread, sampled at the frame clock's time.
+    Stream(PoseReceiver),
+}
+
+/// The pose of this frame, the stream's state, and a fault if the pose was unusable.
+#[derive(Component, Debug, Clone)]
+pub struct CurrentPose {
+    /// The pose used this frame (the last good one when the input is faulty).
+    pub pose: Pose,
+    /// State of the source.
+    pub state: StreamState,
+    /// Why this character was skipped this frame, if it was (NaN input, for example).
+    pub fault: Option<String>,
+}
+
+/// The skinned body of this frame.
+#[derive(Component, Debug, Clone, Default)]
+pub struct PosedBodyState(pub PosedBody);
+
+/// The root-frame body normal and position maps of this frame.
+#[derive(Component, Debug, Clone, Default)]
+pub struct BodyMapsState(pub BodyMaps);

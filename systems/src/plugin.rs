@@ -1,0 +1,105 @@
+//! The plugin: resources, and the stages as chained system sets.
+
+use crate::normal_map_render::render_body_maps;
+use crate::pose_update::{advance_clock, update_poses};
+use bevy_app::{App, Plugin, TaskPoolOptions, TaskPoolPlugin, Update};
+use bevy_ecs::prelude::*;
+use deepcloth::body::{BodyModel, SkinningMethod};
+use deepcloth::uv::{BodyUvRaster, MapResolution};
+use std::sync::Arc;
+
+/// The runtime's stages, in order.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum DeepClothSystems {
+    /// Advance the clock, pull poses from clips and streams, resample, skin the body.
+    PoseUpdate,
+    /// Render each body's root-frame normal and position maps.
+    NormalMapRender,
+}
+
+/// Runtime configuration.
+#[derive(Resource, Debug, Clone, Copy, PartialEq)]
+pub struct RuntimeConfig {
+    /// Resolution of the body maps. Default: `MapResolution::R128`.
+    pub map_resolution: MapResolution,
+    /// Skinning method. Default: `SkinningMethod::Linear`.
+    pub skinning: SkinningMethod,
+    /// Frames per second of the runtime's clock. Default: `30.0`.
+    pub frame_rate: f64,
+}
+
+impl Default for RuntimeConfig {
+    fn default() -> Self {
+        RuntimeConfig {
+            map_resolution: MapResolution::R128,
+            skinning: SkinningMethod::Linear,
+            frame_rate: 30.0,
+        }
+    }
+}
+
+/// The runtime's clock: a fixed step a frame, so runs are reproducible.
+#[derive(Resource, Debug, Clone, Copy, PartialEq, Default)]
+pub struct FrameClock {
+    /// Frames stepped so far.
+    pub frame: u64,
+    /// Time of the current frame, seconds.
+    pub time: f64,
+}
+
+/// The body model shared by every character, and its UV raster plan.
+#[derive(Resource, Debug, Clone)]
+pub struct BodyModelResource {
+    /// The model.
+    pub model: BodyModel,
+    /// The raster plan at the configured resolution.
+    pub raster: Arc<BodyUvRaster>,
+}
+
+/// Adds the resources and the stages to the `Update` schedule.
+pub struct DeepClothPlugin {
+    /// The body model.
+    pub model: BodyModel,
+    /// Configuration.
+    pub config: RuntimeConfig,
+}
+
+impl Plugin for DeepClothPlugin {
+    fn build(&self, app: &mut App) {
+        let raster = Arc::new(BodyUvRaster::new(&self.model, self.config.map_resolution));
+        app.insert_resource(self.config)
+            .init_resource::<FrameClock>()
+            .insert_resource(BodyModelResource {
+                model: self.model.clone(),
+                raster,
+            })
+            .configure_sets(
+                Update,
+                (
+                    DeepClothSystems::PoseUpdate,
+                    DeepClothSystems::NormalMapRender,
+                )
+                    .chain(),
+            )
+            .add_systems(
+                Update,
+                (advance_clock, update_poses)
+                    .chain()
+                    .in_set(DeepClothSystems::PoseUpdate),
+            )
+            .add_systems(
+                Update,
+                render_body_maps.in_set(DeepClothSystems::NormalMapRender),
+            );
+    }
+}
+
+/// Task pools for a 2-core machine: bevy's default split leaves one compute thread there, so
+/// nothing would run in parallel (see `../shared/notes/STACK.md`).
+pub fn two_core_task_pools() -> TaskPoolPlugin {
+    let mut options = TaskPoolOptions::default();
+    options.compute.min_threads = 2;
+    TaskPoolPlugin {
+        task_pool_options: options,
+    }
+}

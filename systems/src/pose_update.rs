@@ -1,0 +1,64 @@
+//! Stage PoseUpdate: advance the clock, sample each character's pose source, skin its body.
+
+use crate::components::{BodyShape, CurrentPose, PoseSource, PosedBodyState};
+use crate::plugin::{FrameClock, RuntimeConfig};
+use bevy_ecs::prelude::*;
+use deepcloth::motion::stream::StreamState;
+
+/// Moves the clock one fixed step (the first frame stays at time 0).
+pub fn advance_clock(mut clock: ResMut<FrameClock>, config: Res<RuntimeConfig>) {
+    if clock.frame > 0 || clock.time > 0.0 {
+        clock.time += 1.0 / config.frame_rate;
+    }
+    clock.frame += 1;
+}
+
+/// Samples poses and skins bodies, in parallel across characters. A character whose pose is
+/// unusable keeps its last good pose and body and is flagged; the others are not affected.
+pub fn update_poses(
+    clock: Res<FrameClock>,
+    config: Res<RuntimeConfig>,
+    mut q: Query<(
+        &BodyShape,
+        &mut PoseSource,
+        &mut CurrentPose,
+        &mut PosedBodyState,
+    )>,
+) {
+    let t = clock.time;
+    let method = config.skinning;
+    q.par_iter_mut()
+        .for_each(|(shape, mut source, mut current, mut posed)| {
+            let (pose, state) = match &mut *source {
+                PoseSource::Clip {
+                    clip,
+                    offset,
+                    looping,
+                } => {
+                    let d = clip.duration().max(1e-9);
+                    let mut ct = t + *offset;
+                    if *looping {
+                        ct = ct.rem_euclid(d);
+                    }
+                    let state = if !*looping && ct > d {
+                        StreamState::Closed
+                    } else {
+                        StreamState::Live
+                    };
+                    (clip.sample(ct), state)
+                }
+                PoseSource::Stream(rx) => rx.sample(t),
+            };
+            match shape.0.pose_into(&pose, method, &mut posed.0) {
+                Ok(()) => {
+                    current.pose = pose;
+                    current.state = state;
+                    current.fault = None;
+                }
+                Err(e) => {
+                    current.state = state;
+                    current.fault = Some(e.to_string());
+                }
+            }
+        });
+}

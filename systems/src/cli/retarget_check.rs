@@ -71,38 +71,46 @@ pub fn run(a: RetargetCheckArgs) -> Result<()> {
         let rows = tiles.div_ceil(cols);
         let mut sheet = Canvas::new(tw * cols, th * rows, [30, 30, 36]);
         let bodymesh = model.mesh(MeshId::Body);
-        for k in 0..tiles {
-            let f = k * (bvh.frames() - 1) / (tiles - 1).max(1);
-            let pose = rt.pose(&bvh, f)?;
-            let posed = body.pose(&pose, SkinningMethod::Linear)?;
-            let rf = posed
-                .root
-                .unwrap_or_else(|| RootFrame::of(&body.skeleton, posed.skeleton.as_ref().unwrap()));
-            let pts: Vec<_> = posed
-                .mesh_positions(&model, MeshId::Body)
-                .iter()
-                .map(|p| rf.point_to_root(*p))
-                .collect();
-            let view = OrthoView {
-                centre: glam::Vec3::new(0.0, -0.05, 0.0),
-                scale: th as f32 / 2.0,
-            };
-            let mut tile = Canvas::new(tw, th, [30, 30, 36]);
-            tile.draw_mesh(&view, &pts, &bodymesh.triangles, [200, 190, 175]);
-            let (_, src) = bvh.world_transforms(Some(f));
-            let sk = posed.skeleton.as_ref().unwrap();
-            for b in 0..body.skeleton.len() {
-                if let Some(j) = rt.source_joint[b] {
-                    tile.draw_dot(
-                        &view,
-                        rf.point_to_root(rt.source_point(src[j])),
-                        3.0,
-                        [230, 40, 40],
-                    );
+        // A batch tool: tiles render in parallel (rayon), each on its own canvas.
+        use rayon::prelude::*;
+        let rendered: Vec<Canvas> = (0..tiles)
+            .into_par_iter()
+            .map(|k| -> deepcloth::Result<Canvas> {
+                let f = k * (bvh.frames() - 1) / (tiles - 1).max(1);
+                let pose = rt.pose(&bvh, f)?;
+                let posed = body.pose(&pose, SkinningMethod::Linear)?;
+                let sk = posed.skeleton.as_ref().expect("pose sets the skeleton");
+                let rf = posed
+                    .root
+                    .unwrap_or_else(|| RootFrame::of(&body.skeleton, sk));
+                let pts: Vec<_> = posed
+                    .mesh_positions(&model, MeshId::Body)
+                    .iter()
+                    .map(|p| rf.point_to_root(*p))
+                    .collect();
+                let view = OrthoView {
+                    centre: glam::Vec3::new(0.0, 0.1, 0.0),
+                    scale: th as f32 / 2.0,
+                };
+                let mut tile = Canvas::new(tw, th, [30, 30, 36]);
+                tile.draw_mesh(&view, &pts, &bodymesh.triangles, [200, 190, 175]);
+                let (_, src) = bvh.world_transforms(Some(f));
+                for b in 0..body.skeleton.len() {
+                    if let Some(j) = rt.source_joint[b] {
+                        tile.draw_dot(
+                            &view,
+                            rf.point_to_root(rt.source_point(src[j])),
+                            3.0,
+                            [230, 40, 40],
+                        );
+                    }
+                    tile.draw_dot(&view, rf.point_to_root(sk.heads[b]), 2.0, [40, 220, 60]);
                 }
-                tile.draw_dot(&view, rf.point_to_root(sk.heads[b]), 2.0, [40, 220, 60]);
-            }
-            sheet.blit(&tile, (k % cols) * tw, (k / cols) * th);
+                Ok(tile)
+            })
+            .collect::<deepcloth::Result<_>>()?;
+        for (k, tile) in rendered.iter().enumerate() {
+            sheet.blit(tile, (k % cols) * tw, (k / cols) * th);
         }
         write_png_rgb(png, sheet.width as u32, sheet.height as u32, &sheet.rgb)?;
         println!("wrote {}", png.display());

@@ -18,6 +18,31 @@ pub fn body_bundle_path() -> PathBuf {
 }
 
 /// A committed motion clip by name (`01_01`, `01_03`, `Boxing_Toes`).
+/// Folder of the committed MakeHuman outfits.
+pub fn garments_dir() -> PathBuf {
+    assets_dir().join("garments")
+}
+
+/// The `.mhclo` of a committed outfit by name (`female_casualsuit01`, ...).
+pub fn outfit_path(name: &str) -> PathBuf {
+    garments_dir().join(name).join(format!("{name}.mhclo"))
+}
+
+/// Names of the committed outfits, sorted.
+pub fn outfit_names() -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(garments_dir())
+        .map(|rd| {
+            rd.flatten()
+                .filter(|e| e.path().is_dir())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+/// A committed motion clip by name (`01_01`, `01_03`, `Boxing_Toes`).
 pub fn pose_clip_path(name: &str) -> PathBuf {
     assets_dir().join("poses").join(format!("{name}.bvh"))
 }

@@ -7,6 +7,8 @@
 pub mod assets;
 pub mod body;
 pub mod error;
+pub mod garment;
+pub mod geometry;
 pub mod io;
 pub mod mesh;
 pub mod motion;

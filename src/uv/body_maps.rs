@@ -139,7 +139,10 @@ impl BodyUvRaster {
 }
 
 /// Bilinear read of a map at a square UV (texel centres as in `raster.rs`), clamped at the edge.
-pub fn sample_bilinear(map: &[Vec3], res: usize, uv: Vec2) -> Vec3 {
+pub fn sample_bilinear<T>(map: &[T], res: usize, uv: Vec2) -> T
+where
+    T: Copy + std::ops::Mul<f32, Output = T> + std::ops::Add<Output = T>,
+{
     let t = crate::uv::raster::uv_to_texel(uv, res);
     let max = (res - 1) as f32;
     let t = t.clamp(Vec2::ZERO, Vec2::splat(max));

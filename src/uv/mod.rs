@@ -3,8 +3,14 @@
 
 mod body_maps;
 mod chart;
+mod distance_transform;
 mod raster;
 
 pub use body_maps::{BodyMaps, BodyUvRaster, MapResolution, normal_map_rgb, sample_bilinear};
 pub use chart::UvChart;
-pub use raster::{RasterPlan, TexelSample, rasterize_triangles};
+pub use distance_transform::{
+    MaskEncoding, bi_distance_transform, decode_mask, distance_transform, squared_distance_to,
+};
+pub use raster::{
+    RasterPlan, TexelSample, rasterize_triangles, rasterize_triangles_by, uv_to_texel,
+};

@@ -50,10 +50,23 @@ fn barycentric(p: Vec2, a: Vec2, b: Vec2, c: Vec2) -> Option<Vec3> {
 }
 
 /// Rasterizes `triangles` (corner UVs in the unit square) at `res`, dilating `dilate` rings.
+/// Where triangles overlap, the first one keeps the texel.
 pub fn rasterize_triangles(triangles: &[[Vec2; 3]], res: usize, dilate: usize) -> RasterPlan {
+    rasterize_triangles_by(triangles, res, dilate, |_, _| 0.0)
+}
+
+/// Like [`rasterize_triangles`], but where triangles overlap the sample with the higher
+/// `priority(triangle, bary)` keeps the texel (the outer layer of a garment, for example).
+pub fn rasterize_triangles_by(
+    triangles: &[[Vec2; 3]],
+    res: usize,
+    dilate: usize,
+    priority: impl Fn(u32, Vec3) -> f32,
+) -> RasterPlan {
     let mut coverage = vec![0u8; res * res];
     let mut owner = vec![u32::MAX; res * res];
-    let mut samples = Vec::new();
+    let mut sample_of = vec![u32::MAX; res * res];
+    let mut samples: Vec<TexelSample> = Vec::new();
     let tex: Vec<[Vec2; 3]> = triangles
         .iter()
         .map(|t| t.map(|uv| uv_to_texel(uv, res)))
@@ -67,20 +80,28 @@ pub fn rasterize_triangles(triangles: &[[Vec2; 3]], res: usize, dilate: usize) -
         for y in lo.y as usize..=hi.y as usize {
             for x in lo.x as usize..=hi.x as usize {
                 let i = y * res + x;
-                if coverage[i] != 0 {
-                    continue;
-                }
                 let Some(w) = barycentric(Vec2::new(x as f32, y as f32), *a, *b, *c) else {
                     continue;
                 };
-                if w.min_element() >= -1e-5 {
+                if w.min_element() < -1e-5 {
+                    continue;
+                }
+                let sample = TexelSample {
+                    texel: i as u32,
+                    triangle: ti as u32,
+                    bary: w,
+                };
+                if coverage[i] == 0 {
                     coverage[i] = 1;
                     owner[i] = ti as u32;
-                    samples.push(TexelSample {
-                        texel: i as u32,
-                        triangle: ti as u32,
-                        bary: w,
-                    });
+                    sample_of[i] = samples.len() as u32;
+                    samples.push(sample);
+                } else {
+                    let old = samples[sample_of[i] as usize];
+                    if priority(ti as u32, w) > priority(old.triangle, old.bary) {
+                        owner[i] = ti as u32;
+                        samples[sample_of[i] as usize] = sample;
+                    }
                 }
             }
         }

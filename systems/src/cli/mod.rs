@@ -3,8 +3,10 @@
 mod assets;
 mod body;
 mod common;
+mod garments;
 mod normal_map;
 mod retarget_check;
+mod roundtrip;
 
 use clap::{Parser, Subcommand};
 use deepcloth::Result;
@@ -30,6 +32,10 @@ pub enum Command {
     NormalMap(normal_map::NormalMapArgs),
     /// Measure retargeting of a BVH clip and render a contact sheet.
     RetargetCheck(retarget_check::RetargetCheckArgs),
+    /// List the garments (JSON lines) and render how the outfits split.
+    Garments(garments::GarmentsArgs),
+    /// Garment to UV maps, to files, and back: resample and regenerate errors.
+    Roundtrip(roundtrip::RoundTripArgs),
 }
 
 /// Runs a parsed command line.
@@ -40,6 +46,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Body(a)) => body::run(a),
         Some(Command::NormalMap(a)) => normal_map::run(a),
         Some(Command::RetargetCheck(a)) => retarget_check::run(a),
+        Some(Command::Garments(a)) => garments::run(a),
+        Some(Command::Roundtrip(a)) => roundtrip::run(a),
     }
 }
 

@@ -1,0 +1,145 @@
+//! The garments the project knows, and preparing one for the maps: fit the outfit to a body,
+//! push it out of the skin, split it, and find each vertex's body sub-vertex.
+
+use crate::body::bundle::SkinWeights;
+use crate::body::{BodyModel, ShapedBody};
+use crate::garment::correspondence::BodySurface;
+use crate::garment::outfit::{Garment, Outfit};
+use crate::garment::push_out::{DEFAULT_THICKNESS_M, push_out};
+use crate::garment::{Correspondence, CorrespondenceStats, correspond};
+use crate::{Error, Result};
+use glam::Vec3;
+use std::path::{Path, PathBuf};
+
+/// A garment ready for mapping.
+#[derive(Debug, Clone)]
+pub struct PreparedGarment {
+    /// The garment (a part of its outfit).
+    pub garment: Garment,
+    /// Rest-pose vertices on this body, pushed out of the skin.
+    pub rest: Vec<Vec3>,
+    /// Body sub-vertex of each vertex.
+    pub correspondences: Vec<Correspondence>,
+    /// How they were found.
+    pub stats: CorrespondenceStats,
+    /// Vertices that the push-out moved.
+    pub pushed_out: usize,
+    /// Skin weights of each vertex over the rig, blended from its binding's three body rows.
+    pub skin: SkinWeights,
+    /// The `.mhclo` it came from.
+    pub source: PathBuf,
+}
+
+/// Resolves `--garment`: `outfit/part`, `outfit` (all its garments), or a path to an outfit's
+/// `.obj` or `.mhclo` (the other beside it). Returns the `.mhclo` and an optional part filter.
+pub fn resolve_garment_spec(spec: &str) -> Result<(PathBuf, Option<String>)> {
+    let p = Path::new(spec);
+    if p.extension().is_some_and(|e| e == "obj" || e == "mhclo") {
+        let mhclo = p.with_extension("mhclo");
+        if !mhclo.exists() {
+            return Err(Error::MissingAsset {
+                path: mhclo,
+                hint: "an outfit's .obj needs its .mhclo beside it".into(),
+            });
+        }
+        return Ok((mhclo, None));
+    }
+    let (outfit, part) = match spec.split_once('/') {
+        Some((o, part)) => (o, Some(part.to_string())),
+        None => (spec, None),
+    };
+    let path = crate::assets::outfit_path(outfit);
+    if !path.exists() {
+        return Err(Error::InvalidArgument(format!(
+            "unknown garment `{spec}`; known outfits: {} (see `deepcloth garments --json`)",
+            crate::assets::outfit_names().join(", ")
+        )));
+    }
+    Ok((path, part))
+}
+
+/// Skin weights of outfit vertices: the barycentric blend of their three bound rows' weights.
+pub fn binding_skin_weights(outfit: &Outfit, model: &BodyModel, vertices: &[u32]) -> SkinWeights {
+    let w = &model.bundle().skin;
+    let mut out = SkinWeights {
+        offsets: vec![0],
+        ..Default::default()
+    };
+    let mut acc: Vec<(u16, f32)> = Vec::new();
+    for &v in vertices {
+        acc.clear();
+        let (rows, weights) = outfit.binding_rows(v as usize);
+        for k in 0..3 {
+            let r = rows[k] as usize;
+            for i in w.offsets[r] as usize..w.offsets[r + 1] as usize {
+                let x = w.weights[i] * weights[k].max(0.0);
+                match acc.iter_mut().find(|(b, _)| *b == w.bones[i]) {
+                    Some(e) => e.1 += x,
+                    None => acc.push((w.bones[i], x)),
+                }
+            }
+        }
+        let sum: f32 = acc.iter().map(|a| a.1).sum::<f32>().max(1e-12);
+        for &(b, x) in &acc {
+            out.bones.push(b);
+            out.weights.push(x / sum);
+        }
+        out.offsets.push(out.bones.len() as u32);
+    }
+    out
+}
+
+/// Loads an outfit and prepares every garment of it (or only `part`) on `body`.
+pub fn prepare_outfit(
+    mhclo: &Path,
+    part: Option<&str>,
+    model: &BodyModel,
+    body: &ShapedBody,
+    surface: &BodySurface,
+) -> Result<Vec<PreparedGarment>> {
+    let outfit = Outfit::load(mhclo, model)?;
+    let mut fitted = outfit.fit(body);
+    let before = fitted.clone();
+    push_out(surface, &mut fitted, DEFAULT_THICKNESS_M);
+    let mut out = Vec::new();
+    let garments = outfit.split_positions(body, &fitted);
+    if let Some(p) = part
+        && !garments.iter().any(|g| g.name.ends_with(&format!("/{p}")))
+    {
+        let names: Vec<&str> = garments.iter().map(|g| g.name.as_str()).collect();
+        return Err(Error::InvalidArgument(format!(
+            "outfit {} has no garment `{p}`; it has {}",
+            outfit.name,
+            names.join(", ")
+        )));
+    }
+    for g in garments {
+        if part.is_some_and(|p| !g.name.ends_with(&format!("/{p}"))) {
+            continue;
+        }
+        let rest: Vec<Vec3> = g.vertices.iter().map(|&v| fitted[v as usize]).collect();
+        let pushed_out = g
+            .vertices
+            .iter()
+            .filter(|&&v| fitted[v as usize] != before[v as usize])
+            .count();
+        if rest.is_empty() {
+            return Err(Error::InvalidArgument(format!(
+                "garment {} has no vertices",
+                g.name
+            )));
+        }
+        let (correspondences, stats) = correspond(surface, &rest);
+        let skin = binding_skin_weights(&outfit, model, &g.vertices);
+        out.push(PreparedGarment {
+            garment: g,
+            rest,
+            correspondences,
+            stats,
+            pushed_out,
+            skin,
+            source: mhclo.to_path_buf(),
+        });
+    }
+    Ok(out)
+}

@@ -1,0 +1,20 @@
+//! Garments: MakeHuman outfits bound to the body, their correspondence to the body surface,
+//! their UV-position maps, and the mesh rebuild from maps.
+
+pub mod correspondence;
+pub mod library;
+pub mod map_io;
+pub mod mhclo;
+pub mod outfit;
+pub mod push_out;
+pub mod rebuild;
+pub mod regenerate;
+pub mod roundtrip;
+pub mod uv_map;
+
+pub use correspondence::{
+    BodySurface, Correspondence, CorrespondencePath, CorrespondenceStats, correspond,
+};
+pub use mhclo::Mhclo;
+pub use outfit::{Garment, GarmentKind, Outfit};
+pub use uv_map::{GarmentMapPlan, GarmentUvMap, PosedShiftMap};

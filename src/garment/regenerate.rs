@@ -1,0 +1,168 @@
+//! Mesh rebuild, regenerate mode: a garment from a map and T(mask) alone (an edited or
+//! interpolated garment has no artist mesh). Texels with T > 0 become vertices placed from the
+//! body maps at the same UV; each 2x2 block of them gives two triangles (one if a corner is
+//! missing); boundary vertices closer than half an edge across a UV seam are welded; the
+//! boundary is smoothed; normals are recomputed.
+
+use crate::mesh::vertex_normals;
+use crate::uv::BodyMaps;
+use glam::Vec3;
+use std::collections::HashMap;
+
+/// A regenerated garment mesh.
+#[derive(Debug, Clone, Default)]
+pub struct RegeneratedMesh {
+    /// Vertices (the body maps' frame).
+    pub positions: Vec<Vec3>,
+    /// Triangles.
+    pub triangles: Vec<[u32; 3]>,
+    /// Vertex normals.
+    pub normals: Vec<Vec3>,
+    /// Vertices merged by the seam weld.
+    pub welded: usize,
+}
+
+/// Regenerates from per-texel garment points (`None` where T ≤ 0 or the body is absent).
+/// `body` gives the outward direction used to orient the triangles.
+pub fn regenerate(points: &[Option<Vec3>], res: usize, body: &BodyMaps) -> RegeneratedMesh {
+    let mut index = vec![u32::MAX; res * res];
+    let mut positions = Vec::new();
+    for (i, p) in points.iter().enumerate() {
+        if let Some(p) = p {
+            index[i] = positions.len() as u32;
+            positions.push(*p);
+        }
+    }
+    let mut triangles = Vec::new();
+    for y in 0..res.saturating_sub(1) {
+        for x in 0..res - 1 {
+            let q = [
+                y * res + x,
+                y * res + x + 1,
+                (y + 1) * res + x,
+                (y + 1) * res + x + 1,
+            ]
+            .map(|i| index[i]);
+            let present = q.iter().filter(|&&v| v != u32::MAX).count();
+            let [a, b, c, d] = q;
+            if present == 4 {
+                triangles.push([a, c, b]);
+                triangles.push([b, c, d]);
+            } else if present == 3 {
+                let t: Vec<u32> = [a, c, d, b]
+                    .into_iter()
+                    .filter(|&v| v != u32::MAX)
+                    .collect();
+                triangles.push([t[0], t[1], t[2]]);
+            }
+        }
+    }
+    // Orient outwards: compare face normals with the body normal under their first corner.
+    let texel_of: Vec<usize> = (0..res * res).filter(|&i| index[i] != u32::MAX).collect();
+    let mut vote = 0f32;
+    for t in &triangles {
+        let [a, b, c] = t.map(|v| positions[v as usize]);
+        vote += (b - a)
+            .cross(c - a)
+            .dot(body.normals[texel_of[t[0] as usize]]);
+    }
+    if vote < 0.0 {
+        triangles.iter_mut().for_each(|t| t.swap(1, 2));
+    }
+    // Boundary: edges used once.
+    let mut edge_count: HashMap<(u32, u32), u32> = HashMap::new();
+    for t in &triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            *edge_count.entry((a.min(b), a.max(b))).or_default() += 1;
+        }
+    }
+    let mut neighbours: HashMap<u32, Vec<u32>> = HashMap::new();
+    let mut edge_len = Vec::new();
+    for (&(a, b), &n) in &edge_count {
+        edge_len.push(positions[a as usize].distance(positions[b as usize]));
+        if n == 1 {
+            neighbours.entry(a).or_default().push(b);
+            neighbours.entry(b).or_default().push(a);
+        }
+    }
+    edge_len.sort_by(f32::total_cmp);
+    let h = edge_len.get(edge_len.len() / 2).copied().unwrap_or(0.0);
+    // Weld boundary vertices that lie within half an edge of a boundary vertex that is not a
+    // neighbour in the texel grid (they face each other across a UV seam).
+    let boundary: Vec<u32> = neighbours.keys().copied().collect();
+    let mut remap: Vec<u32> = (0..positions.len() as u32).collect();
+    let cell = (h * 0.5).max(1e-6);
+    let mut grid: HashMap<(i32, i32, i32), Vec<u32>> = HashMap::new();
+    let key = |p: Vec3| {
+        (
+            (p.x / cell).floor() as i32,
+            (p.y / cell).floor() as i32,
+            (p.z / cell).floor() as i32,
+        )
+    };
+    for &v in &boundary {
+        grid.entry(key(positions[v as usize])).or_default().push(v);
+    }
+    let mut welded = 0;
+    for &v in &boundary {
+        if remap[v as usize] != v {
+            continue;
+        }
+        let (kx, ky, kz) = key(positions[v as usize]);
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    for &u in grid.get(&(kx + dx, ky + dy, kz + dz)).into_iter().flatten() {
+                        let (tu, tv) = (texel_of[u as usize], texel_of[v as usize]);
+                        let grid_dist = ((tu % res) as i64 - (tv % res) as i64)
+                            .abs()
+                            .max(((tu / res) as i64 - (tv / res) as i64).abs());
+                        if u > v
+                            && remap[u as usize] == u
+                            && grid_dist > 2
+                            && positions[u as usize].distance(positions[v as usize]) < cell
+                        {
+                            remap[u as usize] = v;
+                            welded += 1;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    for t in triangles.iter_mut() {
+        *t = t.map(|v| remap[v as usize]);
+    }
+    triangles.retain(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2]);
+    // Smooth the remaining boundary (staircase from the texel grid): two Laplacian passes.
+    for _ in 0..2 {
+        let snapshot = positions.clone();
+        for (&v, ns) in &neighbours {
+            if remap[v as usize] != v || ns.len() != 2 {
+                continue;
+            }
+            let avg = (snapshot[ns[0] as usize] + snapshot[ns[1] as usize]) * 0.5;
+            positions[v as usize] = snapshot[v as usize] * 0.5 + avg * 0.5;
+        }
+    }
+    // Drop the welded-away vertices.
+    let mut new_index = vec![u32::MAX; positions.len()];
+    let mut compact = Vec::new();
+    for t in triangles.iter_mut() {
+        for v in t.iter_mut() {
+            if new_index[*v as usize] == u32::MAX {
+                new_index[*v as usize] = compact.len() as u32;
+                compact.push(positions[*v as usize]);
+            }
+            *v = new_index[*v as usize];
+        }
+    }
+    let normals = vertex_normals(&compact, &triangles);
+    RegeneratedMesh {
+        positions: compact,
+        triangles,
+        normals,
+        welded,
+    }
+}

@@ -1,0 +1,197 @@
+//! The representation round trip: a garment to maps, maps to files, files back, and the
+//! garment rebuilt from them in both modes, with the errors that measures.
+
+use crate::Result;
+use crate::body::skinning::{BoneTransforms, skin_linear};
+use crate::body::{BodyModel, MeshId, PosedBody, ShapedBody};
+use crate::garment::correspondence::BodySurface;
+use crate::garment::library::PreparedGarment;
+use crate::garment::regenerate::{RegeneratedMesh, regenerate};
+use crate::garment::{GarmentMapPlan, map_io, rebuild};
+use crate::geometry::TriangleBvh;
+use crate::uv::{BodyUvRaster, MapResolution};
+use glam::Vec3;
+use std::path::Path;
+
+/// One garment's round-trip figures (the `roundtrip --json` line).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct RoundTripReport {
+    /// Garment name.
+    pub garment: String,
+    /// Map resolution.
+    pub res: usize,
+    /// Whether the posed map was measured.
+    pub posed: bool,
+    /// Resample mode, mean vertex error over single-layer vertices, mm.
+    pub mean_mm: f32,
+    /// Resample mode, 95th percentile, mm.
+    pub p95_mm: f32,
+    /// Resample mode, maximum, mm.
+    pub max_mm: f32,
+    /// Regenerate mode, point-to-surface chamfer (mean of both directions), mm.
+    pub chamfer_mm: f32,
+    /// Vertices the map represents.
+    pub single_layer_vertices: usize,
+    /// Vertices under an outer layer (not in the map).
+    pub multi_layer_vertices: usize,
+    /// Correspondences by projection.
+    pub projected_vertices: usize,
+    /// Correspondences by closest point.
+    pub closest_point_vertices: usize,
+    /// Vertices over hands, feet or head, moved to the chart.
+    pub off_chart_vertices: usize,
+    /// Vertices the push-out moved.
+    pub pushed_out_vertices: usize,
+    /// Garment triangles across a UV seam (unfolded onto each side).
+    pub seam_triangles: usize,
+}
+
+/// Meshes of a round trip, for `--save`.
+#[derive(Debug, Clone)]
+pub struct RoundTripMeshes {
+    /// The source garment (rest or posed), world frame.
+    pub source: Vec<Vec3>,
+    /// Resampled vertices (artist topology), world frame.
+    pub resampled: Vec<Vec3>,
+    /// The regenerated mesh, world frame.
+    pub regenerated: RegeneratedMesh,
+}
+
+fn mean_point_to_surface(points: &[Vec3], bvh: &TriangleBvh) -> f64 {
+    if points.is_empty() {
+        return 0.0;
+    }
+    points
+        .iter()
+        .map(|p| bvh.closest(*p).map(|h| h.distance as f64).unwrap_or(0.0))
+        .sum::<f64>()
+        / points.len() as f64
+}
+
+/// Runs the round trip of `prep` on `body` at `res`, in the rest pose or in `posed` (the body
+/// posed, with the garment skinned through its binding), writing the maps into `dir`.
+pub fn round_trip(
+    prep: &PreparedGarment,
+    model: &BodyModel,
+    body: &ShapedBody,
+    surface: &BodySurface,
+    res: MapResolution,
+    posed: Option<&PosedBody>,
+    dir: &Path,
+) -> Result<(RoundTripReport, RoundTripMeshes)> {
+    let g = &prep.garment;
+    let corrs = &prep.correspondences;
+    let plan = GarmentMapPlan::new(surface, &prep.rest, &g.triangles, corrs, res);
+    let rest_map = plan.rest_map(corrs);
+    let multi = plan.multi_layer(corrs, &rest_map);
+    let stem = g.name.replace('/', "_");
+    let corr_path = dir.join(format!("{stem}.dccorr"));
+    map_io::write_correspondences(&corr_path, corrs)?;
+    let rest_path = dir.join(format!("{stem}_{}.dcmap", res.texels()));
+    map_io::write_rest_map(&rest_path, &rest_map)?;
+    // Everything below reads only the files and the body.
+    let corrs = map_io::read_correspondences(&corr_path, surface.triangles.len())?;
+    let rest_back = map_io::read_rest_map(&rest_path)?;
+    let body_tris = &model.mesh(MeshId::Body).triangles;
+    let raster = BodyUvRaster::new(model, res);
+    let r = res.texels();
+    let (source, resampled, regenerated) = match posed {
+        None => {
+            let rest_body = body.pose(
+                &crate::motion::Pose::rest(body.skeleton.len()),
+                Default::default(),
+            )?;
+            let maps = raster.render_new(model, &rest_body);
+            let pts: Vec<Option<Vec3>> = (0..r * r)
+                .map(|i| {
+                    (rest_back.t_mask[i] > 0.0 && maps.coverage[i] != 0)
+                        .then(|| maps.positions[i] + maps.normals[i] * rest_back.distance[i])
+                })
+                .collect();
+            (
+                prep.rest.clone(),
+                rebuild::resample_rest(&rest_back, &corrs, surface),
+                regenerate(&pts, r, &maps),
+            )
+        }
+        Some(pb) => {
+            let sk = pb.skeleton.as_ref().expect("posed body has its skeleton");
+            let root = pb.root.expect("posed body has its root frame");
+            let t = BoneTransforms::new(&body.skeleton, sk);
+            let mut garment = vec![Vec3::ZERO; prep.rest.len()];
+            skin_linear(&prep.rest, None, &prep.skin, 0, &t, &mut garment, None);
+            let posed_body = pb.mesh_positions(model, MeshId::Body);
+            let shifts = rebuild::posed_shifts(&garment, &corrs, posed_body, body_tris, &root);
+            let posed_path = dir.join(format!("{stem}_{}_posed.dcmap", res.texels()));
+            map_io::write_posed_map(&posed_path, &plan.posed_map(&shifts))?;
+            let back = map_io::read_posed_map(&posed_path)?;
+            let maps = raster.render_new(model, pb);
+            let pts: Vec<Option<Vec3>> = (0..r * r)
+                .map(|i| {
+                    (rest_back.t_mask[i] > 0.0 && maps.coverage[i] != 0)
+                        .then(|| maps.positions[i] + back.shift[i])
+                })
+                .collect();
+            let mut regen = regenerate(&pts, r, &maps);
+            regen
+                .positions
+                .iter_mut()
+                .for_each(|p| *p = root.point_to_world(*p));
+            regen
+                .normals
+                .iter_mut()
+                .for_each(|n| *n = root.heading * *n);
+            let resampled = rebuild::resample_posed(&back, &corrs, posed_body, body_tris, &root);
+            (garment, resampled, regen)
+        }
+    };
+    let mut errs: Vec<f32> = source
+        .iter()
+        .zip(&resampled)
+        .zip(&multi)
+        .filter(|(_, m)| !**m)
+        .map(|((a, b), _)| a.distance(*b))
+        .collect();
+    errs.sort_by(f32::total_cmp);
+    let pick = |q: f32| {
+        errs.get(((errs.len() as f32 * q) as usize).min(errs.len().saturating_sub(1)))
+            .copied()
+            .unwrap_or(0.0)
+            * 1e3
+    };
+    let mean = if errs.is_empty() {
+        0.0
+    } else {
+        errs.iter().sum::<f32>() / errs.len() as f32 * 1e3
+    };
+    let src_bvh = TriangleBvh::new(&source, &g.triangles);
+    let regen_bvh = TriangleBvh::new(&regenerated.positions, &regenerated.triangles);
+    let chamfer = 0.5
+        * (mean_point_to_surface(&source, &regen_bvh)
+            + mean_point_to_surface(&regenerated.positions, &src_bvh))
+        * 1e3;
+    let report = RoundTripReport {
+        garment: g.name.clone(),
+        res: r,
+        posed: posed.is_some(),
+        mean_mm: mean,
+        p95_mm: pick(0.95),
+        max_mm: errs.last().copied().unwrap_or(0.0) * 1e3,
+        chamfer_mm: chamfer as f32,
+        single_layer_vertices: errs.len(),
+        multi_layer_vertices: multi.iter().filter(|&&m| m).count(),
+        projected_vertices: prep.stats.projected,
+        closest_point_vertices: prep.stats.closest_point,
+        off_chart_vertices: prep.stats.off_chart,
+        pushed_out_vertices: prep.pushed_out,
+        seam_triangles: plan.seam_triangles,
+    };
+    Ok((
+        report,
+        RoundTripMeshes {
+            source,
+            resampled,
+            regenerated,
+        },
+    ))
+}

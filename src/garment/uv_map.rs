@@ -1,0 +1,183 @@
+//! Topology-aware UV-position maps (the paper's Sec. 4 and 6): a garment rasterized on the
+//! body's UV chart through its correspondences. The rest map holds the signed normal distance
+//! (1 channel) and the mask, whose bi-distance transform T(M) carries the topology; the posed
+//! map holds the 3-channel shift from the posed body point at the same UV, in the root frame.
+//! Where two layers of one garment cover the same texels, the outer one is kept.
+
+use crate::garment::{BodySurface, Correspondence};
+use crate::uv::{
+    MapResolution, RasterPlan, bi_distance_transform, rasterize_triangles_by, sample_bilinear,
+};
+use glam::{Vec2, Vec3};
+
+/// Layers further apart than this, over the same texels, count as separate layers.
+pub const LAYER_GAP_M: f32 = 0.010;
+
+/// A garment's rest-pose UV map.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GarmentUvMap {
+    /// Texels per side.
+    pub res: usize,
+    /// Signed normal distance, metres (dilated past the mask so border reads stay valid).
+    pub distance: Vec<f32>,
+    /// Texels the garment covers.
+    pub mask: Vec<bool>,
+    /// Bi-distance transform of the mask, texels.
+    pub t_mask: Vec<f32>,
+}
+
+/// A garment's posed shift map.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PosedShiftMap {
+    /// Texels per side.
+    pub res: usize,
+    /// Garment point minus body point, root frame, metres (dilated like the distance).
+    pub shift: Vec<Vec3>,
+    /// Texels the garment covers.
+    pub mask: Vec<bool>,
+}
+
+/// The rasterization of one garment at one resolution (fixed by its correspondences).
+#[derive(Debug, Clone)]
+pub struct GarmentMapPlan {
+    /// The texel plan over the kept triangles.
+    pub plan: RasterPlan,
+    /// Garment vertex indices of each kept triangle.
+    pub corners: Vec<[u32; 3]>,
+    /// Triangles whose corners fall on both sides of a UV seam (unfolded onto each side).
+    pub seam_triangles: usize,
+    /// Seam triangles that could not be unfolded onto any side and are left out.
+    pub dropped_triangles: usize,
+    /// Resolution.
+    pub res: usize,
+}
+
+impl GarmentMapPlan {
+    /// Plans the maps of a garment with `triangles` over vertices at `rest` with `corrs`.
+    ///
+    /// A triangle whose corners land on both sides of a UV seam would span the layout; it is
+    /// unfolded instead, once on each side: its corners' body points are expressed in the
+    /// barycentric frame of one corner's body triangle (extrapolating past its edges) and take
+    /// that triangle's UVs, so the seam is covered from both sides.
+    pub fn new(
+        surface: &BodySurface,
+        rest: &[Vec3],
+        triangles: &[[u32; 3]],
+        corrs: &[Correspondence],
+        res: MapResolution,
+    ) -> Self {
+        let edge_ratio = |uv: &[Vec2; 3], t: &[u32; 3], k: usize| {
+            let (a, b) = (t[k] as usize, t[(k + 1) % 3] as usize);
+            uv[k].distance(uv[(k + 1) % 3]) / rest[a].distance(rest[b]).max(1e-6)
+        };
+        let direct: Vec<[Vec2; 3]> = triangles
+            .iter()
+            .map(|t| t.map(|v| corrs[v as usize].uv))
+            .collect();
+        let mut ratios: Vec<f32> = triangles
+            .iter()
+            .zip(&direct)
+            .flat_map(|(t, uv)| (0..3).map(move |k| edge_ratio(uv, t, k)))
+            .collect();
+        ratios.sort_by(f32::total_cmp);
+        let limit = 4.0 * ratios.get(ratios.len() / 2).copied().unwrap_or(1.0);
+        let ok = |uv: &[Vec2; 3], t: &[u32; 3]| (0..3).all(|k| edge_ratio(uv, t, k) < limit);
+        let mut corners = Vec::new();
+        let mut uvs = Vec::new();
+        let mut seam_triangles = 0;
+        let mut dropped = 0;
+        for (t, uv) in triangles.iter().zip(&direct) {
+            if ok(uv, t) {
+                corners.push(*t);
+                uvs.push(*uv);
+                continue;
+            }
+            seam_triangles += 1;
+            let mut any = false;
+            for r in 0..3 {
+                let reference = corrs[t[r] as usize].triangle;
+                let local = t.map(|v| {
+                    let c = &corrs[v as usize];
+                    let (q, _) = surface.point_normal(c.triangle, c.bary);
+                    surface.uv(reference, surface.plane_barycentric(reference, q))
+                });
+                if ok(&local, t) {
+                    corners.push(*t);
+                    uvs.push(local);
+                    any = true;
+                }
+            }
+            if !any {
+                dropped += 1;
+            }
+        }
+        let dist: Vec<[f32; 3]> = corners
+            .iter()
+            .map(|t| t.map(|v| corrs[v as usize].distance))
+            .collect();
+        let plan = rasterize_triangles_by(&uvs, res.texels(), res.dilation(), |t, w| {
+            let d = dist[t as usize];
+            d[0] * w.x + d[1] * w.y + d[2] * w.z
+        });
+        GarmentMapPlan {
+            seam_triangles,
+            dropped_triangles: dropped,
+            plan,
+            corners,
+            res: res.texels(),
+        }
+    }
+
+    fn gather<T>(&self, per_vertex: &[T], zero: T) -> Vec<T>
+    where
+        T: Copy + std::ops::Mul<f32, Output = T> + std::ops::Add<Output = T>,
+    {
+        let mut out = vec![zero; self.res * self.res];
+        for s in &self.plan.samples {
+            let [a, b, c] = self.corners[s.triangle as usize].map(|v| per_vertex[v as usize]);
+            out[s.texel as usize] = a * s.bary.x + b * s.bary.y + c * s.bary.z;
+        }
+        out
+    }
+
+    fn mask(&self) -> Vec<bool> {
+        self.plan.coverage.iter().map(|&c| c == 1).collect()
+    }
+
+    /// The rest map: distances gathered through the plan, the mask and T(mask).
+    pub fn rest_map(&self, corrs: &[Correspondence]) -> GarmentUvMap {
+        let d: Vec<f32> = corrs.iter().map(|c| c.distance).collect();
+        let mask = self.mask();
+        let t_mask = bi_distance_transform(&mask, self.res, self.res);
+        GarmentUvMap {
+            res: self.res,
+            distance: self.gather(&d, 0.0),
+            mask,
+            t_mask,
+        }
+    }
+
+    /// The posed map from per-vertex root-frame shifts.
+    pub fn posed_map(&self, shifts: &[Vec3]) -> PosedShiftMap {
+        PosedShiftMap {
+            res: self.res,
+            shift: self.gather(shifts, Vec3::ZERO),
+            mask: self.mask(),
+        }
+    }
+
+    /// Vertices represented by the map (single layer) and those under an outer layer at least
+    /// [`LAYER_GAP_M`] further out (multi-layer).
+    pub fn layer_counts(&self, corrs: &[Correspondence], map: &GarmentUvMap) -> (usize, usize) {
+        let multi = self.multi_layer(corrs, map).iter().filter(|&&m| m).count();
+        (corrs.len() - multi, multi)
+    }
+
+    /// Per vertex: whether an outer layer hides it in the map.
+    pub fn multi_layer(&self, corrs: &[Correspondence], map: &GarmentUvMap) -> Vec<bool> {
+        corrs
+            .iter()
+            .map(|c| sample_bilinear(&map.distance, map.res, c.uv) - c.distance >= LAYER_GAP_M)
+            .collect()
+    }
+}

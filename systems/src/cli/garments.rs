@@ -1,0 +1,102 @@
+//! `deepcloth garments`: the garments the project knows, as JSON lines, and a picture of how
+//! every outfit splits into garments.
+
+use crate::cli::common::shaped_body;
+use clap::Args;
+use deepcloth::Result;
+use deepcloth::body::MeshId;
+use deepcloth::garment::{GarmentKind, Outfit};
+use deepcloth::io::write_png_rgb;
+use deepcloth::render::{Canvas, OrthoView};
+use std::path::PathBuf;
+
+/// Arguments of `garments`.
+#[derive(Debug, Args)]
+pub struct GarmentsArgs {
+    /// One JSON object a line: name, type, source.
+    #[arg(long)]
+    pub json: bool,
+    /// Render every outfit's split (upper blue, lower orange, jumpsuit green) to this PNG.
+    #[arg(long)]
+    pub png: Option<PathBuf>,
+}
+
+fn colour(kind: GarmentKind) -> [u8; 3] {
+    match kind {
+        GarmentKind::Upper => [70, 120, 220],
+        GarmentKind::Lower => [230, 140, 50],
+        GarmentKind::Jumpsuit => [60, 180, 90],
+        GarmentKind::Skirt => [200, 80, 160],
+    }
+}
+
+/// Runs `garments`.
+pub fn run(a: GarmentsArgs) -> Result<()> {
+    let (model, body) = shaped_body("")?;
+    let names = deepcloth::assets::outfit_names();
+    let surface = deepcloth::garment::BodySurface::new(&model, &body);
+    let mut tiles = Vec::new();
+    for name in &names {
+        let path = deepcloth::assets::outfit_path(name);
+        let outfit = Outfit::load(&path, &model)?;
+        let garments = outfit.split(&body);
+        for g in &garments {
+            let line = serde_json::json!({
+                "name": g.name,
+                "type": g.kind,
+                "vertices": g.vertices.len(),
+                "triangles": g.triangles.len(),
+                "source": {"kind": "real_outfit", "outfit": name, "mhclo": path.strip_prefix(deepcloth::assets::assets_dir()).unwrap_or(&path)},
+            });
+            if a.json || a.png.is_none() {
+                println!("{line}");
+            }
+        }
+        if a.png.is_some() {
+            let mut fitted = outfit.fit(&body);
+            deepcloth::garment::push_out::push_out(
+                &surface,
+                &mut fitted,
+                deepcloth::garment::push_out::DEFAULT_THICKNESS_M,
+            );
+            let (tw, th) = (240usize, 400usize);
+            let mut tile = Canvas::new(tw, th, [30, 30, 36]);
+            let view = OrthoView {
+                centre: glam::Vec3::new(0.0, 0.05, 0.0),
+                scale: th as f32 / 1.9,
+            };
+            let skin = body.mesh_rest(MeshId::Body);
+            tile.draw_mesh(
+                &view,
+                skin,
+                &model.mesh(MeshId::Body).triangles,
+                [200, 190, 175],
+            );
+            for g in &garments {
+                let pts: Vec<_> = g
+                    .vertices
+                    .iter()
+                    .map(|&v| fitted[v as usize] + glam::Vec3::Z * 0.002)
+                    .collect();
+                tile.draw_mesh(&view, &pts, &g.triangles, colour(g.kind));
+            }
+            tiles.push(tile);
+        }
+    }
+    if let Some(png) = &a.png {
+        let cols = tiles.len().clamp(1, 4);
+        let rows = tiles.len().div_ceil(cols);
+        let (tw, th) = (240, 400);
+        let mut sheet = Canvas::new(tw * cols, th * rows, [30, 30, 36]);
+        for (k, t) in tiles.iter().enumerate() {
+            sheet.blit(t, (k % cols) * tw, (k / cols) * th);
+        }
+        write_png_rgb(png, sheet.width as u32, sheet.height as u32, &sheet.rgb)?;
+        println!(
+            "wrote {} ({} outfits: upper blue, lower orange, jumpsuit green)",
+            png.display(),
+            names.len()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,124 @@
+//! `deepcloth roundtrip`: garment → maps → files → rebuilt garment, with the errors.
+
+use crate::cli::common::{clip_pose, read_clip, shaped_body};
+use clap::Args;
+use deepcloth::Result;
+use deepcloth::garment::correspondence::BodySurface;
+use deepcloth::garment::library::{prepare_outfit, resolve_garment_spec};
+use deepcloth::garment::roundtrip::round_trip;
+use deepcloth::io::{ObjMesh, write_obj};
+use deepcloth::uv::MapResolution;
+use std::path::PathBuf;
+
+/// Arguments of `roundtrip`.
+#[derive(Debug, Args)]
+pub struct RoundTripArgs {
+    /// A garment name from `deepcloth garments`, an outfit name, or an outfit's .obj/.mhclo path.
+    #[arg(long)]
+    pub garment: String,
+    /// Map resolution: 64, 128 or 256.
+    #[arg(long, default_value_t = 128)]
+    pub res: usize,
+    /// Measure the posed map (the body posed by `--bvh`/`--frame`, the garment skinned).
+    #[arg(long)]
+    pub posed: bool,
+    /// BVH clip for `--posed`.
+    #[arg(long, default_value = "01_01")]
+    pub bvh: String,
+    /// Frame for `--posed`, 0-based.
+    #[arg(long, default_value_t = 0)]
+    pub frame: usize,
+    /// Write the maps and the source, resampled and regenerated meshes (OBJ) here.
+    #[arg(long)]
+    pub save: Option<PathBuf>,
+    /// Body shape.
+    #[arg(long, default_value = "")]
+    pub shape: String,
+    /// One JSON line per garment (the default prints the same as text).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `roundtrip`.
+pub fn run(a: RoundTripArgs) -> Result<()> {
+    let res = MapResolution::from_texels(a.res)?;
+    let (model, body) = shaped_body(&a.shape)?;
+    let surface = BodySurface::new(&model, &body);
+    let (mhclo, part) = resolve_garment_spec(&a.garment)?;
+    let prepared = prepare_outfit(&mhclo, part.as_deref(), &model, &body, &surface)?;
+    let posed = if a.posed {
+        let bvh = read_clip(&a.bvh)?;
+        let (_, pose) = clip_pose(&bvh, &body, a.frame)?;
+        Some(body.pose(&pose, Default::default())?)
+    } else {
+        None
+    };
+    let dir = a.save.clone().unwrap_or_else(|| {
+        std::env::temp_dir().join(format!("deepcloth-roundtrip-{}", std::process::id()))
+    });
+    for prep in &prepared {
+        let (report, meshes) =
+            round_trip(prep, &model, &body, &surface, res, posed.as_ref(), &dir)?;
+        if a.json {
+            println!("{}", serde_json::to_string(&report).expect("plain struct"));
+        } else {
+            println!(
+                "{} at {}²{}: resample mean {:.2} mm, p95 {:.2} mm, max {:.2} mm; regenerate chamfer {:.2} mm; {} single-layer, {} multi-layer; {} projected, {} closest-point, {} off-chart, {} pushed out",
+                report.garment,
+                report.res,
+                if report.posed { " posed" } else { "" },
+                report.mean_mm,
+                report.p95_mm,
+                report.max_mm,
+                report.chamfer_mm,
+                report.single_layer_vertices,
+                report.multi_layer_vertices,
+                report.projected_vertices,
+                report.closest_point_vertices,
+                report.off_chart_vertices,
+                report.pushed_out_vertices
+            );
+        }
+        if a.save.is_some() {
+            let stem = prep.garment.name.replace('/', "_");
+            let tris = &prep.garment.triangles;
+            write_obj(
+                &dir.join(format!("{stem}_source.obj")),
+                &[ObjMesh {
+                    name: "source",
+                    positions: &meshes.source,
+                    normals: None,
+                    triangles: tris,
+                    uvs: None,
+                }],
+            )?;
+            write_obj(
+                &dir.join(format!("{stem}_resampled.obj")),
+                &[ObjMesh {
+                    name: "resampled",
+                    positions: &meshes.resampled,
+                    normals: None,
+                    triangles: tris,
+                    uvs: None,
+                }],
+            )?;
+            let r = &meshes.regenerated;
+            write_obj(
+                &dir.join(format!("{stem}_regenerated.obj")),
+                &[ObjMesh {
+                    name: "regenerated",
+                    positions: &r.positions,
+                    normals: Some(&r.normals),
+                    triangles: &r.triangles,
+                    uvs: None,
+                }],
+            )?;
+        }
+    }
+    if a.save.is_none() {
+        let _ = std::fs::remove_dir_all(&dir);
+    } else if !a.json {
+        println!("wrote maps and meshes into {}", dir.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,259 @@
+//! Real MakeHuman outfits: fit, push-out, split, correspondence, UV maps and the round trip.
+
+use deepcloth::body::{BodyModel, MacroParams, ShapedBody};
+use deepcloth::garment::library::{prepare_outfit, resolve_garment_spec};
+use deepcloth::garment::roundtrip::round_trip;
+use deepcloth::garment::{BodySurface, CorrespondencePath, GarmentKind, Outfit, map_io};
+use deepcloth::uv::MapResolution;
+
+fn setup() -> (BodyModel, ShapedBody, BodySurface) {
+    let m = BodyModel::load_default().unwrap();
+    let body = m.shape(&MacroParams::default()).unwrap();
+    let surface = BodySurface::new(&m, &body);
+    (m, body, surface)
+}
+
+fn tmp() -> std::path::PathBuf {
+    std::env::temp_dir().join(format!("dc-garments-{}", std::process::id()))
+}
+
+#[test]
+fn outfits_split_into_their_garments() {
+    let (m, body, _) = setup();
+    let kinds = |name: &str| -> Vec<(GarmentKind, usize)> {
+        let o = Outfit::load(&deepcloth::assets::outfit_path(name), &m).unwrap();
+        o.split(&body)
+            .iter()
+            .map(|g| (g.kind, g.vertices.len()))
+            .collect()
+    };
+    use GarmentKind::*;
+    assert_eq!(
+        kinds("female_casualsuit01")
+            .iter()
+            .map(|k| k.0)
+            .collect::<Vec<_>>(),
+        vec![Upper, Lower]
+    );
+    // One connected surface with no waist edge: cut along the waist.
+    let c = kinds("male_casualsuit01");
+    assert_eq!(
+        c.iter().map(|k| k.0).collect::<Vec<_>>(),
+        vec![Upper, Lower]
+    );
+    assert!(c[0].1 > 2000 && c[1].1 > 2000, "{c:?}");
+    // Overalls over a T-shirt.
+    assert_eq!(
+        kinds("male_worksuit01")
+            .iter()
+            .map(|k| k.0)
+            .collect::<Vec<_>>(),
+        vec![Upper, Jumpsuit]
+    );
+    // The belt (third piece) joins the shorts.
+    let o = Outfit::load(&deepcloth::assets::outfit_path("female_casualsuit02"), &m).unwrap();
+    assert_eq!(o.pieces().1, 3);
+    let lower = o
+        .split(&body)
+        .into_iter()
+        .find(|g| g.kind == Lower)
+        .unwrap();
+    let (label, _) = o.pieces();
+    let pieces_in_lower: std::collections::HashSet<u32> =
+        lower.vertices.iter().map(|&v| label[v as usize]).collect();
+    assert_eq!(pieces_in_lower.len(), 2, "shorts and belt");
+    // Every outfit vertex lands in a garment; only vertices on a cut are in two.
+    for name in deepcloth::assets::outfit_names() {
+        let o = Outfit::load(&deepcloth::assets::outfit_path(&name), &m).unwrap();
+        let garments = o.split(&body);
+        let mut seen = vec![0u8; o.mhclo.bindings.len()];
+        garments
+            .iter()
+            .flat_map(|g| &g.vertices)
+            .for_each(|&v| seen[v as usize] += 1);
+        let used: std::collections::HashSet<u32> = o.triangles.iter().flatten().copied().collect();
+        assert!(
+            used.iter().all(|&v| seen[v as usize] >= 1),
+            "{name}: a vertex is in no garment"
+        );
+        let twice = seen.iter().filter(|&&s| s > 1).count();
+        assert!(
+            twice * 20 < seen.len(),
+            "{name}: {twice} vertices in two garments"
+        );
+    }
+}
+
+#[test]
+fn push_out_leaves_no_vertex_inside_and_correspondences_reproduce_the_garment() {
+    let (m, body, surface) = setup();
+    let (path, _) = resolve_garment_spec("female_sportsuit01").unwrap();
+    let prepared = prepare_outfit(&path, None, &m, &body, &surface).unwrap();
+    assert!(
+        prepared.iter().map(|p| p.pushed_out).sum::<usize>() > 100,
+        "the sports suit starts inside the skin"
+    );
+    for p in &prepared {
+        let mut projected = 0;
+        for (g, c) in p.rest.iter().zip(&p.correspondences) {
+            let (q, n) = surface.point_normal(c.triangle, c.bary);
+            if c.path == CorrespondencePath::Projected {
+                assert!(
+                    (q + n * c.distance).distance(*g) < 1e-4,
+                    "projection must satisfy g = p + d n"
+                );
+                projected += 1;
+            }
+            let hit = surface.closest(*g);
+            let (cq, cn) = surface.point_normal(hit.triangle, hit.bary);
+            assert!(
+                (*g - cq).dot(cn) > 0.0015,
+                "a vertex is still inside the body"
+            );
+        }
+        assert!(
+            projected * 10 > p.rest.len() * 9,
+            "{}: most vertices project",
+            p.garment.name
+        );
+    }
+}
+
+#[test]
+fn round_trip_meets_the_representation_goals_on_the_tight_outfits() {
+    let (m, body, surface) = setup();
+    let dir = tmp();
+    for outfit in [
+        "female_casualsuit01",
+        "female_casualsuit02",
+        "female_sportsuit01",
+        "male_worksuit01",
+    ] {
+        let (path, _) = resolve_garment_spec(outfit).unwrap();
+        for prep in prepare_outfit(&path, None, &m, &body, &surface).unwrap() {
+            let (r, _) =
+                round_trip(&prep, &m, &body, &surface, MapResolution::R128, None, &dir).unwrap();
+            assert!(
+                r.mean_mm <= 2.0 && r.p95_mm <= 6.0 && r.chamfer_mm <= 5.0,
+                "{r:?}"
+            );
+        }
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn round_trip_of_every_garment_rest_and_posed() {
+    // The loose male outfits miss the p95 goal (pocket layers closer than 10 mm and hems over
+    // the feet, off the chart); see BENCHMARKS.md. These bounds guard against regressions.
+    let (m, body, surface) = setup();
+    let bvh = deepcloth::motion::Bvh::read(&deepcloth::assets::pose_clip_path("01_03")).unwrap();
+    let rt = deepcloth::motion::Retargeter::new(
+        &bvh,
+        deepcloth::motion::JointMap::detect(&bvh),
+        &body.skeleton,
+    )
+    .unwrap();
+    let posed = body
+        .pose(&rt.pose(&bvh, 1000).unwrap(), Default::default())
+        .unwrap();
+    let dir = tmp().join("all");
+    for outfit in deepcloth::assets::outfit_names() {
+        let (path, _) = resolve_garment_spec(&outfit).unwrap();
+        for prep in prepare_outfit(&path, None, &m, &body, &surface).unwrap() {
+            let (rest, _) =
+                round_trip(&prep, &m, &body, &surface, MapResolution::R128, None, &dir).unwrap();
+            assert!(rest.mean_mm <= 3.0 && rest.chamfer_mm <= 5.0, "{rest:?}");
+            let (p, meshes) = round_trip(
+                &prep,
+                &m,
+                &body,
+                &surface,
+                MapResolution::R128,
+                Some(&posed),
+                &dir,
+            )
+            .unwrap();
+            assert!(p.mean_mm <= 4.0 && p.chamfer_mm <= 5.0, "{p:?}");
+            assert!(!meshes.regenerated.triangles.is_empty());
+        }
+    }
+    std::fs::remove_dir_all(tmp()).ok();
+}
+
+#[test]
+fn map_files_round_trip_exactly_and_refuse_garbage() {
+    let (m, body, surface) = setup();
+    let (path, part) = resolve_garment_spec("male_casualsuit04/upper").unwrap();
+    let prep = prepare_outfit(&path, part.as_deref(), &m, &body, &surface)
+        .unwrap()
+        .remove(0);
+    let plan = deepcloth::garment::GarmentMapPlan::new(
+        &surface,
+        &prep.rest,
+        &prep.garment.triangles,
+        &prep.correspondences,
+        MapResolution::R64,
+    );
+    let map = plan.rest_map(&prep.correspondences);
+    let dir = tmp().join("io");
+    let f = dir.join("m.dcmap");
+    map_io::write_rest_map(&f, &map).unwrap();
+    assert_eq!(map_io::read_rest_map(&f).unwrap(), map);
+    let c = dir.join("c.dccorr");
+    map_io::write_correspondences(&c, &prep.correspondences).unwrap();
+    assert_eq!(
+        map_io::read_correspondences(&c, surface.triangles.len()).unwrap(),
+        prep.correspondences
+    );
+    let bytes = std::fs::read(&f).unwrap();
+    std::fs::write(&f, &bytes[..bytes.len() / 2]).unwrap();
+    assert!(matches!(
+        map_io::read_rest_map(&f),
+        Err(deepcloth::Error::Parse { .. })
+    ));
+    assert!(
+        map_io::read_correspondences(&c, 10).is_err(),
+        "triangles past the body"
+    );
+    assert!(map_io::read_posed_map(&c).is_err(), "wrong magic");
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn unknown_garments_and_bad_mhclo_files_are_errors() {
+    assert!(resolve_garment_spec("no_such_outfit").is_err());
+    let (m, body, surface) = setup();
+    let (path, _) = resolve_garment_spec("female_casualsuit01").unwrap();
+    assert!(prepare_outfit(&path, Some("hat"), &m, &body, &surface).is_err());
+    // A binding past the base mesh names its line.
+    let dir = tmp().join("bad");
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    let broken = text.replacen("17090 17384 17383", "99999 17384 17383", 1);
+    std::fs::write(dir.join("x.mhclo"), broken).unwrap();
+    std::fs::copy(
+        path.with_extension("obj"),
+        dir.join("female_casualsuit01.obj"),
+    )
+    .unwrap();
+    match Outfit::load(&dir.join("x.mhclo"), &m) {
+        Err(deepcloth::Error::Parse { place, message, .. }) => {
+            assert_eq!(place, deepcloth::error::Place::Line(30));
+            assert!(message.contains("99999"));
+        }
+        other => panic!("{other:?}"),
+    }
+    // An OBJ whose vertex count differs from the bindings.
+    std::fs::write(
+        dir.join("female_casualsuit01.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1\n",
+    )
+    .unwrap();
+    std::fs::write(dir.join("x.mhclo"), &text).unwrap();
+    assert!(matches!(
+        Outfit::load(&dir.join("x.mhclo"), &m),
+        Err(deepcloth::Error::Parse { .. })
+    ));
+    std::fs::remove_dir_all(dir).ok();
+}

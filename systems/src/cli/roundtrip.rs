@@ -6,7 +6,7 @@ use deepcloth::Result;
 use deepcloth::garment::correspondence::BodySurface;
 use deepcloth::garment::library::{prepare_outfit, resolve_garment_spec};
 use deepcloth::garment::roundtrip::round_trip;
-use deepcloth::io::{ObjMesh, write_obj};
+use deepcloth::io::{GlbMesh, ObjMesh, write_glb, write_obj};
 use deepcloth::uv::MapResolution;
 use std::path::PathBuf;
 
@@ -103,6 +103,37 @@ pub fn run(a: RoundTripArgs) -> Result<()> {
                 }],
             )?;
             let r = &meshes.regenerated;
+            let src_n = deepcloth::mesh::vertex_normals(&meshes.source, tris);
+            let res_n = deepcloth::mesh::vertex_normals(&meshes.resampled, tris);
+            write_glb(
+                &dir.join(format!("{stem}.glb")),
+                &[
+                    GlbMesh {
+                        name: "source",
+                        positions: &meshes.source,
+                        normals: Some(&src_n),
+                        uvs: None,
+                        triangles: tris,
+                        colour: [0.8, 0.8, 0.8],
+                    },
+                    GlbMesh {
+                        name: "resampled",
+                        positions: &meshes.resampled,
+                        normals: Some(&res_n),
+                        uvs: None,
+                        triangles: tris,
+                        colour: [0.2, 0.4, 0.9],
+                    },
+                    GlbMesh {
+                        name: "regenerated",
+                        positions: &r.positions,
+                        normals: Some(&r.normals),
+                        uvs: None,
+                        triangles: &r.triangles,
+                        colour: [0.9, 0.5, 0.2],
+                    },
+                ],
+            )?;
             write_obj(
                 &dir.join(format!("{stem}_regenerated.obj")),
                 &[ObjMesh {

@@ -4,7 +4,9 @@
 use crate::body::bundle::SkinWeights;
 use crate::body::{BodyModel, ShapedBody};
 use crate::garment::correspondence::BodySurface;
-use crate::garment::outfit::{Garment, Outfit};
+use crate::garment::cylindrical::CylinderFrame;
+use crate::garment::outfit::{Garment, GarmentKind, Outfit};
+use crate::garment::procedural::{self, ProceduralSpec};
 use crate::garment::push_out::{DEFAULT_THICKNESS_M, push_out};
 use crate::garment::{Correspondence, CorrespondenceStats, correspond};
 use crate::{Error, Result};
@@ -26,8 +28,122 @@ pub struct PreparedGarment {
     pub pushed_out: usize,
     /// Skin weights of each vertex over the rig, blended from its binding's three body rows.
     pub skin: SkinWeights,
-    /// The `.mhclo` it came from.
+    /// Where it came from: the `.mhclo`, or the procedural family.
     pub source: PathBuf,
+    /// Which UV layout its maps use.
+    pub mapping: GarmentMapping,
+    /// Parameters of a procedural garment.
+    pub spec: Option<ProceduralSpec>,
+}
+
+/// The UV layout a garment's maps use.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GarmentMapping {
+    /// The body's UV chart, through correspondences (homotopic to the body).
+    Body,
+    /// The cylindrical UV of skirts and dresses.
+    Cylinder(CylinderFrame),
+}
+
+/// Prepares the garments named by `spec`: a procedural name (`procedural/upper_017`), a real
+/// garment (`outfit/part`), an outfit (all its garments), or an outfit's `.obj`/`.mhclo` path.
+///
+/// Also `real` (every outfit), `procedural` (the whole family), `procedural:N` (its first N
+/// members of each kind), `all`, and comma-separated lists of any of these.
+pub fn prepare(
+    spec: &str,
+    model: &BodyModel,
+    body: &ShapedBody,
+    surface: &BodySurface,
+) -> Result<Vec<PreparedGarment>> {
+    if spec.contains(',') {
+        let mut out = Vec::new();
+        for s in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+            out.extend(prepare(s, model, body, surface)?);
+        }
+        return Ok(out);
+    }
+    match spec {
+        "all" => return prepare("real,procedural", model, body, surface),
+        "real" => {
+            let names = crate::assets::outfit_names().join(",");
+            return prepare(&names, model, body, surface);
+        }
+        _ => {}
+    }
+    if spec == "procedural" || spec.starts_with("procedural:") {
+        let per_kind: usize = match spec.strip_prefix("procedural:") {
+            Some(n) => n
+                .parse()
+                .map_err(|_| Error::InvalidArgument(format!("`{spec}`: expected procedural:N")))?,
+            None => usize::MAX,
+        };
+        let mut out = Vec::new();
+        for (name, p) in procedural::family() {
+            let index: usize = name
+                .rsplit('_')
+                .next()
+                .and_then(|i| i.parse().ok())
+                .unwrap_or(0);
+            if index < per_kind {
+                out.push(prepare_procedural(&name, &p, model, body, surface)?);
+            }
+        }
+        return Ok(out);
+    }
+    if spec.starts_with("procedural/") {
+        let (name, p) = procedural::family()
+            .into_iter()
+            .find(|(n, _)| n == spec)
+            .ok_or_else(|| {
+                Error::InvalidArgument(format!(
+                    "unknown procedural garment `{spec}` (see `deepcloth garments --json`)"
+                ))
+            })?;
+        return Ok(vec![prepare_procedural(&name, &p, model, body, surface)?]);
+    }
+    let (mhclo, part) = resolve_garment_spec(spec)?;
+    prepare_outfit(&mhclo, part.as_deref(), model, body, surface)
+}
+
+/// Builds and prepares one procedural garment.
+pub fn prepare_procedural(
+    name: &str,
+    spec: &ProceduralSpec,
+    model: &BodyModel,
+    body: &ShapedBody,
+    surface: &BodySurface,
+) -> Result<PreparedGarment> {
+    let g = procedural::build(spec, model, body)?;
+    let n = g.positions.len();
+    let garment = Garment {
+        name: name.to_string(),
+        kind: spec.kind(),
+        vertices: (0..n as u32).collect(),
+        triangles: g.triangles,
+        triangle_uvs: Vec::new(),
+    };
+    let (mapping, correspondences, stats) = if spec.kind() == GarmentKind::Skirt {
+        (
+            GarmentMapping::Cylinder(CylinderFrame::for_body(body, &g.positions)),
+            Vec::new(),
+            CorrespondenceStats::default(),
+        )
+    } else {
+        let (c, s) = correspond(surface, &g.positions);
+        (GarmentMapping::Body, c, s)
+    };
+    Ok(PreparedGarment {
+        garment,
+        rest: g.positions,
+        correspondences,
+        stats,
+        pushed_out: 0,
+        skin: g.skin,
+        source: PathBuf::from(name),
+        mapping,
+        spec: Some(*spec),
+    })
 }
 
 /// Resolves `--garment`: `outfit/part`, `outfit` (all its garments), or a path to an outfit's
@@ -139,6 +255,8 @@ pub fn prepare_outfit(
             pushed_out,
             skin,
             source: mhclo.to_path_buf(),
+            mapping: GarmentMapping::Body,
+            spec: None,
         });
     }
     Ok(out)

@@ -7,6 +7,7 @@
 //! flags u8 (bit 0 projected, bit 1 off-chart).
 
 use crate::error::Place;
+use crate::garment::cylindrical::PositionMap;
 use crate::garment::{Correspondence, CorrespondencePath, GarmentUvMap, PosedShiftMap};
 use crate::{Error, Result};
 use glam::{Vec2, Vec3};
@@ -146,6 +147,40 @@ pub fn read_posed_map(path: &Path) -> Result<PosedShiftMap> {
         .collect::<Result<Vec<_>>>()?;
     let mask = c.take(n)?.iter().map(|&x| x != 0).collect();
     Ok(PosedShiftMap { res, shift, mask })
+}
+
+/// Writes a skirt's position map (kind 2: R, 3R² f32 positions, R² f32 T(mask), R² mask bytes).
+pub fn write_position_map(path: &Path, m: &PositionMap) -> Result<()> {
+    let mut out = Vec::new();
+    header(&mut out, MAP_MAGIC, 2);
+    out.extend_from_slice(&(m.res as u32).to_le_bytes());
+    m.positions
+        .iter()
+        .flat_map(|v| v.to_array())
+        .chain(m.t_mask.iter().copied())
+        .for_each(|x| out.extend_from_slice(&x.to_le_bytes()));
+    out.extend(m.mask.iter().map(|&b| b as u8));
+    crate::io::write_atomic(path, &out)
+}
+
+/// Reads a skirt's position map.
+pub fn read_position_map(path: &Path) -> Result<PositionMap> {
+    let b = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let mut c = Cursor { b: &b, at: 0, path };
+    c.header(MAP_MAGIC, 2)?;
+    let res = c.res()?;
+    let n = res * res;
+    let positions = (0..n)
+        .map(|_| Ok(Vec3::new(c.f32()?, c.f32()?, c.f32()?)))
+        .collect::<Result<Vec<_>>>()?;
+    let t_mask = (0..n).map(|_| c.f32()).collect::<Result<Vec<_>>>()?;
+    let mask = c.take(n)?.iter().map(|&x| x != 0).collect();
+    Ok(PositionMap {
+        res,
+        positions,
+        mask,
+        t_mask,
+    })
 }
 
 /// Writes correspondences.

@@ -2,10 +2,12 @@
 //! their UV-position maps, and the mesh rebuild from maps.
 
 pub mod correspondence;
+pub mod cylindrical;
 pub mod library;
 pub mod map_io;
 pub mod mhclo;
 pub mod outfit;
+pub mod procedural;
 pub mod push_out;
 pub mod rebuild;
 pub mod regenerate;

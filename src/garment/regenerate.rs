@@ -5,7 +5,6 @@
 //! boundary is smoothed; normals are recomputed.
 
 use crate::mesh::vertex_normals;
-use crate::uv::BodyMaps;
 use glam::Vec3;
 use std::collections::HashMap;
 
@@ -23,8 +22,13 @@ pub struct RegeneratedMesh {
 }
 
 /// Regenerates from per-texel garment points (`None` where T ≤ 0 or the body is absent).
-/// `body` gives the outward direction used to orient the triangles.
-pub fn regenerate(points: &[Option<Vec3>], res: usize, body: &BodyMaps) -> RegeneratedMesh {
+/// `outward(texel)` gives the direction the surface should face, to orient the triangles (the
+/// body normal map for body-UV garments, the radial direction for skirts).
+pub fn regenerate(
+    points: &[Option<Vec3>],
+    res: usize,
+    outward: &dyn Fn(usize) -> Vec3,
+) -> RegeneratedMesh {
     let mut index = vec![u32::MAX; res * res];
     let mut positions = Vec::new();
     for (i, p) in points.iter().enumerate() {
@@ -62,9 +66,7 @@ pub fn regenerate(points: &[Option<Vec3>], res: usize, body: &BodyMaps) -> Regen
     let mut vote = 0f32;
     for t in &triangles {
         let [a, b, c] = t.map(|v| positions[v as usize]);
-        vote += (b - a)
-            .cross(c - a)
-            .dot(body.normals[texel_of[t[0] as usize]]);
+        vote += (b - a).cross(c - a).dot(outward(texel_of[t[0] as usize]));
     }
     if vote < 0.0 {
         triangles.iter_mut().for_each(|t| t.swap(1, 2));

@@ -5,11 +5,12 @@ use crate::Result;
 use crate::body::skinning::{BoneTransforms, skin_linear};
 use crate::body::{BodyModel, MeshId, PosedBody, ShapedBody};
 use crate::garment::correspondence::BodySurface;
-use crate::garment::library::PreparedGarment;
+use crate::garment::cylindrical::{CylinderFrame, CylinderMapPlan};
+use crate::garment::library::{GarmentMapping, PreparedGarment};
 use crate::garment::regenerate::{RegeneratedMesh, regenerate};
 use crate::garment::{GarmentMapPlan, map_io, rebuild};
 use crate::geometry::TriangleBvh;
-use crate::uv::{BodyUvRaster, MapResolution};
+use crate::uv::{BodyUvRaster, MapResolution, sample_bilinear};
 use glam::Vec3;
 use std::path::Path;
 
@@ -79,6 +80,9 @@ pub fn round_trip(
     posed: Option<&PosedBody>,
     dir: &Path,
 ) -> Result<(RoundTripReport, RoundTripMeshes)> {
+    if let GarmentMapping::Cylinder(frame) = prep.mapping {
+        return round_trip_cylinder(prep, body, &frame, res, posed, dir);
+    }
     let g = &prep.garment;
     let corrs = &prep.correspondences;
     let plan = GarmentMapPlan::new(surface, &prep.rest, &g.triangles, corrs, res);
@@ -111,7 +115,7 @@ pub fn round_trip(
             (
                 prep.rest.clone(),
                 rebuild::resample_rest(&rest_back, &corrs, surface),
-                regenerate(&pts, r, &maps),
+                regenerate(&pts, r, &|i| maps.normals[i]),
             )
         }
         Some(pb) => {
@@ -132,7 +136,7 @@ pub fn round_trip(
                         .then(|| maps.positions[i] + back.shift[i])
                 })
                 .collect();
-            let mut regen = regenerate(&pts, r, &maps);
+            let mut regen = regenerate(&pts, r, &|i| maps.normals[i]);
             regen
                 .positions
                 .iter_mut()
@@ -145,10 +149,41 @@ pub fn round_trip(
             (garment, resampled, regen)
         }
     };
+    let mut report = measure(
+        prep,
+        &source,
+        &resampled,
+        &regenerated,
+        &multi,
+        r,
+        posed.is_some(),
+    );
+    report.seam_triangles = plan.seam_triangles;
+    Ok((
+        report,
+        RoundTripMeshes {
+            source,
+            resampled,
+            regenerated,
+        },
+    ))
+}
+
+/// The figures of a round trip from its meshes.
+fn measure(
+    prep: &PreparedGarment,
+    source: &[Vec3],
+    resampled: &[Vec3],
+    regenerated: &RegeneratedMesh,
+    multi: &[bool],
+    r: usize,
+    posed: bool,
+) -> RoundTripReport {
+    let g = &prep.garment;
     let mut errs: Vec<f32> = source
         .iter()
-        .zip(&resampled)
-        .zip(&multi)
+        .zip(resampled)
+        .zip(multi)
         .filter(|(_, m)| !**m)
         .map(|((a, b), _)| a.distance(*b))
         .collect();
@@ -164,16 +199,16 @@ pub fn round_trip(
     } else {
         errs.iter().sum::<f32>() / errs.len() as f32 * 1e3
     };
-    let src_bvh = TriangleBvh::new(&source, &g.triangles);
+    let src_bvh = TriangleBvh::new(source, &g.triangles);
     let regen_bvh = TriangleBvh::new(&regenerated.positions, &regenerated.triangles);
     let chamfer = 0.5
-        * (mean_point_to_surface(&source, &regen_bvh)
+        * (mean_point_to_surface(source, &regen_bvh)
             + mean_point_to_surface(&regenerated.positions, &src_bvh))
         * 1e3;
-    let report = RoundTripReport {
+    RoundTripReport {
         garment: g.name.clone(),
         res: r,
-        posed: posed.is_some(),
+        posed,
         mean_mm: mean,
         p95_mm: pick(0.95),
         max_mm: errs.last().copied().unwrap_or(0.0) * 1e3,
@@ -184,8 +219,76 @@ pub fn round_trip(
         closest_point_vertices: prep.stats.closest_point,
         off_chart_vertices: prep.stats.off_chart,
         pushed_out_vertices: prep.pushed_out,
-        seam_triangles: plan.seam_triangles,
+        seam_triangles: 0,
+    }
+}
+
+/// The round trip of a skirt in its cylindrical UV: texels hold positions (root frame).
+fn round_trip_cylinder(
+    prep: &PreparedGarment,
+    body: &ShapedBody,
+    frame: &CylinderFrame,
+    res: MapResolution,
+    posed: Option<&PosedBody>,
+    dir: &Path,
+) -> Result<(RoundTripReport, RoundTripMeshes)> {
+    let g = &prep.garment;
+    let plan = CylinderMapPlan::new(frame, &prep.rest, &g.triangles, res);
+    let (source, root) = match posed {
+        None => (prep.rest.clone(), None),
+        Some(pb) => {
+            let sk = pb.skeleton.as_ref().expect("posed body has its skeleton");
+            let t = BoneTransforms::new(&body.skeleton, sk);
+            let mut garment = vec![Vec3::ZERO; prep.rest.len()];
+            skin_linear(&prep.rest, None, &prep.skin, 0, &t, &mut garment, None);
+            (garment, pb.root)
+        }
     };
+    let to_root = |p: Vec3| root.map(|rf| rf.point_to_root(p)).unwrap_or(p);
+    let to_world = |p: Vec3| root.map(|rf| rf.point_to_world(p)).unwrap_or(p);
+    let local: Vec<Vec3> = source.iter().map(|p| to_root(*p)).collect();
+    let stem = g.name.replace('/', "_");
+    let path = dir.join(format!(
+        "{stem}_{}{}.dcmap",
+        res.texels(),
+        if posed.is_some() { "_posed" } else { "" }
+    ));
+    map_io::write_position_map(&path, &plan.map(&local))?;
+    let back = map_io::read_position_map(&path)?;
+    let r = res.texels();
+    let resampled: Vec<Vec3> = plan
+        .uvs
+        .iter()
+        .map(|uv| to_world(sample_bilinear(&back.positions, r, *uv)))
+        .collect();
+    let pts: Vec<Option<Vec3>> = (0..r * r)
+        .map(|i| (back.t_mask[i] > 0.0).then(|| back.positions[i]))
+        .collect();
+    let centre = Vec3::new(frame.centre.x, 0.0, frame.centre.y);
+    let mut regenerated = regenerate(&pts, r, &|i| {
+        let p = back.positions[i] - centre;
+        Vec3::new(p.x, 0.0, p.z)
+    });
+    regenerated
+        .positions
+        .iter_mut()
+        .for_each(|p| *p = to_world(*p));
+    if let Some(rf) = root {
+        regenerated
+            .normals
+            .iter_mut()
+            .for_each(|n| *n = rf.heading * *n);
+    }
+    let single = vec![false; source.len()];
+    let report = measure(
+        prep,
+        &source,
+        &resampled,
+        &regenerated,
+        &single,
+        r,
+        posed.is_some(),
+    );
     Ok((
         report,
         RoundTripMeshes {

@@ -1,5 +1,9 @@
 //! Triangle-mesh helpers shared by the body and the garments.
 
+mod validate;
+
+pub use validate::{MeshReport, validate_mesh};
+
 use glam::Vec3;
 
 /// Unit normal of a triangle (zero for a degenerate one).

@@ -83,8 +83,42 @@ pub fn run(a: GarmentsArgs) -> Result<()> {
             tiles.push(tile);
         }
     }
+    if a.json || a.png.is_none() {
+        for (name, spec) in deepcloth::garment::procedural::family() {
+            let line = serde_json::json!({
+                "name": name,
+                "type": spec.kind(),
+                "source": {"kind": "procedural", "seed": deepcloth::garment::procedural::FAMILY_SEED, "parameters": spec},
+            });
+            println!("{line}");
+        }
+    }
+    if a.png.is_some() {
+        // A sample of the procedural family: two of each kind.
+        let family = deepcloth::garment::procedural::family();
+        for (_, spec) in family
+            .iter()
+            .filter(|(n, _)| n.ends_with("_000") || n.ends_with("_003"))
+        {
+            let g = deepcloth::garment::procedural::build(spec, &model, &body)?;
+            let (tw, th) = (240usize, 400usize);
+            let mut tile = Canvas::new(tw, th, [30, 30, 36]);
+            let view = OrthoView {
+                centre: glam::Vec3::new(0.0, 0.05, 0.0),
+                scale: th as f32 / 1.9,
+            };
+            tile.draw_mesh(
+                &view,
+                body.mesh_rest(MeshId::Body),
+                &model.mesh(MeshId::Body).triangles,
+                [200, 190, 175],
+            );
+            tile.draw_mesh(&view, &g.positions, &g.triangles, colour(spec.kind()));
+            tiles.push(tile);
+        }
+    }
     if let Some(png) = &a.png {
-        let cols = tiles.len().clamp(1, 4);
+        let cols = tiles.len().clamp(1, 5);
         let rows = tiles.len().div_ceil(cols);
         let (tw, th) = (240, 400);
         let mut sheet = Canvas::new(tw * cols, th * rows, [30, 30, 36]);

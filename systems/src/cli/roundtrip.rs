@@ -4,7 +4,7 @@ use crate::cli::common::{clip_pose, read_clip, shaped_body};
 use clap::Args;
 use deepcloth::Result;
 use deepcloth::garment::correspondence::BodySurface;
-use deepcloth::garment::library::{prepare_outfit, resolve_garment_spec};
+use deepcloth::garment::library::prepare;
 use deepcloth::garment::roundtrip::round_trip;
 use deepcloth::io::{GlbMesh, ObjMesh, write_glb, write_obj};
 use deepcloth::uv::MapResolution;
@@ -13,7 +13,8 @@ use std::path::PathBuf;
 /// Arguments of `roundtrip`.
 #[derive(Debug, Args)]
 pub struct RoundTripArgs {
-    /// A garment name from `deepcloth garments`, an outfit name, or an outfit's .obj/.mhclo path.
+    /// A garment name from `deepcloth garments` (`male_worksuit01/jumpsuit`,
+    /// `procedural/skirt_004`), an outfit name, or an outfit's .obj/.mhclo path.
     #[arg(long)]
     pub garment: String,
     /// Map resolution: 64, 128 or 256.
@@ -44,8 +45,7 @@ pub fn run(a: RoundTripArgs) -> Result<()> {
     let res = MapResolution::from_texels(a.res)?;
     let (model, body) = shaped_body(&a.shape)?;
     let surface = BodySurface::new(&model, &body);
-    let (mhclo, part) = resolve_garment_spec(&a.garment)?;
-    let prepared = prepare_outfit(&mhclo, part.as_deref(), &model, &body, &surface)?;
+    let prepared = prepare(&a.garment, &model, &body, &surface)?;
     let posed = if a.posed {
         let bvh = read_clip(&a.bvh)?;
         let (_, pose) = clip_pose(&bvh, &body, a.frame)?;

@@ -1,0 +1,360 @@
+//! The procedural garment family (training variety and editing targets): real meshes cut from
+//! MakeHuman's `helper-tights` (tops, pants, shorts, jumpsuits) and `helper-skirt` (skirts) by
+//! parameters, offset outwards for looseness. Cuts follow mesh triangles, so boundaries are real
+//! (a front opening is a gap in the mesh). Counts are fixed: 200 tops, 100 pants and shorts, 50
+//! skirts, 20 jumpsuits, each drawn from a seeded generator with its parameters recorded.
+
+use crate::body::bundle::SkinWeights;
+use crate::body::{BodyModel, MeshId, ShapedBody};
+use crate::garment::outfit::GarmentKind;
+use crate::mesh::{validate_mesh, vertex_normals};
+use crate::{Error, Result};
+use glam::Vec3;
+use rand::{Rng, SeedableRng};
+
+/// Parameters of one procedural garment.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum ProceduralSpec {
+    /// A top.
+    Upper {
+        /// Sleeve length: 0 none, 1 to the wrist.
+        sleeve: f32,
+        /// Hem height: 0 below the hips, 1 cropped at the chest.
+        hem: f32,
+        /// Front opening gap, metres (none: closed).
+        opening: Option<f32>,
+        /// Offset from the tights along their normals, metres.
+        looseness: f32,
+    },
+    /// Pants or shorts.
+    Pants {
+        /// Leg length: 0.2 short shorts, 1 to the ankle.
+        leg: f32,
+        /// Offset from the tights, metres.
+        looseness: f32,
+    },
+    /// A skirt.
+    Skirt {
+        /// Length: 0.25 to 1 of `helper-skirt`.
+        length: f32,
+        /// Flare: 0 straight to 1.
+        flare: f32,
+    },
+    /// A jumpsuit.
+    Jumpsuit {
+        /// Sleeve length as for a top.
+        sleeve: f32,
+        /// Leg length as for pants.
+        leg: f32,
+        /// Offset from the tights, metres.
+        looseness: f32,
+    },
+}
+
+impl ProceduralSpec {
+    /// The garment kind.
+    pub fn kind(&self) -> GarmentKind {
+        match self {
+            ProceduralSpec::Upper { .. } => GarmentKind::Upper,
+            ProceduralSpec::Pants { .. } => GarmentKind::Lower,
+            ProceduralSpec::Skirt { .. } => GarmentKind::Skirt,
+            ProceduralSpec::Jumpsuit { .. } => GarmentKind::Jumpsuit,
+        }
+    }
+}
+
+/// Seed of the family.
+pub const FAMILY_SEED: u64 = 2022;
+/// Members per kind: tops, pants and shorts, skirts, jumpsuits.
+pub const FAMILY_COUNTS: [usize; 4] = [200, 100, 50, 20];
+
+/// The whole family, `(name, spec)`, names like `procedural/upper_017`.
+pub fn family() -> Vec<(String, ProceduralSpec)> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(FAMILY_SEED);
+    let mut out = Vec::new();
+    for i in 0..FAMILY_COUNTS[0] {
+        let opening = (i % 3 == 0).then(|| rng.random_range(0.01..0.06));
+        let spec = ProceduralSpec::Upper {
+            sleeve: rng.random_range(0.0..1.0),
+            hem: rng.random_range(0.0..0.8),
+            opening,
+            looseness: rng.random_range(0.003..0.03),
+        };
+        out.push((format!("procedural/upper_{i:03}"), spec));
+    }
+    for i in 0..FAMILY_COUNTS[1] {
+        out.push((
+            format!("procedural/pants_{i:03}"),
+            ProceduralSpec::Pants {
+                leg: rng.random_range(0.2..1.0),
+                looseness: rng.random_range(0.003..0.03),
+            },
+        ));
+    }
+    for i in 0..FAMILY_COUNTS[2] {
+        out.push((
+            format!("procedural/skirt_{i:03}"),
+            ProceduralSpec::Skirt {
+                length: rng.random_range(0.25..1.0),
+                flare: rng.random_range(0.0..1.0),
+            },
+        ));
+    }
+    for i in 0..FAMILY_COUNTS[3] {
+        let spec = ProceduralSpec::Jumpsuit {
+            sleeve: rng.random_range(0.0..1.0),
+            leg: rng.random_range(0.3..1.0),
+            looseness: rng.random_range(0.003..0.02),
+        };
+        out.push((format!("procedural/jumpsuit_{i:03}"), spec));
+    }
+    out
+}
+
+/// A built procedural garment (rest pose on the given body).
+#[derive(Debug, Clone)]
+pub struct ProceduralGarment {
+    /// Vertices.
+    pub positions: Vec<Vec3>,
+    /// Triangles.
+    pub triangles: Vec<[u32; 3]>,
+    /// Skin weights (those of the helper rows it was cut from).
+    pub skin: SkinWeights,
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Region {
+    Torso,
+    Arm,
+    Leg,
+    Other,
+}
+
+/// Position along a two-segment chain a→b→c, 0 at a, 1 at c.
+fn chain_param(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> f32 {
+    let seg = |p: Vec3, a: Vec3, b: Vec3| {
+        let t = ((p - a).dot(b - a) / (b - a).length_squared().max(1e-12)).clamp(0.0, 1.0);
+        (t, p.distance(a + (b - a) * t))
+    };
+    let (l1, l2) = (a.distance(b), b.distance(c));
+    let ((t1, d1), (t2, d2)) = (seg(p, a, b), seg(p, b, c));
+    if d1 <= d2 {
+        t1 * l1 / (l1 + l2)
+    } else {
+        (l1 + t2 * l2) / (l1 + l2)
+    }
+}
+
+/// Builds one member on `body`.
+pub fn build(
+    spec: &ProceduralSpec,
+    model: &BodyModel,
+    body: &ShapedBody,
+) -> Result<ProceduralGarment> {
+    let source = if matches!(spec, ProceduralSpec::Skirt { .. }) {
+        MeshId::Skirt
+    } else {
+        MeshId::Tights
+    };
+    let mesh = model.mesh(source);
+    let first = mesh.row_start as usize;
+    let rest = body.mesh_rest(source);
+    let normals = vertex_normals(rest, &mesh.triangles);
+    let s = &body.skeleton;
+    let joint = |n: &str| {
+        s.bone(n)
+            .map(|b| s.heads[b])
+            .ok_or_else(|| Error::InvalidArgument(format!("rig has no bone {n}")))
+    };
+    let w = &model.bundle().skin;
+    let region = |v: usize| {
+        let r = first + v;
+        let (a, b) = (w.offsets[r] as usize, w.offsets[r + 1] as usize);
+        let dominant = (a..b)
+            .max_by(|&i, &j| w.weights[i].total_cmp(&w.weights[j]))
+            .map(|i| s.names[w.bones[i] as usize].as_str())
+            .unwrap_or("");
+        if dominant.contains("Arm")
+            || dominant.contains("Hand")
+            || dominant.contains("Finger")
+            || dominant.contains("Thumb")
+        {
+            Region::Arm
+        } else if dominant.contains("Leg") || dominant.contains("Foot") || dominant.contains("Toe")
+        {
+            Region::Leg
+        } else if dominant.contains("Head") || dominant.contains("Neck") {
+            Region::Other
+        } else {
+            Region::Torso
+        }
+    };
+    let (hips, lower_back, spine, spine1, neck) = (
+        joint("Hips")?,
+        joint("LowerBack")?,
+        joint("Spine")?,
+        joint("Spine1")?,
+        joint("Neck")?,
+    );
+    let waist = 0.5 * (lower_back.y + spine.y);
+    let arm_t = |p: Vec3| {
+        let side = if p.x >= 0.0 { "Left" } else { "Right" };
+        Ok::<f32, Error>(chain_param(
+            p,
+            joint(&format!("{side}Arm"))?,
+            joint(&format!("{side}ForeArm"))?,
+            joint(&format!("{side}Hand"))?,
+        ))
+    };
+    let leg_t = |p: Vec3| {
+        let side = if p.x >= 0.0 { "Left" } else { "Right" };
+        Ok::<f32, Error>(chain_param(
+            p,
+            joint(&format!("{side}UpLeg"))?,
+            joint(&format!("{side}Leg"))?,
+            joint(&format!("{side}Foot"))?,
+        ))
+    };
+    let n = rest.len();
+    let mut keep = vec![false; n];
+    let mut offset = vec![0f32; n];
+    let mut out_pos = rest.to_vec();
+    match *spec {
+        ProceduralSpec::Upper { .. } | ProceduralSpec::Jumpsuit { .. } => {
+            // A jumpsuit is a top with no hem joined to pants.
+            let (sleeve, hem_y, opening, looseness, leg, jumpsuit) = match *spec {
+                ProceduralSpec::Upper {
+                    sleeve,
+                    hem,
+                    opening,
+                    looseness,
+                } => (
+                    sleeve,
+                    (hips.y - 0.06) + hem * ((spine1.y - 0.02) - (hips.y - 0.06)),
+                    opening,
+                    looseness,
+                    0.0,
+                    false,
+                ),
+                ProceduralSpec::Jumpsuit {
+                    sleeve,
+                    leg,
+                    looseness,
+                } => (sleeve, f32::NEG_INFINITY, None, looseness, leg, true),
+                _ => unreachable!("matched above"),
+            };
+            for v in 0..n {
+                let p = rest[v];
+                keep[v] = match region(v) {
+                    Region::Torso => {
+                        p.y >= hem_y
+                            && p.y <= neck.y - 0.02
+                            && !(opening.is_some_and(|g| {
+                                p.z > hips.z && p.x.abs() < g * 0.5 && p.y > hips.y
+                            }))
+                    }
+                    Region::Arm => arm_t(p)? <= sleeve,
+                    Region::Leg => jumpsuit && leg_t(p)? <= leg,
+                    Region::Other => false,
+                };
+                offset[v] = looseness;
+            }
+        }
+        ProceduralSpec::Pants { leg, looseness } => {
+            for v in 0..n {
+                let p = rest[v];
+                keep[v] = match region(v) {
+                    Region::Torso => p.y <= waist,
+                    Region::Leg => leg_t(p)? <= leg,
+                    _ => false,
+                };
+                offset[v] = looseness;
+            }
+        }
+        ProceduralSpec::Skirt { length, flare } => {
+            let (top, bottom) = rest
+                .iter()
+                .fold((f32::MIN, f32::MAX), |(t, b), p| (t.max(p.y), b.min(p.y)));
+            let cut = top - length * (top - bottom);
+            for v in 0..n {
+                let p = rest[v];
+                keep[v] = p.y >= cut;
+                // Flare: outwards from the body's vertical axis, growing with depth below the top.
+                let radial = Vec3::new(p.x - hips.x, 0.0, p.z - hips.z).normalize_or_zero();
+                out_pos[v] = p + radial * (0.005 + flare * 0.3 * (top - p.y));
+            }
+        }
+    }
+    if !matches!(spec, ProceduralSpec::Skirt { .. }) {
+        for v in 0..n {
+            out_pos[v] = rest[v] + normals[v] * offset[v];
+        }
+    }
+    // Triangles with every corner kept; then drop small islands the cut leaves.
+    let tris: Vec<[u32; 3]> = mesh
+        .triangles
+        .iter()
+        .filter(|t| t.iter().all(|&v| keep[v as usize]))
+        .copied()
+        .collect();
+    let tris = largest_pieces(&tris, n);
+    let mut index = vec![u32::MAX; n];
+    let mut positions = Vec::new();
+    let mut skin = SkinWeights {
+        offsets: vec![0],
+        ..Default::default()
+    };
+    let mut triangles = Vec::with_capacity(tris.len());
+    for t in &tris {
+        triangles.push(t.map(|v| {
+            if index[v as usize] == u32::MAX {
+                index[v as usize] = positions.len() as u32;
+                positions.push(out_pos[v as usize]);
+                let r = first + v as usize;
+                for i in w.offsets[r] as usize..w.offsets[r + 1] as usize {
+                    skin.bones.push(w.bones[i]);
+                    skin.weights.push(w.weights[i]);
+                }
+                skin.offsets.push(skin.bones.len() as u32);
+            }
+            index[v as usize]
+        }));
+    }
+    validate_mesh(&format!("{spec:?}"), &positions, &triangles)?;
+    Ok(ProceduralGarment {
+        positions,
+        triangles,
+        skin,
+    })
+}
+
+/// Keeps the connected pieces that hold at least 5 % of the triangles.
+fn largest_pieces(tris: &[[u32; 3]], n: usize) -> Vec<[u32; 3]> {
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    fn find(p: &mut [u32], mut x: u32) -> u32 {
+        while p[x as usize] != x {
+            p[x as usize] = p[p[x as usize] as usize];
+            x = p[x as usize];
+        }
+        x
+    }
+    for t in tris {
+        for k in 1..3 {
+            let (a, b) = (find(&mut parent, t[0]), find(&mut parent, t[k]));
+            if a != b {
+                parent[a as usize] = b;
+            }
+        }
+    }
+    let roots: Vec<u32> = tris.iter().map(|t| find(&mut parent, t[0])).collect();
+    let mut count = std::collections::HashMap::new();
+    roots
+        .iter()
+        .for_each(|r| *count.entry(*r).or_insert(0usize) += 1);
+    tris.iter()
+        .zip(&roots)
+        .filter(|(_, r)| count[r] * 20 >= tris.len())
+        .map(|(t, _)| *t)
+        .collect()
+}

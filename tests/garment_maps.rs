@@ -178,7 +178,7 @@ fn round_trip_of_every_garment_rest_and_posed() {
             assert!(!meshes.regenerated.triangles.is_empty());
         }
     }
-    std::fs::remove_dir_all(tmp()).ok();
+    std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
@@ -255,5 +255,83 @@ fn unknown_garments_and_bad_mhclo_files_are_errors() {
         Outfit::load(&dir.join("x.mhclo"), &m),
         Err(deepcloth::Error::Parse { .. })
     ));
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn real_outfit_meshes_are_valid_and_bad_meshes_are_refused() {
+    let (m, body, surface) = setup();
+    for name in deepcloth::assets::outfit_names() {
+        let o = Outfit::load(&deepcloth::assets::outfit_path(&name), &m).unwrap();
+        let fitted = o.fit(&body);
+        for g in o.split(&body) {
+            let pos: Vec<_> = g.vertices.iter().map(|&v| fitted[v as usize]).collect();
+            deepcloth::mesh::validate_mesh(&g.name, &pos, &g.triangles).unwrap();
+        }
+    }
+    // A degenerate face in an outfit's OBJ: the error names the file.
+    let dir = tmp().join("degenerate");
+    std::fs::create_dir_all(&dir).unwrap();
+    let src = deepcloth::assets::outfit_path("male_casualsuit04");
+    std::fs::copy(&src, dir.join("male_casualsuit04.mhclo")).unwrap();
+    let obj = std::fs::read_to_string(src.with_extension("obj")).unwrap();
+    let first_face = obj
+        .lines()
+        .find(|l| l.starts_with("f "))
+        .unwrap()
+        .to_string();
+    let corner = first_face.split_whitespace().nth(1).unwrap().to_string();
+    let degenerate = format!("f {corner} {corner} {corner}");
+    std::fs::write(
+        dir.join("male_casualsuit04.obj"),
+        obj.replacen(&first_face, &degenerate, 1),
+    )
+    .unwrap();
+    let err = prepare_outfit(
+        &dir.join("male_casualsuit04.mhclo"),
+        None,
+        &m,
+        &body,
+        &surface,
+    )
+    .err()
+    .expect("must be refused");
+    assert!(
+        err.to_string().contains("degenerate")
+            && err.to_string().contains("male_casualsuit04.mhclo"),
+        "{err}"
+    );
+    // A garment far from the body (every binding offset huge) covers no part of it.
+    let mhclo = std::fs::read_to_string(&src).unwrap();
+    let far: String = mhclo
+        .lines()
+        .map(|l| {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            if w.len() == 9 && w[0].parse::<u32>().is_ok() {
+                format!(
+                    "{} {} {} {} {} {} 50.0 30.0 0.0",
+                    w[0], w[1], w[2], w[3], w[4], w[5]
+                )
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    std::fs::write(dir.join("male_casualsuit04.mhclo"), far).unwrap();
+    std::fs::write(dir.join("male_casualsuit04.obj"), &obj).unwrap();
+    let err = prepare_outfit(
+        &dir.join("male_casualsuit04.mhclo"),
+        None,
+        &m,
+        &body,
+        &surface,
+    )
+    .err()
+    .expect("must be refused");
+    assert!(
+        err.to_string().contains("covers no part of the body"),
+        "{err}"
+    );
     std::fs::remove_dir_all(dir).ok();
 }

@@ -106,6 +106,20 @@ pub fn prepare(
     prepare_outfit(&mhclo, part.as_deref(), model, body, surface)
 }
 
+/// Farther than this from the skin, a vertex does not cover the body.
+const COVER_DISTANCE_M: f32 = 0.15;
+
+fn check_covers_body(name: &str, source: &Path, corrs: &[Correspondence]) -> Result<()> {
+    if corrs.iter().all(|c| c.distance.abs() > COVER_DISTANCE_M) {
+        return Err(Error::InvalidArgument(format!(
+            "{}: garment {name} covers no part of the body (every vertex is more than {} cm from the skin)",
+            source.display(),
+            COVER_DISTANCE_M * 100.0
+        )));
+    }
+    Ok(())
+}
+
 /// Builds and prepares one procedural garment.
 pub fn prepare_procedural(
     name: &str,
@@ -131,6 +145,7 @@ pub fn prepare_procedural(
         )
     } else {
         let (c, s) = correspond(surface, &g.positions);
+        check_covers_body(name, Path::new(name), &c)?;
         (GarmentMapping::Body, c, s)
     };
     Ok(PreparedGarment {
@@ -245,7 +260,13 @@ pub fn prepare_outfit(
                 g.name
             )));
         }
+        crate::mesh::validate_mesh(
+            &format!("{} ({})", g.name, mhclo.display()),
+            &rest,
+            &g.triangles,
+        )?;
         let (correspondences, stats) = correspond(surface, &rest);
+        check_covers_body(&g.name, mhclo, &correspondences)?;
         let skin = binding_skin_weights(&outfit, model, &g.vertices);
         out.push(PreparedGarment {
             garment: g,

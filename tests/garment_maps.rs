@@ -122,7 +122,7 @@ fn push_out_leaves_no_vertex_inside_and_correspondences_reproduce_the_garment() 
 #[test]
 fn round_trip_meets_the_representation_goals_on_the_tight_outfits() {
     let (m, body, surface) = setup();
-    let dir = tmp();
+    let dir = tmp().join("goals");
     for outfit in [
         "female_casualsuit01",
         "female_casualsuit02",
@@ -294,8 +294,8 @@ fn real_outfit_meshes_are_valid_and_bad_meshes_are_refused() {
         &body,
         &surface,
     )
-    .err()
-    .expect("must be refused");
+    .map(|_| ())
+    .expect_err("must be refused");
     assert!(
         err.to_string().contains("degenerate")
             && err.to_string().contains("male_casualsuit04.mhclo"),
@@ -327,8 +327,8 @@ fn real_outfit_meshes_are_valid_and_bad_meshes_are_refused() {
         &body,
         &surface,
     )
-    .err()
-    .expect("must be refused");
+    .map(|_| ())
+    .expect_err("must be refused");
     assert!(
         err.to_string().contains("covers no part of the body"),
         "{err}"

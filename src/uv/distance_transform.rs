@@ -4,58 +4,46 @@
 //! ablation (Sec. 10). Distances are in texels.
 
 /// Squared distance of a 1-D sampled function's lower envelope of parabolas:
-/// `out[q] = min_p (q − p)² + f[p]`. `v` and `z` are scratch buffers.
-fn edt_1d(f: &[f32], out: &mut [f32], v: &mut Vec<usize>, z: &mut Vec<f32>) {
+/// `out[q] = min_p (q − p)² + f[p]`. `v` (n) and `z` (n + 1) are scratch buffers.
+fn edt_1d(f: &[f32], out: &mut [f32], v: &mut [usize], z: &mut [f32]) {
     let n = f.len();
-    v.clear();
-    z.clear();
+    let Some(first) = f.iter().position(|x| x.is_finite()) else {
+        out.iter_mut().for_each(|o| *o = f32::INFINITY);
+        return;
+    };
     let mut k = 0usize;
-    v.push(0);
-    z.push(f32::NEG_INFINITY);
-    z.push(f32::INFINITY);
-    for q in 1..n {
-        if f[q] == f32::INFINITY {
+    v[0] = first;
+    z[0] = f32::NEG_INFINITY;
+    z[1] = f32::INFINITY;
+    for q in first + 1..n {
+        let fq = f[q];
+        if !fq.is_finite() {
             continue;
         }
-        if f[v[0]] == f32::INFINITY {
-            v[0] = q;
-            continue;
-        }
+        let qf = q as f32;
         loop {
             let p = v[k];
-            let s =
-                ((f[q] + (q * q) as f32) - (f[p] + (p * p) as f32)) / (2.0 * (q as f32 - p as f32));
-            if s <= z[k] && k > 0 {
+            let pf = p as f32;
+            let s = ((fq + qf * qf) - (f[p] + pf * pf)) / (2.0 * (qf - pf));
+            // z[0] is -inf, so k never goes below 0 here.
+            if s <= z[k] {
                 k -= 1;
-                v.truncate(k + 1);
-                z.truncate(k + 2);
                 continue;
             }
-            if s <= z[k] {
-                // k == 0: the new parabola dominates everything so far.
-                v[0] = q;
-                z.truncate(2);
-                z[1] = f32::INFINITY;
-                break;
-            }
             k += 1;
-            v.push(q);
-            z.truncate(k);
-            z.push(s);
-            z.push(f32::INFINITY);
+            v[k] = q;
+            z[k] = s;
+            z[k + 1] = f32::INFINITY;
             break;
         }
     }
-    if f[v[0]] == f32::INFINITY {
-        out.iter_mut().for_each(|o| *o = f32::INFINITY);
-        return;
-    }
     let mut k = 0usize;
     for (q, o) in out.iter_mut().enumerate() {
-        while z[k + 1] < q as f32 {
+        let qf = q as f32;
+        while z[k + 1] < qf {
             k += 1;
         }
-        let d = q as f32 - v[k] as f32;
+        let d = qf - v[k] as f32;
         *o = d * d + f[v[k]];
     }
 }
@@ -64,22 +52,36 @@ fn edt_1d(f: &[f32], out: &mut [f32], v: &mut Vec<usize>, z: &mut Vec<f32>) {
 /// (zero on feature texels; infinite everywhere when there is none). `w * h` texels, row-major.
 pub fn squared_distance_to(feature: &[bool], w: usize, h: usize) -> Vec<f32> {
     assert_eq!(feature.len(), w * h, "mask size");
-    let mut grid: Vec<f32> = feature
-        .iter()
-        .map(|&f| if f { 0.0 } else { f32::INFINITY })
-        .collect();
-    let (mut v, mut z) = (Vec::new(), Vec::new());
-    let mut col = vec![0f32; h];
-    let mut col_out = vec![0f32; h];
-    for x in 0..w {
-        for y in 0..h {
-            col[y] = grid[y * w + x];
-        }
-        edt_1d(&col, &mut col_out, &mut v, &mut z);
-        for y in 0..h {
-            grid[y * w + x] = col_out[y];
+    // Columns: for a binary image the 1-D transform is the squared distance to the nearest
+    // feature in the column, two linear scans (Meijster et al. 2000, phase 1).
+    let mut grid = vec![f32::INFINITY; w * h];
+    let mut last = vec![usize::MAX; w];
+    for y in 0..h {
+        for x in 0..w {
+            if feature[y * w + x] {
+                last[x] = y;
+            }
+            if last[x] != usize::MAX {
+                let d = (y - last[x]) as f32;
+                grid[y * w + x] = d * d;
+            }
         }
     }
+    last.iter_mut().for_each(|l| *l = usize::MAX);
+    for y in (0..h).rev() {
+        for x in 0..w {
+            if feature[y * w + x] {
+                last[x] = y;
+            }
+            if last[x] != usize::MAX {
+                let d = (last[x] - y) as f32;
+                let g = &mut grid[y * w + x];
+                *g = g.min(d * d);
+            }
+        }
+    }
+    // Rows: the lower envelope of parabolas (Felzenszwalb and Huttenlocher).
+    let (mut v, mut z) = (vec![0usize; w], vec![0f32; w + 1]);
     let mut row_out = vec![0f32; w];
     for y in 0..h {
         edt_1d(&grid[y * w..(y + 1) * w], &mut row_out, &mut v, &mut z);

@@ -7,6 +7,7 @@ mod garments;
 mod normal_map;
 mod retarget_check;
 mod roundtrip;
+mod uvmap;
 
 use clap::{Parser, Subcommand};
 use deepcloth::Result;
@@ -36,6 +37,8 @@ pub enum Command {
     Garments(garments::GarmentsArgs),
     /// Garment to UV maps, to files, and back: resample and regenerate errors.
     Roundtrip(roundtrip::RoundTripArgs),
+    /// Render a garment's maps (distance, mask, T(mask), body normals) as a PNG strip.
+    Uvmap(uvmap::UvMapArgs),
 }
 
 /// Runs a parsed command line.
@@ -48,6 +51,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::RetargetCheck(a)) => retarget_check::run(a),
         Some(Command::Garments(a)) => garments::run(a),
         Some(Command::Roundtrip(a)) => roundtrip::run(a),
+        Some(Command::Uvmap(a)) => uvmap::run(a),
     }
 }
 

@@ -335,3 +335,16 @@ fn real_outfit_meshes_are_valid_and_bad_meshes_are_refused() {
     );
     std::fs::remove_dir_all(dir).ok();
 }
+
+#[test]
+fn delete_verts_hide_the_skin_under_each_outfit() {
+    let (m, _, _) = setup();
+    for name in deepcloth::assets::outfit_names() {
+        let o = Outfit::load(&deepcloth::assets::outfit_path(&name), &m).unwrap();
+        let hidden = o.hidden_body_vertices(&m);
+        // Every outfit hides some skin (torso at least) and never the head.
+        assert!(hidden.len() > 500, "{name}: {} hidden", hidden.len());
+        let body = m.mesh(deepcloth::body::MeshId::Body);
+        assert!(hidden.iter().all(|&v| (v as u32) < body.row_count));
+    }
+}

@@ -345,6 +345,6 @@ fn delete_verts_hide_the_skin_under_each_outfit() {
         // Every outfit hides some skin (torso at least) and never the head.
         assert!(hidden.len() > 500, "{name}: {} hidden", hidden.len());
         let body = m.mesh(deepcloth::body::MeshId::Body);
-        assert!(hidden.iter().all(|&v| (v as u32) < body.row_count));
+        assert!(hidden.iter().all(|&v| v < body.row_count));
     }
 }

@@ -13,6 +13,7 @@ pub mod io;
 pub mod mesh;
 pub mod motion;
 pub mod render;
+pub mod sim;
 pub mod uv;
 
 pub use error::{Error, Result};

@@ -1,0 +1,233 @@
+//! The cloth: particles, constraints, and the XPBD substep loop.
+
+use crate::sim::collider::Collider;
+use crate::sim::constraints::{
+    Attachment, Dihedral, Distance, LongRange, dihedral_angle, solve_attachment, solve_dihedral,
+    solve_distance,
+};
+use glam::Vec3;
+use std::collections::HashMap;
+
+/// Simulation settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClothParams {
+    /// Gravity, m/s². Default: `(0, -9.81, 0)`.
+    pub gravity: Vec3,
+    /// Substeps a step. Default: `20`.
+    pub substeps: usize,
+    /// Constraint iterations a substep. Default: `1` (small steps beat many iterations).
+    pub iterations: usize,
+    /// Velocity damping, 1/s. Default: `0.5`.
+    pub damping: f32,
+    /// Collision thickness, m. Default: `0.003`.
+    pub thickness: f32,
+    /// Coulomb friction coefficient against colliders. Default: `0.3`.
+    pub friction: f32,
+}
+
+impl Default for ClothParams {
+    fn default() -> Self {
+        ClothParams {
+            gravity: Vec3::new(0.0, -9.81, 0.0),
+            substeps: 20,
+            iterations: 1,
+            damping: 0.5,
+            thickness: 0.003,
+            friction: 0.3,
+        }
+    }
+}
+
+/// A cloth (or chain) and its state.
+#[derive(Debug, Clone, Default)]
+pub struct Cloth {
+    /// Positions.
+    pub x: Vec<Vec3>,
+    /// Velocities.
+    pub v: Vec<Vec3>,
+    /// Inverse masses (0 pins a particle).
+    pub inv_mass: Vec<f32>,
+    /// Stretch (and shear) constraints.
+    pub distances: Vec<Distance>,
+    /// Bending constraints.
+    pub bends: Vec<Dihedral>,
+    /// Attachments to moving targets.
+    pub attachments: Vec<Attachment>,
+    /// Long-range attachments.
+    pub long_range: Vec<LongRange>,
+}
+
+impl Cloth {
+    /// A cloth over a triangle mesh: a particle a vertex with mass from its share of the area
+    /// times `density` (kg/m²), a distance constraint an edge, a bending constraint an
+    /// interior edge.
+    pub fn from_mesh(
+        positions: &[Vec3],
+        triangles: &[[u32; 3]],
+        density: f32,
+        stretch_compliance: f32,
+        bend_compliance: f32,
+    ) -> Self {
+        let n = positions.len();
+        let mut mass = vec![0f32; n];
+        let mut edges: HashMap<(u32, u32), Vec<u32>> = HashMap::new();
+        for t in triangles {
+            let [a, b, c] = t.map(|i| positions[i as usize]);
+            let area = 0.5 * (b - a).cross(c - a).length();
+            for k in 0..3 {
+                mass[t[k] as usize] += density * area / 3.0;
+                let (i, j) = (t[k], t[(k + 1) % 3]);
+                edges
+                    .entry((i.min(j), i.max(j)))
+                    .or_default()
+                    .push(t[(k + 2) % 3]);
+            }
+        }
+        let mut keys: Vec<_> = edges.keys().copied().collect();
+        keys.sort_unstable(); // deterministic constraint order
+        let mut distances = Vec::new();
+        let mut bends = Vec::new();
+        for (i, j) in keys {
+            distances.push(Distance {
+                a: i,
+                b: j,
+                rest: positions[i as usize].distance(positions[j as usize]),
+                compliance: stretch_compliance,
+            });
+            if let [wa, wb] = edges[&(i, j)][..] {
+                // Order the edge so that (a, c, d) and (b, d, c) follow the triangles' winding.
+                let (c, d) = (i, j);
+                if let Some((rest, _)) = dihedral_angle(
+                    positions[wa as usize],
+                    positions[wb as usize],
+                    positions[c as usize],
+                    positions[d as usize],
+                ) {
+                    bends.push(Dihedral {
+                        a: wa,
+                        b: wb,
+                        c,
+                        d,
+                        rest,
+                        compliance: bend_compliance,
+                    });
+                }
+            }
+        }
+        Cloth {
+            x: positions.to_vec(),
+            v: vec![Vec3::ZERO; n],
+            inv_mass: mass
+                .iter()
+                .map(|&m| if m > 0.0 { 1.0 / m } else { 0.0 })
+                .collect(),
+            distances,
+            bends,
+            attachments: Vec::new(),
+            long_range: Vec::new(),
+        }
+    }
+
+    /// Pins particle `i` where it is.
+    pub fn pin(&mut self, i: usize) {
+        self.inv_mass[i] = 0.0;
+    }
+
+    /// Advances by `dt` seconds in `params.substeps` substeps, keeping particles outside
+    /// `colliders`. Deterministic: constraints are solved in a fixed order (Gauss-Seidel).
+    pub fn step(&mut self, dt: f32, params: &ClothParams, colliders: &[&dyn Collider]) {
+        let h = dt / params.substeps.max(1) as f32;
+        let n = self.x.len();
+        let mut p = vec![Vec3::ZERO; n];
+        let mut lambda_d = vec![0f32; self.distances.len()];
+        let mut lambda_b = vec![0f32; self.bends.len()];
+        let mut lambda_a = vec![0f32; self.attachments.len()];
+        let mut contact = vec![None::<Vec3>; n];
+        for _ in 0..params.substeps.max(1) {
+            let keep = (1.0 - params.damping * h).max(0.0);
+            for (((pi, xi), vi), w) in p.iter_mut().zip(&self.x).zip(&mut self.v).zip(&self.inv_mass) {
+                if *w > 0.0 {
+                    *vi = (*vi + params.gravity * h) * keep;
+                }
+                *pi = *xi + *vi * h;
+            }
+            lambda_d.iter_mut().for_each(|l| *l = 0.0);
+            lambda_b.iter_mut().for_each(|l| *l = 0.0);
+            lambda_a.iter_mut().for_each(|l| *l = 0.0);
+            let h2 = h * h;
+            for _ in 0..params.iterations.max(1) {
+                for (c, l) in self.distances.iter().zip(&mut lambda_d) {
+                    solve_distance(c, &mut p, &self.inv_mass, c.compliance / h2, l);
+                }
+                for (c, l) in self.bends.iter().zip(&mut lambda_b) {
+                    solve_dihedral(c, &mut p, &self.inv_mass, c.compliance / h2, l);
+                }
+                for (c, l) in self.attachments.iter().zip(&mut lambda_a) {
+                    solve_attachment(c, &mut p, &self.inv_mass, c.compliance / h2, l);
+                }
+                for lr in &self.long_range {
+                    let (i, anchor) = (lr.v as usize, self.attachments[lr.anchor as usize].target);
+                    let d = p[i] - anchor;
+                    if d.length() > lr.max && self.inv_mass[i] > 0.0 {
+                        p[i] = anchor + d.normalize() * lr.max;
+                    }
+                }
+                for i in 0..n {
+                    contact[i] = None;
+                    if self.inv_mass[i] == 0.0 {
+                        continue;
+                    }
+                    for col in colliders {
+                        if let Some((q, normal)) = col.resolve(p[i], params.thickness) {
+                            // Position-level Coulomb friction (Macklin et al. 2014): the
+                            // tangential motion this substep is cancelled up to mu times the
+                            // penetration depth, so resting cloth stays put.
+                            let depth = q.distance(p[i]);
+                            let moved = q - self.x[i];
+                            let tangential = moved - normal * moved.dot(normal);
+                            let t = tangential.length();
+                            let cancel = if t <= params.friction * depth {
+                                1.0
+                            } else {
+                                params.friction * depth / t
+                            };
+                            p[i] = q - tangential * cancel;
+                            contact[i] = Some(normal);
+                        }
+                    }
+                }
+            }
+            for i in 0..n {
+                let mut v = (p[i] - self.x[i]) / h;
+                if let Some(normal) = contact[i] {
+                    // Coulomb friction on the tangential velocity of a particle in contact.
+                    // Inelastic contact: the push-out must not turn into outward velocity (that
+                    // makes resting cloth jitter), and friction slows the tangential part.
+                    let vt = v - normal * v.dot(normal);
+                    let dv = (params.friction * params.gravity.length() * h).min(vt.length());
+                    v = vt - vt.normalize_or_zero() * dv;
+                }
+                self.v[i] = v;
+                self.x[i] = p[i];
+            }
+        }
+    }
+}
+
+/// Kinetic plus gravitational potential energy (J), with masses from `inv_mass` (pinned
+/// particles do not count) and heights along -`gravity`.
+pub fn energy(cloth: &Cloth, gravity: Vec3) -> f64 {
+    let up = -gravity.normalize_or_zero();
+    let g = gravity.length() as f64;
+    cloth
+        .x
+        .iter()
+        .zip(&cloth.v)
+        .zip(&cloth.inv_mass)
+        .filter(|(_, w)| **w > 0.0)
+        .map(|((x, v), w)| {
+            let m = 1.0 / *w as f64;
+            0.5 * m * v.length_squared() as f64 + m * g * x.dot(up) as f64
+        })
+        .sum()
+}

@@ -1,0 +1,67 @@
+//! Colliders: a sphere (for tests) and the posed body (a BVH of its triangles, rebuilt from the
+//! posed vertices; signed distance from the closest point and the interpolated normal).
+
+use crate::geometry::TriangleBvh;
+use crate::mesh::vertex_normals;
+use glam::Vec3;
+
+/// Something particles must stay outside of, by `thickness`.
+pub trait Collider: Sync {
+    /// If `p` is closer than `thickness` (or inside), the point it must move to and the
+    /// surface normal there.
+    fn resolve(&self, p: Vec3, thickness: f32) -> Option<(Vec3, Vec3)>;
+}
+
+/// A solid sphere.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SphereCollider {
+    /// Centre.
+    pub centre: Vec3,
+    /// Radius.
+    pub radius: f32,
+}
+
+impl Collider for SphereCollider {
+    fn resolve(&self, p: Vec3, thickness: f32) -> Option<(Vec3, Vec3)> {
+        let d = p - self.centre;
+        let len = d.length();
+        let n = if len > 1e-9 { d / len } else { Vec3::Y };
+        (len < self.radius + thickness).then(|| (self.centre + n * (self.radius + thickness), n))
+    }
+}
+
+/// A closed triangle mesh (the posed body).
+#[derive(Debug, Clone)]
+pub struct MeshCollider {
+    bvh: TriangleBvh,
+    normals: Vec<Vec3>,
+}
+
+impl MeshCollider {
+    /// A collider over `positions`/`triangles` (outward winding).
+    pub fn new(positions: &[Vec3], triangles: &[[u32; 3]]) -> Self {
+        MeshCollider {
+            normals: vertex_normals(positions, triangles),
+            bvh: TriangleBvh::new(positions, triangles),
+        }
+    }
+
+    /// Signed distance of `p` (negative inside), its closest point and normal.
+    pub fn signed_distance(&self, p: Vec3) -> (f32, Vec3, Vec3) {
+        let hit = self.bvh.closest(p).expect("the collider has triangles");
+        let t = self.bvh.triangles()[hit.triangle as usize];
+        let n = (self.normals[t[0] as usize] * hit.bary.x
+            + self.normals[t[1] as usize] * hit.bary.y
+            + self.normals[t[2] as usize] * hit.bary.z)
+            .normalize_or_zero();
+        let side = (p - hit.point).dot(n);
+        (hit.distance.copysign(side), hit.point, n)
+    }
+}
+
+impl Collider for MeshCollider {
+    fn resolve(&self, p: Vec3, thickness: f32) -> Option<(Vec3, Vec3)> {
+        let (d, q, n) = self.signed_distance(p);
+        (d < thickness).then(|| (q + n * thickness, n))
+    }
+}

@@ -1,0 +1,11 @@
+//! Cloth simulation by XPBD (Macklin, Müller, Chentanez 2016, "XPBD: Position-Based Simulation
+//! of Compliant Constrained Dynamics"), with small substeps (Macklin et al. 2019): the ground
+//! truth the networks learn from and the physics baseline they are measured against.
+
+mod cloth;
+mod collider;
+mod constraints;
+
+pub use cloth::{Cloth, ClothParams, energy};
+pub use collider::{Collider, MeshCollider, SphereCollider};
+pub use constraints::{Attachment, Dihedral, Distance, LongRange};

@@ -1,0 +1,201 @@
+//! Named physics cases for the XPBD simulator, with stated tolerances.
+
+use deepcloth::sim::{Cloth, ClothParams, Distance, SphereCollider, energy};
+use glam::Vec3;
+
+fn chain(points: &[Vec3], mass: f32, compliance: f32) -> Cloth {
+    let n = points.len();
+    Cloth {
+        x: points.to_vec(),
+        v: vec![Vec3::ZERO; n],
+        inv_mass: vec![1.0 / mass; n],
+        distances: (0..n - 1)
+            .map(|i| Distance {
+                a: i as u32,
+                b: i as u32 + 1,
+                rest: points[i].distance(points[i + 1]),
+                compliance,
+            })
+            .collect(),
+        ..Default::default()
+    }
+}
+
+/// Solves a cosh(s / a)-shaped catenary through (±span/2, 0) with arc length `length`.
+fn catenary_a(span: f32, length: f32) -> f64 {
+    let (s, l) = (span as f64, length as f64);
+    let (mut lo, mut hi) = (1e-4f64, 100.0f64);
+    for _ in 0..200 {
+        let a = 0.5 * (lo + hi);
+        if 2.0 * a * (s / (2.0 * a)).sinh() > l {
+            lo = a
+        } else {
+            hi = a
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+#[test]
+fn chain_pinned_at_both_ends_converges_to_the_catenary_within_1_percent_of_the_span() {
+    let (n, span, length) = (61usize, 1.0f32, 1.3f32);
+    // Start as a straight zig-zag-free arc of the right length: a sagging parabola guess.
+    let pts: Vec<Vec3> = (0..n)
+        .map(|i| {
+            let t = i as f32 / (n - 1) as f32;
+            Vec3::new(
+                -span / 2.0 + span * t,
+                -0.3 * (1.0 - (2.0 * t - 1.0).powi(2)),
+                0.0,
+            )
+        })
+        .collect();
+    let mut c = chain(&pts, 0.01, 0.0);
+    // Re-set rest lengths so the chain's total length is exactly `length`.
+    let seg = length / (n - 1) as f32;
+    c.distances.iter_mut().for_each(|d| d.rest = seg);
+    c.pin(0);
+    c.pin(n - 1);
+    c.x[0] = Vec3::new(-span / 2.0, 0.0, 0.0);
+    c.x[n - 1] = Vec3::new(span / 2.0, 0.0, 0.0);
+    let params = ClothParams {
+        substeps: 40,
+        damping: 5.0,
+        ..Default::default()
+    };
+    for _ in 0..600 {
+        c.step(1.0 / 60.0, &params, &[]);
+    }
+    let a = catenary_a(span, length);
+    let sag = a * ((span as f64) / (2.0 * a)).cosh();
+    let worst =
+        c.x.iter()
+            .map(|p| {
+                let y = a * ((p.x as f64) / a).cosh() - sag;
+                (p.y as f64 - y).abs()
+            })
+            .fold(0.0, f64::max);
+    assert!(
+        worst < 0.01 * span as f64,
+        "worst deviation {worst:.4} m from the catenary"
+    );
+}
+
+#[test]
+fn hanging_strip_stretches_as_its_compliance_predicts_within_5_percent() {
+    let (n, seg, mass, compliance) = (21usize, 0.05f32, 0.02f32, 2e-3f32);
+    let pts: Vec<Vec3> = (0..n)
+        .map(|i| Vec3::new(0.0, -(i as f32) * seg, 0.0))
+        .collect();
+    let mut c = chain(&pts, mass, compliance);
+    c.pin(0);
+    let params = ClothParams {
+        substeps: 40,
+        damping: 4.0,
+        ..Default::default()
+    };
+    for _ in 0..900 {
+        c.step(1.0 / 60.0, &params, &[]);
+    }
+    // Link i carries the weight of the n - 1 - i particles below it: extension α T.
+    let g = 9.81f32;
+    let predicted: f32 = (0..n - 1)
+        .map(|i| compliance * (n - 1 - i) as f32 * mass * g)
+        .sum();
+    let measured = c.x[0].distance(c.x[n - 1]) - seg * (n - 1) as f32;
+    let rel = (measured - predicted).abs() / predicted;
+    assert!(
+        rel < 0.05,
+        "elongation {measured:.4} m, predicted {predicted:.4} m ({:.1} %)",
+        rel * 100.0
+    );
+}
+
+fn grid(nx: usize, ny: usize, size: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let mut p = Vec::new();
+    for j in 0..ny {
+        for i in 0..nx {
+            p.push(Vec3::new(
+                i as f32 / (nx - 1) as f32 * size - size / 2.0,
+                0.0,
+                j as f32 / (ny - 1) as f32 * size - size / 2.0,
+            ));
+        }
+    }
+    let mut t = Vec::new();
+    for j in 0..ny - 1 {
+        for i in 0..nx - 1 {
+            let v = (j * nx + i) as u32;
+            t.push([v, v + nx as u32, v + 1]);
+            t.push([v + 1, v + nx as u32, v + nx as u32 + 1]);
+        }
+    }
+    (p, t)
+}
+
+#[test]
+fn undamped_swinging_cloth_keeps_its_energy_within_5_percent_over_10000_steps() {
+    let (p, t) = grid(8, 8, 0.4);
+    let mut c = Cloth::from_mesh(&p, &t, 0.2, 0.0, 1.0);
+    c.pin(0);
+    c.pin(7);
+    let params = ClothParams {
+        substeps: 10,
+        damping: 0.0,
+        ..Default::default()
+    };
+    let dt = 1.0 / 1000.0;
+    let e0 = energy(&c, params.gravity);
+    let (mut worst, mut ke_max) = (0f64, 0f64);
+    for _ in 0..10_000 {
+        c.step(dt, &params, &[]);
+        let e = energy(&c, params.gravity);
+        worst = worst.max((e - e0).abs());
+        let ke: f64 =
+            c.v.iter()
+                .zip(&c.inv_mass)
+                .filter(|(_, w)| **w > 0.0)
+                .map(|(v, w)| 0.5 / *w as f64 * v.length_squared() as f64)
+                .sum();
+        ke_max = ke_max.max(ke);
+    }
+    // Relative to the energy that swings between potential and kinetic.
+    assert!(ke_max > 1e-3, "the cloth must swing");
+    assert!(
+        worst < 0.05 * ke_max,
+        "energy drift {worst:.5} J against a swing of {ke_max:.5} J"
+    );
+}
+
+#[test]
+fn cloth_dropped_on_a_sphere_rests_with_no_vertex_inside() {
+    let (mut p, t) = grid(16, 16, 0.6);
+    p.iter_mut().for_each(|v| v.y = 0.6);
+    // Bending compliance of a stiff fabric (about 0.1 N·m/rad an edge).
+    let mut c = Cloth::from_mesh(&p, &t, 0.2, 1e-6, 10.0);
+    let sphere = SphereCollider {
+        centre: Vec3::ZERO,
+        radius: 0.3,
+    };
+    let params = ClothParams {
+        substeps: 20,
+        damping: 1.0,
+        thickness: 0.003,
+        friction: 0.8,
+        ..Default::default()
+    };
+    for _ in 0..240 {
+        c.step(1.0 / 60.0, &params, &[&sphere]);
+    }
+    let inside = c.x.iter().filter(|x| x.length() < sphere.radius).count();
+    assert_eq!(inside, 0, "{inside} vertices inside the sphere");
+    let speed = c.v.iter().map(|v| v.length()).fold(0.0, f32::max);
+    assert!(speed < 0.2, "still moving at {speed} m/s");
+    // It rests on the sphere, draped: the centre on top, the corners below it.
+    let centre = c.x[8 * 16 + 8];
+    assert!(
+        (centre.y - 0.303).abs() < 0.01 && centre.x.abs() < 0.05 && centre.z.abs() < 0.05,
+        "centre at {centre:?}"
+    );
+    assert!(c.x[0].y < 0.2, "corner at {:?}", c.x[0]);
+}

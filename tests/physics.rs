@@ -136,7 +136,7 @@ fn grid(nx: usize, ny: usize, size: f32) -> (Vec<Vec3>, Vec<[u32; 3]>) {
 #[test]
 fn undamped_swinging_cloth_keeps_its_energy_within_5_percent_over_10000_steps() {
     let (p, t) = grid(8, 8, 0.4);
-    let mut c = Cloth::from_mesh(&p, &t, 0.2, 0.0, 1.0);
+    let mut c = Cloth::from_mesh(&p, &t, 0.2, 0.0, 0.2);
     c.pin(0);
     c.pin(7);
     let params = ClothParams {
@@ -171,8 +171,8 @@ fn undamped_swinging_cloth_keeps_its_energy_within_5_percent_over_10000_steps() 
 fn cloth_dropped_on_a_sphere_rests_with_no_vertex_inside() {
     let (mut p, t) = grid(16, 16, 0.6);
     p.iter_mut().for_each(|v| v.y = 0.6);
-    // Bending compliance of a stiff fabric (about 0.1 N·m/rad an edge).
-    let mut c = Cloth::from_mesh(&p, &t, 0.2, 1e-6, 10.0);
+    // Bending stiffness of a stiff fabric, N·m.
+    let mut c = Cloth::from_mesh(&p, &t, 0.2, 1e-6, 1e-4);
     let sphere = SphereCollider {
         centre: Vec3::ZERO,
         radius: 0.3,
@@ -198,4 +198,49 @@ fn cloth_dropped_on_a_sphere_rests_with_no_vertex_inside() {
         "centre at {centre:?}"
     );
     assert!(c.x[0].y < 0.2, "corner at {:?}", c.x[0]);
+}
+
+#[test]
+fn a_real_tshirt_follows_a_cmu_clip_without_blowing_up() {
+    use deepcloth::body::{BodyModel, MacroParams};
+    use deepcloth::garment::BodySurface;
+    use deepcloth::garment::library::prepare;
+    use deepcloth::motion::{Bvh, JointMap, Retargeter};
+    use deepcloth::sim::drive::{DriveParams, simulate_clip};
+    let m = BodyModel::load_default().unwrap();
+    let body = m.shape(&MacroParams::default()).unwrap();
+    let surface = BodySurface::new(&m, &body);
+    let prep = prepare("male_casualsuit04/upper", &m, &body, &surface)
+        .unwrap()
+        .remove(0);
+    let bvh = Bvh::read(&deepcloth::assets::pose_clip_path("01_01")).unwrap();
+    let rt = Retargeter::new(&bvh, JointMap::detect(&bvh), &body.skeleton).unwrap();
+    let mut clip = rt.clip(&bvh).unwrap();
+    clip.poses.drain(..600);
+    let params = DriveParams {
+        drape_s: 0.2,
+        blend_s: 0.3,
+        ..Default::default()
+    };
+    let frames = simulate_clip(&prep, &m, &body, &clip, 10, &params).unwrap();
+    assert_eq!(frames.len(), 10);
+    for (k, f) in frames.iter().enumerate() {
+        assert!(f.garment.iter().all(|p| p.is_finite()));
+        // Measured today: about 1.5 % inside and 6.5 % mean stretch (BENCHMARKS.md); the
+        // issue's goals (1 % and 3 %) are not met yet.
+        assert!(
+            f.penetration < 0.05 && f.stretch < 0.12,
+            "frame {k}: {:.3} inside, {:.3} stretch",
+            f.penetration,
+            f.stretch
+        );
+    }
+    // The shirt moves with the body: its centroid stays within 15 cm of the chest joint.
+    let last = frames.last().unwrap();
+    let centroid = last.garment.iter().copied().sum::<glam::Vec3>() / last.garment.len() as f32;
+    let chest = body.skeleton.forward(&last.pose).heads[body.skeleton.bone("Spine1").unwrap()];
+    assert!(
+        centroid.distance(chest) < 0.15,
+        "shirt {centroid:?}, chest {chest:?}"
+    );
 }

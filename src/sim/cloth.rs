@@ -60,27 +60,28 @@ pub struct Cloth {
 impl Cloth {
     /// A cloth over a triangle mesh: a particle a vertex with mass from its share of the area
     /// times `density` (kg/m²), a distance constraint an edge, a bending constraint an
-    /// interior edge.
+    /// interior edge. `bend_stiffness` (N·m) is the fabric's; each hinge gets the discrete
+    /// shells weight (Grinspun et al. 2003), compliance = (A1 + A2) / (3 k |e|²), so that small
+    /// triangles are not stiffer than large ones.
     pub fn from_mesh(
         positions: &[Vec3],
         triangles: &[[u32; 3]],
         density: f32,
         stretch_compliance: f32,
-        bend_compliance: f32,
+        bend_stiffness: f32,
     ) -> Self {
         let n = positions.len();
         let mut mass = vec![0f32; n];
-        let mut edges: HashMap<(u32, u32), Vec<u32>> = HashMap::new();
+        let mut edges: HashMap<(u32, u32), (Vec<u32>, f32)> = HashMap::new();
         for t in triangles {
             let [a, b, c] = t.map(|i| positions[i as usize]);
             let area = 0.5 * (b - a).cross(c - a).length();
             for k in 0..3 {
                 mass[t[k] as usize] += density * area / 3.0;
                 let (i, j) = (t[k], t[(k + 1) % 3]);
-                edges
-                    .entry((i.min(j), i.max(j)))
-                    .or_default()
-                    .push(t[(k + 2) % 3]);
+                let e = edges.entry((i.min(j), i.max(j))).or_default();
+                e.0.push(t[(k + 2) % 3]);
+                e.1 += area;
             }
         }
         let mut keys: Vec<_> = edges.keys().copied().collect();
@@ -88,28 +89,26 @@ impl Cloth {
         let mut distances = Vec::new();
         let mut bends = Vec::new();
         for (i, j) in keys {
+            let (c, d) = (i, j);
             distances.push(Distance {
-                a: i,
-                b: j,
-                rest: positions[i as usize].distance(positions[j as usize]),
+                a: c,
+                b: d,
+                rest: positions[c as usize].distance(positions[d as usize]),
                 compliance: stretch_compliance,
             });
-            if let [wa, wb] = edges[&(i, j)][..] {
-                // Order the edge so that (a, c, d) and (b, d, c) follow the triangles' winding.
-                let (c, d) = (i, j);
-                if let Some((rest, _)) = dihedral_angle(
-                    positions[wa as usize],
-                    positions[wb as usize],
-                    positions[c as usize],
-                    positions[d as usize],
-                ) {
+            let (wings, area) = &edges[&(i, j)];
+            if let [wa, wb] = wings[..] {
+                let p = |v: u32| positions[v as usize];
+                if let Some((rest, _)) = dihedral_angle(p(wa), p(wb), p(c), p(d)) {
+                    let e2 = p(c).distance_squared(p(d)).max(1e-12);
+                    let compliance = area / (3.0 * bend_stiffness.max(1e-12) * e2);
                     bends.push(Dihedral {
                         a: wa,
                         b: wb,
                         c,
                         d,
                         rest,
-                        compliance: bend_compliance,
+                        compliance,
                     });
                 }
             }
@@ -145,7 +144,12 @@ impl Cloth {
         let mut contact = vec![None::<Vec3>; n];
         for _ in 0..params.substeps.max(1) {
             let keep = (1.0 - params.damping * h).max(0.0);
-            for (((pi, xi), vi), w) in p.iter_mut().zip(&self.x).zip(&mut self.v).zip(&self.inv_mass) {
+            for (((pi, xi), vi), w) in p
+                .iter_mut()
+                .zip(&self.x)
+                .zip(&mut self.v)
+                .zip(&self.inv_mass)
+            {
                 if *w > 0.0 {
                     *vi = (*vi + params.gravity * h) * keep;
                 }

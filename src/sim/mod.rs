@@ -5,6 +5,7 @@
 mod cloth;
 mod collider;
 mod constraints;
+pub mod drive;
 
 pub use cloth::{Cloth, ClothParams, energy};
 pub use collider::{Collider, MeshCollider, SphereCollider};

@@ -7,6 +7,7 @@ mod garments;
 mod normal_map;
 mod retarget_check;
 mod roundtrip;
+mod sim;
 mod uvmap;
 
 use clap::{Parser, Subcommand};
@@ -37,6 +38,8 @@ pub enum Command {
     Garments(garments::GarmentsArgs),
     /// Garment to UV maps, to files, and back: resample and regenerate errors.
     Roundtrip(roundtrip::RoundTripArgs),
+    /// Simulate a garment on a clip (XPBD) and render a contact sheet.
+    Sim(sim::SimArgs),
     /// Render a garment's maps (distance, mask, T(mask), body normals) as a PNG strip.
     Uvmap(uvmap::UvMapArgs),
 }
@@ -52,6 +55,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Garments(a)) => garments::run(a),
         Some(Command::Roundtrip(a)) => roundtrip::run(a),
         Some(Command::Uvmap(a)) => uvmap::run(a),
+        Some(Command::Sim(a)) => sim::run(a),
     }
 }
 

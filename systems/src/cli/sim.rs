@@ -1,0 +1,110 @@
+//! `deepcloth sim`: simulate a garment on a retargeted clip (XPBD) and render a contact sheet.
+
+use crate::cli::common::{read_clip, shaped_body};
+use clap::Args;
+use deepcloth::Result;
+use deepcloth::body::{MeshId, SkinningMethod};
+use deepcloth::garment::BodySurface;
+use deepcloth::garment::library::prepare;
+use deepcloth::io::write_png_rgb;
+use deepcloth::motion::{JointMap, Retargeter};
+use deepcloth::render::{Canvas, OrthoView};
+use deepcloth::sim::drive::{DriveParams, simulate_clip};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Arguments of `sim`.
+#[derive(Debug, Args)]
+pub struct SimArgs {
+    /// A garment name (as for `roundtrip`).
+    #[arg(long)]
+    pub garment: String,
+    /// BVH clip.
+    #[arg(long, default_value = "01_01")]
+    pub bvh: String,
+    /// Output frames (30 fps).
+    #[arg(long, default_value_t = 60)]
+    pub frames: usize,
+    /// First source frame of the clip.
+    #[arg(long, default_value_t = 0)]
+    pub start: usize,
+    /// Contact sheet PNG.
+    #[arg(long)]
+    pub png: Option<PathBuf>,
+    /// Tiles on the sheet.
+    #[arg(long, default_value_t = 8)]
+    pub tiles: usize,
+}
+
+/// Runs `sim`.
+pub fn run(a: SimArgs) -> Result<()> {
+    let (model, body) = shaped_body("")?;
+    let surface = BodySurface::new(&model, &body);
+    let bvh = read_clip(&a.bvh)?;
+    let rt = Retargeter::new(&bvh, JointMap::detect(&bvh), &body.skeleton)?;
+    let mut clip = rt.clip(&bvh)?;
+    clip.poses
+        .drain(..a.start.min(clip.poses.len().saturating_sub(1)));
+    let params = DriveParams::default();
+    for prep in prepare(&a.garment, &model, &body, &surface)? {
+        let t0 = Instant::now();
+        let frames = simulate_clip(&prep, &model, &body, &clip, a.frames, &params)?;
+        let secs = t0.elapsed().as_secs_f64();
+        let pen = frames.iter().map(|f| f.penetration).fold(0.0, f32::max);
+        let stretch = frames.iter().map(|f| f.stretch).sum::<f32>() / frames.len().max(1) as f32;
+        println!(
+            "{}: {} frames at 30 fps, {} vertices, {:.1} simulated frames/s (including drape and blend); worst penetration {:.2} %, mean edge stretch {:.2} %",
+            prep.garment.name,
+            frames.len(),
+            prep.rest.len(),
+            frames.len() as f64 / secs,
+            pen * 100.0,
+            stretch * 100.0
+        );
+        if let Some(png) = &a.png {
+            let tiles = a.tiles.clamp(1, frames.len().max(1));
+            let (tw, th, cols) = (220usize, 360usize, tiles.min(8));
+            let mut sheet = Canvas::new(tw * cols, th * tiles.div_ceil(cols), [30, 30, 36]);
+            for k in 0..tiles {
+                let f = &frames[k * (frames.len() - 1) / (tiles - 1).max(1)];
+                let posed = body.pose(&f.pose, SkinningMethod::Linear)?;
+                let rf = posed.root.expect("posed");
+                let skin: Vec<_> = posed
+                    .mesh_positions(&model, MeshId::Body)
+                    .iter()
+                    .map(|p| rf.point_to_root(*p))
+                    .collect();
+                let cloth: Vec<_> = f.garment.iter().map(|p| rf.point_to_root(*p)).collect();
+                let view = OrthoView {
+                    centre: glam::Vec3::new(0.0, 0.05, 0.0),
+                    scale: th as f32 / 2.0,
+                };
+                let mut tile = Canvas::new(tw, th, [30, 30, 36]);
+                tile.draw_mesh(
+                    &view,
+                    &skin,
+                    &model.mesh(MeshId::Body).triangles,
+                    [200, 190, 175],
+                );
+                tile.draw_mesh(&view, &cloth, &prep.garment.triangles, [70, 120, 220]);
+                sheet.blit(&tile, (k % cols) * tw, (k / cols) * th);
+            }
+            let path = if a.garment.contains(',')
+                || prepare(&a.garment, &model, &body, &surface)?.len() > 1
+            {
+                png.with_file_name(format!(
+                    "{}_{}",
+                    prep.garment.name.replace('/', "_"),
+                    png.file_name()
+                        .map(|f| f.to_string_lossy().into_owned())
+                        .unwrap_or_default()
+                ))
+            } else {
+                png.clone()
+            };
+            write_png_rgb(&path, sheet.width as u32, sheet.height as u32, &sheet.rgb)?;
+            println!("wrote {}", path.display());
+        }
+    }
+    Ok(())
+}

@@ -244,3 +244,42 @@ fn a_real_tshirt_follows_a_cmu_clip_without_blowing_up() {
         "shirt {centroid:?}, chest {chest:?}"
     );
 }
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let (p, t) = grid(40, 40, 1.0);
+    let run = |threads: usize, parallel: bool| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut c = Cloth::from_mesh(&p, &t, 0.2, 1e-7, 1e-4);
+            c.pin(0);
+            c.pin(39);
+            let params = ClothParams {
+                substeps: 8,
+                parallel,
+                ..Default::default()
+            };
+            for _ in 0..20 {
+                c.step(
+                    1.0 / 60.0,
+                    &params,
+                    &[&SphereCollider {
+                        centre: Vec3::new(0.0, -0.5, 0.0),
+                        radius: 0.3,
+                    }],
+                );
+            }
+            c.x
+        })
+    };
+    let serial = run(1, false);
+    assert_eq!(serial, run(1, true));
+    assert_eq!(
+        serial,
+        run(2, true),
+        "two threads must give bit-identical positions"
+    );
+}

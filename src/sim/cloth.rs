@@ -1,11 +1,13 @@
 //! The cloth: particles, constraints, and the XPBD substep loop.
 
 use crate::sim::collider::Collider;
+use crate::sim::coloring::color_constraints;
 use crate::sim::constraints::{
-    Attachment, Dihedral, Distance, LongRange, dihedral_angle, solve_attachment, solve_dihedral,
-    solve_distance,
+    Attachment, Dihedral, Distance, LongRange, dihedral_angle, dihedral_step, distance_step,
+    solve_attachment,
 };
 use glam::Vec3;
+use rayon::prelude::*;
 use std::collections::HashMap;
 
 /// Simulation settings.
@@ -23,6 +25,23 @@ pub struct ClothParams {
     pub thickness: f32,
     /// Coulomb friction coefficient against colliders. Default: `0.3`.
     pub friction: f32,
+    /// Solve each constraint colour on rayon's pool. The result is identical either way.
+    /// Default: `true`.
+    pub parallel: bool,
+}
+
+/// Maps `f` over a colour, on rayon's pool when `parallel` and the colour is big enough to pay
+/// for the dispatch.
+fn par_map<T: Send>(color: &[u32], parallel: bool, f: impl Fn(u32) -> T + Sync + Send) -> Vec<T> {
+    if parallel && color.len() >= 256 {
+        color
+            .par_iter()
+            .with_min_len(128)
+            .map(|&ci| f(ci))
+            .collect()
+    } else {
+        color.iter().map(|&ci| f(ci)).collect()
+    }
 }
 
 impl Default for ClothParams {
@@ -34,6 +53,7 @@ impl Default for ClothParams {
             damping: 0.5,
             thickness: 0.003,
             friction: 0.3,
+            parallel: true,
         }
     }
 }
@@ -142,6 +162,26 @@ impl Cloth {
         let mut lambda_b = vec![0f32; self.bends.len()];
         let mut lambda_a = vec![0f32; self.attachments.len()];
         let mut contact = vec![None::<Vec3>; n];
+        // Constraints of a colour share no particle: solving them from the same positions is
+        // solving them one after another, so the result is the same on any number of threads.
+        let distance_colors = color_constraints(
+            self.distances
+                .iter()
+                .map(|d| [d.a, d.b])
+                .collect::<Vec<_>>()
+                .iter()
+                .map(|a| &a[..]),
+            n,
+        );
+        let bend_colors = color_constraints(
+            self.bends
+                .iter()
+                .map(|b| [b.a, b.b, b.c, b.d])
+                .collect::<Vec<_>>()
+                .iter()
+                .map(|a| &a[..]),
+            n,
+        );
         for _ in 0..params.substeps.max(1) {
             let keep = (1.0 - params.damping * h).max(0.0);
             for (((pi, xi), vi), w) in p
@@ -160,11 +200,35 @@ impl Cloth {
             lambda_a.iter_mut().for_each(|l| *l = 0.0);
             let h2 = h * h;
             for _ in 0..params.iterations.max(1) {
-                for (c, l) in self.distances.iter().zip(&mut lambda_d) {
-                    solve_distance(c, &mut p, &self.inv_mass, c.compliance / h2, l);
+                let w = &self.inv_mass;
+                for color in &distance_colors {
+                    let steps: Vec<_> = par_map(color, params.parallel, |ci| {
+                        let c = &self.distances[ci as usize];
+                        distance_step(c, &p, w, c.compliance / h2, lambda_d[ci as usize])
+                    });
+                    for (&ci, s) in color.iter().zip(steps) {
+                        if let Some((dl, [da, db])) = s {
+                            let c = &self.distances[ci as usize];
+                            lambda_d[ci as usize] += dl;
+                            p[c.a as usize] += da;
+                            p[c.b as usize] += db;
+                        }
+                    }
                 }
-                for (c, l) in self.bends.iter().zip(&mut lambda_b) {
-                    solve_dihedral(c, &mut p, &self.inv_mass, c.compliance / h2, l);
+                for color in &bend_colors {
+                    let steps: Vec<_> = par_map(color, params.parallel, |ci| {
+                        let c = &self.bends[ci as usize];
+                        dihedral_step(c, &p, w, c.compliance / h2, lambda_b[ci as usize])
+                    });
+                    for (&ci, s) in color.iter().zip(steps) {
+                        if let Some((dl, dx)) = s {
+                            let c = &self.bends[ci as usize];
+                            lambda_b[ci as usize] += dl;
+                            for (k, v) in [c.a, c.b, c.c, c.d].into_iter().enumerate() {
+                                p[v as usize] += dx[k];
+                            }
+                        }
+                    }
                 }
                 for (c, l) in self.attachments.iter().zip(&mut lambda_a) {
                     solve_attachment(c, &mut p, &self.inv_mass, c.compliance / h2, l);
@@ -176,18 +240,20 @@ impl Cloth {
                         p[i] = anchor + d.normalize() * lr.max;
                     }
                 }
-                for i in 0..n {
-                    contact[i] = None;
+                // Collisions touch one particle each: resolved in parallel, identically.
+                let x_prev = &self.x;
+                let resolve = |i: usize, pi: Vec3| -> (Vec3, Option<Vec3>) {
                     if self.inv_mass[i] == 0.0 {
-                        continue;
+                        return (pi, None);
                     }
+                    let (mut pi, mut hit) = (pi, None);
                     for col in colliders {
-                        if let Some((q, normal)) = col.resolve(p[i], params.thickness) {
+                        if let Some((q, normal)) = col.resolve(pi, params.thickness) {
                             // Position-level Coulomb friction (Macklin et al. 2014): the
                             // tangential motion this substep is cancelled up to mu times the
                             // penetration depth, so resting cloth stays put.
-                            let depth = q.distance(p[i]);
-                            let moved = q - self.x[i];
+                            let depth = q.distance(pi);
+                            let moved = q - x_prev[i];
                             let tangential = moved - normal * moved.dot(normal);
                             let t = tangential.length();
                             let cancel = if t <= params.friction * depth {
@@ -195,9 +261,28 @@ impl Cloth {
                             } else {
                                 params.friction * depth / t
                             };
-                            p[i] = q - tangential * cancel;
-                            contact[i] = Some(normal);
+                            pi = q - tangential * cancel;
+                            hit = Some(normal);
                         }
+                    }
+                    (pi, hit)
+                };
+                if !colliders.is_empty() {
+                    let resolved: Vec<(Vec3, Option<Vec3>)> = if params.parallel && n >= 512 {
+                        p.par_iter()
+                            .enumerate()
+                            .with_min_len(256)
+                            .map(|(i, &pi)| resolve(i, pi))
+                            .collect()
+                    } else {
+                        p.iter()
+                            .enumerate()
+                            .map(|(i, &pi)| resolve(i, pi))
+                            .collect()
+                    };
+                    for (i, (pi, hit)) in resolved.into_iter().enumerate() {
+                        p[i] = pi;
+                        contact[i] = hit;
                     }
                 }
             }

@@ -79,35 +79,39 @@ pub struct LongRange {
     pub max: f32,
 }
 
-/// Solves one distance constraint.
-pub fn solve_distance(c: &Distance, x: &mut [Vec3], w: &[f32], alpha_tilde: f32, lambda: &mut f32) {
+/// The correction of one distance constraint: `(Δλ, Δx_a, Δx_b)`, without applying it.
+pub fn distance_step(
+    c: &Distance,
+    x: &[Vec3],
+    w: &[f32],
+    alpha_tilde: f32,
+    lambda: f32,
+) -> Option<(f32, [Vec3; 2])> {
     let (a, b) = (c.a as usize, c.b as usize);
     let wsum = w[a] + w[b];
-    if wsum == 0.0 {
-        return;
-    }
     let d = x[a] - x[b];
     let len = d.length();
-    if len < 1e-12 {
-        return;
+    if wsum == 0.0 || len < 1e-12 {
+        return None;
     }
     let n = d / len;
-    let cval = len - c.rest;
-    let dl = (-cval - alpha_tilde * *lambda) / (wsum + alpha_tilde);
-    *lambda += dl;
-    x[a] += n * (w[a] * dl);
-    x[b] -= n * (w[b] * dl);
+    let dl = (-(len - c.rest) - alpha_tilde * lambda) / (wsum + alpha_tilde);
+    Some((dl, [n * (w[a] * dl), -n * (w[b] * dl)]))
 }
 
-/// Solves one dihedral bending constraint.
-pub fn solve_dihedral(c: &Dihedral, x: &mut [Vec3], w: &[f32], alpha_tilde: f32, lambda: &mut f32) {
+/// The correction of one dihedral constraint: `(Δλ, Δx for a, b, c, d)`, without applying it.
+pub fn dihedral_step(
+    c: &Dihedral,
+    x: &[Vec3],
+    w: &[f32],
+    alpha_tilde: f32,
+    lambda: f32,
+) -> Option<(f32, [Vec3; 4])> {
     let idx = [c.a as usize, c.b as usize, c.c as usize, c.d as usize];
-    let Some((theta, grad)) = dihedral_angle(x[idx[0]], x[idx[1]], x[idx[2]], x[idx[3]]) else {
-        return;
-    };
+    let (theta, grad) = dihedral_angle(x[idx[0]], x[idx[1]], x[idx[2]], x[idx[3]])?;
     let denom: f32 = (0..4).map(|k| w[idx[k]] * grad[k].length_squared()).sum();
     if denom < 1e-12 {
-        return;
+        return None;
     }
     // Wrap the error into (-π, π] so a hinge never takes the long way round.
     let mut cval = theta - c.rest;
@@ -116,11 +120,8 @@ pub fn solve_dihedral(c: &Dihedral, x: &mut [Vec3], w: &[f32], alpha_tilde: f32,
     } else if cval < -std::f32::consts::PI {
         cval += std::f32::consts::TAU;
     }
-    let dl = (-cval - alpha_tilde * *lambda) / (denom + alpha_tilde);
-    *lambda += dl;
-    for k in 0..4 {
-        x[idx[k]] += grad[k] * (w[idx[k]] * dl);
-    }
+    let dl = (-cval - alpha_tilde * lambda) / (denom + alpha_tilde);
+    Some((dl, std::array::from_fn(|k| grad[k] * (w[idx[k]] * dl))))
 }
 
 /// Solves one attachment.
@@ -148,6 +149,25 @@ pub fn solve_attachment(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Solves one distance constraint.
+    fn solve_distance(c: &Distance, x: &mut [Vec3], w: &[f32], alpha_tilde: f32, lambda: &mut f32) {
+        if let Some((dl, [da, db])) = distance_step(c, x, w, alpha_tilde, *lambda) {
+            *lambda += dl;
+            x[c.a as usize] += da;
+            x[c.b as usize] += db;
+        }
+    }
+
+    /// Solves one dihedral bending constraint.
+    fn solve_dihedral(c: &Dihedral, x: &mut [Vec3], w: &[f32], alpha_tilde: f32, lambda: &mut f32) {
+        if let Some((dl, dx)) = dihedral_step(c, x, w, alpha_tilde, *lambda) {
+            *lambda += dl;
+            for (k, v) in [c.a, c.b, c.c, c.d].into_iter().enumerate() {
+                x[v as usize] += dx[k];
+            }
+        }
+    }
 
     #[test]
     fn rigid_distance_is_met_in_one_step() {

@@ -4,6 +4,7 @@
 
 mod cloth;
 mod collider;
+pub mod coloring;
 mod constraints;
 pub mod drive;
 

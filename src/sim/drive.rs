@@ -62,6 +62,9 @@ pub struct SimFrame {
     pub penetration: f32,
     /// Mean relative edge stretch, |l − l0| / l0.
     pub stretch: f32,
+    /// Mean distance from the linear-blend-skinned garment (through its binding) to the
+    /// simulated one, metres: the fidelity of the game-engine baseline.
+    pub skinned_error: f32,
 }
 
 /// Vertices attached to their skinned positions: the top band of a lower garment (waistband),
@@ -200,12 +203,21 @@ pub fn simulate_clip(
         }
         let (collider, rf) = collider.expect("at least one step");
         let (penetration, stretch) = measure(&cloth, &collider, &rest_len);
-        let garment = cloth.x.iter().map(|p| rf.point_to_world(*p)).collect();
+        let garment: Vec<Vec3> = cloth.x.iter().map(|p| rf.point_to_world(*p)).collect();
+        let pose = clip.poses[src - 1].clone();
+        let lbs = skinned(prep, body, &pose);
+        let skinned_error = lbs
+            .iter()
+            .zip(&garment)
+            .map(|(a, b)| a.distance(*b))
+            .sum::<f32>()
+            / garment.len().max(1) as f32;
         out.push(SimFrame {
             garment,
-            pose: clip.poses[src - 1].clone(),
+            pose,
             penetration,
             stretch,
+            skinned_error,
         });
     }
     Ok(out)

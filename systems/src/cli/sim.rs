@@ -52,14 +52,16 @@ pub fn run(a: SimArgs) -> Result<()> {
         let secs = t0.elapsed().as_secs_f64();
         let pen = frames.iter().map(|f| f.penetration).fold(0.0, f32::max);
         let stretch = frames.iter().map(|f| f.stretch).sum::<f32>() / frames.len().max(1) as f32;
+        let lbs = frames.iter().map(|f| f.skinned_error).sum::<f32>() / frames.len().max(1) as f32;
         println!(
-            "{}: {} frames at 30 fps, {} vertices, {:.1} simulated frames/s (including drape and blend); worst penetration {:.2} %, mean edge stretch {:.2} %",
+            "{}: {} frames at 30 fps, {} vertices, {:.1} simulated frames/s (including drape and blend); worst penetration {:.2} %, mean edge stretch {:.2} %; linear-blend skinning differs from the simulation by {:.1} mm a vertex",
             prep.garment.name,
             frames.len(),
             prep.rest.len(),
             frames.len() as f64 / secs,
             pen * 100.0,
-            stretch * 100.0
+            stretch * 100.0,
+            lbs * 1000.0
         );
         if let Some(png) = &a.png {
             let tiles = a.tiles.clamp(1, frames.len().max(1));

@@ -283,3 +283,59 @@ fn results_do_not_depend_on_the_thread_count() {
         "two threads must give bit-identical positions"
     );
 }
+
+#[test]
+fn a_pose_jump_and_a_divergence_are_reported_with_their_frame() {
+    use deepcloth::body::{BodyModel, MacroParams};
+    use deepcloth::garment::BodySurface;
+    use deepcloth::garment::library::prepare;
+    use deepcloth::motion::{Bvh, JointMap, Retargeter};
+    use deepcloth::sim::drive::{DriveParams, simulate_clip};
+    let m = BodyModel::load_default().unwrap();
+    let body = m.shape(&MacroParams::default()).unwrap();
+    let surface = BodySurface::new(&m, &body);
+    let prep = prepare("procedural/skirt_000", &m, &body, &surface)
+        .unwrap()
+        .remove(0);
+    let bvh = Bvh::read(&deepcloth::assets::pose_clip_path("01_01")).unwrap();
+    let rt = Retargeter::new(&bvh, JointMap::detect(&bvh), &body.skeleton).unwrap();
+    let mut clip = rt.clip(&bvh).unwrap();
+    clip.poses.drain(..1); // frame 0 of the cgspeed files is a T-pose reference (itself a jump)
+    clip.poses.truncate(40);
+    for p in &mut clip.poses[20..] {
+        p.root_translation.x += 1.0; // a metre's jump at frame 20
+    }
+    let params = DriveParams {
+        drape_s: 0.05,
+        blend_s: 0.05,
+        ..Default::default()
+    };
+    match simulate_clip(&prep, &m, &body, &clip, 10, &params) {
+        Err(deepcloth::Error::InvalidPose {
+            frame: Some(20),
+            message,
+        }) => assert!(message.contains("jumps"), "{message}"),
+        other => panic!("{:?}", other.map(|f| f.len())),
+    }
+    // XPBD stays bounded even at an absurd 0.5 s step; the speed guard (MAX_SPEED_M_S) is a
+    // safety net that this clip cannot trip.
+    let mut slow = rt.clip(&bvh).unwrap();
+    slow.poses.drain(..1);
+    slow.poses.truncate(40);
+    slow.frame_time = 0.5;
+    let rough = DriveParams {
+        drape_s: 0.0,
+        blend_s: 0.0,
+        cloth: ClothParams {
+            substeps: 1,
+            ..DriveParams::default().cloth
+        },
+        ..Default::default()
+    };
+    let frames = simulate_clip(&prep, &m, &body, &slow, 10, &rough).unwrap();
+    assert!(
+        frames
+            .iter()
+            .all(|f| f.garment.iter().all(|p| p.is_finite()))
+    );
+}

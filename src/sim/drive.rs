@@ -105,7 +105,32 @@ fn measure(cloth: &Cloth, collider: &MeshCollider, rest_len: &[f32]) -> (f32, f3
     (inside as f32 / cloth.x.len().max(1) as f32, stretch)
 }
 
-/// Simulates `prep` on `body` through the first `frames` output frames of `clip`.
+/// A particle faster than this means the simulation has become unstable.
+pub const MAX_SPEED_M_S: f32 = 50.0;
+/// A joint moving further than this between two source frames is a broken pose stream.
+pub const MAX_JOINT_JUMP_M: f32 = 0.5;
+
+/// Refuses a pose stream whose joints jump between consecutive frames (a metre in 1/120 s is
+/// not motion capture, it is a cut or a glitch).
+fn check_continuity(body: &ShapedBody, a: &Pose, b: &Pose, frame: usize) -> Result<()> {
+    let (pa, pb) = (body.skeleton.forward(a), body.skeleton.forward(b));
+    let jump = pa
+        .heads
+        .iter()
+        .zip(&pb.heads)
+        .map(|(x, y)| x.distance(*y))
+        .fold(0.0f32, f32::max);
+    if jump > MAX_JOINT_JUMP_M {
+        return Err(Error::InvalidPose {
+            frame: Some(frame),
+            message: format!("a joint jumps {jump:.2} m from the previous frame"),
+        });
+    }
+    Ok(())
+}
+
+/// Simulates `prep` on `body` through the first `frames` output frames of `clip`. A pose
+/// stream with a jump, or a simulation that diverges, is an error naming the source frame.
 pub fn simulate_clip(
     prep: &PreparedGarment,
     model: &BodyModel,
@@ -171,9 +196,16 @@ pub fn simulate_clip(
             a.target = rf.point_to_root(targets[a.v as usize]);
         }
         cloth.step(dt_src, &params.cloth, &[&collider]);
-        if cloth.x.iter().any(|p| !p.is_finite()) {
+        let fastest = cloth.v.iter().map(|v| v.length()).fold(0.0f32, f32::max);
+        if !fastest.is_finite() || cloth.x.iter().any(|p| !p.is_finite()) {
             return Err(Error::InvalidArgument(format!(
                 "simulation of {} diverged (NaN)",
+                prep.garment.name
+            )));
+        }
+        if fastest > MAX_SPEED_M_S {
+            return Err(Error::InvalidArgument(format!(
+                "simulation of {} is unstable: a particle moves at {fastest:.0} m/s",
                 prep.garment.name
             )));
         }
@@ -198,7 +230,17 @@ pub fn simulate_clip(
             if src >= clip.poses.len() {
                 break;
             }
-            collider = Some(step(&mut cloth, &clip.poses[src])?);
+            if src > 0 {
+                check_continuity(body, &clip.poses[src - 1], &clip.poses[src], src)?;
+            }
+            let frame = src;
+            collider = Some(step(&mut cloth, &clip.poses[src]).map_err(|e| match e {
+                Error::InvalidArgument(m) => Error::InvalidPose {
+                    frame: Some(frame),
+                    message: m,
+                },
+                other => other,
+            })?);
             src += 1;
         }
         let (collider, rf) = collider.expect("at least one step");

@@ -25,8 +25,9 @@ pub struct SimArgs {
     /// Output frames (30 fps).
     #[arg(long, default_value_t = 60)]
     pub frames: usize,
-    /// First source frame of the clip.
-    #[arg(long, default_value_t = 0)]
+    /// First source frame of the clip (frame 0 of the cgspeed CMU files is a T-pose reference,
+    /// a jump the simulator refuses).
+    #[arg(long, default_value_t = 1)]
     pub start: usize,
     /// Contact sheet PNG.
     #[arg(long)]

@@ -49,7 +49,19 @@ pub fn run(a: SimArgs) -> Result<()> {
     let params = DriveParams::default();
     for prep in prepare(&a.garment, &model, &body, &surface)? {
         let t0 = Instant::now();
-        let frames = simulate_clip(&prep, &model, &body, &clip, a.frames, &params)?;
+        // Frames in errors count from the clip's start, as the user does.
+        let start = a.start.min(bvh.frames().saturating_sub(1));
+        let frames =
+            simulate_clip(&prep, &model, &body, &clip, a.frames, &params).map_err(|e| match e {
+                deepcloth::Error::InvalidPose {
+                    frame: Some(f),
+                    message,
+                } => deepcloth::Error::InvalidPose {
+                    frame: Some(f + start),
+                    message,
+                },
+                other => other,
+            })?;
         let secs = t0.elapsed().as_secs_f64();
         let pen = frames.iter().map(|f| f.penetration).fold(0.0, f32::max);
         let stretch = frames.iter().map(|f| f.stretch).sum::<f32>() / frames.len().max(1) as f32;

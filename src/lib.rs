@@ -6,6 +6,7 @@
 
 pub mod assets;
 pub mod body;
+pub mod dataset;
 pub mod error;
 pub mod garment;
 pub mod geometry;

@@ -3,6 +3,7 @@
 mod assets;
 mod body;
 mod common;
+mod dataset;
 mod garments;
 mod normal_map;
 mod retarget_check;
@@ -40,6 +41,8 @@ pub enum Command {
     Roundtrip(roundtrip::RoundTripArgs),
     /// Simulate a garment on a clip (XPBD) and render a contact sheet.
     Sim(sim::SimArgs),
+    /// Generate the training data: garments × shapes × motions, simulated.
+    Dataset(dataset::DatasetArgs),
     /// Render a garment's maps (distance, mask, T(mask), body normals) as a PNG strip.
     Uvmap(uvmap::UvMapArgs),
 }
@@ -56,6 +59,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Roundtrip(a)) => roundtrip::run(a),
         Some(Command::Uvmap(a)) => uvmap::run(a),
         Some(Command::Sim(a)) => sim::run(a),
+        Some(Command::Dataset(a)) => dataset::run(a),
     }
 }
 

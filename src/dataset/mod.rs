@@ -1,0 +1,12 @@
+//! The training-data generator and its on-disk format (`docs/DATASET.md`): garments × body
+//! shapes × motions, simulated, stored per frame as the body shape and pose plus each garment
+//! vertex's offset from its body sub-vertex (root frame, f16).
+
+mod format;
+mod generate;
+
+pub use format::{
+    DatasetManifest, FORMAT_VERSION, GarmentRecord, Sequence, SequenceRecord, read_garment,
+    read_sequence,
+};
+pub use generate::{DatasetRecipe, GenerateStats, MotionSource, generate};

@@ -1,0 +1,89 @@
+//! `deepcloth dataset`: the training-data generator, with a progress bar.
+
+use clap::Args;
+use deepcloth::Result;
+use deepcloth::body::BodyModel;
+use deepcloth::dataset::{DatasetRecipe, MotionSource, generate};
+use std::path::PathBuf;
+
+/// Arguments of `dataset`.
+#[derive(Debug, Args)]
+pub struct DatasetArgs {
+    /// Output folder (an interrupted run in it resumes).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Garments: names, outfits, `real`, `procedural`, `procedural:N`, `all`, comma-separated.
+    #[arg(long, default_value = "procedural:2")]
+    pub garments: String,
+    /// Clips in assets/poses without extension (or paths), comma-separated.
+    #[arg(long, default_value = "01_01")]
+    pub clips: String,
+    /// Random pose sequences added to the clips.
+    #[arg(long, default_value_t = 0)]
+    pub random_poses: usize,
+    /// Output frames a sequence (30 fps).
+    #[arg(long, default_value_t = 30)]
+    pub frames: usize,
+    /// Map resolution the dataset is meant for (maps are rasterized from it at any R).
+    #[arg(long, default_value_t = 128)]
+    pub res: usize,
+    /// Body shapes (the default one, then seeded random ones).
+    #[arg(long, default_value_t = 1)]
+    pub shapes: usize,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+/// Runs `dataset`.
+pub fn run(a: DatasetArgs) -> Result<()> {
+    deepcloth::uv::MapResolution::from_texels(a.res)?;
+    let model = BodyModel::load_default()?;
+    let mut motions: Vec<MotionSource> = a
+        .clips
+        .split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(|c| {
+            let path = crate::cli::common::clip_path(c);
+            let name = path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| c.to_string());
+            MotionSource::Clip { name, path }
+        })
+        .collect();
+    motions.extend((0..a.random_poses).map(MotionSource::Random));
+    let command = std::env::args().collect::<Vec<_>>().join(" ");
+    let recipe = DatasetRecipe {
+        garments: a.garments.clone(),
+        motions,
+        frames: a.frames,
+        shapes: a.shapes,
+        seed: a.seed,
+        command,
+    };
+    let bar = indicatif::ProgressBar::new(1);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} sequences {msg} [{elapsed}, eta {eta}]",
+        )
+        .expect("static template"),
+    );
+    let (manifest, stats) = generate(&recipe, &model, &a.out, &mut |done, total, msg| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        bar.set_message(msg.to_string());
+    })?;
+    bar.finish_and_clear();
+    println!(
+        "wrote {} ({} garments, {} sequences: {} simulated, {} resumed, {} skipped)",
+        a.out.join("manifest.json").display(),
+        manifest.garments.len(),
+        manifest.sequences.len(),
+        stats.simulated,
+        stats.reused,
+        stats.skipped
+    );
+    Ok(())
+}

@@ -1,0 +1,102 @@
+//! The dataset generator end to end on a tiny recipe: files, reader, checksums, splits, resume.
+
+use deepcloth::body::{BodyModel, MacroParams, MeshId, SkinningMethod};
+use deepcloth::dataset::{DatasetRecipe, MotionSource, generate, read_garment, read_sequence};
+
+#[test]
+fn a_tiny_dataset_writes_reads_back_and_resumes() {
+    let model = BodyModel::load_default().unwrap();
+    let out = std::env::temp_dir().join(format!("dc-dataset-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let recipe = DatasetRecipe {
+        garments: "procedural/pants_000,procedural/skirt_001".into(),
+        motions: vec![
+            MotionSource::Clip {
+                name: "01_03".into(),
+                path: deepcloth::assets::pose_clip_path("01_03"),
+            },
+            MotionSource::Random(0),
+        ],
+        frames: 3,
+        shapes: 1,
+        seed: 4,
+        command: "test".into(),
+    };
+    let (manifest, stats) = generate(&recipe, &model, &out, &mut |_, _, _| {}).unwrap();
+    assert_eq!(
+        (
+            manifest.garments.len(),
+            manifest.sequences.len(),
+            stats.simulated
+        ),
+        (2, 4, 4)
+    );
+    use sha2::Digest;
+    let body = model.shape(&MacroParams::default()).unwrap();
+    for s in &manifest.sequences {
+        assert_eq!(s.split, if s.motion == "01_03" { "test" } else { "train" });
+        let file = out.join(s.file.as_ref().unwrap());
+        let bytes = std::fs::read(&file).unwrap();
+        let sha: String = sha2::Sha256::digest(&bytes)
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect();
+        assert_eq!(Some(sha), s.sha256);
+        let seq = read_sequence(&file).unwrap();
+        assert_eq!(seq.poses.len(), 3);
+        assert_eq!(seq.garment, s.garment);
+        let g = &manifest.garments[s.garment];
+        let stored = read_garment(&out.join(&g.file)).unwrap();
+        let (rest, tris, corrs) = (&stored.rest, &stored.triangles, &stored.body_points);
+        assert_eq!(seq.offsets[0].len(), rest.len());
+        assert_eq!(corrs.is_none(), g.kind == "skirt");
+        // Rebuild the garment from the stored pose and offsets: it must sit on the body.
+        let posed = body.pose(&seq.poses[2], SkinningMethod::Linear).unwrap();
+        let rf = posed.root.unwrap();
+        let pb = posed.mesh_positions(&model, MeshId::Body);
+        let bt = &model.mesh(MeshId::Body).triangles;
+        let garment: Vec<glam::Vec3> = match &corrs {
+            Some(c) => c
+                .iter()
+                .zip(&seq.offsets[2])
+                .map(|((t, w), o)| {
+                    let [a, b, d] = bt[*t as usize].map(|i| pb[i as usize]);
+                    a * w.x + b * w.y + d * w.z + rf.heading * *o
+                })
+                .collect(),
+            None => seq.offsets[2]
+                .iter()
+                .map(|o| rf.point_to_world(*o))
+                .collect(),
+        };
+        let collider = deepcloth::sim::MeshCollider::new(pb, bt);
+        let far = garment
+            .iter()
+            .map(|p| collider.signed_distance(*p).0.abs())
+            .fold(0.0f32, f32::max);
+        // Flared skirts stand off the legs; pants hug them.
+        let limit = if g.kind == "skirt" { 0.5 } else { 0.1 };
+        assert!(
+            far < limit,
+            "{}: a rebuilt vertex is {far} m from the body",
+            g.name
+        );
+        // Edges keep their rest lengths within the stretch the record states, give or take.
+        let e = tris[0];
+        let (l0, l1) = (
+            rest[e[0] as usize].distance(rest[e[1] as usize]),
+            garment[e[0] as usize].distance(garment[e[1] as usize]),
+        );
+        assert!((l1 / l0 - 1.0).abs() < 0.5, "edge {l0} -> {l1}");
+    }
+    // Run again: everything is reused. Corrupt one sequence: only it is simulated again.
+    let (_, again) = generate(&recipe, &model, &out, &mut |_, _, _| {}).unwrap();
+    assert_eq!((again.simulated, again.reused), (0, 4));
+    let victim = out.join(manifest.sequences[1].file.as_ref().unwrap());
+    let mut bytes = std::fs::read(&victim).unwrap();
+    bytes[40] ^= 0xff;
+    std::fs::write(&victim, &bytes).unwrap();
+    let (_, third) = generate(&recipe, &model, &out, &mut |_, _, _| {}).unwrap();
+    assert_eq!((third.simulated, third.reused), (1, 3));
+    std::fs::remove_dir_all(out).ok();
+}

@@ -14,6 +14,7 @@
 use crate::body::MacroParams;
 use crate::error::Place;
 use crate::garment::Correspondence;
+use crate::io::ByteReader;
 use crate::motion::Pose;
 use crate::{Error, Result};
 use glam::{Quat, Vec3};
@@ -144,67 +145,11 @@ pub(crate) fn encode_sequence(
     out
 }
 
-struct Cursor<'a> {
-    b: &'a [u8],
-    at: usize,
-    path: &'a Path,
-}
-
-impl Cursor<'_> {
-    fn take(&mut self, n: usize) -> Result<&[u8]> {
-        let end = self
-            .at
-            .checked_add(n)
-            .filter(|&e| e <= self.b.len())
-            .ok_or_else(|| {
-                Error::parse(
-                    self.path,
-                    Place::Entry(format!("byte {}", self.at)),
-                    "file is truncated",
-                )
-            })?;
-        let s = &self.b[self.at..end];
-        self.at = end;
-        Ok(s)
-    }
-    fn u32(&mut self) -> Result<u32> {
-        Ok(u32::from_le_bytes(self.take(4)?.try_into().unwrap()))
-    }
-    fn f32(&mut self) -> Result<f32> {
-        Ok(f32::from_le_bytes(self.take(4)?.try_into().unwrap()))
-    }
-    fn magic(&mut self, m: &[u8; 6]) -> Result<()> {
-        if self.take(6)? != m {
-            return Err(Error::parse(self.path, Place::Whole, "bad magic"));
-        }
-        let v = u16::from_le_bytes(self.take(2)?.try_into().unwrap()) as u32;
-        if v != FORMAT_VERSION {
-            return Err(Error::parse(
-                self.path,
-                Place::Whole,
-                format!("format {v}, this build reads {FORMAT_VERSION}"),
-            ));
-        }
-        Ok(())
-    }
-    fn count(&mut self, limit: usize) -> Result<usize> {
-        let n = self.u32()? as usize;
-        if n > limit {
-            return Err(Error::parse(
-                self.path,
-                Place::Entry(format!("byte {}", self.at)),
-                format!("count {n} is implausible"),
-            ));
-        }
-        Ok(n)
-    }
-}
-
 /// Reads a sequence file.
 pub fn read_sequence(path: &Path) -> Result<Sequence> {
     let b = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    let mut c = Cursor { b: &b, at: 0, path };
-    c.magic(b"DCSEQ\0")?;
+    let mut c = ByteReader::new(&b, path);
+    c.header(b"DCSEQ\0", FORMAT_VERSION as u16, "deepcloth sequence")?;
     let garment = c.u32()? as usize;
     let mut s = [0f32; 9];
     for x in &mut s {
@@ -304,8 +249,8 @@ pub struct StoredGarment {
 /// Reads a garment file.
 pub fn read_garment(path: &Path) -> Result<StoredGarment> {
     let b = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    let mut c = Cursor { b: &b, at: 0, path };
-    c.magic(b"DCGAR\0")?;
+    let mut c = ByteReader::new(&b, path);
+    c.header(b"DCGAR\0", FORMAT_VERSION as u16, "deepcloth garment")?;
     let n = c.count(1 << 22)?;
     let rest = (0..n)
         .map(|_| Ok(Vec3::new(c.f32()?, c.f32()?, c.f32()?)))
@@ -324,7 +269,7 @@ pub fn read_garment(path: &Path) -> Result<StoredGarment> {
             Ok(tri)
         })
         .collect::<Result<Vec<_>>>()?;
-    let cylinder = c.take(1)?[0] != 0;
+    let cylinder = c.u8()? != 0;
     let corrs = if cylinder {
         None
     } else {

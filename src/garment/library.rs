@@ -1,7 +1,9 @@
 //! The garments the project knows, and preparing one for the maps: fit the outfit to a body,
 //! push it out of the skin, split it, and find each vertex's body sub-vertex.
 
+use crate::body::PosedSkeleton;
 use crate::body::bundle::SkinWeights;
+use crate::body::skinning::{BoneTransforms, skin_linear};
 use crate::body::{BodyModel, ShapedBody};
 use crate::garment::correspondence::BodySurface;
 use crate::garment::cylindrical::CylinderFrame;
@@ -34,6 +36,17 @@ pub struct PreparedGarment {
     pub mapping: GarmentMapping,
     /// Parameters of a procedural garment.
     pub spec: Option<ProceduralSpec>,
+}
+
+impl PreparedGarment {
+    /// The garment skinned through its binding (linear blend, the rows' own weights) onto a
+    /// posed skeleton of `body`: the game-engine deformation and the simulator's attachments.
+    pub fn skinned(&self, body: &ShapedBody, posed: &PosedSkeleton) -> Vec<Vec3> {
+        let t = BoneTransforms::new(&body.skeleton, posed);
+        let mut out = vec![Vec3::ZERO; self.rest.len()];
+        skin_linear(&self.rest, None, &self.skin, 0, &t, &mut out, None);
+        out
+    }
 }
 
 /// The UV layout a garment's maps use.

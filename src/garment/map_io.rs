@@ -9,6 +9,7 @@
 use crate::error::Place;
 use crate::garment::cylindrical::PositionMap;
 use crate::garment::{Correspondence, CorrespondencePath, GarmentUvMap, PosedShiftMap};
+use crate::io::ByteReader;
 use crate::{Error, Result};
 use glam::{Vec2, Vec3};
 use std::path::Path;
@@ -17,72 +18,28 @@ const MAP_MAGIC: &[u8; 6] = b"DCMAP\0";
 const CORR_MAGIC: &[u8; 6] = b"DCCOR\0";
 const VERSION: u16 = 1;
 
-struct Cursor<'a> {
-    b: &'a [u8],
-    at: usize,
-    path: &'a Path,
+/// Reads the header of a map or correspondence file and checks its kind byte.
+fn open<'a>(bytes: &'a [u8], path: &'a Path, magic: &[u8; 6], kind: u8) -> Result<ByteReader<'a>> {
+    let mut c = ByteReader::new(bytes, path);
+    c.header(magic, VERSION, "deepcloth map or correspondence file")?;
+    let k = c.u8()?;
+    if k != kind {
+        return Err(Error::parse(
+            path,
+            Place::Whole,
+            format!("map kind {k}, expected {kind}"),
+        ));
+    }
+    Ok(c)
 }
 
-impl Cursor<'_> {
-    fn take(&mut self, n: usize) -> Result<&[u8]> {
-        let end = self
-            .at
-            .checked_add(n)
-            .filter(|&e| e <= self.b.len())
-            .ok_or_else(|| {
-                Error::parse(
-                    self.path,
-                    Place::Entry(format!("byte {}", self.at)),
-                    "file is truncated",
-                )
-            })?;
-        let s = &self.b[self.at..end];
-        self.at = end;
-        Ok(s)
+/// A map resolution, refused when implausible.
+fn res(c: &mut ByteReader<'_>) -> Result<usize> {
+    let r = c.u32()? as usize;
+    if !(1..=4096).contains(&r) {
+        return Err(c.error(format!("resolution {r} is implausible")));
     }
-    fn u32(&mut self) -> Result<u32> {
-        Ok(u32::from_le_bytes(self.take(4)?.try_into().unwrap()))
-    }
-    fn f32(&mut self) -> Result<f32> {
-        Ok(f32::from_le_bytes(self.take(4)?.try_into().unwrap()))
-    }
-    fn header(&mut self, magic: &[u8; 6], kind: u8) -> Result<()> {
-        if self.take(6)? != magic {
-            return Err(Error::parse(
-                self.path,
-                Place::Whole,
-                "not a deepcloth map or correspondence file (bad magic)",
-            ));
-        }
-        let v = u16::from_le_bytes(self.take(2)?.try_into().unwrap());
-        if v != VERSION {
-            return Err(Error::parse(
-                self.path,
-                Place::Whole,
-                format!("format version {v}, this build reads {VERSION}"),
-            ));
-        }
-        let k = self.take(1)?[0];
-        if k != kind {
-            return Err(Error::parse(
-                self.path,
-                Place::Whole,
-                format!("map kind {k}, expected {kind}"),
-            ));
-        }
-        Ok(())
-    }
-    fn res(&mut self) -> Result<usize> {
-        let r = self.u32()? as usize;
-        if !(1..=4096).contains(&r) {
-            return Err(Error::parse(
-                self.path,
-                Place::Whole,
-                format!("resolution {r} is implausible"),
-            ));
-        }
-        Ok(r)
-    }
+    Ok(r)
 }
 
 fn header(out: &mut Vec<u8>, magic: &[u8; 6], kind: u8) {
@@ -107,9 +64,8 @@ pub fn write_rest_map(path: &Path, m: &GarmentUvMap) -> Result<()> {
 /// Reads a rest map.
 pub fn read_rest_map(path: &Path) -> Result<GarmentUvMap> {
     let b = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    let mut c = Cursor { b: &b, at: 0, path };
-    c.header(MAP_MAGIC, 0)?;
-    let res = c.res()?;
+    let mut c = open(&b, path, MAP_MAGIC, 0)?;
+    let res = res(&mut c)?;
     let n = res * res;
     let distance = (0..n).map(|_| c.f32()).collect::<Result<Vec<_>>>()?;
     let t_mask = (0..n).map(|_| c.f32()).collect::<Result<Vec<_>>>()?;
@@ -138,9 +94,8 @@ pub fn write_posed_map(path: &Path, m: &PosedShiftMap) -> Result<()> {
 /// Reads a posed map.
 pub fn read_posed_map(path: &Path) -> Result<PosedShiftMap> {
     let b = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    let mut c = Cursor { b: &b, at: 0, path };
-    c.header(MAP_MAGIC, 1)?;
-    let res = c.res()?;
+    let mut c = open(&b, path, MAP_MAGIC, 1)?;
+    let res = res(&mut c)?;
     let n = res * res;
     let shift = (0..n)
         .map(|_| Ok(Vec3::new(c.f32()?, c.f32()?, c.f32()?)))
@@ -166,9 +121,8 @@ pub fn write_position_map(path: &Path, m: &PositionMap) -> Result<()> {
 /// Reads a skirt's position map.
 pub fn read_position_map(path: &Path) -> Result<PositionMap> {
     let b = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    let mut c = Cursor { b: &b, at: 0, path };
-    c.header(MAP_MAGIC, 2)?;
-    let res = c.res()?;
+    let mut c = open(&b, path, MAP_MAGIC, 2)?;
+    let res = res(&mut c)?;
     let n = res * res;
     let positions = (0..n)
         .map(|_| Ok(Vec3::new(c.f32()?, c.f32()?, c.f32()?)))
@@ -207,8 +161,7 @@ pub fn write_correspondences(path: &Path, corrs: &[Correspondence]) -> Result<()
 /// Reads correspondences; `triangles` bounds the triangle indices.
 pub fn read_correspondences(path: &Path, triangles: usize) -> Result<Vec<Correspondence>> {
     let b = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    let mut c = Cursor { b: &b, at: 0, path };
-    c.header(CORR_MAGIC, 0)?;
+    let mut c = open(&b, path, CORR_MAGIC, 0)?;
     let n = c.u32()? as usize;
     if n > b.len() {
         return Err(Error::parse(
@@ -230,7 +183,7 @@ pub fn read_correspondences(path: &Path, triangles: usize) -> Result<Vec<Corresp
         let bary = Vec3::new(c.f32()?, c.f32()?, c.f32()?);
         let distance = c.f32()?;
         let uv = Vec2::new(c.f32()?, c.f32()?);
-        let flags = c.take(1)?[0];
+        let flags = c.u8()?;
         let path_kind = if flags & 1 != 0 {
             CorrespondencePath::Projected
         } else {

@@ -2,7 +2,6 @@
 //! garment rebuilt from them in both modes, with the errors that measures.
 
 use crate::Result;
-use crate::body::skinning::{BoneTransforms, skin_linear};
 use crate::body::{BodyModel, MeshId, PosedBody, ShapedBody};
 use crate::garment::correspondence::BodySurface;
 use crate::garment::cylindrical::{CylinderFrame, CylinderMapPlan};
@@ -121,9 +120,7 @@ pub fn round_trip(
         Some(pb) => {
             let sk = pb.skeleton.as_ref().expect("posed body has its skeleton");
             let root = pb.root.expect("posed body has its root frame");
-            let t = BoneTransforms::new(&body.skeleton, sk);
-            let mut garment = vec![Vec3::ZERO; prep.rest.len()];
-            skin_linear(&prep.rest, None, &prep.skin, 0, &t, &mut garment, None);
+            let garment = prep.skinned(body, sk);
             let posed_body = pb.mesh_positions(model, MeshId::Body);
             let shifts = rebuild::posed_shifts(&garment, &corrs, posed_body, body_tris, &root);
             let posed_path = dir.join(format!("{stem}_{}_posed.dcmap", res.texels()));
@@ -238,10 +235,7 @@ fn round_trip_cylinder(
         None => (prep.rest.clone(), None),
         Some(pb) => {
             let sk = pb.skeleton.as_ref().expect("posed body has its skeleton");
-            let t = BoneTransforms::new(&body.skeleton, sk);
-            let mut garment = vec![Vec3::ZERO; prep.rest.len()];
-            skin_linear(&prep.rest, None, &prep.skin, 0, &t, &mut garment, None);
-            (garment, pb.root)
+            (prep.skinned(body, sk), pb.root)
         }
     };
     let to_root = |p: Vec3| root.map(|rf| rf.point_to_root(p)).unwrap_or(p);

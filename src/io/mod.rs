@@ -1,6 +1,7 @@
 //! File formats: OBJ in and out, PNG out, atomic writes, and archive/directory sources.
 
 mod atomic;
+mod bytes;
 mod glb;
 mod obj_read;
 mod obj_write;
@@ -8,6 +9,7 @@ mod png;
 mod source;
 
 pub use atomic::{write_atomic, write_atomic_with};
+pub use bytes::ByteReader;
 pub use glb::{GlbMesh, glb_bytes, split_by_uv, write_glb};
 pub use obj_read::{ObjData, ObjFace, read_obj, read_obj_str};
 pub use obj_write::{ObjMesh, write_obj};

@@ -3,7 +3,6 @@
 //! follow the clip. Waistbands, collars and shoulder straps are attached to their skinned
 //! positions, and every other vertex hangs from its nearest attachment by a long-range limit.
 
-use crate::body::skinning::{BoneTransforms, skin_linear};
 use crate::body::{BodyModel, MeshId, RootFrame, ShapedBody, SkinningMethod};
 use crate::garment::GarmentKind;
 use crate::garment::library::PreparedGarment;
@@ -78,13 +77,6 @@ fn attached_vertices(kind: GarmentKind, rest: &[Vec3]) -> Vec<u32> {
     (0..rest.len() as u32)
         .filter(|&v| rest[v as usize].y > top - band)
         .collect()
-}
-
-fn skinned(prep: &PreparedGarment, body: &ShapedBody, pose: &Pose) -> Vec<Vec3> {
-    let t = BoneTransforms::new(&body.skeleton, &body.skeleton.forward(pose));
-    let mut out = vec![Vec3::ZERO; prep.rest.len()];
-    skin_linear(&prep.rest, None, &prep.skin, 0, &t, &mut out, None);
-    out
 }
 
 fn measure(cloth: &Cloth, collider: &MeshCollider, rest_len: &[f32]) -> (f32, f32) {
@@ -191,7 +183,7 @@ pub fn simulate_clip(
             .map(|p| rf.point_to_root(*p))
             .collect();
         let collider = MeshCollider::new(&local, body_tris);
-        let targets = skinned(prep, body, pose);
+        let targets = prep.skinned(body, &body.skeleton.forward(pose));
         for a in cloth.attachments.iter_mut() {
             a.target = rf.point_to_root(targets[a.v as usize]);
         }
@@ -247,7 +239,7 @@ pub fn simulate_clip(
         let (penetration, stretch) = measure(&cloth, &collider, &rest_len);
         let garment: Vec<Vec3> = cloth.x.iter().map(|p| rf.point_to_world(*p)).collect();
         let pose = clip.poses[src - 1].clone();
-        let lbs = skinned(prep, body, &pose);
+        let lbs = prep.skinned(body, &body.skeleton.forward(&pose));
         let skinned_error = lbs
             .iter()
             .zip(&garment)

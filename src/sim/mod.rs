@@ -7,6 +7,7 @@ mod collider;
 pub mod coloring;
 mod constraints;
 pub mod drive;
+pub mod resolve;
 
 pub use cloth::{Cloth, ClothParams, energy};
 pub use collider::{Collider, MeshCollider, SphereCollider};

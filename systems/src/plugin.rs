@@ -1,5 +1,8 @@
 //! The plugin: resources, and the stages as chained system sets.
 
+use crate::garment_stages::{
+    ActiveDeformer, build_body_colliders, deform_garments, rebuild_meshes, resolve_collisions,
+};
 use crate::normal_map_render::render_body_maps;
 use crate::pose_update::{advance_clock, update_poses};
 use bevy_app::{App, Plugin, TaskPoolOptions, TaskPoolPlugin, Update};
@@ -15,6 +18,12 @@ pub enum DeepClothSystems {
     PoseUpdate,
     /// Render each body's root-frame normal and position maps.
     NormalMapRender,
+    /// Deform the garments (the frame-level deformer: skinned now, AnimNet later).
+    AnimNetDecode,
+    /// Push garment vertices out of their posed body.
+    CollisionResolve,
+    /// Turn the resolved vertices into the final meshes.
+    MeshRebuild,
 }
 
 /// Runtime configuration.
@@ -26,6 +35,8 @@ pub struct RuntimeConfig {
     pub skinning: SkinningMethod,
     /// Frames per second of the runtime's clock. Default: `30.0`.
     pub frame_rate: f64,
+    /// Clearance collision resolve keeps above the skin, metres. Default: `0.003`.
+    pub collision_epsilon: f32,
 }
 
 impl Default for RuntimeConfig {
@@ -34,6 +45,7 @@ impl Default for RuntimeConfig {
             map_resolution: MapResolution::R128,
             skinning: SkinningMethod::Linear,
             frame_rate: 30.0,
+            collision_epsilon: 0.003,
         }
     }
 }
@@ -78,6 +90,9 @@ impl Plugin for DeepClothPlugin {
                 (
                     DeepClothSystems::PoseUpdate,
                     DeepClothSystems::NormalMapRender,
+                    DeepClothSystems::AnimNetDecode,
+                    DeepClothSystems::CollisionResolve,
+                    DeepClothSystems::MeshRebuild,
                 )
                     .chain(),
             )
@@ -90,7 +105,19 @@ impl Plugin for DeepClothPlugin {
             .add_systems(
                 Update,
                 render_body_maps.in_set(DeepClothSystems::NormalMapRender),
-            );
+            )
+            .init_resource::<ActiveDeformer>()
+            .add_systems(
+                Update,
+                deform_garments.in_set(DeepClothSystems::AnimNetDecode),
+            )
+            .add_systems(
+                Update,
+                (build_body_colliders, resolve_collisions)
+                    .chain()
+                    .in_set(DeepClothSystems::CollisionResolve),
+            )
+            .add_systems(Update, rebuild_meshes.in_set(DeepClothSystems::MeshRebuild));
     }
 }
 

@@ -38,7 +38,9 @@ pub struct DatasetArgs {
 /// Runs `dataset`.
 pub fn run(a: DatasetArgs) -> Result<()> {
     if a.frames == 0 {
-        return Err(deepcloth::Error::InvalidArgument("--frames must be at least 1".into()));
+        return Err(deepcloth::Error::InvalidArgument(
+            "--frames must be at least 1".into(),
+        ));
     }
     deepcloth::uv::MapResolution::from_texels(a.res)?;
     let model = BodyModel::load_default()?;

@@ -40,7 +40,9 @@ pub struct SimArgs {
 /// Runs `sim`.
 pub fn run(a: SimArgs) -> Result<()> {
     if a.frames == 0 {
-        return Err(deepcloth::Error::InvalidArgument("--frames must be at least 1".into()));
+        return Err(deepcloth::Error::InvalidArgument(
+            "--frames must be at least 1".into(),
+        ));
     }
     let (model, body) = shaped_body("")?;
     let surface = BodySurface::new(&model, &body);

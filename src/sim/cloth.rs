@@ -33,7 +33,7 @@ pub struct ClothParams {
 /// Maps `f` over a colour, on rayon's pool when `parallel` and the colour is big enough to pay
 /// for the dispatch.
 fn par_map<T: Send>(color: &[u32], parallel: bool, f: impl Fn(u32) -> T + Sync + Send) -> Vec<T> {
-    if parallel && color.len() >= 256 {
+    if parallel && color.len() >= 1024 {
         color
             .par_iter()
             .with_min_len(128)
@@ -268,7 +268,7 @@ impl Cloth {
                     (pi, hit)
                 };
                 if !colliders.is_empty() {
-                    let resolved: Vec<(Vec3, Option<Vec3>)> = if params.parallel && n >= 512 {
+                    let resolved: Vec<(Vec3, Option<Vec3>)> = if params.parallel && n >= 2048 {
                         p.par_iter()
                             .enumerate()
                             .with_min_len(256)

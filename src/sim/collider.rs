@@ -2,8 +2,8 @@
 //! posed vertices; signed distance from the closest point and the interpolated normal).
 
 use crate::geometry::TriangleBvh;
+use crate::mesh::vertex_normals;
 use glam::Vec3;
-use std::collections::HashMap;
 
 /// Something particles must stay outside of, by `thickness`.
 pub trait Collider: Sync {
@@ -30,77 +30,30 @@ impl Collider for SphereCollider {
     }
 }
 
-/// A closed triangle mesh (the posed body). The inside test uses angle-weighted pseudonormals
-/// (Bærentzen and Aanæs 2005): the face normal inside a triangle, the mean of the two face
-/// normals on an edge, the angle-weighted normal at a vertex, which is exact for closed meshes
-/// even in creases, where interpolated vertex normals can point the wrong way.
+/// A closed triangle mesh (the posed body).
 #[derive(Debug, Clone)]
 pub struct MeshCollider {
     bvh: TriangleBvh,
-    face_normals: Vec<Vec3>,
-    vertex_normals: Vec<Vec3>,
-    edge_normals: HashMap<(u32, u32), Vec3>,
+    normals: Vec<Vec3>,
 }
 
 impl MeshCollider {
     /// A collider over `positions`/`triangles` (outward winding).
     pub fn new(positions: &[Vec3], triangles: &[[u32; 3]]) -> Self {
-        let mut vertex_normals = vec![Vec3::ZERO; positions.len()];
-        let mut edge_normals: HashMap<(u32, u32), Vec3> = HashMap::new();
-        let mut face_normals = Vec::with_capacity(triangles.len());
-        for t in triangles {
-            let [a, b, c] = t.map(|i| positions[i as usize]);
-            let n = (b - a).cross(c - a).normalize_or_zero();
-            face_normals.push(n);
-            for k in 0..3 {
-                let (p, q, r) = (
-                    positions[t[k] as usize],
-                    positions[t[(k + 1) % 3] as usize],
-                    positions[t[(k + 2) % 3] as usize],
-                );
-                let angle = (q - p).angle_between(r - p);
-                if angle.is_finite() {
-                    vertex_normals[t[k] as usize] += n * angle;
-                }
-                let (i, j) = (t[k], t[(k + 1) % 3]);
-                *edge_normals.entry((i.min(j), i.max(j))).or_default() += n;
-            }
-        }
-        vertex_normals
-            .iter_mut()
-            .for_each(|n| *n = n.normalize_or_zero());
-        edge_normals
-            .values_mut()
-            .for_each(|n| *n = n.normalize_or_zero());
         MeshCollider {
+            normals: vertex_normals(positions, triangles),
             bvh: TriangleBvh::new(positions, triangles),
-            face_normals,
-            vertex_normals,
-            edge_normals,
         }
     }
 
-    /// Signed distance of `p` (negative inside), its closest point and the outward normal there.
+    /// Signed distance of `p` (negative inside), its closest point and normal.
     pub fn signed_distance(&self, p: Vec3) -> (f32, Vec3, Vec3) {
         let hit = self.bvh.closest(p).expect("the collider has triangles");
         let t = self.bvh.triangles()[hit.triangle as usize];
-        const EPS: f32 = 1e-4;
-        let zero: Vec<usize> = (0..3).filter(|&k| hit.bary[k] < EPS).collect();
-        let n = match zero.len() {
-            0 => self.face_normals[hit.triangle as usize],
-            1 => {
-                let k = zero[0];
-                let (i, j) = (t[(k + 1) % 3], t[(k + 2) % 3]);
-                self.edge_normals
-                    .get(&(i.min(j), i.max(j)))
-                    .copied()
-                    .unwrap_or(self.face_normals[hit.triangle as usize])
-            }
-            _ => {
-                let k = (0..3).find(|k| !zero.contains(k)).unwrap_or(0);
-                self.vertex_normals[t[k] as usize]
-            }
-        };
+        let n = (self.normals[t[0] as usize] * hit.bary.x
+            + self.normals[t[1] as usize] * hit.bary.y
+            + self.normals[t[2] as usize] * hit.bary.z)
+            .normalize_or_zero();
         let side = (p - hit.point).dot(n);
         (hit.distance.copysign(side), hit.point, n)
     }

@@ -1,8 +1,8 @@
 //! Feeds a live pose stream from a producer thread into the runtime and prints its maps' state.
 
 use deepcloth::body::{BodyModel, MacroParams};
-use deepcloth::motion::stream::{Pacing, StreamState, pose_channel, spawn_clip_producer};
-use deepcloth::motion::{Bvh, JointMap, Pose, Retargeter};
+use deepcloth::motion::stream::{Pacing, pose_channel, spawn_clip_producer};
+use deepcloth::motion::{Bvh, JointMap, Retargeter};
 use deepcloth_systems::bevy_app::App;
 use deepcloth_systems::*;
 use std::sync::Arc;
@@ -28,20 +28,9 @@ fn main() -> deepcloth::Result<()> {
     // it at 30 fps on its fixed clock.
     let (tx, rx) = pose_channel(body.skeleton.len(), 256);
     let producer = spawn_clip_producer(Arc::new(clip), tx, Pacing::RealTime { speed: 4.0 }, 1);
-    let n = body.skeleton.len();
     let e = app
         .world_mut()
-        .spawn((
-            BodyShape(body.clone()),
-            PoseSource::Stream(rx),
-            CurrentPose {
-                pose: Pose::rest(n),
-                state: StreamState::Waiting,
-                fault: None,
-            },
-            PosedBodyState::default(),
-            BodyMapsState::default(),
-        ))
+        .spawn(CharacterBundle::new(body.clone(), PoseSource::Stream(rx)))
         .id();
     for frame in 0..90 {
         app.update();

@@ -221,16 +221,7 @@ pub(crate) fn encode_garment(
         .for_each(|i| out.extend_from_slice(&i.to_le_bytes()));
     out.push(corrs.is_none() as u8);
     for c in corrs.unwrap_or(&[]) {
-        out.extend_from_slice(&c.triangle.to_le_bytes());
-        for x in c
-            .bary
-            .to_array()
-            .into_iter()
-            .chain([c.distance])
-            .chain(c.uv.to_array())
-        {
-            out.extend_from_slice(&x.to_le_bytes());
-        }
+        crate::garment::map_io::encode_correspondence(&mut out, c);
     }
     out
 }

@@ -137,22 +137,28 @@ pub fn read_position_map(path: &Path) -> Result<PositionMap> {
     })
 }
 
+/// One correspondence's location: u32 body triangle, 3 f32 barycentrics, f32 distance, 2 f32
+/// square UV (shared by the correspondence and dataset garment files).
+pub(crate) fn encode_correspondence(out: &mut Vec<u8>, c: &Correspondence) {
+    out.extend_from_slice(&c.triangle.to_le_bytes());
+    for x in c
+        .bary
+        .to_array()
+        .into_iter()
+        .chain([c.distance])
+        .chain(c.uv.to_array())
+    {
+        out.extend_from_slice(&x.to_le_bytes());
+    }
+}
+
 /// Writes correspondences.
 pub fn write_correspondences(path: &Path, corrs: &[Correspondence]) -> Result<()> {
     let mut out = Vec::new();
     header(&mut out, CORR_MAGIC, 0);
     out.extend_from_slice(&(corrs.len() as u32).to_le_bytes());
     for c in corrs {
-        out.extend_from_slice(&c.triangle.to_le_bytes());
-        for x in c
-            .bary
-            .to_array()
-            .into_iter()
-            .chain([c.distance])
-            .chain(c.uv.to_array())
-        {
-            out.extend_from_slice(&x.to_le_bytes());
-        }
+        encode_correspondence(&mut out, c);
         out.push((c.path == CorrespondencePath::Projected) as u8 | ((c.off_chart as u8) << 1));
     }
     crate::io::write_atomic(path, &out)

@@ -1,6 +1,6 @@
 //! Components of a character's body entity.
 
-use bevy_ecs::prelude::Component;
+use bevy_ecs::prelude::{Bundle, Component};
 use deepcloth::body::{PosedBody, ShapedBody};
 use deepcloth::motion::stream::{PoseReceiver, StreamState};
 use deepcloth::motion::{Pose, RetargetedClip};
@@ -45,3 +45,39 @@ pub struct PosedBodyState(pub PosedBody);
 /// The root-frame body normal and position maps of this frame.
 #[derive(Component, Debug, Clone, Default)]
 pub struct BodyMapsState(pub BodyMaps);
+
+/// Everything a character's body entity needs: `world.spawn(CharacterBundle::new(body, source))`.
+#[derive(Bundle)]
+pub struct CharacterBundle {
+    /// Shape.
+    pub shape: BodyShape,
+    /// Pose source.
+    pub source: PoseSource,
+    /// This frame's pose (the rest pose until the first update).
+    pub current: CurrentPose,
+    /// Skinned body.
+    pub posed: PosedBodyState,
+    /// Body maps.
+    pub maps: BodyMapsState,
+    /// Collider for the garments' collision resolve.
+    pub collider: crate::garment_stages::BodyCollider,
+}
+
+impl CharacterBundle {
+    /// A character of `body` driven by `source`.
+    pub fn new(body: Arc<ShapedBody>, source: PoseSource) -> Self {
+        let n = body.skeleton.len();
+        CharacterBundle {
+            shape: BodyShape(body),
+            source,
+            current: CurrentPose {
+                pose: Pose::rest(n),
+                state: StreamState::Waiting,
+                fault: None,
+            },
+            posed: PosedBodyState::default(),
+            maps: BodyMapsState::default(),
+            collider: Default::default(),
+        }
+    }
+}

@@ -166,8 +166,7 @@ mod tests {
     use deepcloth::body::{BodyModel, MacroParams};
     use deepcloth::garment::BodySurface;
     use deepcloth::garment::library::prepare;
-    use deepcloth::motion::stream::StreamState;
-    use deepcloth::motion::{Bvh, JointMap, Pose, Retargeter};
+    use deepcloth::motion::{Bvh, JointMap, Retargeter};
 
     #[test]
     fn garments_are_deformed_resolved_and_rebuilt_every_frame() {
@@ -187,24 +186,15 @@ mod tests {
         });
         app.finish();
         app.cleanup();
-        let n = body.skeleton.len();
         let b = app
             .world_mut()
-            .spawn((
-                BodyShape(body.clone()),
+            .spawn(CharacterBundle::new(
+                body.clone(),
                 PoseSource::Clip {
                     clip: Arc::new(clip),
                     offset: 0.0,
                     looping: true,
                 },
-                CurrentPose {
-                    pose: Pose::rest(n),
-                    state: StreamState::Waiting,
-                    fault: None,
-                },
-                PosedBodyState::default(),
-                BodyMapsState::default(),
-                BodyCollider::default(),
             ))
             .id();
         let garments: Vec<Entity> = prepare("female_casualsuit01", &model, &body, &surface)

@@ -16,7 +16,9 @@ mod pose_update;
 
 pub use bevy_app;
 pub use bevy_ecs;
-pub use components::{BodyMapsState, BodyShape, CurrentPose, PoseSource, PosedBodyState};
+pub use components::{
+    BodyMapsState, BodyShape, CharacterBundle, CurrentPose, PoseSource, PosedBodyState,
+};
 pub use garment_stages::{
     ActiveDeformer, BodyCollider, DeformInput, GarmentDeformer, GarmentMesh, GarmentModel,
     GarmentOf, GarmentVertices, SkinnedDeformer,

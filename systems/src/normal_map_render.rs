@@ -23,7 +23,7 @@ mod tests {
     use bevy_app::App;
     use deepcloth::body::{BodyModel, MacroParams};
     use deepcloth::motion::stream::{StreamState, pose_channel};
-    use deepcloth::motion::{Bvh, JointMap, Pose, Retargeter};
+    use deepcloth::motion::{Bvh, JointMap, Retargeter};
     use std::sync::Arc;
 
     fn app() -> (
@@ -53,19 +53,8 @@ mod tests {
         body: &Arc<deepcloth::body::ShapedBody>,
         source: PoseSource,
     ) -> bevy_ecs::entity::Entity {
-        let n = body.skeleton.len();
         app.world_mut()
-            .spawn((
-                BodyShape(body.clone()),
-                source,
-                CurrentPose {
-                    pose: Pose::rest(n),
-                    state: StreamState::Waiting,
-                    fault: None,
-                },
-                PosedBodyState::default(),
-                BodyMapsState::default(),
-            ))
+            .spawn(CharacterBundle::new(body.clone(), source))
             .id()
     }
 

@@ -52,12 +52,14 @@ pub fn run(a: SimArgs) -> Result<()> {
     clip.poses
         .drain(..a.start.min(clip.poses.len().saturating_sub(1)));
     let params = DriveParams::default();
-    for prep in prepare(&a.garment, &model, &body, &surface)? {
+    let prepared = prepare(&a.garment, &model, &body, &surface)?;
+    let several = a.garment.contains(',') || prepared.len() > 1;
+    for prep in &prepared {
         let t0 = Instant::now();
         // Frames in errors count from the clip's start, as the user does.
         let start = a.start.min(bvh.frames().saturating_sub(1));
         let frames =
-            simulate_clip(&prep, &model, &body, &clip, a.frames, &params).map_err(|e| match e {
+            simulate_clip(prep, &model, &body, &clip, a.frames, &params).map_err(|e| match e {
                 deepcloth::Error::InvalidPose {
                     frame: Some(f),
                     message,
@@ -109,9 +111,7 @@ pub fn run(a: SimArgs) -> Result<()> {
                 tile.draw_mesh(&view, &cloth, &prep.garment.triangles, [70, 120, 220]);
                 sheet.blit(&tile, (k % cols) * tw, (k / cols) * th);
             }
-            let path = if a.garment.contains(',')
-                || prepare(&a.garment, &model, &body, &surface)?.len() > 1
-            {
+            let path = if several {
                 png.with_file_name(format!(
                     "{}_{}",
                     prep.garment.name.replace('/', "_"),

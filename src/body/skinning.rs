@@ -110,6 +110,36 @@ pub fn skin_dual_quaternion(
     }
 }
 
+/// The four strongest influences of each of `rows`, renormalised: the JOINTS_0/WEIGHTS_0 of a
+/// glTF skin (viewers blend four). Bones must fit a byte (the rig has 31).
+pub fn top_four_influences(
+    weights: &SkinWeights,
+    rows: std::ops::Range<usize>,
+) -> (Vec<[u8; 4]>, Vec<[f32; 4]>) {
+    let mut joints = Vec::with_capacity(rows.len());
+    let mut out = Vec::with_capacity(rows.len());
+    for r in rows {
+        let (a, b) = (weights.offsets[r] as usize, weights.offsets[r + 1] as usize);
+        let mut infl: Vec<(u16, f32)> = (a..b)
+            .map(|i| (weights.bones[i], weights.weights[i]))
+            .collect();
+        infl.sort_by(|x, y| y.1.total_cmp(&x.1).then(x.0.cmp(&y.0)));
+        infl.truncate(4);
+        let total: f32 = infl.iter().map(|x| x.1).sum();
+        let (mut j, mut w) = ([0u8; 4], [0f32; 4]);
+        for (k, (bone, wt)) in infl.iter().enumerate() {
+            j[k] = u8::try_from(*bone).expect("bone index fits a byte");
+            w[k] = if total > 0.0 { wt / total } else { 0.0 };
+        }
+        if total <= 0.0 {
+            w[0] = 1.0;
+        }
+        joints.push(j);
+        out.push(w);
+    }
+    (joints, out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -36,6 +36,9 @@ pub struct PreparedGarment {
     pub mapping: GarmentMapping,
     /// Parameters of a procedural garment.
     pub spec: Option<ProceduralSpec>,
+    /// Body-mesh vertices its outfit hides (`delete_verts`; empty for procedural garments):
+    /// renders and exports leave out the skin under the clothes.
+    pub hidden_body: Vec<u32>,
 }
 
 impl PreparedGarment {
@@ -171,6 +174,7 @@ pub fn prepare_procedural(
         source: PathBuf::from(name),
         mapping,
         spec: Some(*spec),
+        hidden_body: Vec::new(),
     })
 }
 
@@ -247,6 +251,7 @@ pub fn prepare_outfit(
     push_out(surface, &mut fitted, DEFAULT_THICKNESS_M);
     let mut out = Vec::new();
     let garments = outfit.split_positions(body, &fitted);
+    let hidden = outfit.hidden_body_vertices(model);
     if let Some(p) = part
         && !garments.iter().any(|g| g.name.ends_with(&format!("/{p}")))
     {
@@ -291,6 +296,7 @@ pub fn prepare_outfit(
             source: mhclo.to_path_buf(),
             mapping: GarmentMapping::Body,
             spec: None,
+            hidden_body: hidden.clone(),
         });
     }
     Ok(out)

@@ -117,50 +117,119 @@ impl TriangleBvh {
 
     /// The closest point of the mesh to `p` (`None` for an empty mesh).
     pub fn closest(&self, p: Vec3) -> Option<ClosestHit> {
+        self.closest_near(p, None)
+    }
+
+    fn hit(&self, p: Vec3, t: u32) -> ClosestHit {
+        let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
+        let w = closest_point_on_triangle(p, a, b, c);
+        let q = a * w.x + b * w.y + c * w.z;
+        ClosestHit {
+            triangle: t,
+            bary: w,
+            point: q,
+            distance: q.distance_squared(p),
+        }
+    }
+
+    /// [`TriangleBvh::closest`] starting from triangle `hint` (a good guess, such as last
+    /// frame's answer or the vertex's binding, prunes most of the tree; any hint is correct).
+    pub fn closest_near(&self, p: Vec3, hint: Option<u32>) -> Option<ClosestHit> {
         if self.triangles.is_empty() {
             return None;
         }
-        let mut best: Option<ClosestHit> = None;
-        let mut best_d2 = f32::INFINITY;
-        let mut stack = vec![0usize];
-        while let Some(i) = stack.pop() {
-            let n = self.nodes[i];
-            if Self::box_distance_sq(&n, p) >= best_d2 {
+        // `distance` holds the squared distance until the end.
+        let mut best: Option<ClosestHit> = hint
+            .filter(|&t| (t as usize) < self.triangles.len())
+            .map(|t| self.hit(p, t));
+        let mut best_d2 = best.map_or(f32::INFINITY, |h| h.distance);
+        // Depth is at most about log2(n / LEAF) + a few for a median split: 64 is ample. Each
+        // entry keeps its box distance, so a popped node is not measured twice.
+        let mut stack = [(0u32, 0f32); 64];
+        let mut top = 1usize;
+        while top > 0 {
+            top -= 1;
+            let (i, box_d2) = stack[top];
+            if box_d2 >= best_d2 {
                 continue;
             }
+            let n = self.nodes[i as usize];
             if n.count > 0 {
                 for &t in &self.order[n.start as usize..(n.start + n.count) as usize] {
-                    let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
-                    let w = closest_point_on_triangle(p, a, b, c);
-                    let q = a * w.x + b * w.y + c * w.z;
-                    let d2 = q.distance_squared(p);
-                    if d2 < best_d2 {
-                        best_d2 = d2;
-                        best = Some(ClosestHit {
-                            triangle: t,
-                            bary: w,
-                            point: q,
-                            distance: d2.sqrt(),
-                        });
+                    let h = self.hit(p, t);
+                    if h.distance < best_d2 {
+                        best_d2 = h.distance;
+                        best = Some(h);
                     }
                 }
             } else {
-                let (l, r) = (n.start as usize, n.start as usize + 1);
-                // Visit the nearer child first.
+                let (l, r) = (n.start, n.start + 1);
                 let (dl, dr) = (
-                    Self::box_distance_sq(&self.nodes[l], p),
-                    Self::box_distance_sq(&self.nodes[r], p),
+                    Self::box_distance_sq(&self.nodes[l as usize], p),
+                    Self::box_distance_sq(&self.nodes[r as usize], p),
                 );
-                if dl < dr {
-                    stack.push(r);
-                    stack.push(l);
+                // Visit the nearer child first.
+                let (near, far) = if dl < dr {
+                    ((l, dl), (r, dr))
                 } else {
-                    stack.push(l);
-                    stack.push(r);
+                    ((r, dr), (l, dl))
+                };
+                if top + 2 > stack.len() {
+                    // Never for trees built here; fall back to the exhaustive answer.
+                    return self.closest_brute(p);
+                }
+                if far.1 < best_d2 {
+                    stack[top] = far;
+                    top += 1;
+                }
+                if near.1 < best_d2 {
+                    stack[top] = near;
+                    top += 1;
                 }
             }
         }
-        best
+        best.map(|mut h| {
+            h.distance = h.distance.sqrt();
+            h
+        })
+    }
+
+    fn closest_brute(&self, p: Vec3) -> Option<ClosestHit> {
+        (0..self.triangles.len() as u32)
+            .map(|t| self.hit(p, t))
+            .min_by(|a, b| a.distance.total_cmp(&b.distance))
+            .map(|mut h| {
+                h.distance = h.distance.sqrt();
+                h
+            })
+    }
+
+    /// Moves the mesh's vertices to `positions` (same count, same triangles) and refits the
+    /// boxes bottom-up, keeping the tree's structure: linear time, where a build sorts. The
+    /// tree stays exact for queries; only its pruning degrades if the mesh deforms far from
+    /// the shape it was built on (a posed body against its rest pose is fine).
+    pub fn refit(&mut self, positions: &[Vec3]) {
+        assert_eq!(
+            positions.len(),
+            self.positions.len(),
+            "refit keeps the vertex count"
+        );
+        self.positions.copy_from_slice(positions);
+        // Children are allocated after their parents, so a reverse sweep sees children first.
+        for i in (0..self.nodes.len()).rev() {
+            let n = self.nodes[i];
+            let (lo, hi) = if n.count > 0 {
+                self.bounds(&self.order[n.start as usize..(n.start + n.count) as usize])
+            } else {
+                let (a, b) = (
+                    self.nodes[n.start as usize],
+                    self.nodes[n.start as usize + 1],
+                );
+                (a.min.min(b.min), a.max.max(b.max))
+            };
+            self.nodes[i].min = lo;
+            self.nodes[i].max = hi;
+        }
     }
 
     /// The mesh's triangles.
@@ -211,6 +280,46 @@ mod tests {
                 })
                 .fold(f32::INFINITY, f32::min);
             assert!((hit.distance - brute).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn a_refitted_tree_and_hinted_queries_agree_with_brute_force() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut positions: Vec<Vec3> = (0..300)
+            .map(|_| Vec3::new(rng.random(), rng.random(), rng.random()))
+            .collect();
+        let triangles: Vec<[u32; 3]> = (0..200)
+            .map(|_| [0, 0, 0].map(|_: u32| rng.random_range(0..300)))
+            .collect();
+        let mut bvh = TriangleBvh::new(&positions, &triangles);
+        // Deform: a twist and a stretch, then refit.
+        for p in positions.iter_mut() {
+            let a = p.y * 1.5;
+            *p = Vec3::new(
+                p.x * a.cos() - p.z * a.sin(),
+                p.y * 2.0,
+                p.x * a.sin() + p.z * a.cos(),
+            );
+        }
+        bvh.refit(&positions);
+        for k in 0..200 {
+            let p = Vec3::new(
+                rng.random_range(-1.0..1.5),
+                rng.random_range(-0.5..2.5),
+                rng.random_range(-1.0..1.5),
+            );
+            let brute = triangles
+                .iter()
+                .map(|t| {
+                    let [a, b, c] = t.map(|v| positions[v as usize]);
+                    let w = closest_point_on_triangle(p, a, b, c);
+                    (a * w.x + b * w.y + c * w.z).distance(p)
+                })
+                .fold(f32::INFINITY, f32::min);
+            let hinted = bvh.closest_near(p, Some(k % 200)).unwrap();
+            assert!((bvh.closest(p).unwrap().distance - brute).abs() < 1e-6);
+            assert!((hinted.distance - brute).abs() < 1e-6);
         }
     }
 }

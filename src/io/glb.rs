@@ -1,6 +1,7 @@
 //! glTF 2.0 binary (`.glb`) export of triangle meshes, one node a mesh. The output passes the
 //! Khronos glTF validator (CI runs it on the files the tests write).
 
+use crate::io::gltf_builder::{ARRAY_BUFFER, GltfBuilder};
 use crate::{Error, Result};
 use glam::{Vec2, Vec3};
 use serde_json::{Value, json};
@@ -22,99 +23,56 @@ pub struct GlbMesh<'a> {
     pub colour: [f32; 3],
 }
 
-const ARRAY_BUFFER: u32 = 34962;
-const ELEMENT_ARRAY_BUFFER: u32 = 34963;
-const FLOAT: u32 = 5126;
-const UNSIGNED_INT: u32 = 5125;
+/// Checks a mesh before export: not empty, indices in range, finite positions.
+pub(crate) fn check_mesh(name: &str, positions: &[Vec3], triangles: &[[u32; 3]]) -> Result<()> {
+    let n = positions.len();
+    if n == 0 || triangles.is_empty() {
+        return Err(Error::InvalidArgument(format!("mesh `{name}` is empty")));
+    }
+    if triangles.iter().flatten().any(|&i| i as usize >= n) {
+        return Err(Error::InvalidArgument(format!(
+            "mesh `{name}` has an index past its vertices"
+        )));
+    }
+    if positions.iter().any(|p| !p.is_finite()) {
+        return Err(Error::InvalidArgument(format!(
+            "mesh `{name}` has a non-finite position"
+        )));
+    }
+    Ok(())
+}
+
+/// A glTF material: one base colour, rough, double-sided (garments have two visible sides).
+pub(crate) fn material(name: &str, colour: [f32; 3]) -> Value {
+    json!({"name": name, "pbrMetallicRoughness": {"baseColorFactor": [colour[0], colour[1], colour[2], 1.0], "metallicFactor": 0.0, "roughnessFactor": 0.9}, "doubleSided": true})
+}
 
 /// Builds the GLB bytes.
 pub fn glb_bytes(meshes: &[GlbMesh<'_>]) -> Result<Vec<u8>> {
-    let mut bin: Vec<u8> = Vec::new();
-    let mut views = Vec::new();
-    let mut accessors = Vec::new();
+    let mut b = GltfBuilder::new();
     let mut gltf_meshes = Vec::new();
     let mut nodes = Vec::new();
     let mut materials = Vec::new();
-    let mut push_view = |bin: &mut Vec<u8>, bytes: &[u8], target: u32| -> usize {
-        while !bin.len().is_multiple_of(4) {
-            bin.push(0);
-        }
-        views.push(json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len(), "target": target}));
-        bin.extend_from_slice(bytes);
-        views.len() - 1
-    };
     for (mi, m) in meshes.iter().enumerate() {
-        let n = m.positions.len();
-        if n == 0 || m.triangles.is_empty() {
-            return Err(Error::InvalidArgument(format!(
-                "mesh `{}` is empty",
-                m.name
-            )));
-        }
-        if m.triangles.iter().flatten().any(|&i| i as usize >= n) {
-            return Err(Error::InvalidArgument(format!(
-                "mesh `{}` has an index past its vertices",
-                m.name
-            )));
-        }
-        if m.positions.iter().any(|p| !p.is_finite()) {
-            return Err(Error::InvalidArgument(format!(
-                "mesh `{}` has a non-finite position",
-                m.name
-            )));
-        }
-        let (lo, hi) = m.positions.iter().fold(
-            (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
-            |(l, h), p| (l.min(*p), h.max(*p)),
-        );
-        let f32s = |v: &mut Vec<u8>, xs: &[f32]| {
-            xs.iter()
-                .for_each(|x| v.extend_from_slice(&x.to_le_bytes()))
-        };
-        let mut bytes = Vec::with_capacity(n * 12);
-        m.positions
-            .iter()
-            .for_each(|p| f32s(&mut bytes, &p.to_array()));
-        let pv = push_view(&mut bin, &bytes, ARRAY_BUFFER);
-        accessors.push(
-            json!({"bufferView": pv, "componentType": FLOAT, "count": n, "type": "VEC3",
-            "min": lo.to_array(), "max": hi.to_array()}),
-        );
+        check_mesh(m.name, m.positions, m.triangles)?;
         let mut attributes = serde_json::Map::new();
-        attributes.insert("POSITION".into(), json!(accessors.len() - 1));
+        attributes.insert("POSITION".into(), json!(b.positions(m.positions)));
         if let Some(normals) = m.normals {
-            let mut bytes = Vec::with_capacity(n * 12);
-            normals
+            let unit: Vec<Vec3> = normals
                 .iter()
-                .for_each(|v| f32s(&mut bytes, &v.try_normalize().unwrap_or(Vec3::Y).to_array()));
-            let nv = push_view(&mut bin, &bytes, ARRAY_BUFFER);
-            accessors.push(
-                json!({"bufferView": nv, "componentType": FLOAT, "count": n, "type": "VEC3"}),
-            );
-            attributes.insert("NORMAL".into(), json!(accessors.len() - 1));
+                .map(|v| v.try_normalize().unwrap_or(Vec3::Y))
+                .collect();
+            attributes.insert("NORMAL".into(), json!(b.vectors(&unit)));
         }
         if let Some(uvs) = m.uvs {
-            let mut bytes = Vec::with_capacity(n * 8);
-            uvs.iter().for_each(|t| f32s(&mut bytes, &[t.x, 1.0 - t.y]));
-            let tv = push_view(&mut bin, &bytes, ARRAY_BUFFER);
-            accessors.push(
-                json!({"bufferView": tv, "componentType": FLOAT, "count": n, "type": "VEC2"}),
-            );
-            attributes.insert("TEXCOORD_0".into(), json!(accessors.len() - 1));
+            let flat: Vec<f32> = uvs.iter().flat_map(|t| [t.x, 1.0 - t.y]).collect();
+            let a = b.floats(&flat, "VEC2", Some(ARRAY_BUFFER), None);
+            attributes.insert("TEXCOORD_0".into(), json!(a));
         }
-        let mut bytes = Vec::with_capacity(m.triangles.len() * 12);
-        m.triangles
-            .iter()
-            .flatten()
-            .for_each(|i| bytes.extend_from_slice(&i.to_le_bytes()));
-        let iv = push_view(&mut bin, &bytes, ELEMENT_ARRAY_BUFFER);
-        accessors.push(json!({"bufferView": iv, "componentType": UNSIGNED_INT, "count": m.triangles.len() * 3, "type": "SCALAR"}));
-        materials.push(json!({"name": m.name, "pbrMetallicRoughness": {"baseColorFactor": [m.colour[0], m.colour[1], m.colour[2], 1.0], "metallicFactor": 0.0, "roughnessFactor": 0.9}, "doubleSided": true}));
-        gltf_meshes.push(json!({"name": m.name, "primitives": [{"attributes": Value::Object(attributes), "indices": accessors.len() - 1, "material": mi, "mode": 4}]}));
+        let indices = b.indices(m.triangles);
+        materials.push(material(m.name, m.colour));
+        gltf_meshes.push(json!({"name": m.name, "primitives": [{"attributes": Value::Object(attributes), "indices": indices, "material": mi, "mode": 4}]}));
         nodes.push(json!({"name": m.name, "mesh": mi}));
-    }
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
     }
     let doc = json!({
         "asset": {"version": "2.0", "generator": "deepcloth"},
@@ -123,26 +81,8 @@ pub fn glb_bytes(meshes: &[GlbMesh<'_>]) -> Result<Vec<u8>> {
         "nodes": nodes,
         "meshes": gltf_meshes,
         "materials": materials,
-        "accessors": accessors,
-        "bufferViews": views,
-        "buffers": [{"byteLength": bin.len()}],
     });
-    let mut js = serde_json::to_vec(&doc).expect("JSON of plain values");
-    while !js.len().is_multiple_of(4) {
-        js.push(b' ');
-    }
-    let total = 12 + 8 + js.len() + 8 + bin.len();
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(js.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&js);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
-    Ok(out)
+    Ok(b.finish(doc))
 }
 
 /// Writes a `.glb` atomically.

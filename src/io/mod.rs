@@ -3,6 +3,8 @@
 mod atomic;
 mod bytes;
 mod glb;
+mod glb_scene;
+pub mod gltf_builder;
 mod obj_read;
 mod obj_write;
 mod png;
@@ -11,6 +13,7 @@ mod source;
 pub use atomic::{write_atomic, write_atomic_with};
 pub use bytes::ByteReader;
 pub use glb::{GlbMesh, glb_bytes, split_by_uv, write_glb};
+pub use glb_scene::{AnimatedMesh, AnimatedScene, SkinnedBody, animated_scene_glb};
 pub use obj_read::{ObjData, ObjFace, read_obj, read_obj_str};
 pub use obj_write::{ObjMesh, write_obj};
 pub use png::write_png_rgb;

@@ -2,6 +2,7 @@
 
 mod bvh;
 mod joint_map;
+mod mirror;
 mod pose;
 mod retarget;
 mod sampler;
@@ -9,6 +10,7 @@ pub mod stream;
 
 pub use bvh::{Bvh, BvhJoint, Channel};
 pub use joint_map::{JointMap, SourceKind};
+pub use mirror::{mirror_bones, mirror_pose};
 pub use pose::Pose;
 pub use retarget::{RetargetCheck, RetargetedClip, Retargeter};
 pub use sampler::{JointLimit, PoseSampler};

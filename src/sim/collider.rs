@@ -48,14 +48,34 @@ impl MeshCollider {
 
     /// Signed distance of `p` (negative inside), its closest point and normal.
     pub fn signed_distance(&self, p: Vec3) -> (f32, Vec3, Vec3) {
-        let hit = self.bvh.closest(p).expect("the collider has triangles");
+        let (d, q, n, _) = self.signed_distance_near(p, None);
+        (d, q, n)
+    }
+
+    /// [`MeshCollider::signed_distance`] starting the search at triangle `hint` (see
+    /// `TriangleBvh::closest_near`), also giving the closest triangle.
+    pub fn signed_distance_near(&self, p: Vec3, hint: Option<u32>) -> (f32, Vec3, Vec3, u32) {
+        let hit = self
+            .bvh
+            .closest_near(p, hint)
+            .expect("the collider has triangles");
         let t = self.bvh.triangles()[hit.triangle as usize];
         let n = (self.normals[t[0] as usize] * hit.bary.x
             + self.normals[t[1] as usize] * hit.bary.y
             + self.normals[t[2] as usize] * hit.bary.z)
             .normalize_or_zero();
         let side = (p - hit.point).dot(n);
-        (hit.distance.copysign(side), hit.point, n)
+        (hit.distance.copysign(side), hit.point, n, hit.triangle)
+    }
+
+    /// Moves the collider to new vertex positions of the same mesh (the next frame of a posed
+    /// body): the tree is refitted, not rebuilt, and `normals` (area-weighted vertex normals of
+    /// the new positions, which the posed body already has) replace the old ones.
+    pub fn refit(&mut self, positions: &[Vec3], normals: &[Vec3]) {
+        assert_eq!(normals.len(), positions.len(), "one normal a vertex");
+        self.bvh.refit(positions);
+        self.normals.clear();
+        self.normals.extend_from_slice(normals);
     }
 }
 

@@ -3,11 +3,11 @@
 //! follow the clip. Waistbands, collars and shoulder straps are attached to their skinned
 //! positions, and every other vertex hangs from its nearest attachment by a long-range limit.
 
-use crate::body::{BodyModel, MeshId, RootFrame, ShapedBody, SkinningMethod};
-use crate::garment::GarmentKind;
+use crate::body::{BodyModel, RootFrame, ShapedBody};
 use crate::garment::library::PreparedGarment;
 use crate::motion::{Pose, RetargetedClip};
-use crate::sim::{Attachment, Cloth, ClothParams, LongRange, MeshCollider};
+use crate::sim::garment_sim::{GarmentSim, root_frame_inputs};
+use crate::sim::{ClothParams, MeshCollider};
 use crate::{Error, Result};
 use glam::Vec3;
 
@@ -66,37 +66,6 @@ pub struct SimFrame {
     pub skinned_error: f32,
 }
 
-/// Vertices attached to their skinned positions: the top band of a lower garment (waistband),
-/// the top band of a top or jumpsuit (collar and shoulders); 4 cm bands.
-fn attached_vertices(kind: GarmentKind, rest: &[Vec3]) -> Vec<u32> {
-    let top = rest.iter().map(|p| p.y).fold(f32::MIN, f32::max);
-    let band = match kind {
-        GarmentKind::Lower | GarmentKind::Skirt => 0.03,
-        GarmentKind::Upper | GarmentKind::Jumpsuit => 0.05,
-    };
-    (0..rest.len() as u32)
-        .filter(|&v| rest[v as usize].y > top - band)
-        .collect()
-}
-
-fn measure(cloth: &Cloth, collider: &MeshCollider, rest_len: &[f32]) -> (f32, f32) {
-    let inside = cloth
-        .x
-        .iter()
-        .filter(|p| collider.signed_distance(**p).0 < 0.0)
-        .count();
-    let stretch: f32 = cloth
-        .distances
-        .iter()
-        .zip(rest_len)
-        .map(|(d, l0)| {
-            (cloth.x[d.a as usize].distance(cloth.x[d.b as usize]) - l0).abs() / l0.max(1e-9)
-        })
-        .sum::<f32>()
-        / rest_len.len().max(1) as f32;
-    (inside as f32 / cloth.x.len().max(1) as f32, stretch)
-}
-
 /// A particle faster than this means the simulation has become unstable.
 pub const MAX_SPEED_M_S: f32 = 50.0;
 /// A joint moving further than this between two source frames is a broken pose stream.
@@ -134,85 +103,14 @@ pub fn simulate_clip(
     if clip.poses.is_empty() {
         return Err(Error::InvalidArgument("the clip has no frames".into()));
     }
-    let tris = &prep.garment.triangles;
-    let mut cloth = Cloth::from_mesh(
-        &prep.rest,
-        tris,
-        params.density,
-        params.stretch_compliance,
-        params.bend_stiffness,
-    );
-    let rest_len: Vec<f32> = cloth.distances.iter().map(|d| d.rest).collect();
-    let attached = attached_vertices(prep.garment.kind, &prep.rest);
-    for &v in &attached {
-        cloth.attachments.push(Attachment {
-            v,
-            target: prep.rest[v as usize],
-            compliance: 1e-7,
-        });
-    }
-    // Every free vertex hangs from its nearest attachment, at most 10 % past its rest distance.
-    if !attached.is_empty() {
-        for v in 0..prep.rest.len() as u32 {
-            let (k, d) = attached
-                .iter()
-                .enumerate()
-                .map(|(k, &a)| (k, prep.rest[a as usize].distance(prep.rest[v as usize])))
-                .min_by(|a, b| a.1.total_cmp(&b.1))
-                .expect("attachments exist");
-            if d > 0.0 {
-                cloth.long_range.push(LongRange {
-                    v,
-                    anchor: k as u32,
-                    max: d * 1.1,
-                });
-            }
-        }
-    }
-    let body_tris = &model.mesh(MeshId::Body).triangles;
-    let rest_pose = Pose::rest(body.skeleton.len());
+    let mut sim = GarmentSim::new(prep, params);
     let dt_src = clip.frame_time;
-    // The cloth lives in the character's root frame (root translation and heading removed), so
-    // locomotion does not fling it: only the body's motion relative to its root drives it.
-    let step = |cloth: &mut Cloth, pose: &Pose| -> Result<(MeshCollider, RootFrame)> {
-        let posed = body.pose(pose, SkinningMethod::Linear)?;
-        let rf = posed.root.expect("a posed body has its root frame");
-        let local: Vec<Vec3> = posed
-            .mesh_positions(model, MeshId::Body)
-            .iter()
-            .map(|p| rf.point_to_root(*p))
-            .collect();
-        let collider = MeshCollider::new(&local, body_tris);
-        let targets = prep.skinned(body, &body.skeleton.forward(pose));
-        for a in cloth.attachments.iter_mut() {
-            a.target = rf.point_to_root(targets[a.v as usize]);
-        }
-        cloth.step(dt_src, &params.cloth, &[&collider]);
-        let fastest = cloth.v.iter().map(|v| v.length()).fold(0.0f32, f32::max);
-        if !fastest.is_finite() || cloth.x.iter().any(|p| !p.is_finite()) {
-            return Err(Error::InvalidArgument(format!(
-                "simulation of {} diverged (NaN)",
-                prep.garment.name
-            )));
-        }
-        if fastest > MAX_SPEED_M_S {
-            return Err(Error::InvalidArgument(format!(
-                "simulation of {} is unstable: a particle moves at {fastest:.0} m/s",
-                prep.garment.name
-            )));
-        }
+    sim.settle(prep, model, body, &clip.poses[0], dt_src)?;
+    let step = |sim: &mut GarmentSim, pose: &Pose| -> Result<(MeshCollider, RootFrame)> {
+        let (collider, targets, rf) = root_frame_inputs(prep, model, body, pose)?;
+        sim.step(dt_src, &collider, &targets)?;
         Ok((collider, rf))
     };
-    for _ in 0..(params.drape_s / dt_src).ceil() as usize {
-        step(&mut cloth, &rest_pose)?;
-    }
-    let blend = (params.blend_s / dt_src).ceil() as usize;
-    for k in 0..blend {
-        step(
-            &mut cloth,
-            &rest_pose.interpolate(&clip.poses[0], (k + 1) as f32 / blend as f32),
-        )?;
-    }
     let per_output = ((1.0 / params.output_fps) / dt_src).round().max(1.0) as usize;
     let mut out = Vec::new();
     let mut src = 0usize;
@@ -226,7 +124,7 @@ pub fn simulate_clip(
                 check_continuity(body, &clip.poses[src - 1], &clip.poses[src], src)?;
             }
             let frame = src;
-            collider = Some(step(&mut cloth, &clip.poses[src]).map_err(|e| match e {
+            collider = Some(step(&mut sim, &clip.poses[src]).map_err(|e| match e {
                 Error::InvalidArgument(m) => Error::InvalidPose {
                     frame: Some(frame),
                     message: m,
@@ -236,8 +134,12 @@ pub fn simulate_clip(
             src += 1;
         }
         let (collider, rf) = collider.expect("at least one step");
-        let (penetration, stretch) = measure(&cloth, &collider, &rest_len);
-        let garment: Vec<Vec3> = cloth.x.iter().map(|p| rf.point_to_world(*p)).collect();
+        let (penetration, stretch) = sim.measure(&collider);
+        let garment: Vec<Vec3> = sim
+            .positions()
+            .iter()
+            .map(|p| rf.point_to_world(*p))
+            .collect();
         let pose = clip.poses[src - 1].clone();
         let lbs = prep.skinned(body, &body.skeleton.forward(&pose));
         let skinned_error = lbs

@@ -7,6 +7,8 @@ mod collider;
 pub mod coloring;
 mod constraints;
 pub mod drive;
+pub mod garment_sim;
+pub mod layering;
 pub mod resolve;
 
 pub use cloth::{Cloth, ClothParams, energy};

@@ -19,28 +19,60 @@ pub struct ResolveReport {
     pub moved: usize,
 }
 
+/// A vertex's relation to the body after the resolve: signed distance and body normal.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct BodyContact {
+    /// Signed distance to the body surface, metres (negative inside).
+    pub distance: f32,
+    /// Unit body normal at the closest point.
+    pub normal: Vec3,
+    /// The closest body triangle.
+    pub triangle: u32,
+}
+
 /// Pushes `points` out of `body` to at least `epsilon` in place.
 pub fn resolve_body_collisions(
     points: &mut [Vec3],
     body: &MeshCollider,
     epsilon: f32,
 ) -> ResolveReport {
+    resolve_body_collisions_into(points, body, epsilon, None, &mut Vec::new())
+}
+
+/// [`resolve_body_collisions`], also giving each point's contact after the resolve (what the
+/// layer resolve needs, so it does not query the body again). Moved points are queried again,
+/// the others keep their first query. `hints` (a body triangle a point, such as its binding's)
+/// only speed the queries up.
+pub fn resolve_body_collisions_into(
+    points: &mut [Vec3],
+    body: &MeshCollider,
+    epsilon: f32,
+    hints: Option<&[u32]>,
+    contacts: &mut Vec<BodyContact>,
+) -> ResolveReport {
     let n = points.len().max(1) as f32;
-    let (mut inside, mut moved) = (0usize, 0usize);
-    for p in points.iter_mut() {
-        let (d, q, normal) = body.signed_distance(*p);
+    let (mut inside, mut moved, mut after) = (0usize, 0usize, 0usize);
+    contacts.clear();
+    for (i, p) in points.iter_mut().enumerate() {
+        let hint = hints.and_then(|h| h.get(i).copied());
+        let (mut d, q, mut normal, mut triangle) = body.signed_distance_near(*p, hint);
         if d < 0.0 {
             inside += 1;
         }
         if d < epsilon {
             *p = q + normal * epsilon;
             moved += 1;
+            (d, _, normal, triangle) = body.signed_distance_near(*p, Some(triangle));
         }
+        if d < 0.0 {
+            after += 1;
+        }
+        contacts.push(BodyContact {
+            distance: d,
+            normal,
+            triangle,
+        });
     }
-    let after = points
-        .iter()
-        .filter(|p| body.signed_distance(**p).0 < 0.0)
-        .count();
     ResolveReport {
         inside_before: inside as f32 / n,
         inside_after: after as f32 / n,

@@ -1,0 +1,217 @@
+//! One garment's simulation state, stepped a frame at a time: the part of the driver shared by
+//! the offline clip simulation (`drive.rs`, the dataset) and the runtime's simulated deformer.
+//! The cloth lives in the character's root frame (root translation and heading removed), so
+//! locomotion does not fling it: only the body's motion relative to its root drives it.
+
+use crate::body::{BodyModel, MeshId, PosedBody, RootFrame, ShapedBody, SkinningMethod};
+use crate::garment::GarmentKind;
+use crate::garment::library::PreparedGarment;
+use crate::motion::Pose;
+use crate::sim::drive::{DriveParams, MAX_SPEED_M_S};
+use crate::sim::{Attachment, Cloth, LongRange, MeshCollider};
+use crate::{Error, Result};
+use glam::Vec3;
+
+/// Vertices attached to their skinned positions: the top band of a lower garment (waistband),
+/// the top band of a top or jumpsuit (collar and shoulders).
+fn attached_vertices(kind: GarmentKind, rest: &[Vec3]) -> Vec<u32> {
+    let top = rest.iter().map(|p| p.y).fold(f32::MIN, f32::max);
+    let band = match kind {
+        GarmentKind::Lower | GarmentKind::Skirt => 0.03,
+        GarmentKind::Upper | GarmentKind::Jumpsuit => 0.05,
+    };
+    (0..rest.len() as u32)
+        .filter(|&v| rest[v as usize].y > top - band)
+        .collect()
+}
+
+/// A garment's cloth with its attachments, in the root frame.
+#[derive(Debug, Clone)]
+pub struct GarmentSim {
+    cloth: Cloth,
+    rest_len: Vec<f32>,
+    params: DriveParams,
+    name: String,
+}
+
+/// The inputs of one step in the root frame: the body collider, the skinned garment (the
+/// attachments' targets) and the root frame itself.
+pub fn root_frame_inputs(
+    prep: &PreparedGarment,
+    model: &BodyModel,
+    body: &ShapedBody,
+    pose: &Pose,
+) -> Result<(MeshCollider, Vec<Vec3>, RootFrame)> {
+    let posed = body.pose(pose, SkinningMethod::Linear)?;
+    Ok(root_frame_inputs_posed(prep, model, body, &posed))
+}
+
+/// [`root_frame_inputs`] from a body already posed (the runtime's pose update did it).
+pub fn root_frame_inputs_posed(
+    prep: &PreparedGarment,
+    model: &BodyModel,
+    body: &ShapedBody,
+    posed: &PosedBody,
+) -> (MeshCollider, Vec<Vec3>, RootFrame) {
+    let (rf, skeleton) = match (&posed.root, &posed.skeleton) {
+        (Some(rf), Some(s)) => (*rf, s.clone()),
+        _ => {
+            let s = body.skeleton.forward(&Pose::rest(body.skeleton.len()));
+            (RootFrame::of(&body.skeleton, &s), s)
+        }
+    };
+    let local: Vec<Vec3> = posed
+        .mesh_positions(model, MeshId::Body)
+        .iter()
+        .map(|p| rf.point_to_root(*p))
+        .collect();
+    let collider = MeshCollider::new(&local, &model.mesh(MeshId::Body).triangles);
+    let targets = prep
+        .skinned(body, &skeleton)
+        .into_iter()
+        .map(|p| rf.point_to_root(p))
+        .collect();
+    (collider, targets, rf)
+}
+
+impl GarmentSim {
+    /// The cloth of `prep` in its rest shape: top band attached, every other vertex hanging from
+    /// its nearest attachment by a long-range limit 10 % past its rest distance.
+    pub fn new(prep: &PreparedGarment, params: &DriveParams) -> Self {
+        let mut cloth = Cloth::from_mesh(
+            &prep.rest,
+            &prep.garment.triangles,
+            params.density,
+            params.stretch_compliance,
+            params.bend_stiffness,
+        );
+        let rest_len = cloth.distances.iter().map(|d| d.rest).collect();
+        let attached = attached_vertices(prep.garment.kind, &prep.rest);
+        for &v in &attached {
+            cloth.attachments.push(Attachment {
+                v,
+                target: prep.rest[v as usize],
+                compliance: 1e-7,
+            });
+        }
+        if !attached.is_empty() {
+            for v in 0..prep.rest.len() as u32 {
+                let (k, d) = attached
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &a)| (k, prep.rest[a as usize].distance(prep.rest[v as usize])))
+                    .min_by(|a, b| a.1.total_cmp(&b.1))
+                    .expect("attachments exist");
+                if d > 0.0 {
+                    cloth.long_range.push(LongRange {
+                        v,
+                        anchor: k as u32,
+                        max: d * 1.1,
+                    });
+                }
+            }
+        }
+        GarmentSim {
+            cloth,
+            rest_len,
+            params: *params,
+            name: prep.garment.name.clone(),
+        }
+    }
+
+    /// Particle positions, root frame.
+    pub fn positions(&self) -> &[Vec3] {
+        &self.cloth.x
+    }
+
+    /// The settings.
+    pub fn params(&self) -> &DriveParams {
+        &self.params
+    }
+
+    /// One step of `dt` seconds (the settings' substeps) against the root-frame body collider,
+    /// attachments moved to `targets` (the skinned garment, root frame). A step that diverges
+    /// (NaN, or a particle faster than [`MAX_SPEED_M_S`]) is an error.
+    pub fn step(&mut self, dt: f32, body: &MeshCollider, targets: &[Vec3]) -> Result<()> {
+        self.step_with(dt, self.params.cloth.substeps, body, targets)
+    }
+
+    /// [`GarmentSim::step`] with `substeps` substeps.
+    pub fn step_with(
+        &mut self,
+        dt: f32,
+        substeps: usize,
+        body: &MeshCollider,
+        targets: &[Vec3],
+    ) -> Result<()> {
+        for a in self.cloth.attachments.iter_mut() {
+            a.target = targets[a.v as usize];
+        }
+        let params = crate::sim::ClothParams {
+            substeps,
+            ..self.params.cloth
+        };
+        self.cloth.step(dt, &params, &[body]);
+        let fastest = self
+            .cloth
+            .v
+            .iter()
+            .map(|v| v.length())
+            .fold(0.0f32, f32::max);
+        if !fastest.is_finite() || self.cloth.x.iter().any(|p| !p.is_finite()) {
+            return Err(Error::InvalidArgument(format!(
+                "simulation of {} diverged (NaN)",
+                self.name
+            )));
+        }
+        if fastest > MAX_SPEED_M_S {
+            return Err(Error::InvalidArgument(format!(
+                "simulation of {} is unstable: a particle moves at {fastest:.0} m/s",
+                self.name
+            )));
+        }
+        Ok(())
+    }
+
+    /// Drapes in the rest pose for the settings' `drape_s`, then blends from the rest pose to
+    /// `first` over `blend_s`, in steps of `dt`.
+    pub fn settle(
+        &mut self,
+        prep: &PreparedGarment,
+        model: &BodyModel,
+        body: &ShapedBody,
+        first: &Pose,
+        dt: f32,
+    ) -> Result<()> {
+        let rest_pose = Pose::rest(body.skeleton.len());
+        let (collider, targets, _) = root_frame_inputs(prep, model, body, &rest_pose)?;
+        for _ in 0..(self.params.drape_s / dt).ceil() as usize {
+            self.step(dt, &collider, &targets)?;
+        }
+        let blend = (self.params.blend_s / dt).ceil() as usize;
+        for k in 0..blend {
+            let pose = rest_pose.interpolate(first, (k + 1) as f32 / blend as f32);
+            let (collider, targets, _) = root_frame_inputs(prep, model, body, &pose)?;
+            self.step(dt, &collider, &targets)?;
+        }
+        Ok(())
+    }
+
+    /// Fraction of particles inside `body` (root frame) and mean relative edge stretch.
+    pub fn measure(&self, body: &MeshCollider) -> (f32, f32) {
+        let x = &self.cloth.x;
+        let inside = x
+            .iter()
+            .filter(|p| body.signed_distance(**p).0 < 0.0)
+            .count();
+        let stretch: f32 = self
+            .cloth
+            .distances
+            .iter()
+            .zip(&self.rest_len)
+            .map(|(d, l0)| (x[d.a as usize].distance(x[d.b as usize]) - l0).abs() / l0.max(1e-9))
+            .sum::<f32>()
+            / self.rest_len.len().max(1) as f32;
+        (inside as f32 / x.len().max(1) as f32, stretch)
+    }
+}

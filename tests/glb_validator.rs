@@ -68,7 +68,38 @@ fn write_samples(dir: &Path) -> Vec<PathBuf> {
         ],
     )
     .unwrap();
-    vec![body_glb, garment_glb]
+    // The crowd's animated scene: skinned bodies, morphing garments, one animation.
+    let crowd = dir.join("crowd");
+    deepcloth_systems::cli::run(<deepcloth_systems::cli::Cli as clap::Parser>::parse_from([
+        "deepcloth",
+        "crowd",
+        "--characters",
+        "2",
+        "--frames",
+        "3",
+        "--res",
+        "64",
+        "--out",
+        crowd.to_str().unwrap(),
+    ]))
+    .unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(crowd.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["frames"], 3);
+    for stage in [
+        "pose_update",
+        "normal_map",
+        "decode",
+        "collision",
+        "mesh_rebuild",
+    ] {
+        assert!(
+            summary["stage_ms"][stage].as_f64().unwrap() > 0.0,
+            "{stage}"
+        );
+    }
+    assert!(crowd.join("contact_sheet.png").exists());
+    vec![body_glb, garment_glb, crowd.join("scene.glb")]
 }
 
 #[test]

@@ -38,6 +38,11 @@ pub struct CurrentPose {
     pub fault: Option<String>,
 }
 
+/// Where a character stands: added to its pose's root translation before skinning (the
+/// recorded [`CurrentPose`] stays the source's pose).
+#[derive(Component, Debug, Clone, Copy, PartialEq, Default)]
+pub struct Placement(pub glam::Vec3);
+
 /// The skinned body of this frame.
 #[derive(Component, Debug, Clone, Default)]
 pub struct PosedBodyState(pub PosedBody);
@@ -61,6 +66,8 @@ pub struct CharacterBundle {
     pub maps: BodyMapsState,
     /// Collider for the garments' collision resolve.
     pub collider: crate::garment_stages::BodyCollider,
+    /// Visible skin.
+    pub mesh: crate::garment_stages::BodyMesh,
 }
 
 impl CharacterBundle {
@@ -78,6 +85,7 @@ impl CharacterBundle {
             posed: PosedBodyState::default(),
             maps: BodyMapsState::default(),
             collider: Default::default(),
+            mesh: Default::default(),
         }
     }
 }

@@ -8,22 +8,32 @@
 //! Systems only gather components, call core functions and write back.
 
 pub mod cli;
+mod collision_resolve;
 mod components;
+pub mod crowd;
+pub mod crowd_run;
+mod deform;
 mod garment_stages;
+mod mesh_rebuild;
 mod normal_map_render;
 mod plugin;
 mod pose_update;
+pub mod stage_timing;
 
 pub use bevy_app;
 pub use bevy_ecs;
 pub use components::{
-    BodyMapsState, BodyShape, CharacterBundle, CurrentPose, PoseSource, PosedBodyState,
+    BodyMapsState, BodyShape, CharacterBundle, CurrentPose, Placement, PoseSource, PosedBodyState,
+};
+pub use deform::{
+    ActiveDeformer, DeformInput, DeformResult, GarmentDeformer, SimulatedDeformer, SkinnedDeformer,
 };
 pub use garment_stages::{
-    ActiveDeformer, BodyCollider, DeformInput, GarmentDeformer, GarmentMesh, GarmentModel,
-    GarmentOf, GarmentVertices, SkinnedDeformer,
+    BodyCollider, BodyMesh, GarmentBundle, GarmentFault, GarmentLayer, GarmentMesh, GarmentModel,
+    GarmentOf, GarmentVertices,
 };
 pub use plugin::{
     BodyModelResource, DeepClothPlugin, DeepClothSystems, FrameClock, RuntimeConfig,
     two_core_task_pools,
 };
+pub use stage_timing::StageTimings;

@@ -1,10 +1,11 @@
 //! The plugin: resources, and the stages as chained system sets.
 
-use crate::garment_stages::{
-    ActiveDeformer, build_body_colliders, deform_garments, rebuild_meshes, resolve_collisions,
-};
+use crate::collision_resolve::{build_body_colliders, resolve_collisions, resolve_garment_layers};
+use crate::deform::{ActiveDeformer, deform_garments};
+use crate::mesh_rebuild::{rebuild_meshes, update_visible_skin};
 use crate::normal_map_render::render_body_maps;
 use crate::pose_update::{advance_clock, update_poses};
+use crate::stage_timing::{StageTimings, mark_frame_start, mark_stage_end};
 use bevy_app::{App, Plugin, TaskPoolOptions, TaskPoolPlugin, Update};
 use bevy_ecs::prelude::*;
 use deepcloth::body::{BodyModel, SkinningMethod};
@@ -37,6 +38,8 @@ pub struct RuntimeConfig {
     pub frame_rate: f64,
     /// Clearance collision resolve keeps above the skin, metres. Default: `0.003`.
     pub collision_epsilon: f32,
+    /// Gap the layer resolve keeps between an outfit's garments, metres. Default: `0.003`.
+    pub layer_gap: f32,
 }
 
 impl Default for RuntimeConfig {
@@ -46,6 +49,7 @@ impl Default for RuntimeConfig {
             skinning: SkinningMethod::Linear,
             frame_rate: 30.0,
             collision_epsilon: 0.003,
+            layer_gap: deepcloth::sim::layering::DEFAULT_LAYER_GAP_M,
         }
     }
 }
@@ -113,11 +117,39 @@ impl Plugin for DeepClothPlugin {
             )
             .add_systems(
                 Update,
-                (build_body_colliders, resolve_collisions)
+                (
+                    build_body_colliders,
+                    resolve_collisions,
+                    resolve_garment_layers,
+                )
                     .chain()
                     .in_set(DeepClothSystems::CollisionResolve),
             )
-            .add_systems(Update, rebuild_meshes.in_set(DeepClothSystems::MeshRebuild));
+            .add_systems(
+                Update,
+                (rebuild_meshes, update_visible_skin).in_set(DeepClothSystems::MeshRebuild),
+            );
+        // Stage timing: a marker before the first stage and after each one.
+        use DeepClothSystems as S;
+        app.init_resource::<StageTimings>().add_systems(
+            Update,
+            (
+                mark_frame_start.before(S::PoseUpdate),
+                mark_stage_end::<0>
+                    .after(S::PoseUpdate)
+                    .before(S::NormalMapRender),
+                mark_stage_end::<1>
+                    .after(S::NormalMapRender)
+                    .before(S::AnimNetDecode),
+                mark_stage_end::<2>
+                    .after(S::AnimNetDecode)
+                    .before(S::CollisionResolve),
+                mark_stage_end::<3>
+                    .after(S::CollisionResolve)
+                    .before(S::MeshRebuild),
+                mark_stage_end::<4>.after(S::MeshRebuild),
+            ),
+        );
     }
 }
 

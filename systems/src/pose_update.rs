@@ -1,6 +1,6 @@
 //! Stage PoseUpdate: advance the clock, sample each character's pose source, skin its body.
 
-use crate::components::{BodyShape, CurrentPose, PoseSource, PosedBodyState};
+use crate::components::{BodyShape, CurrentPose, Placement, PoseSource, PosedBodyState};
 use crate::plugin::{FrameClock, RuntimeConfig};
 use bevy_ecs::prelude::*;
 use deepcloth::motion::stream::StreamState;
@@ -23,12 +23,13 @@ pub fn update_poses(
         &mut PoseSource,
         &mut CurrentPose,
         &mut PosedBodyState,
+        Option<&Placement>,
     )>,
 ) {
     let t = clock.time;
     let method = config.skinning;
     q.par_iter_mut()
-        .for_each(|(shape, mut source, mut current, mut posed)| {
+        .for_each(|(shape, mut source, mut current, mut posed, placement)| {
             let (pose, state) = match &mut *source {
                 PoseSource::Clip {
                     clip,
@@ -49,7 +50,15 @@ pub fn update_poses(
                 }
                 PoseSource::Stream(rx) => rx.sample(t),
             };
-            match shape.0.pose_into(&pose, method, &mut posed.0) {
+            let placed = match placement {
+                Some(p) if pose.root_translation.is_finite() => {
+                    let mut placed = pose.clone();
+                    placed.root_translation += p.0;
+                    std::borrow::Cow::Owned(placed)
+                }
+                _ => std::borrow::Cow::Borrowed(&pose),
+            };
+            match shape.0.pose_into(&placed, method, &mut posed.0) {
                 Ok(()) => {
                     current.pose = pose;
                     current.state = state;

@@ -1,11 +1,15 @@
 //! Subcommands of the `deepcloth` tool, one file each.
 
 mod assets;
+mod bench;
 mod body;
 mod common;
+mod crowd;
+mod crowd_export;
 mod dataset;
 mod garments;
 mod normal_map;
+mod plot;
 mod retarget_check;
 mod roundtrip;
 mod sim;
@@ -18,7 +22,7 @@ use deepcloth::Result;
 #[derive(Debug, Parser)]
 #[command(name = "deepcloth", version, about)]
 pub struct Cli {
-    /// What to do; without one, the default job runs (a posed body and its normal map).
+    /// What to do; without one, the default job runs (a small crowd into `out/crowd`).
     #[command(subcommand)]
     pub command: Option<Command>,
 }
@@ -45,6 +49,10 @@ pub enum Command {
     Dataset(dataset::DatasetArgs),
     /// Render a garment's maps (distance, mask, T(mask), body normals) as a PNG strip.
     Uvmap(uvmap::UvMapArgs),
+    /// Run a headless crowd: animated .glb, contact sheet, per-stage timings (the main job).
+    Crowd(crowd::CrowdArgs),
+    /// Measure the crowd's throughput: one JSON line a crowd size.
+    Bench(bench::BenchArgs),
 }
 
 /// Runs a parsed command line.
@@ -60,32 +68,22 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Uvmap(a)) => uvmap::run(a),
         Some(Command::Sim(a)) => sim::run(a),
         Some(Command::Dataset(a)) => dataset::run(a),
+        Some(Command::Crowd(a)) => crowd::run(a),
+        Some(Command::Bench(a)) => bench::run(a),
     }
 }
 
-/// The main job with embedded defaults: a CMU frame on the default body, as OBJ and normal map.
+/// The main job with embedded defaults: a small crowd (4 characters, 2 s), written to
+/// `out/crowd`.
 fn default_job() -> Result<()> {
-    let out = std::path::PathBuf::from("out");
-    let obj = out.join("body.obj");
-    let png = out.join("normal_map.png");
-    body::run(body::BodyArgs {
-        shape: String::new(),
-        bvh: "01_01".into(),
-        frame: 600,
-        out: obj.clone(),
-        dual_quaternion: false,
-        helpers: false,
-    })?;
-    normal_map::run(normal_map::NormalMapArgs {
-        shape: String::new(),
-        bvh: "01_01".into(),
-        frame: 600,
+    crowd::run(crowd::CrowdArgs {
+        characters: 4,
+        frames: 60,
+        out: "out/crowd".into(),
+        deform: crate::crowd::DeformKind::Skin,
         res: 128,
-        out: png.clone(),
-        positions: None,
-    })?;
-    println!("default job: CMU 01_01 frame 600 on the default hm08 body");
-    println!("  posed body:  {}", obj.display());
-    println!("  normal map:  {}", png.display());
-    Ok(())
+        seed: 1,
+        max_mb: 100.0,
+        tiles: 6,
+    })
 }

@@ -1,0 +1,176 @@
+//! `deepcloth bench`: the crowd's throughput, one JSON line a crowd size. With several sizes,
+//! each runs in a child process of its own (so that its peak memory is its own), and `--plot`
+//! draws the scaling curve.
+
+use crate::crowd::{CrowdAssets, DeformKind, crowd_app, plan_crowd, spawn_crowd};
+use crate::crowd_run::{peak_rss_mb, run_crowd};
+use crate::plugin::RuntimeConfig;
+use clap::Args;
+use deepcloth::body::BodyModel;
+use deepcloth::uv::MapResolution;
+use deepcloth::{Error, Result};
+use serde_json::{Value, json};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Arguments of `bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Characters: one count, or a comma-separated list (each run in its own process).
+    #[arg(long, default_value = "16")]
+    pub characters: String,
+    /// Timed frames (30 fps), every one with a new pose.
+    #[arg(long, default_value_t = 30)]
+    pub frames: usize,
+    /// Untimed frames first (the simulated deformer drapes its garments on the first one).
+    #[arg(long, default_value_t = 1)]
+    pub warmup: usize,
+    /// Garment deformation: skin or sim (a comma-separated list runs each).
+    #[arg(long, default_value = "skin")]
+    pub deform: String,
+    /// Body map resolution (64, 128, 256).
+    #[arg(long, default_value_t = 128)]
+    pub res: usize,
+    /// Seed of the crowd's plan.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Print JSON lines only (no human summary).
+    #[arg(long)]
+    pub json: bool,
+    /// Write the scaling plot (garment-frames/s and µs a garment-frame against characters).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+}
+
+fn one(n: usize, deform: DeformKind, a: &BenchArgs) -> Result<Value> {
+    let res = MapResolution::from_texels(a.res)?;
+    let t0 = Instant::now();
+    let model = BodyModel::load_default()?;
+    let plan = plan_crowd(n, a.seed)?;
+    let assets = CrowdAssets::load(&model, &plan, res)?;
+    let setup_s = t0.elapsed().as_secs_f64();
+    let config = RuntimeConfig {
+        map_resolution: res,
+        ..RuntimeConfig::default()
+    };
+    let mut app = crowd_app(&model, config, deform);
+    let crowd = spawn_crowd(app.world_mut(), &plan, &assets);
+    let t1 = Instant::now();
+    let stats = run_crowd(&mut app, &crowd, a.warmup, a.frames, None, &[], |_| {});
+    let run_s = t1.elapsed().as_secs_f64();
+    let ms = stats.stage_ms;
+    Ok(json!({
+        "characters": n,
+        "garments": stats.garments,
+        "frames": a.frames,
+        "deform": deform,
+        "res": a.res,
+        "stage_ms": {"pose_update": ms[0], "normal_map": ms[1], "decode": ms[2], "collision": ms[3], "mesh_rebuild": ms[4]},
+        "garment_frames_per_s": stats.garment_frames_per_s,
+        "us_per_garment_frame": 1e6 / stats.garment_frames_per_s.max(1e-12),
+        "peak_rss_mb": peak_rss_mb(),
+        "penetration_after": stats.penetration_after,
+        "layer_penetration_after": stats.layer_penetration_after,
+        "faults": stats.faults,
+        "output_checksum": stats.output_checksum,
+        "warmup": a.warmup,
+        "setup_s": setup_s,
+        "run_s": run_s,
+        "threads": bevy_tasks::ComputeTaskPool::get().thread_num(),
+    }))
+}
+
+fn parse_list<T: std::str::FromStr>(s: &str, what: &str) -> Result<Vec<T>> {
+    s.split(',')
+        .map(str::trim)
+        .filter(|x| !x.is_empty())
+        .map(|x| {
+            x.parse()
+                .map_err(|_| Error::InvalidArgument(format!("--{what}: cannot read `{x}`")))
+        })
+        .collect()
+}
+
+/// Runs `bench`.
+pub fn run(a: BenchArgs) -> Result<()> {
+    let sizes: Vec<usize> = parse_list(&a.characters, "characters")?;
+    let deforms: Vec<DeformKind> = parse_list(&a.deform, "deform")?;
+    if sizes.is_empty() || sizes.contains(&0) || deforms.is_empty() || a.frames == 0 {
+        return Err(Error::InvalidArgument(
+            "bench needs --characters ≥ 1, a --deform and --frames ≥ 1".into(),
+        ));
+    }
+    let mut lines = Vec::new();
+    if sizes.len() == 1 && deforms.len() == 1 {
+        lines.push(one(sizes[0], deforms[0], &a)?);
+        println!("{}", lines[0]);
+    } else {
+        let exe = std::env::current_exe().map_err(|e| Error::io("current executable", e))?;
+        for &d in &deforms {
+            for &n in &sizes {
+                let d_name = if d == DeformKind::Skin { "skin" } else { "sim" };
+                let out = std::process::Command::new(&exe)
+                    .args(["bench", "--json", "--characters", &n.to_string()])
+                    .args([
+                        "--frames",
+                        &a.frames.to_string(),
+                        "--warmup",
+                        &a.warmup.to_string(),
+                    ])
+                    .args(["--deform", d_name, "--res", &a.res.to_string()])
+                    .args(["--seed", &a.seed.to_string()])
+                    .output()
+                    .map_err(|e| Error::io(&exe, e))?;
+                if !out.status.success() {
+                    return Err(Error::InvalidArgument(format!(
+                        "bench of {n} characters ({d_name}) failed: {}",
+                        String::from_utf8_lossy(&out.stderr)
+                    )));
+                }
+                let text = String::from_utf8_lossy(&out.stdout);
+                let line = text.lines().last().unwrap_or_default();
+                let v: Value = serde_json::from_str(line).map_err(|e| {
+                    Error::InvalidArgument(format!("bench child printed `{line}`: {e}"))
+                })?;
+                println!("{v}");
+                lines.push(v);
+            }
+        }
+    }
+    if !a.json {
+        for v in &lines {
+            eprintln!(
+                "{} characters, {} garments, {}: {:.0} garment-frames/s, {:.1} µs a garment-frame, peak {:.0} MB",
+                v["characters"],
+                v["garments"],
+                v["deform"],
+                v["garment_frames_per_s"].as_f64().unwrap_or(0.0),
+                v["us_per_garment_frame"].as_f64().unwrap_or(0.0),
+                v["peak_rss_mb"].as_f64().unwrap_or(0.0)
+            );
+        }
+    }
+    if let Some(path) = &a.plot {
+        let series = deforms
+            .iter()
+            .map(|d| {
+                let pts = lines
+                    .iter()
+                    .filter(|v| v["deform"] == json!(d))
+                    .map(|v| {
+                        (
+                            v["characters"].as_f64().unwrap_or(1.0),
+                            v["garment_frames_per_s"].as_f64().unwrap_or(0.0),
+                        )
+                    })
+                    .collect::<Vec<_>>();
+                (*d, pts)
+            })
+            .collect::<Vec<_>>();
+        crate::cli::plot::scaling_plot(path, &series, 500.0)?;
+        if !a.json {
+            eprintln!("wrote {}", path.display());
+        }
+    }
+    Ok(())
+}

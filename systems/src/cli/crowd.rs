@@ -1,0 +1,152 @@
+//! `deepcloth crowd`: a headless crowd of clothed characters, written as an animated .glb, a
+//! contact sheet and a JSON summary of per-stage timings (the main job).
+
+use crate::cli::crowd_export::{crowd_glb, crowd_sheet, estimated_glb_bytes};
+use crate::crowd::{CrowdAssets, DeformKind, crowd_app, plan_crowd, spawn_crowd};
+use crate::crowd_run::{CrowdRecord, peak_rss_mb, run_crowd};
+use crate::plugin::RuntimeConfig;
+use clap::Args;
+use deepcloth::body::BodyModel;
+use deepcloth::uv::MapResolution;
+use deepcloth::{Error, Result};
+use serde_json::json;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Arguments of `crowd`.
+#[derive(Debug, Args, Clone)]
+pub struct CrowdArgs {
+    /// Characters.
+    #[arg(long, default_value_t = 4)]
+    pub characters: usize,
+    /// Frames (30 fps).
+    #[arg(long, default_value_t = 60)]
+    pub frames: usize,
+    /// Output folder.
+    #[arg(long, default_value = "out/crowd")]
+    pub out: PathBuf,
+    /// Garment deformation: skin or sim.
+    #[arg(long, default_value = "skin")]
+    pub deform: DeformKind,
+    /// Body map resolution (64, 128, 256).
+    #[arg(long, default_value_t = 128)]
+    pub res: usize,
+    /// Seed of the crowd's plan.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Largest .glb to write, MB (the run is refused before it starts if it would be larger).
+    #[arg(long, default_value_t = 100.0)]
+    pub max_mb: f64,
+    /// Tiles on the contact sheet.
+    #[arg(long, default_value_t = 6)]
+    pub tiles: usize,
+}
+
+/// Runs `crowd`.
+pub fn run(a: CrowdArgs) -> Result<()> {
+    if a.frames == 0 {
+        return Err(Error::InvalidArgument("--frames must be at least 1".into()));
+    }
+    let res = MapResolution::from_texels(a.res)?;
+    let t0 = Instant::now();
+    let model = BodyModel::load_default()?;
+    let plan = plan_crowd(a.characters, a.seed)?;
+    let assets = CrowdAssets::load(&model, &plan, res)?;
+    let setup_s = t0.elapsed().as_secs_f64();
+    let budget = estimated_glb_bytes(&model, &plan, &assets, a.frames);
+    let budget_mb = budget as f64 / 1e6;
+    println!(
+        "crowd: {} characters, {} frames, deform {:?}; scene.glb about {budget_mb:.1} MB (budget {} MB)",
+        a.characters, a.frames, a.deform, a.max_mb
+    );
+    if budget_mb > a.max_mb {
+        return Err(Error::InvalidArgument(format!(
+            "the scene would take about {budget_mb:.0} MB, over --max-mb {}: use fewer --frames or --characters, or raise --max-mb",
+            a.max_mb
+        )));
+    }
+    let config = RuntimeConfig {
+        map_resolution: res,
+        ..RuntimeConfig::default()
+    };
+    let mut app = crowd_app(&model, config, a.deform);
+    let crowd = spawn_crowd(app.world_mut(), &plan, &assets);
+    let tiles = a.tiles.clamp(1, a.frames);
+    let body_frames: Vec<usize> = (0..tiles)
+        .map(|k| k * (a.frames - 1) / (tiles - 1).max(1))
+        .collect();
+    let bar = indicatif::ProgressBar::new(a.frames as u64);
+    let mut record = CrowdRecord::default();
+    let t1 = Instant::now();
+    let stats = run_crowd(
+        &mut app,
+        &crowd,
+        0,
+        a.frames,
+        Some(&mut record),
+        &body_frames,
+        |_| bar.inc(1),
+    );
+    bar.finish_and_clear();
+    let run_s = t1.elapsed().as_secs_f64();
+    std::fs::create_dir_all(&a.out).map_err(|e| Error::io(&a.out, e))?;
+    let glb_path = a.out.join("scene.glb");
+    let bytes = crowd_glb(
+        &model,
+        &plan,
+        &assets,
+        &record,
+        (1.0 / config.frame_rate) as f32,
+    )?;
+    deepcloth::io::write_atomic(&glb_path, &bytes)?;
+    let sheet = crowd_sheet(&model, &plan, &assets, &record);
+    let png_path = a.out.join("contact_sheet.png");
+    deepcloth::io::write_png_rgb(
+        &png_path,
+        sheet.width as u32,
+        sheet.height as u32,
+        &sheet.rgb,
+    )?;
+    let ms = stats.stage_ms;
+    let summary = json!({
+        "characters": a.characters,
+        "garments": stats.garments,
+        "frames": a.frames,
+        "deform": a.deform,
+        "res": a.res,
+        "seed": a.seed,
+        "setup_s": setup_s,
+        "run_s": run_s,
+        "stage_ms": {"pose_update": ms[0], "normal_map": ms[1], "decode": ms[2], "collision": ms[3], "mesh_rebuild": ms[4]},
+        "garment_frames_per_s": stats.garment_frames_per_s,
+        "penetration_before": stats.penetration_before,
+        "penetration_after": stats.penetration_after,
+        "layer_penetration_before": stats.layer_penetration_before,
+        "layer_penetration_after": stats.layer_penetration_after,
+        "faults": stats.faults,
+        "output_checksum": stats.output_checksum,
+        "peak_rss_mb": peak_rss_mb(),
+        "glb_bytes": bytes.len(),
+        "plan": plan,
+    });
+    let json_path = a.out.join("summary.json");
+    let text = serde_json::to_string_pretty(&summary).expect("plain JSON");
+    deepcloth::io::write_atomic(&json_path, text.as_bytes())?;
+    println!(
+        "ran {} garment-frames in {run_s:.1} s ({:.0} garment-frames/s in the stages); body penetration {:.3} % -> {:.3} %, between layers {:.3} % -> {:.3} %",
+        stats.garments * a.frames,
+        stats.garment_frames_per_s,
+        stats.penetration_before * 100.0,
+        stats.penetration_after * 100.0,
+        stats.layer_penetration_before * 100.0,
+        stats.layer_penetration_after * 100.0,
+    );
+    println!(
+        "  scene:         {} ({:.1} MB)",
+        glb_path.display(),
+        bytes.len() as f64 / 1e6
+    );
+    println!("  contact sheet: {}", png_path.display());
+    println!("  summary:       {}", json_path.display());
+    Ok(())
+}

@@ -1,0 +1,185 @@
+//! The crowd's outputs: the animated scene (.glb) and the contact sheet (PNG).
+
+use crate::crowd::{CrowdAssets, CrowdPlan};
+use crate::crowd_run::CrowdRecord;
+use deepcloth::Result;
+use deepcloth::body::skinning::top_four_influences;
+use deepcloth::body::{BodyModel, MeshId};
+use deepcloth::io::{AnimatedMesh, AnimatedScene, SkinnedBody};
+use deepcloth::render::{Canvas, OrthoView};
+use glam::{Quat, Vec3};
+
+const SKIN: [f32; 3] = [0.80, 0.62, 0.50];
+const OUTFIT_COLOURS: [[f32; 3]; 7] = [
+    [0.20, 0.35, 0.75],
+    [0.70, 0.20, 0.25],
+    [0.25, 0.55, 0.30],
+    [0.55, 0.45, 0.25],
+    [0.45, 0.25, 0.60],
+    [0.15, 0.55, 0.60],
+    [0.60, 0.60, 0.62],
+];
+
+fn garment_colour(outfit: &str, garment: usize) -> [f32; 3] {
+    let k = deepcloth::assets::outfit_names()
+        .iter()
+        .position(|o| o == outfit)
+        .unwrap_or(0);
+    let c = OUTFIT_COLOURS[k % OUTFIT_COLOURS.len()];
+    // The second garment of an outfit a shade darker, so the layers read apart.
+    c.map(|x| x * if garment == 0 { 1.0 } else { 0.7 })
+}
+
+/// Per-shape body data for the skin: rest positions, normals and top-four influences.
+struct ShapeSkin {
+    joints: Vec<[u8; 4]>,
+    weights: Vec<[f32; 4]>,
+}
+
+/// Builds the animated scene of a recorded run and returns its `.glb` bytes.
+pub fn crowd_glb(
+    model: &BodyModel,
+    plan: &CrowdPlan,
+    assets: &CrowdAssets,
+    record: &CrowdRecord,
+    frame_time: f32,
+) -> Result<Vec<u8>> {
+    let body = model.mesh(MeshId::Body);
+    let rows = body.row_start as usize..(body.row_start + body.row_count) as usize;
+    let (joints, weights) = top_four_influences(&model.bundle().skin, rows);
+    let skin = ShapeSkin { joints, weights };
+    let names: Vec<String> = plan
+        .characters
+        .iter()
+        .map(|c| format!("character_{:03}", c.index))
+        .collect();
+    let garment_names: Vec<Vec<String>> = plan
+        .characters
+        .iter()
+        .map(|c| {
+            assets.garments[&(c.shape, c.outfit.clone())]
+                .iter()
+                .map(|g| format!("character_{:03}/{}", c.index, g.prepared.garment.name))
+                .collect()
+        })
+        .collect();
+    let mut scene = AnimatedScene {
+        bodies: Vec::new(),
+        meshes: Vec::new(),
+        frame_time,
+    };
+    for (ci, c) in plan.characters.iter().enumerate() {
+        let shaped = &assets.bodies[c.shape];
+        scene.bodies.push(SkinnedBody {
+            name: &names[ci],
+            positions: shaped.mesh_rest(MeshId::Body),
+            normals: &shaped.body_rest_normals,
+            triangles: &record.visible_triangles[ci],
+            joints: &skin.joints,
+            weights: &skin.weights,
+            skeleton: &shaped.skeleton,
+            placement: Vec3::from_array(c.placement),
+            poses: &record.poses[ci],
+            colour: SKIN,
+        });
+        for (gi, g) in assets.garments[&(c.shape, c.outfit.clone())]
+            .iter()
+            .enumerate()
+        {
+            scene.meshes.push(AnimatedMesh {
+                name: &garment_names[ci][gi],
+                triangles: &g.prepared.garment.triangles,
+                positions: &record.garment_positions[ci][gi],
+                normals: &record.garment_normals[ci][gi],
+                colour: garment_colour(&c.outfit, gi),
+            });
+        }
+    }
+    deepcloth::io::animated_scene_glb(&scene)
+}
+
+/// Bytes the scene of `plan` will take over `frames` frames, before running it.
+pub fn estimated_glb_bytes(
+    model: &BodyModel,
+    plan: &CrowdPlan,
+    assets: &CrowdAssets,
+    frames: usize,
+) -> usize {
+    let body = model.mesh(MeshId::Body);
+    let per_body = body.row_count as usize * 44 + body.triangles.len() * 12 + frames * 31 * 16;
+    plan.characters
+        .iter()
+        .map(|c| {
+            per_body
+                + assets.garments[&(c.shape, c.outfit.clone())]
+                    .iter()
+                    .map(|g| {
+                        g.prepared.rest.len() * 24 * frames
+                            + g.prepared.garment.triangles.len() * 12
+                            + frames * frames.saturating_sub(1) * 4
+                    })
+                    .sum::<usize>()
+        })
+        .sum()
+}
+
+/// A contact sheet: one tile a recorded body frame, the whole crowd seen from the front-left
+/// and above (orthographic), skin under its garments hidden.
+pub fn crowd_sheet(
+    model: &BodyModel,
+    plan: &CrowdPlan,
+    assets: &CrowdAssets,
+    record: &CrowdRecord,
+) -> Canvas {
+    let view_rot = Quat::from_rotation_x(0.35) * Quat::from_rotation_y(-0.45);
+    let eye = |p: Vec3| view_rot * p;
+    // Frame the crowd: the bounding box of every recorded body.
+    let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+    for bodies in &record.body_positions {
+        for b in bodies {
+            for p in b.iter().step_by(50) {
+                lo = lo.min(eye(*p));
+                hi = hi.max(eye(*p));
+            }
+        }
+    }
+    let extent = (hi - lo).max(Vec3::splat(0.5));
+    let (tw, th) = (480usize, 360usize);
+    let scale = (tw as f32 / extent.x).min(th as f32 / extent.y) * 0.85;
+    let view = OrthoView {
+        centre: (lo + hi) * 0.5,
+        scale,
+    };
+    let tiles = record.body_positions.len().max(1);
+    let cols = tiles.min(3);
+    let mut sheet = Canvas::new(tw * cols, th * tiles.div_ceil(cols), [30, 30, 36]);
+    for (k, bodies) in record.body_positions.iter().enumerate() {
+        let frame = record.body_frames[k];
+        let mut tile = Canvas::new(tw, th, [30, 30, 36]);
+        for (ci, c) in plan.characters.iter().enumerate() {
+            let skin: Vec<Vec3> = bodies[ci].iter().map(|p| eye(*p)).collect();
+            if !skin.is_empty() {
+                let tris = &record.visible_triangles[ci];
+                let tris = if tris.is_empty() {
+                    &model.mesh(MeshId::Body).triangles
+                } else {
+                    &**tris
+                };
+                tile.draw_mesh(&view, &skin, tris, SKIN.map(|x| (x * 255.0) as u8));
+            }
+            for (gi, g) in assets.garments[&(c.shape, c.outfit.clone())]
+                .iter()
+                .enumerate()
+            {
+                let Some(pos) = record.garment_positions[ci][gi].get(frame) else {
+                    continue;
+                };
+                let pos: Vec<Vec3> = pos.iter().map(|p| eye(*p)).collect();
+                let col = garment_colour(&c.outfit, gi).map(|x| (x * 255.0) as u8);
+                tile.draw_mesh(&view, &pos, &g.prepared.garment.triangles, col);
+            }
+        }
+        sheet.blit(&tile, (k % cols) * tw, (k / cols) * th);
+    }
+    sheet
+}

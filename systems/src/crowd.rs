@@ -1,0 +1,351 @@
+//! A crowd of clothed characters for the headless job, the bench and the examples: a seeded
+//! plan (grid placement, body shapes, outfits, clips with time offsets and mirroring), the
+//! assets it needs (shaped bodies, prepared garments, retargeted clips, shared between
+//! characters that use the same ones), spawning into an `App`, and the checksum of its output.
+
+use crate::components::{CharacterBundle, Placement, PoseSource};
+use crate::deform::{ActiveDeformer, SimulatedDeformer, SkinnedDeformer};
+use crate::garment_stages::{GarmentBundle, GarmentLayer, GarmentMesh, GarmentModel};
+use crate::plugin::{DeepClothPlugin, RuntimeConfig};
+use bevy_app::App;
+use bevy_ecs::prelude::*;
+use deepcloth::body::{BodyModel, MacroParams, ShapedBody};
+use deepcloth::garment::BodySurface;
+use deepcloth::garment::library::{GarmentMapping, PreparedGarment, prepare};
+use deepcloth::garment::uv_map::GarmentMapPlan;
+use deepcloth::motion::{Bvh, JointMap, RetargetedClip, Retargeter};
+use deepcloth::uv::MapResolution;
+use deepcloth::{Error, Result};
+use glam::Vec3;
+use rand::{Rng, SeedableRng};
+use rayon::prelude::*;
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+/// How the garments are deformed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DeformKind {
+    /// Linear blend skinning through the binding.
+    Skin,
+    /// The XPBD simulator.
+    Sim,
+}
+
+impl std::str::FromStr for DeformKind {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "skin" => Ok(DeformKind::Skin),
+            "sim" => Ok(DeformKind::Sim),
+            _ => Err(Error::InvalidArgument(format!(
+                "--deform {s}: use skin or sim"
+            ))),
+        }
+    }
+}
+
+/// The clips a crowd draws from (in `assets/poses`).
+pub const CROWD_CLIPS: [&str; 3] = ["01_01", "01_03", "Boxing_Toes"];
+/// Distinct body shapes at most (characters share them, and their prepared garments).
+pub const MAX_SHAPES: usize = 6;
+/// Grid spacing across and in depth, metres.
+pub const GRID_SPACING: (f32, f32) = (1.6, 1.6);
+
+/// One character of the plan.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct CrowdCharacter {
+    /// Index in the crowd.
+    pub index: usize,
+    /// Index into [`CrowdPlan::shapes`].
+    pub shape: usize,
+    /// Outfit name (`assets/garments`).
+    pub outfit: String,
+    /// Clip name (`assets/poses`).
+    pub clip: String,
+    /// Whether the clip is mirrored left to right.
+    pub mirrored: bool,
+    /// Time offset into the clip, seconds.
+    pub offset_s: f64,
+    /// Where the character stands.
+    pub placement: [f32; 3],
+}
+
+/// A seeded crowd.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct CrowdPlan {
+    /// Body shapes (half leaning female, half male).
+    pub shapes: Vec<MacroParams>,
+    /// Characters.
+    pub characters: Vec<CrowdCharacter>,
+    /// The seed.
+    pub seed: u64,
+}
+
+/// Draws a crowd of `n` characters: shapes, outfits that suit each shape's gender, clips with
+/// random time offsets and mirroring, placed on a centred grid.
+pub fn plan_crowd(n: usize, seed: u64) -> Result<CrowdPlan> {
+    if n == 0 {
+        return Err(Error::InvalidArgument("a crowd needs a character".into()));
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let shapes: Vec<MacroParams> = (0..n.min(MAX_SHAPES))
+        .map(|k| MacroParams {
+            gender: if k % 2 == 0 {
+                rng.random_range(0.0..0.3)
+            } else {
+                rng.random_range(0.7..1.0)
+            },
+            age: rng.random_range(0.4..0.7),
+            muscle: rng.random_range(0.3..0.7),
+            weight: rng.random_range(0.3..0.7),
+            height: rng.random_range(0.3..0.8),
+            ..MacroParams::default()
+        })
+        .collect();
+    let outfits = deepcloth::assets::outfit_names();
+    let (female, male): (Vec<&String>, Vec<&String>) =
+        outfits.iter().partition(|o| o.starts_with("female"));
+    if female.is_empty() || male.is_empty() {
+        return Err(Error::MissingAsset {
+            path: deepcloth::assets::garments_dir(),
+            hint: "the crowd needs female and male outfits in assets/garments".into(),
+        });
+    }
+    let cols = (n as f32).sqrt().ceil() as usize;
+    let rows = n.div_ceil(cols);
+    let characters = (0..n)
+        .map(|i| {
+            let shape = i % shapes.len();
+            let pool = if shapes[shape].gender < 0.5 {
+                &female
+            } else {
+                &male
+            };
+            let outfit = pool[(i / 2 + rng.random_range(0..pool.len())) % pool.len()].clone();
+            let clip = CROWD_CLIPS[rng.random_range(0..CROWD_CLIPS.len())].to_string();
+            let (c, r) = (i % cols, i / cols);
+            CrowdCharacter {
+                index: i,
+                shape,
+                outfit,
+                clip,
+                mirrored: rng.random_bool(0.5),
+                offset_s: rng.random_range(0.0..1.0),
+                placement: [
+                    (c as f32 - (cols - 1) as f32 * 0.5) * GRID_SPACING.0,
+                    0.0,
+                    (r as f32 - (rows - 1) as f32 * 0.5) * GRID_SPACING.1,
+                ],
+            }
+        })
+        .collect();
+    Ok(CrowdPlan {
+        shapes,
+        characters,
+        seed,
+    })
+}
+
+/// One prepared garment with its layer plan.
+#[derive(Debug, Clone)]
+pub struct CrowdGarment {
+    /// The garment on its shape.
+    pub prepared: Arc<PreparedGarment>,
+    /// Its layer (none for cylindrical garments).
+    pub layer: Option<GarmentLayer>,
+}
+
+/// What a plan needs, each thing built once and shared.
+#[derive(Debug, Clone)]
+pub struct CrowdAssets {
+    /// Shaped bodies, one a shape.
+    pub bodies: Vec<Arc<ShapedBody>>,
+    /// Garments by (shape, outfit).
+    pub garments: BTreeMap<(usize, String), Vec<CrowdGarment>>,
+    /// In-place clips by (shape, clip, mirrored); the offset fraction scales their duration.
+    pub clips: BTreeMap<(usize, String, bool), Arc<RetargetedClip>>,
+}
+
+impl CrowdAssets {
+    /// Shapes the bodies, prepares each (shape, outfit) and retargets each (shape, clip) the
+    /// plan uses, in parallel (this runs before the app, not inside a system).
+    pub fn load(model: &BodyModel, plan: &CrowdPlan, res: MapResolution) -> Result<Self> {
+        let bodies: Vec<Arc<ShapedBody>> = plan
+            .shapes
+            .par_iter()
+            .map(|p| model.shape(p).map(Arc::new))
+            .collect::<Result<_>>()?;
+        let surfaces: Vec<BodySurface> = bodies
+            .par_iter()
+            .map(|b| BodySurface::new(model, b))
+            .collect();
+        let mut outfit_keys: Vec<(usize, String)> = plan
+            .characters
+            .iter()
+            .map(|c| (c.shape, c.outfit.clone()))
+            .collect();
+        outfit_keys.sort();
+        outfit_keys.dedup();
+        let garments = outfit_keys
+            .into_par_iter()
+            .map(|(s, o)| {
+                let prepared = prepare(&o, model, &bodies[s], &surfaces[s])?;
+                let gs = prepared
+                    .into_iter()
+                    .map(|p| {
+                        let layer = (p.mapping == GarmentMapping::Body).then(|| GarmentLayer {
+                            rank: GarmentLayer::rank_of(p.garment.kind),
+                            plan: Arc::new(GarmentMapPlan::new(
+                                &surfaces[s],
+                                &p.rest,
+                                &p.garment.triangles,
+                                &p.correspondences,
+                                res,
+                            )),
+                        });
+                        CrowdGarment {
+                            prepared: Arc::new(p),
+                            layer,
+                        }
+                    })
+                    .collect();
+                Ok(((s, o), gs))
+            })
+            .collect::<Result<BTreeMap<_, _>>>()?;
+        let mut clip_names: Vec<&str> = plan.characters.iter().map(|c| c.clip.as_str()).collect();
+        clip_names.sort();
+        clip_names.dedup();
+        let bvhs: BTreeMap<&str, Bvh> = clip_names
+            .iter()
+            .map(|&c| Ok((c, Bvh::read(&deepcloth::assets::pose_clip_path(c))?)))
+            .collect::<Result<_>>()?;
+        let mut clip_keys: Vec<(usize, String, bool)> = plan
+            .characters
+            .iter()
+            .map(|c| (c.shape, c.clip.clone(), c.mirrored))
+            .collect();
+        clip_keys.sort();
+        clip_keys.dedup();
+        let clips = clip_keys
+            .into_par_iter()
+            .map(|(s, c, m)| {
+                let bvh = &bvhs[c.as_str()];
+                let skeleton = &bodies[s].skeleton;
+                let rt = Retargeter::new(bvh, JointMap::detect(bvh), skeleton)?;
+                let mut clip = rt.clip(bvh)?;
+                // Frame 0 of the cgspeed CMU files is a T-pose reference, not motion.
+                if clip.poses.len() > 2 && c.starts_with("01_") {
+                    clip.poses.remove(0);
+                }
+                let mut clip = clip.in_place();
+                if m {
+                    clip = clip.mirrored(skeleton)?;
+                }
+                Ok(((s, c, m), Arc::new(clip)))
+            })
+            .collect::<Result<BTreeMap<_, _>>>()?;
+        Ok(CrowdAssets {
+            bodies,
+            garments,
+            clips,
+        })
+    }
+}
+
+/// The entities of a spawned crowd, in plan order.
+#[derive(Debug, Clone, Default)]
+pub struct CrowdEntities {
+    /// (body, its garments inner to outer as spawned) a character.
+    pub characters: Vec<(Entity, Vec<Entity>)>,
+}
+
+/// Spawns every character of `plan` (body, pose source, placement, garments) into `world`.
+pub fn spawn_crowd(world: &mut World, plan: &CrowdPlan, assets: &CrowdAssets) -> CrowdEntities {
+    let mut out = CrowdEntities::default();
+    for c in &plan.characters {
+        let clip = assets.clips[&(c.shape, c.clip.clone(), c.mirrored)].clone();
+        let offset = c.offset_s * clip.duration();
+        let body = world
+            .spawn((
+                CharacterBundle::new(
+                    assets.bodies[c.shape].clone(),
+                    PoseSource::Clip {
+                        clip,
+                        offset,
+                        looping: true,
+                    },
+                ),
+                Placement(Vec3::from_array(c.placement)),
+            ))
+            .id();
+        let garments = assets.garments[&(c.shape, c.outfit.clone())]
+            .iter()
+            .map(|g| {
+                let mut e = world.spawn(GarmentBundle::new(body, g.prepared.clone()));
+                if let Some(layer) = &g.layer {
+                    e.insert(layer.clone());
+                }
+                e.id()
+            })
+            .collect();
+        out.characters.push((body, garments));
+    }
+    out
+}
+
+/// An app with the plugin (two compute threads, as on a 2-core machine) and the deformer.
+pub fn crowd_app(model: &BodyModel, config: RuntimeConfig, deform: DeformKind) -> App {
+    let mut app = App::new();
+    app.add_plugins(crate::plugin::two_core_task_pools());
+    app.add_plugins(DeepClothPlugin {
+        model: model.clone(),
+        config,
+    });
+    app.insert_resource(match deform {
+        DeformKind::Skin => ActiveDeformer(Box::new(SkinnedDeformer)),
+        DeformKind::Sim => ActiveDeformer(Box::new(SimulatedDeformer::new())),
+    });
+    app.finish();
+    app.cleanup();
+    app
+}
+
+/// Quantization of the output checksum: 0.1 mm.
+pub const CHECKSUM_QUANTUM_M: f32 = 1e-4;
+
+/// Hashes the final vertex buffers of every garment of the crowd (positions quantized to
+/// [`CHECKSUM_QUANTUM_M`]), in plan order, into `hasher`; one call a frame.
+pub fn hash_frame(world: &World, crowd: &CrowdEntities, hasher: &mut Sha256) {
+    for (_, garments) in &crowd.characters {
+        for &g in garments {
+            let Some(mesh) = world.get::<GarmentMesh>(g) else {
+                continue;
+            };
+            hasher.update((mesh.positions.len() as u64).to_le_bytes());
+            for p in &mesh.positions {
+                for x in p.to_array() {
+                    hasher.update(((x / CHECKSUM_QUANTUM_M).round() as i32).to_le_bytes());
+                }
+            }
+        }
+    }
+}
+
+/// The first 16 hex digits of a checksum.
+pub fn checksum_hex(hasher: Sha256) -> String {
+    hasher.finalize()[..8]
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// Garments of a character, by entity, for reports.
+pub fn garment_names(world: &World, garments: &[Entity]) -> Vec<String> {
+    garments
+        .iter()
+        .filter_map(|&g| world.get::<GarmentModel>(g))
+        .map(|m| m.0.garment.name.clone())
+        .collect()
+}

@@ -1,7 +1,7 @@
 //! A bounding-volume hierarchy over triangles for closest-point queries.
 
 use crate::geometry::closest_point_on_triangle;
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 
 /// The closest point of a mesh to a query point.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -18,8 +18,9 @@ pub struct ClosestHit {
 
 #[derive(Debug, Clone, Copy)]
 struct Node {
-    min: Vec3,
-    max: Vec3,
+    // SIMD-aligned: box distances are most of a query's work.
+    min: Vec3A,
+    max: Vec3A,
     /// Leaf: first triangle in `order`; inner: index of the left child (right is left + 1).
     start: u32,
     /// Leaf: triangle count; inner: 0.
@@ -54,8 +55,8 @@ impl TriangleBvh {
             triangles: triangles.to_vec(),
         };
         bvh.nodes.push(Node {
-            min: Vec3::ZERO,
-            max: Vec3::ZERO,
+            min: Vec3A::ZERO,
+            max: Vec3A::ZERO,
             start: 0,
             count: 0,
         });
@@ -76,8 +77,8 @@ impl TriangleBvh {
 
     fn build(&mut self, node: usize, start: usize, end: usize, centroids: &[Vec3]) {
         let (lo, hi) = self.bounds(&self.order[start..end]);
-        self.nodes[node].min = lo;
-        self.nodes[node].max = hi;
+        self.nodes[node].min = lo.into();
+        self.nodes[node].max = hi.into();
         if end - start <= LEAF {
             self.nodes[node].start = start as u32;
             self.nodes[node].count = (end - start) as u32;
@@ -97,8 +98,8 @@ impl TriangleBvh {
         });
         let left = self.nodes.len();
         let blank = Node {
-            min: Vec3::ZERO,
-            max: Vec3::ZERO,
+            min: Vec3A::ZERO,
+            max: Vec3A::ZERO,
             start: 0,
             count: 0,
         };
@@ -110,8 +111,8 @@ impl TriangleBvh {
         self.build(left + 1, mid, end, centroids);
     }
 
-    fn box_distance_sq(n: &Node, p: Vec3) -> f32 {
-        let d = (n.min - p).max(p - n.max).max(Vec3::ZERO);
+    fn box_distance_sq(n: &Node, p: Vec3A) -> f32 {
+        let d = (n.min - p).max(p - n.max).max(Vec3A::ZERO);
         d.length_squared()
     }
 
@@ -143,6 +144,7 @@ impl TriangleBvh {
             .filter(|&t| (t as usize) < self.triangles.len())
             .map(|t| self.hit(p, t));
         let mut best_d2 = best.map_or(f32::INFINITY, |h| h.distance);
+        let pa = Vec3A::from(p);
         // Depth is at most about log2(n / LEAF) + a few for a median split: 64 is ample. Each
         // entry keeps its box distance, so a popped node is not measured twice.
         let mut stack = [(0u32, 0f32); 64];
@@ -165,8 +167,8 @@ impl TriangleBvh {
             } else {
                 let (l, r) = (n.start, n.start + 1);
                 let (dl, dr) = (
-                    Self::box_distance_sq(&self.nodes[l as usize], p),
-                    Self::box_distance_sq(&self.nodes[r as usize], p),
+                    Self::box_distance_sq(&self.nodes[l as usize], pa),
+                    Self::box_distance_sq(&self.nodes[r as usize], pa),
                 );
                 // Visit the nearer child first.
                 let (near, far) = if dl < dr {
@@ -219,7 +221,9 @@ impl TriangleBvh {
         for i in (0..self.nodes.len()).rev() {
             let n = self.nodes[i];
             let (lo, hi) = if n.count > 0 {
-                self.bounds(&self.order[n.start as usize..(n.start + n.count) as usize])
+                let (lo, hi) =
+                    self.bounds(&self.order[n.start as usize..(n.start + n.count) as usize]);
+                (lo.into(), hi.into())
             } else {
                 let (a, b) = (
                     self.nodes[n.start as usize],

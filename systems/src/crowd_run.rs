@@ -33,6 +33,8 @@ pub struct CrowdRunStats {
     pub layer_penetration_after: f64,
     /// Garment-frames the deformer could not deform.
     pub faults: usize,
+    /// The first few distinct reasons (`garment: why`).
+    pub fault_reasons: Vec<String>,
     /// Checksum of the quantized final vertex buffers of every garment of every timed frame.
     pub output_checksum: String,
 }
@@ -92,14 +94,23 @@ pub fn run_crowd(
     let garments: usize = crowd.characters.iter().map(|(_, g)| g.len()).sum();
     let (mut pen_b, mut pen_a, mut lay_b, mut lay_a, mut samples, mut faults) =
         (0f64, 0f64, 0f64, 0f64, 0usize, 0usize);
+    let mut reasons = Vec::new();
     for f in 0..frames {
         app.update();
         let world = app.world();
         hash_frame(world, crowd, &mut hasher);
         for (ci, (body, gs)) in crowd.characters.iter().enumerate() {
             for (gi, &g) in gs.iter().enumerate() {
-                if world.get::<GarmentFault>(g).is_some_and(|x| x.0.is_some()) {
+                if let Some(why) = world.get::<GarmentFault>(g).and_then(|x| x.0.as_ref()) {
                     faults += 1;
+                    let name = world
+                        .get::<crate::garment_stages::GarmentModel>(g)
+                        .map(|m| m.0.garment.name.clone())
+                        .unwrap_or_default();
+                    let reason = format!("character {ci} {name}: {why}");
+                    if reasons.len() < 8 && !reasons.contains(&reason) {
+                        reasons.push(reason);
+                    }
                 }
                 if let Some(m) = world.get::<GarmentMesh>(g) {
                     pen_b += m.collisions.inside_before as f64;
@@ -163,6 +174,7 @@ pub fn run_crowd(
         layer_penetration_before: lay_b / s,
         layer_penetration_after: lay_a / s,
         faults,
+        fault_reasons: reasons,
         output_checksum: checksum_hex(hasher),
     }
 }

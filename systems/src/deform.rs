@@ -10,8 +10,9 @@ use bevy_ecs::prelude::*;
 use bevy_tasks::{ComputeTaskPool, ParallelSlice};
 use deepcloth::body::{BodyModel, PosedBody, ShapedBody};
 use deepcloth::garment::library::PreparedGarment;
+use deepcloth::motion::Pose;
 use deepcloth::sim::drive::DriveParams;
-use deepcloth::sim::garment_sim::{GarmentSim, root_frame_inputs_posed};
+use deepcloth::sim::garment_sim::{GarmentSim, root_frame_inputs, root_frame_inputs_posed};
 use glam::Vec3;
 use std::collections::HashMap;
 
@@ -90,13 +91,14 @@ impl GarmentDeformer for SkinnedDeformer {
 }
 
 /// The XPBD simulator stepping each garment with the dataset's settings: a new garment drapes
-/// in the rest pose and blends to its body's current pose, then every frame is one step of the
-/// frame's length whose substeps keep the dataset's substep length (6 a 1/120 s source frame).
+/// in the rest pose and blends to its body's current pose; then every frame replays the body's
+/// motion since the previous frame in 1/120 s steps (poses interpolated) of 6 substeps each, as
+/// the dataset does.
 #[derive(Debug, Default)]
 pub struct SimulatedDeformer {
     /// Simulation settings (the dataset's by default).
     pub params: DriveParams,
-    sims: HashMap<Entity, GarmentSim>,
+    sims: HashMap<Entity, SimState>,
 }
 
 /// The dataset's source frame length (CMU at 120 fps), which fixes the substep length.
@@ -119,66 +121,90 @@ impl SimulatedDeformer {
     }
 }
 
-fn sim_frame(
-    f: &DeformInput<'_>,
-    sim: Option<GarmentSim>,
-    params: &DriveParams,
-) -> (Option<GarmentSim>, DeformResult) {
-    let mut sim = match sim {
-        Some(s) => s,
-        None => {
-            let mut s = GarmentSim::new(f.garment, params);
-            let pose = deepcloth::motion::Pose {
-                root_translation: Vec3::ZERO,
-                rotations: f.skeleton().rotations.clone(),
-            };
-            // The first pose's local rotations, from the posed world rotations.
-            let local = local_pose(f.body, f.skeleton(), pose);
-            if let Err(e) = s.settle(f.garment, f.model, f.body, &local, SOURCE_FRAME_S) {
-                return (None, Err(e.to_string()));
-            }
-            s
-        }
-    };
-    let (collider, targets, rf) = root_frame_inputs_posed(f.garment, f.model, f.body, f.posed);
-    let substeps = ((f.dt / SOURCE_FRAME_S).round().max(1.0) as usize) * params.cloth.substeps;
-    match sim.step_with(f.dt, substeps, &collider, &targets) {
-        Ok(()) => {
-            let out = sim
-                .positions()
-                .iter()
-                .map(|p| rf.point_to_world(*p))
-                .collect();
-            (Some(sim), Ok(out))
-        }
-        Err(e) => (None, Err(e.to_string())),
-    }
+/// A garment's simulation and the pose of its body on the previous frame.
+#[derive(Debug)]
+struct SimState {
+    sim: GarmentSim,
+    previous: Pose,
 }
 
-/// Local (parent-relative) rotations of a posed skeleton, without root translation: the pose
-/// the simulation blends to from the rest pose when a garment appears.
-fn local_pose(
-    body: &ShapedBody,
-    posed: &deepcloth::body::PosedSkeleton,
-    mut pose: deepcloth::motion::Pose,
-) -> deepcloth::motion::Pose {
-    for (b, parent) in body.skeleton.parents.iter().enumerate() {
-        pose.rotations[b] = match parent {
-            Some(p) => (posed.rotations[*p].inverse() * posed.rotations[b]).normalize(),
-            None => posed.rotations[b],
+/// One runtime frame of a simulated garment: the body's motion since the previous frame is
+/// replayed in source-rate steps (1/120 s, poses interpolated), as the dataset simulates, so a
+/// fast limb does not jump a whole runtime frame at once through the cloth.
+fn sim_frame(
+    f: &DeformInput<'_>,
+    state: Option<SimState>,
+    params: &DriveParams,
+) -> (Option<SimState>, DeformResult) {
+    let current = body_pose(f.body, f.skeleton());
+    let mut state = match state {
+        Some(s) => s,
+        None => {
+            let mut sim = GarmentSim::new(f.garment, params);
+            if let Err(e) = sim.settle(f.garment, f.model, f.body, &current, SOURCE_FRAME_S) {
+                return (None, Err(e.to_string()));
+            }
+            SimState {
+                sim,
+                previous: current.clone(),
+            }
+        }
+    };
+    let steps = (f.dt / SOURCE_FRAME_S).round().max(1.0) as usize;
+    let h = f.dt / steps as f32;
+    for k in 1..=steps {
+        let result = if k == steps {
+            let (collider, targets, _) =
+                root_frame_inputs_posed(f.garment, f.model, f.body, f.posed);
+            state.sim.step(h, &collider, &targets)
+        } else {
+            let pose = state
+                .previous
+                .interpolate(&current, k as f32 / steps as f32);
+            root_frame_inputs(f.garment, f.model, f.body, &pose)
+                .and_then(|(collider, targets, _)| state.sim.step(h, &collider, &targets))
         };
+        if let Err(e) = result {
+            return (None, Err(e.to_string()));
+        }
     }
-    pose
+    state.previous = current;
+    let rf = f.posed.root.expect("a posed body has its root frame");
+    let out = state
+        .sim
+        .positions()
+        .iter()
+        .map(|p| rf.point_to_world(*p))
+        .collect();
+    (Some(state), Ok(out))
+}
+
+/// The pose (root translation and parent-relative rotations) of a posed skeleton.
+fn body_pose(body: &ShapedBody, posed: &deepcloth::body::PosedSkeleton) -> Pose {
+    let root = body.skeleton.root();
+    Pose {
+        root_translation: posed.heads[root] - body.skeleton.heads[root],
+        rotations: body
+            .skeleton
+            .parents
+            .iter()
+            .enumerate()
+            .map(|(b, parent)| match parent {
+                Some(p) => (posed.rotations[*p].inverse() * posed.rotations[b]).normalize(),
+                None => posed.rotations[b],
+            })
+            .collect(),
+    }
 }
 
 impl GarmentDeformer for SimulatedDeformer {
     fn deform(&mut self, frame: &[DeformInput<'_>]) -> Vec<DeformResult> {
         let params = self.params;
-        let states: Vec<Option<GarmentSim>> =
+        let states: Vec<Option<SimState>> =
             frame.iter().map(|f| self.sims.remove(&f.entity)).collect();
-        let work: Vec<(usize, Option<GarmentSim>)> = states.into_iter().enumerate().collect();
+        let work: Vec<(usize, Option<SimState>)> = states.into_iter().enumerate().collect();
         let pool = ComputeTaskPool::get_or_init(Default::default);
-        let results: Vec<(usize, Option<GarmentSim>, DeformResult)> = pool.scope(|s| {
+        let results: Vec<(usize, Option<SimState>, DeformResult)> = pool.scope(|s| {
             for (i, state) in work {
                 let f = &frame[i];
                 s.spawn(async move {

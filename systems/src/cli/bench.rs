@@ -72,6 +72,7 @@ fn one(n: usize, deform: DeformKind, a: &BenchArgs) -> Result<Value> {
         "penetration_after": stats.penetration_after,
         "layer_penetration_after": stats.layer_penetration_after,
         "faults": stats.faults,
+        "fault_reasons": stats.fault_reasons,
         "output_checksum": stats.output_checksum,
         "warmup": a.warmup,
         "setup_s": setup_s,

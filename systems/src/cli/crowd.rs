@@ -124,6 +124,7 @@ pub fn run(a: CrowdArgs) -> Result<()> {
         "layer_penetration_before": stats.layer_penetration_before,
         "layer_penetration_after": stats.layer_penetration_after,
         "faults": stats.faults,
+        "fault_reasons": stats.fault_reasons,
         "output_checksum": stats.output_checksum,
         "peak_rss_mb": peak_rss_mb(),
         "glb_bytes": bytes.len(),

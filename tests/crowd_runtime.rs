@@ -212,6 +212,49 @@ fn characters_join_and_leave_a_running_crowd() {
     }
 }
 
+#[test]
+fn regenerate_mode_rebuilds_each_garment_from_its_posed_map() {
+    let (model, plan, assets) = crowd(1);
+    let mut plan = plan.clone();
+    plan.characters.truncate(1);
+    let config = RuntimeConfig {
+        mesh_rebuild: MeshRebuildMode::Regenerated,
+        ..config()
+    };
+    let mut app = crowd_app(model, config, DeformKind::Skin);
+    let entities = spawn_crowd(app.world_mut(), &plan, assets);
+    for _ in 0..2 {
+        app.update();
+    }
+    let w = app.world();
+    for &g in &entities.characters[0].1 {
+        let mesh = w.get::<GarmentMesh>(g).unwrap();
+        let prep = &w.get::<GarmentModel>(g).unwrap().0;
+        let Some(regen) = &mesh.regenerated else {
+            assert!(
+                w.get::<GarmentLayer>(g).is_none(),
+                "a layered garment is regenerated"
+            );
+            continue;
+        };
+        assert!(regen.triangles.len() > 100, "{}", prep.garment.name);
+        // The regenerated surface lies on the artist one (R = 64 texels are ~1.5 cm).
+        let artist =
+            deepcloth::geometry::TriangleBvh::new(&mesh.positions, &prep.garment.triangles);
+        let mean = regen
+            .positions
+            .iter()
+            .map(|p| artist.closest(*p).unwrap().distance)
+            .sum::<f32>()
+            / regen.positions.len() as f32;
+        assert!(
+            mean < 0.01,
+            "{}: {mean} m from the artist mesh",
+            prep.garment.name
+        );
+    }
+}
+
 /// Update on purpose only when the crowd's output is meant to change: run
 /// `cargo test --release --test crowd_runtime golden -- --nocapture` and paste the printed
 /// checksum here, saying in the commit why the output changed.

@@ -133,3 +133,114 @@ fn written_glb_files_pass_the_khronos_validator() {
     assert_eq!(text.matches(": 0 errors").count(), files.len());
     std::fs::remove_dir_all(dir).ok();
 }
+
+/// Whether a node package is installed under `.ci/`; outside CI a missing one skips the test.
+fn ci_package(name: &str) -> Option<PathBuf> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    if root.join(".ci/node_modules").join(name).exists() {
+        return Some(root.to_path_buf());
+    }
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "CI must install {name} (`npm ci --prefix .ci`)"
+    );
+    eprintln!("{name} is not installed; run `npm ci --prefix .ci` to run this check");
+    None
+}
+
+#[test]
+fn three_js_plays_the_crowd_scene_with_the_runtimes_vertices() {
+    use deepcloth::uv::MapResolution;
+    use deepcloth_systems::crowd::{CrowdAssets, DeformKind, crowd_app, plan_crowd, spawn_crowd};
+    let Some(root) = ci_package("three") else {
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("dc-three-{}", std::process::id()));
+    deepcloth_systems::cli::run(<deepcloth_systems::cli::Cli as clap::Parser>::parse_from([
+        "deepcloth",
+        "crowd",
+        "--characters",
+        "1",
+        "--frames",
+        "3",
+        "--res",
+        "64",
+        "--seed",
+        "1",
+        "--out",
+        dir.to_str().unwrap(),
+    ]))
+    .unwrap();
+    // The same crowd in the runtime, to its third frame.
+    let model = BodyModel::load_default().unwrap();
+    let plan = plan_crowd(1, 1).unwrap();
+    let assets = CrowdAssets::load(&model, &plan, MapResolution::R64).unwrap();
+    let config = deepcloth_systems::RuntimeConfig {
+        map_resolution: MapResolution::R64,
+        ..Default::default()
+    };
+    let mut app = crowd_app(&model, config, DeformKind::Skin);
+    let crowd = spawn_crowd(app.world_mut(), &plan, &assets);
+    for _ in 0..3 {
+        app.update();
+    }
+    let (body, garments) = &crowd.characters[0];
+    let w = app.world();
+    let posed = &w.get::<deepcloth_systems::PosedBodyState>(*body).unwrap().0;
+    let body_now = posed.mesh_positions(&model, MeshId::Body);
+    let garment_now = &w
+        .get::<deepcloth_systems::GarmentMesh>(garments[0])
+        .unwrap()
+        .positions;
+
+    let n = body_now.len().max(garment_now.len());
+    let out = Command::new("node")
+        .arg(root.join(".ci/load-three.mjs"))
+        .arg(dir.join("scene.glb"))
+        .arg(format!("{}", 2.0 / 30.0))
+        .arg(n.to_string())
+        .output()
+        .expect("node runs");
+    assert!(
+        out.status.success(),
+        "three.js: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["skinned"], 1);
+    assert_eq!(v["morphed"].as_u64().unwrap() as usize, garments.len());
+    // Distances from three.js's vertices to the runtime's, sorted.
+    let diffs = |key: &str, ours: &[glam::Vec3]| {
+        let theirs = v[key].as_array().unwrap();
+        assert_eq!(theirs.len(), ours.len(), "{key}: every vertex");
+        let mut d: Vec<f32> = theirs
+            .iter()
+            .zip(ours)
+            .map(|(p, q)| {
+                let p: Vec<f32> = p
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_f64().unwrap() as f32)
+                    .collect();
+                glam::Vec3::new(p[0], p[1], p[2]).distance(*q)
+            })
+            .collect();
+        d.sort_by(f32::total_cmp);
+        d
+    };
+    // Garments are stored vertex for vertex. Bodies are skinned by three.js from the joint
+    // animation with their four strongest weights, renormalised (7 % of hm08's vertices have
+    // more, losing up to 12 % of their weight); the runtime blends all of them.
+    let g = diffs("garment", garment_now);
+    let b = diffs("body", body_now);
+    let mean = b.iter().sum::<f32>() / b.len() as f32;
+    let (p99, max) = (b[b.len() * 99 / 100], b[b.len() - 1]);
+    eprintln!(
+        "three.js vs runtime: garment max {} m; body mean {mean} m, p99 {p99} m, max {max} m",
+        g[g.len() - 1]
+    );
+    assert!(g[g.len() - 1] < 1e-4, "garment vertices off");
+    assert!(mean < 5e-4 && p99 < 5e-3 && max < 0.02, "body vertices off");
+    std::fs::remove_dir_all(dir).ok();
+}

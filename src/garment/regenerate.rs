@@ -168,3 +168,36 @@ pub fn regenerate(
         welded,
     }
 }
+
+/// Regenerates a posed garment (world frame) from its posed vertices, as the runtime's mesh
+/// rebuild does in regenerate mode: the vertices' root-frame shifts from their body
+/// sub-vertices are rasterized through the garment's map `plan` into the posed shift map, and
+/// the mesh is regenerated over the covered texels from the body's root-frame `maps`.
+pub fn regenerate_posed(
+    plan: &crate::garment::GarmentMapPlan,
+    posed_garment: &[Vec3],
+    corrs: &[crate::garment::Correspondence],
+    posed_body: &[Vec3],
+    body_triangles: &[[u32; 3]],
+    root: &crate::body::RootFrame,
+    maps: &crate::uv::BodyMaps,
+) -> RegeneratedMesh {
+    let shifts = crate::garment::rebuild::posed_shifts(
+        posed_garment,
+        corrs,
+        posed_body,
+        body_triangles,
+        root,
+    );
+    let map = plan.posed_map(&shifts);
+    let r = plan.res;
+    let points: Vec<Option<Vec3>> = (0..r * r)
+        .map(|i| (map.mask[i] && maps.coverage[i] != 0).then(|| maps.positions[i] + map.shift[i]))
+        .collect();
+    let mut mesh = regenerate(&points, r, &|i| maps.normals[i]);
+    mesh.positions
+        .iter_mut()
+        .for_each(|p| *p = root.point_to_world(*p));
+    mesh.normals.iter_mut().for_each(|n| *n = root.heading * *n);
+    mesh
+}

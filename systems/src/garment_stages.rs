@@ -37,6 +37,20 @@ pub struct GarmentMesh {
     pub layers: LayerReport,
     /// Each vertex's signed distance and body normal after collision resolve.
     pub contacts: Vec<BodyContact>,
+    /// In [`MeshRebuildMode::Regenerated`], the mesh regenerated from the garment's posed map
+    /// (its own topology, world frame); `None` otherwise or for garments without a layer plan.
+    pub regenerated: Option<deepcloth::garment::regenerate::RegeneratedMesh>,
+}
+
+/// What the mesh rebuild stage produces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum MeshRebuildMode {
+    /// The artist topology over the resolved vertices, with vertex normals.
+    #[default]
+    Artist,
+    /// Also a mesh regenerated from the posed shift map and the mask alone (what an edited or
+    /// interpolated garment, which has no artist mesh, is drawn with).
+    Regenerated,
 }
 
 /// Why the deformer could not deform this garment this frame (it keeps its last vertices).

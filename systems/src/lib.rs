@@ -30,7 +30,7 @@ pub use deform::{
 };
 pub use garment_stages::{
     BodyCollider, BodyMesh, GarmentBundle, GarmentFault, GarmentLayer, GarmentMesh, GarmentModel,
-    GarmentOf, GarmentVertices,
+    GarmentOf, GarmentVertices, MeshRebuildMode,
 };
 pub use plugin::{
     BodyModelResource, DeepClothPlugin, DeepClothSystems, FrameClock, RuntimeConfig,

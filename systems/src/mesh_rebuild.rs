@@ -1,24 +1,64 @@
 //! Stage MeshRebuild: the final garment meshes (the artist topology with vertex normals over the
-//! resolved positions) and each body's visible skin (triangles its garments do not hide).
+//! resolved positions, and in regenerate mode a mesh regenerated from the posed map) and each
+//! body's visible skin (triangles its garments do not hide).
 
-use crate::garment_stages::{BodyMesh, GarmentMesh, GarmentModel, GarmentOf};
-use crate::plugin::BodyModelResource;
+use crate::components::{BodyMapsState, PosedBodyState};
+use crate::garment_stages::{
+    BodyMesh, GarmentLayer, GarmentMesh, GarmentModel, GarmentOf, MeshRebuildMode,
+};
+use crate::plugin::{BodyModelResource, RuntimeConfig};
 use bevy_ecs::prelude::*;
 use deepcloth::body::MeshId;
+use deepcloth::garment::regenerate::regenerate_posed;
 use deepcloth::mesh::vertex_normals_into;
 use std::collections::{HashMap, HashSet};
 use std::sync::Arc;
 
-/// Final normals of each garment mesh.
-pub fn rebuild_meshes(mut garments: Query<(&GarmentModel, &mut GarmentMesh)>) {
-    garments.par_iter_mut().for_each(|(model, mut mesh)| {
-        let mesh = &mut *mesh;
-        vertex_normals_into(
-            &mesh.positions,
-            &model.0.garment.triangles,
-            &mut mesh.normals,
-        );
-    });
+/// Final normals of each garment mesh, and in regenerate mode the mesh regenerated from the
+/// garment's posed map on its body's maps.
+pub fn rebuild_meshes(
+    config: Res<RuntimeConfig>,
+    model: Res<BodyModelResource>,
+    bodies: Query<(&PosedBodyState, &BodyMapsState)>,
+    mut garments: Query<(
+        &GarmentOf,
+        &GarmentModel,
+        Option<&GarmentLayer>,
+        &mut GarmentMesh,
+    )>,
+) {
+    let regenerate = config.mesh_rebuild == MeshRebuildMode::Regenerated;
+    let body_tris = &model.model.mesh(MeshId::Body).triangles;
+    garments
+        .par_iter_mut()
+        .for_each(|(owner, garment, layer, mut mesh)| {
+            let mesh = &mut *mesh;
+            vertex_normals_into(
+                &mesh.positions,
+                &garment.0.garment.triangles,
+                &mut mesh.normals,
+            );
+            mesh.regenerated = None;
+            if !regenerate || mesh.positions.is_empty() {
+                return;
+            }
+            let (Some(layer), Ok((posed, maps))) = (layer, bodies.get(owner.0)) else {
+                return;
+            };
+            let Some(root) = posed.0.root else { return };
+            if maps.0.res != layer.plan.res {
+                return;
+            }
+            mesh.regenerated = Some(regenerate_posed(
+                &layer.plan,
+                &mesh.positions,
+                &garment.0.correspondences,
+                posed.0.mesh_positions(&model.model, MeshId::Body),
+                body_tris,
+                &root,
+                &maps.0,
+            ));
+        });
 }
 
 /// Recomputes the visible body triangles of every body when garments were added or removed

@@ -40,6 +40,8 @@ pub struct RuntimeConfig {
     pub collision_epsilon: f32,
     /// Gap the layer resolve keeps between an outfit's garments, metres. Default: `0.003`.
     pub layer_gap: f32,
+    /// What the mesh rebuild produces. Default: `MeshRebuildMode::Artist`.
+    pub mesh_rebuild: crate::garment_stages::MeshRebuildMode,
 }
 
 impl Default for RuntimeConfig {
@@ -50,6 +52,7 @@ impl Default for RuntimeConfig {
             frame_rate: 30.0,
             collision_epsilon: 0.003,
             layer_gap: deepcloth::sim::layering::DEFAULT_LAYER_GAP_M,
+            mesh_rebuild: Default::default(),
         }
     }
 }

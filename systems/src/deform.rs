@@ -94,7 +94,7 @@ impl GarmentDeformer for SkinnedDeformer {
 /// in the rest pose and blends to its body's current pose; then every frame replays the body's
 /// motion since the previous frame in 1/120 s steps (poses interpolated) of 6 substeps each, as
 /// the dataset does.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub struct SimulatedDeformer {
     /// Simulation settings (the dataset's by default).
     pub params: DriveParams,
@@ -104,10 +104,23 @@ pub struct SimulatedDeformer {
 /// The dataset's source frame length (CMU at 120 fps), which fixes the substep length.
 const SOURCE_FRAME_S: f32 = 1.0 / 120.0;
 
+impl Default for SimulatedDeformer {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 impl SimulatedDeformer {
-    /// A simulated deformer with the dataset's settings.
+    /// A simulated deformer with the dataset's settings, each garment's solve serial (the
+    /// deformer runs garments in parallel on bevy's pool; the solver must not start rayon work
+    /// of its own inside a system).
     pub fn new() -> Self {
-        Self::default()
+        let mut params = DriveParams::default();
+        params.cloth.parallel = false;
+        SimulatedDeformer {
+            params,
+            sims: HashMap::new(),
+        }
     }
 
     /// Garments with a simulation state.

@@ -84,6 +84,31 @@ impl BodyModel {
         &self.bundle.meshes[self.mesh_index[id as usize]]
     }
 
+    /// For each triangle of mesh `id`, the bone with the largest summed skin weight over its
+    /// corners: the part of the body that carries it (colliders group their trees by it).
+    pub fn triangle_bones(&self, id: MeshId) -> Vec<u32> {
+        let mesh = self.mesh(id);
+        let w = &self.bundle().skin;
+        mesh.triangles
+            .iter()
+            .map(|t| {
+                let mut best: Vec<(u16, f32)> = Vec::with_capacity(12);
+                for &v in t {
+                    let r = mesh.row_start as usize + v as usize;
+                    for i in w.offsets[r] as usize..w.offsets[r + 1] as usize {
+                        match best.iter_mut().find(|b| b.0 == w.bones[i]) {
+                            Some(b) => b.1 += w.weights[i],
+                            None => best.push((w.bones[i], w.weights[i])),
+                        }
+                    }
+                }
+                best.iter()
+                    .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
+                    .map_or(0, |b| b.0 as u32)
+            })
+            .collect()
+    }
+
     /// Rows of all meshes (the anchors follow them).
     pub fn mesh_rows(&self) -> usize {
         self.bundle

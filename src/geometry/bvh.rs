@@ -41,6 +41,14 @@ const LEAF: usize = 4;
 impl TriangleBvh {
     /// Builds the tree.
     pub fn new(positions: &[Vec3], triangles: &[[u32; 3]]) -> Self {
+        Self::new_grouped(positions, triangles, None)
+    }
+
+    /// Builds the tree keeping each group of triangles (`groups[t]`, such as the bone that
+    /// moves a body triangle most) in subtrees of its own below the levels that split groups:
+    /// a tree to be refitted as the groups move rigidly-ish then keeps tight boxes, where a
+    /// plain median split would mix an arm's and the torso's triangles in one box.
+    pub fn new_grouped(positions: &[Vec3], triangles: &[[u32; 3]], groups: Option<&[u32]>) -> Self {
         let centroids: Vec<Vec3> = triangles
             .iter()
             .map(|t| {
@@ -60,8 +68,52 @@ impl TriangleBvh {
             start: 0,
             count: 0,
         });
-        bvh.build(0, 0, triangles.len(), &centroids);
+        let groups = groups.filter(|g| g.len() == triangles.len());
+        bvh.build(0, 0, triangles.len(), &centroids, groups);
         bvh
+    }
+
+    /// Splits `order[start..end]`, which holds several groups, between two sets of whole
+    /// groups (ordered by their centroids along the axis they spread most on, cut near half
+    /// the triangles). `None` if the range holds a single group.
+    fn split_groups(
+        &mut self,
+        start: usize,
+        end: usize,
+        centroids: &[Vec3],
+        groups: &[u32],
+    ) -> Option<usize> {
+        let mut sums: std::collections::BTreeMap<u32, (Vec3, usize)> = Default::default();
+        for &t in &self.order[start..end] {
+            let e = sums.entry(groups[t as usize]).or_insert((Vec3::ZERO, 0));
+            e.0 += centroids[t as usize];
+            e.1 += 1;
+        }
+        if sums.len() < 2 {
+            return None;
+        }
+        let mut gs: Vec<(u32, Vec3, usize)> = sums
+            .into_iter()
+            .map(|(g, (s, n))| (g, s / n as f32, n))
+            .collect();
+        let (lo, hi) = gs.iter().fold(
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(l, h), g| (l.min(g.1), h.max(g.1)),
+        );
+        let axis = (hi - lo).max_position();
+        gs.sort_by(|a, b| a.1[axis].total_cmp(&b.1[axis]).then(a.0.cmp(&b.0)));
+        let half = (end - start) / 2;
+        let (mut taken, mut cut) = (0usize, 1usize);
+        for (k, g) in gs.iter().enumerate().take(gs.len() - 1) {
+            taken += g.2;
+            cut = k + 1;
+            if taken >= half {
+                break;
+            }
+        }
+        let first: std::collections::HashSet<u32> = gs[..cut].iter().map(|g| g.0).collect();
+        self.order[start..end].sort_by_key(|&t| !first.contains(&groups[t as usize]));
+        Some(start + gs[..cut].iter().map(|g| g.2).sum::<usize>())
     }
 
     fn bounds(&self, range: &[u32]) -> (Vec3, Vec3) {
@@ -75,7 +127,14 @@ impl TriangleBvh {
         (lo, hi)
     }
 
-    fn build(&mut self, node: usize, start: usize, end: usize, centroids: &[Vec3]) {
+    fn build(
+        &mut self,
+        node: usize,
+        start: usize,
+        end: usize,
+        centroids: &[Vec3],
+        groups: Option<&[u32]>,
+    ) {
         let (lo, hi) = self.bounds(&self.order[start..end]);
         self.nodes[node].min = lo.into();
         self.nodes[node].max = hi.into();
@@ -92,10 +151,16 @@ impl TriangleBvh {
         } else {
             2
         };
-        let mid = (start + end) / 2;
-        self.order[start..end].select_nth_unstable_by(mid - start, |a, b| {
-            centroids[*a as usize][axis].total_cmp(&centroids[*b as usize][axis])
-        });
+        let mid = match groups.and_then(|g| self.split_groups(start, end, centroids, g)) {
+            Some(mid) => mid,
+            None => {
+                let mid = (start + end) / 2;
+                self.order[start..end].select_nth_unstable_by(mid - start, |a, b| {
+                    centroids[*a as usize][axis].total_cmp(&centroids[*b as usize][axis])
+                });
+                mid
+            }
+        };
         let left = self.nodes.len();
         let blank = Node {
             min: Vec3A::ZERO,
@@ -107,8 +172,8 @@ impl TriangleBvh {
         self.nodes.push(blank);
         self.nodes[node].start = left as u32;
         self.nodes[node].count = 0;
-        self.build(left, start, mid, centroids);
-        self.build(left + 1, mid, end, centroids);
+        self.build(left, start, mid, centroids, groups);
+        self.build(left + 1, mid, end, centroids, groups);
     }
 
     fn box_distance_sq(n: &Node, p: Vec3A) -> f32 {
@@ -296,6 +361,12 @@ mod tests {
         let triangles: Vec<[u32; 3]> = (0..200)
             .map(|_| [0, 0, 0].map(|_: u32| rng.random_range(0..300)))
             .collect();
+        // Grouped by which third of the cube a triangle's first corner is in.
+        let groups: Vec<u32> = triangles
+            .iter()
+            .map(|t| (positions[t[0] as usize].x * 3.0) as u32)
+            .collect();
+        let mut grouped = TriangleBvh::new_grouped(&positions, &triangles, Some(&groups));
         let mut bvh = TriangleBvh::new(&positions, &triangles);
         // Deform: a twist and a stretch, then refit.
         for p in positions.iter_mut() {
@@ -307,6 +378,7 @@ mod tests {
             );
         }
         bvh.refit(&positions);
+        grouped.refit(&positions);
         for k in 0..200 {
             let p = Vec3::new(
                 rng.random_range(-1.0..1.5),
@@ -324,6 +396,7 @@ mod tests {
             let hinted = bvh.closest_near(p, Some(k % 200)).unwrap();
             assert!((bvh.closest(p).unwrap().distance - brute).abs() < 1e-6);
             assert!((hinted.distance - brute).abs() < 1e-6);
+            assert!((grouped.closest(p).unwrap().distance - brute).abs() < 1e-6);
         }
     }
 }

@@ -46,6 +46,15 @@ impl MeshCollider {
         }
     }
 
+    /// A collider whose tree keeps each group of triangles together (see
+    /// `TriangleBvh::new_grouped`): for a body refitted every frame, group by bone.
+    pub fn new_grouped(positions: &[Vec3], triangles: &[[u32; 3]], groups: &[u32]) -> Self {
+        MeshCollider {
+            normals: vertex_normals(positions, triangles),
+            bvh: TriangleBvh::new_grouped(positions, triangles, Some(groups)),
+        }
+    }
+
     /// Signed distance of `p` (negative inside), its closest point and normal.
     pub fn signed_distance(&self, p: Vec3) -> (f32, Vec3, Vec3) {
         let (d, q, n, _) = self.signed_distance_near(p, None);

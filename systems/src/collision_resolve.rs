@@ -5,6 +5,7 @@
 use crate::components::PosedBodyState;
 use crate::garment_stages::{BodyCollider, GarmentLayer, GarmentMesh, GarmentOf, GarmentVertices};
 use crate::plugin::{BodyModelResource, RuntimeConfig};
+use bevy_ecs::batching::BatchingStrategy;
 use bevy_ecs::prelude::*;
 use bevy_tasks::{ComputeTaskPool, ParallelSliceMut};
 use deepcloth::body::MeshId;
@@ -17,8 +18,10 @@ use glam::Vec3;
 use std::sync::Arc;
 
 /// Brings each body's collider to its posed mesh of this frame, in parallel across bodies: the
-/// first frame builds the tree, later frames refit it to the new vertices (linear time; the
-/// body's topology never changes) with the posed normals the pose update already computed.
+/// first frame builds the tree (grouped by the bone carrying each triangle), later frames refit
+/// it to the new vertices (linear time; the body's topology never changes, and bone groups
+/// move nearly rigidly, so the boxes stay tight) with the posed normals the pose update
+/// already computed.
 pub fn build_body_colliders(
     model: Res<BodyModelResource>,
     mut bodies: Query<(&PosedBodyState, &mut BodyCollider)>,
@@ -34,7 +37,10 @@ pub fn build_body_colliders(
             Some(c) if posed.0.body_normals.len() == positions.len() => {
                 Arc::make_mut(c).refit(positions, &posed.0.body_normals);
             }
-            _ => collider.0 = Some(Arc::new(MeshCollider::new(positions, tris))),
+            _ => {
+                let groups = &model.triangle_bones;
+                collider.0 = Some(Arc::new(MeshCollider::new_grouped(positions, tris, groups)))
+            }
         }
     });
 }
@@ -51,8 +57,11 @@ pub fn resolve_collisions(
     )>,
 ) {
     let eps = config.collision_epsilon;
+    // One task a garment: garments differ in size by 6x, and small batches let the pool
+    // balance them.
     garments
         .par_iter_mut()
+        .batching_strategy(BatchingStrategy::fixed(1))
         .for_each(|(owner, model, verts, mut mesh)| {
             let mesh = &mut *mesh;
             mesh.positions.clone_from(&verts.0);

@@ -27,6 +27,8 @@ pub struct CrowdRunStats {
     pub penetration_before: f64,
     /// The same after.
     pub penetration_after: f64,
+    /// Mean fraction of garment vertices collision resolve moved (inside or within ε).
+    pub moved_by_collision: f64,
     /// Mean fraction of outer-garment vertices under an inner garment before the layer resolve.
     pub layer_penetration_before: f64,
     /// The same after.
@@ -95,6 +97,7 @@ pub fn run_crowd(
     let (mut pen_b, mut pen_a, mut lay_b, mut lay_a, mut samples, mut faults) =
         (0f64, 0f64, 0f64, 0f64, 0usize, 0usize);
     let mut reasons = Vec::new();
+    let mut moved = 0f64;
     for f in 0..frames {
         app.update();
         let world = app.world();
@@ -115,6 +118,7 @@ pub fn run_crowd(
                 if let Some(m) = world.get::<GarmentMesh>(g) {
                     pen_b += m.collisions.inside_before as f64;
                     pen_a += m.collisions.inside_after as f64;
+                    moved += m.collisions.moved as f64 / m.positions.len().max(1) as f64;
                     lay_b += m.layers.inside_before as f64;
                     lay_a += m.layers.inside_after as f64;
                     samples += 1;
@@ -171,6 +175,7 @@ pub fn run_crowd(
         garment_frames_per_s: (garments * frames) as f64 / total.max(1e-12),
         penetration_before: pen_b / s,
         penetration_after: pen_a / s,
+        moved_by_collision: moved / s,
         layer_penetration_before: lay_b / s,
         layer_penetration_after: lay_a / s,
         faults,

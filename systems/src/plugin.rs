@@ -73,6 +73,9 @@ pub struct BodyModelResource {
     pub model: BodyModel,
     /// The raster plan at the configured resolution.
     pub raster: Arc<BodyUvRaster>,
+    /// The bone carrying each body triangle (the body colliders' trees group by it, so that
+    /// refitting them to each frame's pose keeps their boxes tight).
+    pub triangle_bones: Arc<Vec<u32>>,
 }
 
 /// Adds the resources and the stages to the `Update` schedule.
@@ -91,6 +94,7 @@ impl Plugin for DeepClothPlugin {
             .insert_resource(BodyModelResource {
                 model: self.model.clone(),
                 raster,
+                triangle_bones: Arc::new(self.model.triangle_bones(deepcloth::body::MeshId::Body)),
             })
             .configure_sets(
                 Update,

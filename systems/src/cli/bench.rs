@@ -37,6 +37,10 @@ pub struct BenchArgs {
     /// Print JSON lines only (no human summary).
     #[arg(long)]
     pub json: bool,
+    /// With several sizes, run the simulated pipeline only up to this many characters (it is
+    /// about thirty times slower than skinning).
+    #[arg(long, default_value_t = 64)]
+    pub sim_up_to: usize,
     /// Write the scaling plot (garment-frames/s and µs a garment-frame against characters).
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -70,6 +74,7 @@ fn one(n: usize, deform: DeformKind, a: &BenchArgs) -> Result<Value> {
         "us_per_garment_frame": 1e6 / stats.garment_frames_per_s.max(1e-12),
         "peak_rss_mb": peak_rss_mb(),
         "penetration_after": stats.penetration_after,
+        "moved_by_collision": stats.moved_by_collision,
         "layer_penetration_after": stats.layer_penetration_after,
         "faults": stats.faults,
         "fault_reasons": stats.fault_reasons,
@@ -109,6 +114,9 @@ pub fn run(a: BenchArgs) -> Result<()> {
         let exe = std::env::current_exe().map_err(|e| Error::io("current executable", e))?;
         for &d in &deforms {
             for &n in &sizes {
+                if d == DeformKind::Sim && n > a.sim_up_to {
+                    continue;
+                }
                 let d_name = if d == DeformKind::Skin { "skin" } else { "sim" };
                 let out = std::process::Command::new(&exe)
                     .args(["bench", "--json", "--characters", &n.to_string()])

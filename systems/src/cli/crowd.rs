@@ -121,6 +121,7 @@ pub fn run(a: CrowdArgs) -> Result<()> {
         "garment_frames_per_s": stats.garment_frames_per_s,
         "penetration_before": stats.penetration_before,
         "penetration_after": stats.penetration_after,
+        "moved_by_collision": stats.moved_by_collision,
         "layer_penetration_before": stats.layer_penetration_before,
         "layer_penetration_after": stats.layer_penetration_after,
         "faults": stats.faults,

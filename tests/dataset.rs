@@ -34,7 +34,17 @@ fn a_tiny_dataset_writes_reads_back_and_resumes() {
     use sha2::Digest;
     let body = model.shape(&MacroParams::default()).unwrap();
     for s in &manifest.sequences {
-        assert_eq!(s.split, if s.motion == "01_03" { "test" } else { "train" });
+        // 01_03 is test only; of two garments, the last is held out for validation.
+        let expected = match (s.motion.as_str(), s.garment) {
+            ("01_03", _) => "test",
+            (_, 1) => "val",
+            _ => "train",
+        };
+        assert_eq!(s.split, expected, "{} on {}", s.garment, s.motion);
+        assert_eq!(
+            s.layer_penetration, None,
+            "procedural garments are simulated alone"
+        );
         let file = out.join(s.file.as_ref().unwrap());
         let bytes = std::fs::read(&file).unwrap();
         let sha: String = sha2::Sha256::digest(&bytes)

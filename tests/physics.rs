@@ -339,3 +339,147 @@ fn a_pose_jump_and_a_divergence_are_reported_with_their_frame() {
             .all(|f| f.garment.iter().all(|p| p.is_finite()))
     );
 }
+
+/// Fast motion does not make cloth tunnel through the body: the boxing clip's punches move the
+/// wrists at several m/s, and the sleeves must stay outside (penetration here is the fraction
+/// of vertices inside, depth how far the worst one is).
+#[test]
+fn sleeves_do_not_tunnel_through_the_body_in_fast_punches() {
+    use deepcloth::body::{BodyModel, MacroParams, MeshId, SkinningMethod};
+    use deepcloth::garment::BodySurface;
+    use deepcloth::garment::library::prepare;
+    use deepcloth::motion::{Bvh, JointMap, Retargeter};
+    use deepcloth::sim::MeshCollider;
+    use deepcloth::sim::drive::{DriveParams, simulate_clip};
+    let m = BodyModel::load_default().unwrap();
+    let body = m.shape(&MacroParams::default()).unwrap();
+    let surface = BodySurface::new(&m, &body);
+    let prep = prepare("male_casualsuit04/upper", &m, &body, &surface)
+        .unwrap()
+        .remove(0);
+    let bvh = Bvh::read(&deepcloth::assets::pose_clip_path("Boxing_Toes")).unwrap();
+    let rt = Retargeter::new(&bvh, JointMap::detect(&bvh), &body.skeleton).unwrap();
+    let clip = rt.clip(&bvh).unwrap();
+    // The clip is fast: the fastest wrist speed over the simulated second.
+    let wrist = body.skeleton.bone("LeftHand").unwrap();
+    let speed = clip.poses[..120]
+        .windows(2)
+        .map(|w| {
+            let (a, b) = (body.skeleton.forward(&w[0]), body.skeleton.forward(&w[1]));
+            a.heads[wrist].distance(b.heads[wrist]) / clip.frame_time
+        })
+        .fold(0.0f32, f32::max);
+    let frames = simulate_clip(&prep, &m, &body, &clip, 30, &DriveParams::default()).unwrap();
+    let tris = &m.mesh(MeshId::Body).triangles;
+    let mut worst = (0.0f32, 0.0f32);
+    for (k, f) in frames.iter().enumerate() {
+        let posed = body.pose(&f.pose, SkinningMethod::Linear).unwrap();
+        let collider = MeshCollider::new(posed.mesh_positions(&m, MeshId::Body), tris);
+        let depth = f
+            .garment
+            .iter()
+            .map(|p| -collider.signed_distance(*p).0)
+            .fold(0.0f32, f32::max);
+        worst = (worst.0.max(f.penetration), worst.1.max(depth));
+        assert!(
+            f.penetration < 0.01 && depth < 0.01,
+            "frame {k}: {:.2} % inside, {:.1} mm deep (wrist up to {speed:.1} m/s)",
+            f.penetration * 100.0,
+            depth * 1000.0
+        );
+    }
+    eprintln!(
+        "boxing: wrist up to {speed:.1} m/s; worst {:.2} % inside, {:.1} mm deep",
+        worst.0 * 100.0,
+        worst.1 * 1000.0
+    );
+    assert!(speed > 2.0, "the clip is fast ({speed} m/s)");
+}
+
+/// An outfit simulated in layers keeps its top over its pants; simulated apart, the same
+/// garments cross (the test can fail: it measures both).
+#[test]
+fn a_layered_outfit_keeps_the_overalls_over_the_tshirt() {
+    use deepcloth::body::{BodyModel, MacroParams, MeshId};
+    use deepcloth::garment::BodySurface;
+    use deepcloth::garment::library::prepare;
+    use deepcloth::motion::{Bvh, JointMap, Retargeter};
+    use deepcloth::sim::MeshCollider;
+    use deepcloth::sim::drive::{DriveParams, simulate_clip};
+    use deepcloth::sim::garment_collider::{GarmentSurfaceCollider, outward_winding};
+    use deepcloth::sim::outfit_sim::simulate_outfit;
+    let m = BodyModel::load_default().unwrap();
+    let body = m.shape(&MacroParams::default()).unwrap();
+    let surface = BodySurface::new(&m, &body);
+    let preps = prepare("male_worksuit01", &m, &body, &surface).unwrap();
+    let bvh = Bvh::read(&deepcloth::assets::pose_clip_path("01_01")).unwrap();
+    let rt = Retargeter::new(&bvh, JointMap::detect(&bvh), &body.skeleton).unwrap();
+    let mut clip = rt.clip(&bvh).unwrap();
+    clip.poses.drain(..600);
+    let params = DriveParams {
+        drape_s: 0.2,
+        blend_s: 0.3,
+        ..Default::default()
+    };
+    let refs: Vec<_> = preps.iter().collect();
+    let layered = simulate_outfit(&refs, &m, &body, &clip, 10, &params).unwrap();
+    let (shirt, overalls) = (
+        preps
+            .iter()
+            .position(|p| p.garment.name.ends_with("/upper"))
+            .unwrap(),
+        preps
+            .iter()
+            .position(|p| p.garment.name.ends_with("/jumpsuit"))
+            .unwrap(),
+    );
+    let worst_layered = layered
+        .iter()
+        .map(|f| f.layer_penetration[overalls])
+        .fold(0.0f32, f32::max);
+    assert!(
+        layered.iter().all(|f| f.layer_penetration[shirt] == 0.0),
+        "the shirt is innermost"
+    );
+    // The same garments simulated apart, measured the same way.
+    let apart: Vec<_> = preps
+        .iter()
+        .map(|p| simulate_clip(p, &m, &body, &clip, 10, &params).unwrap())
+        .collect();
+    let rest_body = MeshCollider::new(
+        body.mesh_rest(MeshId::Body),
+        &m.mesh(MeshId::Body).triangles,
+    );
+    let out = outward_winding(&preps[shirt].rest, &preps[shirt].garment.triangles, |x| {
+        rest_body.signed_distance(x).2
+    });
+    let worst_apart = (0..10)
+        .map(|k| {
+            let surface = GarmentSurfaceCollider::new(
+                &apart[shirt][k].garment,
+                &preps[shirt].garment.triangles,
+                out,
+            );
+            let g = &apart[overalls][k].garment;
+            g.iter()
+                .filter(|p| {
+                    surface
+                        .signed_distance(**p)
+                        .is_some_and(|(d, _, _)| d < 0.0)
+                })
+                .count() as f32
+                / g.len() as f32
+        })
+        .fold(0.0f32, f32::max);
+    eprintln!(
+        "overalls under the T-shirt: {:.2} % layered, {:.2} % apart",
+        worst_layered * 100.0,
+        worst_apart * 100.0
+    );
+    assert!(
+        worst_layered < 0.01,
+        "layered: {:.2} %",
+        worst_layered * 100.0
+    );
+    assert!(worst_layered < worst_apart, "layering must help");
+}

@@ -60,6 +60,10 @@ pub struct SequenceRecord {
     pub penetration: Option<f32>,
     /// Mean relative edge stretch over the sequence.
     pub stretch: Option<f32>,
+    /// Worst fraction of garment vertices under another garment of its outfit (outfits are
+    /// simulated together; `None` for a garment simulated alone).
+    #[serde(default)]
+    pub layer_penetration: Option<f32>,
     /// Why the sequence was skipped (a pose jump, a divergence), with its frame.
     pub skipped: Option<String>,
 }

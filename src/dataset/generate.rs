@@ -7,10 +7,11 @@ use crate::dataset::format::{
     DatasetManifest, FORMAT_VERSION, GarmentRecord, SequenceRecord, encode_garment, encode_sequence,
 };
 use crate::garment::BodySurface;
-use crate::garment::library::{GarmentMapping, prepare};
+use crate::garment::library::{GarmentMapping, PreparedGarment, prepare};
 use crate::io::write_atomic;
 use crate::motion::{Bvh, JointMap, PoseSampler, RetargetedClip, Retargeter};
 use crate::sim::drive::{DriveParams, simulate_clip};
+use crate::sim::outfit_sim::{OutfitFrame, simulate_outfit};
 use crate::{Error, Result};
 use glam::Vec3;
 use rand::{Rng, SeedableRng};
@@ -56,6 +57,15 @@ pub struct GenerateStats {
     pub reused: usize,
     /// Sequences skipped (with a record of why).
     pub skipped: usize,
+}
+
+/// One output frame of one garment, whether simulated alone or with its outfit.
+struct GarmentFrame {
+    garment: Vec<Vec3>,
+    pose: crate::motion::Pose,
+    penetration: f32,
+    stretch: f32,
+    layer_penetration: Option<f32>,
 }
 
 fn sha256_hex(bytes: &[u8]) -> String {
@@ -156,6 +166,34 @@ pub fn generate(
             };
             clips.push(clip);
         }
+        // Garments of one real outfit in the spec are simulated together, in layers; each
+        // (outfit, motion) simulation is shared by its garments' sequences.
+        let mut group_of: Vec<Option<(usize, usize)>> = vec![None; garments.len()];
+        let mut groups: Vec<Vec<usize>> = Vec::new();
+        for (gi, prep) in garments.iter().enumerate() {
+            if prep.spec.is_some() {
+                continue;
+            }
+            match groups
+                .iter()
+                .position(|g| garments[g[0]].source == prep.source)
+            {
+                Some(k) => groups[k].push(gi),
+                None => groups.push(vec![gi]),
+            }
+        }
+        for (k, g) in groups.iter().enumerate() {
+            if g.len() > 1 {
+                for (pos, &gi) in g.iter().enumerate() {
+                    group_of[gi] = Some((k, pos));
+                }
+            }
+        }
+        let mut outfit_runs: std::collections::HashMap<
+            (usize, usize),
+            std::result::Result<Vec<OutfitFrame>, String>,
+        > = Default::default();
+        let n_garments = garments.len();
         for (gi, prep) in garments.iter().enumerate() {
             let g_index = manifest.garments.len();
             let file = format!("garments/{g_index:04}.dcgar");
@@ -175,16 +213,19 @@ pub fn generate(
                     .unwrap_or(serde_json::Value::Null),
                 sha256: sha256_hex(&bytes),
             });
-            for (m, clip) in recipe.motions.iter().zip(&clips) {
+            for (mi, (m, clip)) in recipe.motions.iter().zip(&clips).enumerate() {
                 let index = manifest.sequences.len();
                 let motion = match m {
                     MotionSource::Clip { name, .. } => name.clone(),
                     MotionSource::Random(k) => format!("random:{k}"),
                 };
-                // CMU 01_03 is for evaluation only; one garment style in ten is held out.
+                // CMU 01_03 is for evaluation only; one garment style in ten is held out (the
+                // last one of a spec with fewer than ten, so that val is never empty).
                 let split = if motion == "01_03" {
                     "test"
-                } else if gi % 10 == 9 {
+                } else if gi % 10 == 9
+                    || (n_garments > 1 && n_garments < 10 && gi == n_garments - 1)
+                {
                     "val"
                 } else {
                     "train"
@@ -214,11 +255,46 @@ pub fn generate(
                     sha256: None,
                     penetration: None,
                     stretch: None,
+                    layer_penetration: None,
                     skipped: None,
                 };
-                match simulate_clip(prep, model, &body, clip, recipe.frames, &params) {
+                let result: std::result::Result<Vec<GarmentFrame>, String> = match group_of[gi] {
+                    Some((g, k)) => {
+                        let run = outfit_runs.entry((g, mi)).or_insert_with(|| {
+                            let members: Vec<&PreparedGarment> =
+                                groups[g].iter().map(|&i| &garments[i]).collect();
+                            simulate_outfit(&members, model, &body, clip, recipe.frames, &params)
+                                .map_err(|e| e.to_string())
+                        });
+                        run.as_ref().map_err(Clone::clone).map(|fs| {
+                            fs.iter()
+                                .map(|f| GarmentFrame {
+                                    garment: f.garments[k].clone(),
+                                    pose: f.pose.clone(),
+                                    penetration: f.penetration[k],
+                                    stretch: f.stretch[k],
+                                    layer_penetration: Some(f.layer_penetration[k]),
+                                })
+                                .collect()
+                        })
+                    }
+                    None => simulate_clip(prep, model, &body, clip, recipe.frames, &params)
+                        .map_err(|e| e.to_string())
+                        .map(|fs| {
+                            fs.into_iter()
+                                .map(|f| GarmentFrame {
+                                    garment: f.garment,
+                                    pose: f.pose,
+                                    penetration: f.penetration,
+                                    stretch: f.stretch,
+                                    layer_penetration: None,
+                                })
+                                .collect()
+                        }),
+                };
+                match result {
                     Err(e) => {
-                        rec.skipped = Some(e.to_string());
+                        rec.skipped = Some(e);
                         stats.skipped += 1;
                     }
                     Ok(frames) => {
@@ -260,6 +336,10 @@ pub fn generate(
                             frames.iter().map(|f| f.stretch).sum::<f32>()
                                 / frames.len().max(1) as f32,
                         );
+                        rec.layer_penetration = frames
+                            .iter()
+                            .filter_map(|f| f.layer_penetration)
+                            .reduce(f32::max);
                         stats.simulated += 1;
                     }
                 }

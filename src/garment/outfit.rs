@@ -29,6 +29,18 @@ pub enum GarmentKind {
     Skirt,
 }
 
+impl GarmentKind {
+    /// Where a garment of this kind sits in an outfit's layers, larger further out: lower
+    /// garments and skirts innermost, then tops, then jumpsuits (overalls over a T-shirt).
+    pub fn layer_rank(self) -> u8 {
+        match self {
+            GarmentKind::Lower | GarmentKind::Skirt => 0,
+            GarmentKind::Upper => 1,
+            GarmentKind::Jumpsuit => 2,
+        }
+    }
+}
+
 /// A MakeHuman outfit bound to hm08.
 #[derive(Debug, Clone)]
 pub struct Outfit {

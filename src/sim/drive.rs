@@ -73,7 +73,7 @@ pub const MAX_JOINT_JUMP_M: f32 = 0.5;
 
 /// Refuses a pose stream whose joints jump between consecutive frames (a metre in 1/120 s is
 /// not motion capture, it is a cut or a glitch).
-fn check_continuity(body: &ShapedBody, a: &Pose, b: &Pose, frame: usize) -> Result<()> {
+pub(crate) fn check_continuity(body: &ShapedBody, a: &Pose, b: &Pose, frame: usize) -> Result<()> {
     let (pa, pb) = (body.skeleton.forward(a), body.skeleton.forward(b));
     let jump = pa
         .heads

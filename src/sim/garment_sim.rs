@@ -8,7 +8,7 @@ use crate::garment::GarmentKind;
 use crate::garment::library::PreparedGarment;
 use crate::motion::Pose;
 use crate::sim::drive::{DriveParams, MAX_SPEED_M_S};
-use crate::sim::{Attachment, Cloth, LongRange, MeshCollider};
+use crate::sim::{Attachment, Cloth, Collider, LongRange, MeshCollider};
 use crate::{Error, Result};
 use glam::Vec3;
 
@@ -144,6 +144,27 @@ impl GarmentSim {
         body: &MeshCollider,
         targets: &[Vec3],
     ) -> Result<()> {
+        self.step_full(dt, substeps, &[body], targets)
+    }
+
+    /// [`GarmentSim::step`] against several colliders: the body and the garments under this
+    /// one (an outfit simulated in layers).
+    pub fn step_colliders(
+        &mut self,
+        dt: f32,
+        colliders: &[&dyn Collider],
+        targets: &[Vec3],
+    ) -> Result<()> {
+        self.step_full(dt, self.params.cloth.substeps, colliders, targets)
+    }
+
+    fn step_full(
+        &mut self,
+        dt: f32,
+        substeps: usize,
+        colliders: &[&dyn Collider],
+        targets: &[Vec3],
+    ) -> Result<()> {
         for a in self.cloth.attachments.iter_mut() {
             a.target = targets[a.v as usize];
         }
@@ -151,7 +172,7 @@ impl GarmentSim {
             substeps,
             ..self.params.cloth
         };
-        self.cloth.step(dt, &params, &[body]);
+        self.cloth.step(dt, &params, colliders);
         let fastest = self
             .cloth
             .v

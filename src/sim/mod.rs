@@ -7,8 +7,10 @@ mod collider;
 pub mod coloring;
 mod constraints;
 pub mod drive;
+pub mod garment_collider;
 pub mod garment_sim;
 pub mod layering;
+pub mod outfit_sim;
 pub mod resolve;
 
 pub use cloth::{Cloth, ClothParams, energy};

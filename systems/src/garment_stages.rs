@@ -68,14 +68,10 @@ pub struct GarmentLayer {
 }
 
 impl GarmentLayer {
-    /// The default order of kinds: lower garments and skirts innermost, then tops, then
-    /// jumpsuits (overalls over a T-shirt).
+    /// The default order of kinds (`GarmentKind::layer_rank`): lower garments and skirts
+    /// innermost, then tops, then jumpsuits (overalls over a T-shirt).
     pub fn rank_of(kind: GarmentKind) -> u8 {
-        match kind {
-            GarmentKind::Lower | GarmentKind::Skirt => 0,
-            GarmentKind::Upper => 1,
-            GarmentKind::Jumpsuit => 2,
-        }
+        kind.layer_rank()
     }
 }
 

@@ -90,5 +90,34 @@ pub fn run(a: DatasetArgs) -> Result<()> {
         stats.reused,
         stats.skipped
     );
+    let worst = |f: fn(&deepcloth::dataset::SequenceRecord) -> Option<f32>| {
+        manifest
+            .sequences
+            .iter()
+            .filter_map(f)
+            .fold(0.0f32, f32::max)
+            * 100.0
+    };
+    let written: Vec<_> = manifest
+        .sequences
+        .iter()
+        .filter(|s| s.file.is_some())
+        .collect();
+    let over = |f: fn(&deepcloth::dataset::SequenceRecord) -> Option<f32>, limit: f32| {
+        written
+            .iter()
+            .filter(|s| f(s).is_some_and(|x| x >= limit))
+            .count()
+    };
+    println!(
+        "checks over {} sequences: worst penetration {:.2} % ({} at 1 % or more), worst garment-garment penetration {:.2} % ({}), worst mean stretch {:.2} % ({} at 3 % or more)",
+        written.len(),
+        worst(|s| s.penetration),
+        over(|s| s.penetration, 0.01),
+        worst(|s| s.layer_penetration),
+        over(|s| s.layer_penetration, 0.01),
+        worst(|s| s.stretch),
+        over(|s| s.stretch, 0.03),
+    );
     Ok(())
 }

@@ -35,6 +35,10 @@ pub struct SimArgs {
     /// Tiles on the sheet.
     #[arg(long, default_value_t = 8)]
     pub tiles: usize,
+    /// Simulate the named garments together as one outfit (inner garments under outer ones,
+    /// garment-garment collisions), reporting garment-garment penetration.
+    #[arg(long)]
+    pub layered: bool,
 }
 
 /// Runs `sim`.
@@ -53,6 +57,9 @@ pub fn run(a: SimArgs) -> Result<()> {
         .drain(..a.start.min(clip.poses.len().saturating_sub(1)));
     let params = DriveParams::default();
     let prepared = prepare(&a.garment, &model, &body, &surface)?;
+    if a.layered {
+        return run_layered(&a, &model, &body, &clip, &prepared, &params);
+    }
     let several = a.garment.contains(',') || prepared.len() > 1;
     for prep in &prepared {
         let t0 = Instant::now();
@@ -125,6 +132,82 @@ pub fn run(a: SimArgs) -> Result<()> {
             write_png_rgb(&path, sheet.width as u32, sheet.height as u32, &sheet.rgb)?;
             println!("wrote {}", path.display());
         }
+    }
+    Ok(())
+}
+
+/// `sim --layered`: the garments simulated together as an outfit.
+fn run_layered(
+    a: &SimArgs,
+    model: &deepcloth::body::BodyModel,
+    body: &deepcloth::body::ShapedBody,
+    clip: &deepcloth::motion::RetargetedClip,
+    prepared: &[deepcloth::garment::library::PreparedGarment],
+    params: &DriveParams,
+) -> Result<()> {
+    let preps: Vec<_> = prepared.iter().collect();
+    let t0 = Instant::now();
+    let frames =
+        deepcloth::sim::outfit_sim::simulate_outfit(&preps, model, body, clip, a.frames, params)?;
+    let secs = t0.elapsed().as_secs_f64();
+    let n = frames.len().max(1) as f32;
+    for (k, p) in prepared.iter().enumerate() {
+        let pen = frames.iter().map(|f| f.penetration[k]).fold(0.0, f32::max);
+        let layer = frames
+            .iter()
+            .map(|f| f.layer_penetration[k])
+            .fold(0.0, f32::max);
+        let stretch = frames.iter().map(|f| f.stretch[k]).sum::<f32>() / n;
+        println!(
+            "{} (layer {}): {} vertices; worst penetration {:.2} %, worst under an inner garment {:.2} %, mean edge stretch {:.2} %",
+            p.garment.name,
+            p.garment.kind.layer_rank(),
+            p.rest.len(),
+            pen * 100.0,
+            layer * 100.0,
+            stretch * 100.0
+        );
+    }
+    println!(
+        "{} frames of the outfit in {secs:.1} s ({:.1} outfit frames/s, drape and blend included)",
+        frames.len(),
+        frames.len() as f64 / secs
+    );
+    if let Some(png) = &a.png {
+        let tiles = a.tiles.clamp(1, frames.len().max(1));
+        let (tw, th, cols) = (220usize, 360usize, tiles.min(8));
+        let mut sheet = Canvas::new(tw * cols, th * tiles.div_ceil(cols), [30, 30, 36]);
+        let colours = [[70, 120, 220], [220, 120, 70], [90, 180, 110]];
+        for k in 0..tiles {
+            let f = &frames[k * (frames.len() - 1) / (tiles - 1).max(1)];
+            let posed = body.pose(&f.pose, SkinningMethod::Linear)?;
+            let rf = posed.root.expect("posed");
+            let to_root = |ps: &[glam::Vec3]| -> Vec<glam::Vec3> {
+                ps.iter().map(|p| rf.point_to_root(*p)).collect()
+            };
+            let view = OrthoView {
+                centre: glam::Vec3::new(0.0, 0.05, 0.0),
+                scale: th as f32 / 2.0,
+            };
+            let mut tile = Canvas::new(tw, th, [30, 30, 36]);
+            tile.draw_mesh(
+                &view,
+                &to_root(posed.mesh_positions(model, MeshId::Body)),
+                &model.mesh(MeshId::Body).triangles,
+                [200, 190, 175],
+            );
+            for (g, p) in prepared.iter().enumerate() {
+                tile.draw_mesh(
+                    &view,
+                    &to_root(&f.garments[g]),
+                    &p.garment.triangles,
+                    colours[g % 3],
+                );
+            }
+            sheet.blit(&tile, (k % cols) * tw, (k / cols) * th);
+        }
+        write_png_rgb(png, sheet.width as u32, sheet.height as u32, &sheet.rgb)?;
+        println!("wrote {}", png.display());
     }
     Ok(())
 }

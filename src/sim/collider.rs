@@ -88,9 +88,26 @@ impl MeshCollider {
     }
 }
 
+/// Pushes that land inside the body again are retried from where they landed at most this
+/// many times.
+const CREASE_RETRIES: usize = 2;
+
 impl Collider for MeshCollider {
     fn resolve(&self, p: Vec3, thickness: f32) -> Option<(Vec3, Vec3)> {
-        let (d, q, n) = self.signed_distance(p);
-        (d < thickness).then(|| (q + n * thickness, n))
+        let (d, q, n, t) = self.signed_distance_near(p, None);
+        if d >= thickness {
+            return None;
+        }
+        // In a crease (an armpit, the crotch) the push along one side's interpolated normal can
+        // land inside the other side: push again from there, so that the point ends outside.
+        let (mut target, mut normal, mut hint) = (q + n * thickness, n, t);
+        for _ in 0..CREASE_RETRIES {
+            let (d2, q2, n2, t2) = self.signed_distance_near(target, Some(hint));
+            if d2 >= 0.0 {
+                break;
+            }
+            (target, normal, hint) = (q2 + n2 * thickness, n2, t2);
+        }
+        Some((target, normal))
     }
 }

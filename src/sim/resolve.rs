@@ -62,7 +62,17 @@ pub fn resolve_body_collisions_into(
         if d < epsilon {
             *p = q + normal * epsilon;
             moved += 1;
-            (d, _, normal, triangle) = body.signed_distance_near(*p, Some(triangle));
+            let mut q2;
+            (d, q2, normal, triangle) = body.signed_distance_near(*p, Some(triangle));
+            // In a crease the push along one side's normal can land inside the other side:
+            // push again from there (a couple of times at most).
+            for _ in 0..2 {
+                if d >= 0.0 {
+                    break;
+                }
+                *p = q2 + normal * epsilon;
+                (d, q2, normal, triangle) = body.signed_distance_near(*p, Some(triangle));
+            }
         }
         if d < 0.0 {
             after += 1;

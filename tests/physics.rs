@@ -200,23 +200,35 @@ fn cloth_dropped_on_a_sphere_rests_with_no_vertex_inside() {
     assert!(c.x[0].y < 0.2, "corner at {:?}", c.x[0]);
 }
 
-#[test]
-fn a_real_tshirt_follows_a_cmu_clip_without_blowing_up() {
-    use deepcloth::body::{BodyModel, MacroParams};
-    use deepcloth::garment::BodySurface;
-    use deepcloth::garment::library::prepare;
+/// The default body, garments `spec` prepared on it, and clip `clip` retargeted onto it with
+/// its first `skip` frames dropped.
+fn garments_on_clip(
+    spec: &str,
+    clip: &str,
+    skip: usize,
+) -> (
+    deepcloth::body::BodyModel,
+    deepcloth::body::ShapedBody,
+    Vec<deepcloth::garment::library::PreparedGarment>,
+    deepcloth::motion::RetargetedClip,
+) {
     use deepcloth::motion::{Bvh, JointMap, Retargeter};
-    use deepcloth::sim::drive::{DriveParams, simulate_clip};
-    let m = BodyModel::load_default().unwrap();
-    let body = m.shape(&MacroParams::default()).unwrap();
-    let surface = BodySurface::new(&m, &body);
-    let prep = prepare("male_casualsuit04/upper", &m, &body, &surface)
-        .unwrap()
-        .remove(0);
-    let bvh = Bvh::read(&deepcloth::assets::pose_clip_path("01_01")).unwrap();
+    let m = deepcloth::body::BodyModel::load_default().unwrap();
+    let body = m.shape(&Default::default()).unwrap();
+    let surface = deepcloth::garment::BodySurface::new(&m, &body);
+    let preps = deepcloth::garment::library::prepare(spec, &m, &body, &surface).unwrap();
+    let bvh = Bvh::read(&deepcloth::assets::pose_clip_path(clip)).unwrap();
     let rt = Retargeter::new(&bvh, JointMap::detect(&bvh), &body.skeleton).unwrap();
     let mut clip = rt.clip(&bvh).unwrap();
-    clip.poses.drain(..600);
+    clip.poses.drain(..skip);
+    (m, body, preps, clip)
+}
+
+#[test]
+fn a_real_tshirt_follows_a_cmu_clip_without_blowing_up() {
+    use deepcloth::sim::drive::{DriveParams, simulate_clip};
+    let (m, body, mut preps, clip) = garments_on_clip("male_casualsuit04/upper", "01_01", 600);
+    let prep = preps.remove(0);
     let params = DriveParams {
         drape_s: 0.2,
         blend_s: 0.3,
@@ -286,22 +298,12 @@ fn results_do_not_depend_on_the_thread_count() {
 
 #[test]
 fn a_pose_jump_and_a_divergence_are_reported_with_their_frame() {
-    use deepcloth::body::{BodyModel, MacroParams};
-    use deepcloth::garment::BodySurface;
-    use deepcloth::garment::library::prepare;
-    use deepcloth::motion::{Bvh, JointMap, Retargeter};
     use deepcloth::sim::drive::{DriveParams, simulate_clip};
-    let m = BodyModel::load_default().unwrap();
-    let body = m.shape(&MacroParams::default()).unwrap();
-    let surface = BodySurface::new(&m, &body);
-    let prep = prepare("procedural/skirt_000", &m, &body, &surface)
-        .unwrap()
-        .remove(0);
-    let bvh = Bvh::read(&deepcloth::assets::pose_clip_path("01_01")).unwrap();
-    let rt = Retargeter::new(&bvh, JointMap::detect(&bvh), &body.skeleton).unwrap();
-    let mut clip = rt.clip(&bvh).unwrap();
-    clip.poses.drain(..1); // frame 0 of the cgspeed files is a T-pose reference (itself a jump)
+    // Frame 0 of the cgspeed files is a T-pose reference (itself a jump).
+    let (m, body, mut preps, mut clip) = garments_on_clip("procedural/skirt_000", "01_01", 1);
+    let prep = preps.remove(0);
     clip.poses.truncate(40);
+    let mut slow = clip.clone();
     for p in &mut clip.poses[20..] {
         p.root_translation.x += 1.0; // a metre's jump at frame 20
     }
@@ -319,9 +321,6 @@ fn a_pose_jump_and_a_divergence_are_reported_with_their_frame() {
     }
     // XPBD stays bounded even at an absurd 0.5 s step; the speed guard (MAX_SPEED_M_S) is a
     // safety net that this clip cannot trip.
-    let mut slow = rt.clip(&bvh).unwrap();
-    slow.poses.drain(..1);
-    slow.poses.truncate(40);
     slow.frame_time = 0.5;
     let rough = DriveParams {
         drape_s: 0.0,
@@ -345,21 +344,11 @@ fn a_pose_jump_and_a_divergence_are_reported_with_their_frame() {
 /// of vertices inside, depth how far the worst one is).
 #[test]
 fn sleeves_do_not_tunnel_through_the_body_in_fast_punches() {
-    use deepcloth::body::{BodyModel, MacroParams, MeshId, SkinningMethod};
-    use deepcloth::garment::BodySurface;
-    use deepcloth::garment::library::prepare;
-    use deepcloth::motion::{Bvh, JointMap, Retargeter};
+    use deepcloth::body::{MeshId, SkinningMethod};
     use deepcloth::sim::MeshCollider;
     use deepcloth::sim::drive::{DriveParams, simulate_clip};
-    let m = BodyModel::load_default().unwrap();
-    let body = m.shape(&MacroParams::default()).unwrap();
-    let surface = BodySurface::new(&m, &body);
-    let prep = prepare("male_casualsuit04/upper", &m, &body, &surface)
-        .unwrap()
-        .remove(0);
-    let bvh = Bvh::read(&deepcloth::assets::pose_clip_path("Boxing_Toes")).unwrap();
-    let rt = Retargeter::new(&bvh, JointMap::detect(&bvh), &body.skeleton).unwrap();
-    let clip = rt.clip(&bvh).unwrap();
+    let (m, body, mut preps, clip) = garments_on_clip("male_casualsuit04/upper", "Boxing_Toes", 0);
+    let prep = preps.remove(0);
     // The clip is fast: the fastest wrist speed over the simulated second.
     let wrist = body.skeleton.bone("LeftHand").unwrap();
     let speed = clip.poses[..120]
@@ -400,22 +389,12 @@ fn sleeves_do_not_tunnel_through_the_body_in_fast_punches() {
 /// garments cross (the test can fail: it measures both).
 #[test]
 fn a_layered_outfit_keeps_the_overalls_over_the_tshirt() {
-    use deepcloth::body::{BodyModel, MacroParams, MeshId};
-    use deepcloth::garment::BodySurface;
-    use deepcloth::garment::library::prepare;
-    use deepcloth::motion::{Bvh, JointMap, Retargeter};
+    use deepcloth::body::MeshId;
     use deepcloth::sim::MeshCollider;
     use deepcloth::sim::drive::{DriveParams, simulate_clip};
     use deepcloth::sim::garment_collider::{GarmentSurfaceCollider, outward_winding};
     use deepcloth::sim::outfit_sim::simulate_outfit;
-    let m = BodyModel::load_default().unwrap();
-    let body = m.shape(&MacroParams::default()).unwrap();
-    let surface = BodySurface::new(&m, &body);
-    let preps = prepare("male_worksuit01", &m, &body, &surface).unwrap();
-    let bvh = Bvh::read(&deepcloth::assets::pose_clip_path("01_01")).unwrap();
-    let rt = Retargeter::new(&bvh, JointMap::detect(&bvh), &body.skeleton).unwrap();
-    let mut clip = rt.clip(&bvh).unwrap();
-    clip.poses.drain(..600);
+    let (m, body, preps, clip) = garments_on_clip("male_worksuit01", "01_01", 600);
     let params = DriveParams {
         drape_s: 0.2,
         blend_s: 0.3,

@@ -317,6 +317,17 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
 
+    fn brute_distance(p: Vec3, positions: &[Vec3], triangles: &[[u32; 3]]) -> f32 {
+        triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|v| positions[v as usize]);
+                let w = closest_point_on_triangle(p, a, b, c);
+                (a * w.x + b * w.y + c * w.z).distance(p)
+            })
+            .fold(f32::INFINITY, f32::min)
+    }
+
     #[test]
     fn agrees_with_brute_force() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
@@ -340,14 +351,7 @@ mod tests {
                 rng.random_range(-0.5..1.5),
             );
             let hit = bvh.closest(p).unwrap();
-            let brute = triangles
-                .iter()
-                .map(|t| {
-                    let [a, b, c] = t.map(|v| positions[v as usize]);
-                    let w = closest_point_on_triangle(p, a, b, c);
-                    (a * w.x + b * w.y + c * w.z).distance(p)
-                })
-                .fold(f32::INFINITY, f32::min);
+            let brute = brute_distance(p, &positions, &triangles);
             assert!((hit.distance - brute).abs() < 1e-6);
         }
     }
@@ -385,14 +389,7 @@ mod tests {
                 rng.random_range(-0.5..2.5),
                 rng.random_range(-1.0..1.5),
             );
-            let brute = triangles
-                .iter()
-                .map(|t| {
-                    let [a, b, c] = t.map(|v| positions[v as usize]);
-                    let w = closest_point_on_triangle(p, a, b, c);
-                    (a * w.x + b * w.y + c * w.z).distance(p)
-                })
-                .fold(f32::INFINITY, f32::min);
+            let brute = brute_distance(p, &positions, &triangles);
             let hinted = bvh.closest_near(p, Some(k % 200)).unwrap();
             assert!((bvh.closest(p).unwrap().distance - brute).abs() < 1e-6);
             assert!((hinted.distance - brute).abs() < 1e-6);

@@ -46,6 +46,20 @@ pub fn root_frame_inputs(
     Ok(root_frame_inputs_posed(prep, model, body, &posed))
 }
 
+/// The posed body as a collider in its root frame `rf`.
+pub fn root_frame_body_collider(
+    model: &BodyModel,
+    posed: &PosedBody,
+    rf: &RootFrame,
+) -> MeshCollider {
+    let local: Vec<Vec3> = posed
+        .mesh_positions(model, MeshId::Body)
+        .iter()
+        .map(|p| rf.point_to_root(*p))
+        .collect();
+    MeshCollider::new(&local, &model.mesh(MeshId::Body).triangles)
+}
+
 /// [`root_frame_inputs`] from a body already posed (the runtime's pose update did it).
 pub fn root_frame_inputs_posed(
     prep: &PreparedGarment,
@@ -60,12 +74,7 @@ pub fn root_frame_inputs_posed(
             (RootFrame::of(&body.skeleton, &s), s)
         }
     };
-    let local: Vec<Vec3> = posed
-        .mesh_positions(model, MeshId::Body)
-        .iter()
-        .map(|p| rf.point_to_root(*p))
-        .collect();
-    let collider = MeshCollider::new(&local, &model.mesh(MeshId::Body).triangles);
+    let collider = root_frame_body_collider(model, posed, &rf);
     let targets = prep
         .skinned(body, &skeleton)
         .into_iter()

@@ -207,11 +207,12 @@ mod tests {
             .collect()
     }
 
-    #[test]
-    fn an_outer_garment_under_the_inner_one_is_lifted_above_it_by_the_gap() {
+    /// Two sheets over the floor, inner at `h_in` and outer at `h_out`, layer-resolved with a
+    /// 3 mm gap: the reports and both sheets after.
+    fn resolve_two(h_in: f32, h_out: f32) -> (Vec<LayerReport>, Vec<Vec3>, Vec<Vec3>) {
         let body = floor();
-        let (mut inner, ci, pi) = sheet(0.02);
-        let (mut outer, co, po) = sheet(0.01);
+        let (mut inner, ci, pi) = sheet(h_in);
+        let (mut outer, co, po) = sheet(h_out);
         let mut cti = contacts(&body, &inner);
         let mut cto = contacts(&body, &outer);
         let reports = resolve_layers(
@@ -232,6 +233,12 @@ mod tests {
             &body,
             0.003,
         );
+        (reports, inner, outer)
+    }
+
+    #[test]
+    fn an_outer_garment_under_the_inner_one_is_lifted_above_it_by_the_gap() {
+        let (reports, inner, outer) = resolve_two(0.02, 0.01);
         assert_eq!(reports[0], LayerReport::default());
         assert_eq!(reports[1].inside_before, 1.0);
         assert_eq!(reports[1].inside_after, 0.0);
@@ -244,31 +251,8 @@ mod tests {
 
     #[test]
     fn an_outer_garment_already_above_the_gap_does_not_move() {
-        let body = floor();
-        let (mut inner, ci, pi) = sheet(0.01);
-        let (mut outer, co, po) = sheet(0.02);
-        let before = outer.clone();
-        let mut cti = contacts(&body, &inner);
-        let mut cto = contacts(&body, &outer);
-        let r = resolve_layers(
-            &mut [
-                LayeredGarment {
-                    positions: &mut inner,
-                    contacts: &mut cti,
-                    correspondences: &ci,
-                    plan: &pi,
-                },
-                LayeredGarment {
-                    positions: &mut outer,
-                    contacts: &mut cto,
-                    correspondences: &co,
-                    plan: &po,
-                },
-            ],
-            &body,
-            0.003,
-        );
-        assert_eq!(r[1], LayerReport::default());
-        assert_eq!(outer, before);
+        let (reports, _, outer) = resolve_two(0.01, 0.02);
+        assert_eq!(reports[1], LayerReport::default());
+        assert_eq!(outer, sheet(0.02).0);
     }
 }

@@ -9,7 +9,7 @@ use crate::garment::library::PreparedGarment;
 use crate::motion::{Pose, RetargetedClip};
 use crate::sim::drive::{DriveParams, check_continuity};
 use crate::sim::garment_collider::{GarmentSurfaceCollider, outward_winding};
-use crate::sim::garment_sim::GarmentSim;
+use crate::sim::garment_sim::{GarmentSim, root_frame_body_collider};
 use crate::sim::{Collider, MeshCollider};
 use crate::{Error, Result};
 use glam::Vec3;
@@ -42,12 +42,7 @@ fn outfit_inputs(
         .skeleton
         .as_ref()
         .expect("a posed body has its skeleton");
-    let local: Vec<Vec3> = posed
-        .mesh_positions(model, MeshId::Body)
-        .iter()
-        .map(|p| rf.point_to_root(*p))
-        .collect();
-    let collider = MeshCollider::new(&local, &model.mesh(MeshId::Body).triangles);
+    let collider = root_frame_body_collider(model, &posed, &rf);
     let targets = preps
         .iter()
         .map(|p| {

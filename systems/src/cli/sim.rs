@@ -91,33 +91,24 @@ pub fn run(a: SimArgs) -> Result<()> {
             lbs * 1000.0
         );
         if let Some(png) = &a.png {
-            let tiles = a.tiles.clamp(1, frames.len().max(1));
-            let (tw, th, cols) = (220usize, 360usize, tiles.min(8));
-            let mut sheet = Canvas::new(tw * cols, th * tiles.div_ceil(cols), [30, 30, 36]);
-            for k in 0..tiles {
-                let f = &frames[k * (frames.len() - 1) / (tiles - 1).max(1)];
-                let posed = body.pose(&f.pose, SkinningMethod::Linear)?;
-                let rf = posed.root.expect("posed");
-                let skin: Vec<_> = posed
-                    .mesh_positions(&model, MeshId::Body)
-                    .iter()
-                    .map(|p| rf.point_to_root(*p))
-                    .collect();
-                let cloth: Vec<_> = f.garment.iter().map(|p| rf.point_to_root(*p)).collect();
-                let view = OrthoView {
-                    centre: glam::Vec3::new(0.0, 0.05, 0.0),
-                    scale: th as f32 / 2.0,
-                };
-                let mut tile = Canvas::new(tw, th, [30, 30, 36]);
-                tile.draw_mesh(
-                    &view,
-                    &skin,
-                    &model.mesh(MeshId::Body).triangles,
-                    [200, 190, 175],
-                );
-                tile.draw_mesh(&view, &cloth, &prep.garment.triangles, [70, 120, 220]);
-                sheet.blit(&tile, (k % cols) * tw, (k / cols) * th);
-            }
+            let sheet = contact_sheet(
+                &model,
+                &body,
+                &prep.hidden_body,
+                a.tiles,
+                frames.len(),
+                |k| {
+                    let f = &frames[k];
+                    (
+                        &f.pose,
+                        vec![(
+                            &f.garment[..],
+                            &prep.garment.triangles[..],
+                            GARMENT_COLOURS[0],
+                        )],
+                    )
+                },
+            )?;
             let path = if several {
                 png.with_file_name(format!(
                     "{}_{}",
@@ -174,40 +165,79 @@ fn run_layered(
         frames.len() as f64 / secs
     );
     if let Some(png) = &a.png {
-        let tiles = a.tiles.clamp(1, frames.len().max(1));
-        let (tw, th, cols) = (220usize, 360usize, tiles.min(8));
-        let mut sheet = Canvas::new(tw * cols, th * tiles.div_ceil(cols), [30, 30, 36]);
-        let colours = [[70, 120, 220], [220, 120, 70], [90, 180, 110]];
-        for k in 0..tiles {
-            let f = &frames[k * (frames.len() - 1) / (tiles - 1).max(1)];
-            let posed = body.pose(&f.pose, SkinningMethod::Linear)?;
-            let rf = posed.root.expect("posed");
-            let to_root = |ps: &[glam::Vec3]| -> Vec<glam::Vec3> {
-                ps.iter().map(|p| rf.point_to_root(*p)).collect()
-            };
-            let view = OrthoView {
-                centre: glam::Vec3::new(0.0, 0.05, 0.0),
-                scale: th as f32 / 2.0,
-            };
-            let mut tile = Canvas::new(tw, th, [30, 30, 36]);
-            tile.draw_mesh(
-                &view,
-                &to_root(posed.mesh_positions(model, MeshId::Body)),
-                &model.mesh(MeshId::Body).triangles,
-                [200, 190, 175],
-            );
-            for (g, p) in prepared.iter().enumerate() {
-                tile.draw_mesh(
-                    &view,
-                    &to_root(&f.garments[g]),
-                    &p.garment.triangles,
-                    colours[g % 3],
-                );
-            }
-            sheet.blit(&tile, (k % cols) * tw, (k / cols) * th);
-        }
+        let hidden: Vec<u32> = prepared
+            .iter()
+            .flat_map(|p| p.hidden_body.iter().copied())
+            .collect();
+        let sheet = contact_sheet(model, body, &hidden, a.tiles, frames.len(), |k| {
+            let f = &frames[k];
+            let garments = prepared
+                .iter()
+                .enumerate()
+                .map(|(g, p)| {
+                    (
+                        &f.garments[g][..],
+                        &p.garment.triangles[..],
+                        GARMENT_COLOURS[g % GARMENT_COLOURS.len()],
+                    )
+                })
+                .collect();
+            (&f.pose, garments)
+        })?;
         write_png_rgb(png, sheet.width as u32, sheet.height as u32, &sheet.rgb)?;
         println!("wrote {}", png.display());
     }
     Ok(())
+}
+
+const GARMENT_COLOURS: [[u8; 3]; 3] = [[70, 120, 220], [220, 120, 70], [90, 180, 110]];
+
+/// One garment of a tile: world vertices, triangles, colour.
+type TileGarment<'a> = (&'a [glam::Vec3], &'a [[u32; 3]], [u8; 3]);
+
+/// A contact sheet of `tiles` frames spread over `count`: `frame(k)` gives frame k's pose and
+/// garments; each tile shows the body in its root frame, the skin under `hidden` left out.
+fn contact_sheet<'a>(
+    model: &deepcloth::body::BodyModel,
+    body: &deepcloth::body::ShapedBody,
+    hidden: &[u32],
+    tiles: usize,
+    count: usize,
+    frame: impl Fn(usize) -> (&'a deepcloth::motion::Pose, Vec<TileGarment<'a>>),
+) -> Result<Canvas> {
+    let tiles = tiles.clamp(1, count.max(1));
+    let (tw, th, cols) = (220usize, 360usize, tiles.min(8));
+    let mut sheet = Canvas::new(tw * cols, th * tiles.div_ceil(cols), [30, 30, 36]);
+    let hidden: std::collections::HashSet<u32> = hidden.iter().copied().collect();
+    let skin_tris: Vec<[u32; 3]> = model
+        .mesh(MeshId::Body)
+        .triangles
+        .iter()
+        .filter(|t| !t.iter().any(|v| hidden.contains(v)))
+        .copied()
+        .collect();
+    for k in 0..tiles {
+        let (pose, garments) = frame(k * (count - 1) / (tiles - 1).max(1));
+        let posed = body.pose(pose, SkinningMethod::Linear)?;
+        let rf = posed.root.expect("a posed body has its root frame");
+        let to_root = |ps: &[glam::Vec3]| -> Vec<glam::Vec3> {
+            ps.iter().map(|p| rf.point_to_root(*p)).collect()
+        };
+        let view = OrthoView {
+            centre: glam::Vec3::new(0.0, 0.05, 0.0),
+            scale: th as f32 / 2.0,
+        };
+        let mut tile = Canvas::new(tw, th, [30, 30, 36]);
+        tile.draw_mesh(
+            &view,
+            &to_root(posed.mesh_positions(model, MeshId::Body)),
+            &skin_tris,
+            [200, 190, 175],
+        );
+        for (positions, triangles, colour) in garments {
+            tile.draw_mesh(&view, &to_root(positions), triangles, colour);
+        }
+        sheet.blit(&tile, (k % cols) * tw, (k / cols) * th);
+    }
+    Ok(sheet)
 }

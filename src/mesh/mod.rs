@@ -37,6 +37,17 @@ pub fn vertex_normals(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {
     out
 }
 
+/// The triangles none of whose corners is in `hidden` (the skin left visible by an outfit's
+/// `delete_verts`).
+pub fn triangles_without(triangles: &[[u32; 3]], hidden: &[u32]) -> Vec<[u32; 3]> {
+    let hidden: std::collections::HashSet<u32> = hidden.iter().copied().collect();
+    triangles
+        .iter()
+        .filter(|t| !t.iter().any(|v| hidden.contains(v)))
+        .copied()
+        .collect()
+}
+
 /// Splits quads and polygons into a triangle fan.
 pub fn triangulate_polygon(corners: &[u32]) -> impl Iterator<Item = [u32; 3]> + '_ {
     (1..corners.len().saturating_sub(1)).map(move |i| [corners[0], corners[i], corners[i + 1]])

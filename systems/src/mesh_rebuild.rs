@@ -10,8 +10,8 @@ use crate::plugin::{BodyModelResource, RuntimeConfig};
 use bevy_ecs::prelude::*;
 use deepcloth::body::MeshId;
 use deepcloth::garment::regenerate::regenerate_posed;
-use deepcloth::mesh::vertex_normals_into;
-use std::collections::{HashMap, HashSet};
+use deepcloth::mesh::{triangles_without, vertex_normals_into};
+use std::collections::HashMap;
 use std::sync::Arc;
 
 /// Final normals of each garment mesh, and in regenerate mode the mesh regenerated from the
@@ -75,7 +75,7 @@ pub fn update_visible_skin(
     if !changed && !uninitialised {
         return;
     }
-    let mut hidden: HashMap<Entity, HashSet<u32>> = HashMap::new();
+    let mut hidden: HashMap<Entity, Vec<u32>> = HashMap::new();
     for (owner, g) in garments.iter() {
         hidden
             .entry(owner.0)
@@ -84,14 +84,11 @@ pub fn update_visible_skin(
     }
     let tris = &model.model.mesh(MeshId::Body).triangles;
     for (e, mut mesh) in bodies.iter_mut() {
-        let h = hidden.remove(&e).unwrap_or_default();
-        let visible: Vec<[u32; 3]> = tris
-            .iter()
-            .filter(|t| !t.iter().any(|v| h.contains(v)))
-            .copied()
-            .collect();
+        let mut h = hidden.remove(&e).unwrap_or_default();
+        h.sort_unstable();
+        h.dedup();
         *mesh = BodyMesh {
-            visible_triangles: Arc::new(visible),
+            visible_triangles: Arc::new(triangles_without(tris, &h)),
             hidden_vertices: h.len(),
         };
     }

@@ -67,15 +67,10 @@ pub fn run(a: GarmentsArgs) -> Result<()> {
             };
             let skin = body.mesh_rest(MeshId::Body);
             // MakeHuman's delete_verts: the skin under the outfit is hidden.
-            let hidden: std::collections::HashSet<u32> =
-                outfit.hidden_body_vertices(&model).into_iter().collect();
-            let visible: Vec<[u32; 3]> = model
-                .mesh(MeshId::Body)
-                .triangles
-                .iter()
-                .filter(|t| !t.iter().any(|v| hidden.contains(v)))
-                .copied()
-                .collect();
+            let visible = deepcloth::mesh::triangles_without(
+                &model.mesh(MeshId::Body).triangles,
+                &outfit.hidden_body_vertices(&model),
+            );
             tile.draw_mesh(&view, skin, &visible, [200, 190, 175]);
             for g in &garments {
                 let pts: Vec<_> = g

@@ -208,14 +208,7 @@ fn contact_sheet<'a>(
     let tiles = tiles.clamp(1, count.max(1));
     let (tw, th, cols) = (220usize, 360usize, tiles.min(8));
     let mut sheet = Canvas::new(tw * cols, th * tiles.div_ceil(cols), [30, 30, 36]);
-    let hidden: std::collections::HashSet<u32> = hidden.iter().copied().collect();
-    let skin_tris: Vec<[u32; 3]> = model
-        .mesh(MeshId::Body)
-        .triangles
-        .iter()
-        .filter(|t| !t.iter().any(|v| hidden.contains(v)))
-        .copied()
-        .collect();
+    let skin_tris = deepcloth::mesh::triangles_without(&model.mesh(MeshId::Body).triangles, hidden);
     for k in 0..tiles {
         let (pose, garments) = frame(k * (count - 1) / (tiles - 1).max(1));
         let posed = body.pose(pose, SkinningMethod::Linear)?;

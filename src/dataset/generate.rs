@@ -2,18 +2,17 @@
 //! Every file is written atomically and each sequence leaves a record beside its file, so an
 //! interrupted run resumes where it stopped.
 
-use crate::body::{BodyModel, MacroParams, MeshId, SkinningMethod};
+use crate::body::{BodyModel, MacroParams};
 use crate::dataset::format::{
-    DatasetManifest, FORMAT_VERSION, GarmentRecord, SequenceRecord, encode_garment, encode_sequence,
+    DatasetManifest, FORMAT_VERSION, GarmentRecord, SequenceRecord, encode_garment,
 };
+use crate::dataset::jobs::{SequenceSlot, ShapeJobs};
 use crate::garment::BodySurface;
-use crate::garment::library::{GarmentMapping, PreparedGarment, prepare};
+use crate::garment::library::{GarmentMapping, prepare};
 use crate::io::write_atomic;
 use crate::motion::{Bvh, JointMap, PoseSampler, RetargetedClip, Retargeter};
-use crate::sim::drive::{DriveParams, simulate_clip};
-use crate::sim::outfit_sim::{OutfitFrame, simulate_outfit};
+use crate::sim::drive::DriveParams;
 use crate::{Error, Result};
-use glam::Vec3;
 use rand::{Rng, SeedableRng};
 use std::path::Path;
 
@@ -59,16 +58,7 @@ pub struct GenerateStats {
     pub skipped: usize,
 }
 
-/// One output frame of one garment, whether simulated alone or with its outfit.
-struct GarmentFrame {
-    garment: Vec<Vec3>,
-    pose: crate::motion::Pose,
-    penetration: f32,
-    stretch: f32,
-    layer_penetration: Option<f32>,
-}
-
-fn sha256_hex(bytes: &[u8]) -> String {
+pub(crate) fn sha256_hex(bytes: &[u8]) -> String {
     use sha2::Digest;
     sha2::Sha256::digest(bytes)
         .iter()
@@ -137,6 +127,7 @@ pub fn generate(
     let mut stats = GenerateStats::default();
     let mut total = 0;
     let mut done = 0;
+    let mut reused_before = 0;
     for (si, shape) in shapes.iter().enumerate() {
         let body = model.shape(shape)?;
         let surface = BodySurface::new(model, &body);
@@ -189,12 +180,9 @@ pub fn generate(
                 }
             }
         }
-        let mut outfit_runs: std::collections::HashMap<
-            (usize, usize),
-            std::result::Result<Vec<OutfitFrame>, String>,
-        > = Default::default();
         let n_garments = garments.len();
-        for (gi, prep) in garments.iter().enumerate() {
+        let first_garment = manifest.garments.len();
+        for prep in &garments {
             let g_index = manifest.garments.len();
             let file = format!("garments/{g_index:04}.dcgar");
             let corrs = (prep.mapping == GarmentMapping::Body).then_some(&prep.correspondences[..]);
@@ -213,12 +201,36 @@ pub fn generate(
                     .unwrap_or(serde_json::Value::Null),
                 sha256: sha256_hex(&bytes),
             });
-            for (mi, (m, clip)) in recipe.motions.iter().zip(&clips).enumerate() {
-                let index = manifest.sequences.len();
+        }
+        // One slot a (garment, motion), garment-major; finished ones from an earlier run are
+        // kept, the others become jobs: a garment alone, or a real outfit's garments together.
+        let base = manifest.sequences.len();
+        let n_motions = recipe.motions.len();
+        let mut slots: Vec<Option<SequenceRecord>> = vec![None; n_garments * n_motions];
+        let mut pending: Vec<Vec<SequenceSlot>> = Vec::new();
+        let mut job_of: std::collections::HashMap<(usize, usize), usize> = Default::default();
+        for (gi, slot_gi) in (0..n_garments).map(|gi| (gi, gi * n_motions)) {
+            for (mi, m) in recipe.motions.iter().enumerate() {
+                let slot = slot_gi + mi;
                 let motion = match m {
                     MotionSource::Clip { name, .. } => name.clone(),
                     MotionSource::Random(k) => format!("random:{k}"),
                 };
+                let g_index = first_garment + gi;
+                let index = base + slot;
+                let record_path = out.join(format!("sequences/{index:05}.json"));
+                if let Ok(text) = std::fs::read_to_string(&record_path)
+                    && let Ok(rec) = serde_json::from_str::<SequenceRecord>(&text)
+                    && rec.garment == g_index
+                    && rec.motion == motion
+                    && rec.file.as_ref().is_none_or(|f| {
+                        std::fs::read(out.join(f)).is_ok_and(|b| Some(sha256_hex(&b)) == rec.sha256)
+                    })
+                {
+                    stats.reused += 1;
+                    slots[slot] = Some(rec);
+                    continue;
+                }
                 // CMU 01_03 is for evaluation only; one garment style in ten is held out (the
                 // last one of a spec with fewer than ten, so that val is never empty).
                 let split = if motion == "01_03" {
@@ -230,130 +242,80 @@ pub fn generate(
                 } else {
                     "train"
                 };
-                let record_path = out.join(format!("sequences/{index:05}.json"));
-                if let Ok(text) = std::fs::read_to_string(&record_path)
-                    && let Ok(rec) = serde_json::from_str::<SequenceRecord>(&text)
-                    && rec.garment == g_index
-                    && rec.motion == motion
-                    && rec.file.as_ref().is_none_or(|f| {
-                        std::fs::read(out.join(f)).is_ok_and(|b| Some(sha256_hex(&b)) == rec.sha256)
-                    })
-                {
-                    stats.reused += 1;
-                    manifest.sequences.push(rec);
-                    done += 1;
-                    progress(done, total, &motion);
-                    continue;
-                }
-                let mut rec = SequenceRecord {
-                    index,
-                    garment: g_index,
-                    motion: motion.clone(),
-                    shape: *shape,
-                    split: split.into(),
-                    file: None,
-                    sha256: None,
-                    penetration: None,
-                    stretch: None,
-                    layer_penetration: None,
-                    skipped: None,
-                };
-                let result: std::result::Result<Vec<GarmentFrame>, String> = match group_of[gi] {
-                    Some((g, k)) => {
-                        let run = outfit_runs.entry((g, mi)).or_insert_with(|| {
-                            let members: Vec<&PreparedGarment> =
-                                groups[g].iter().map(|&i| &garments[i]).collect();
-                            simulate_outfit(&members, model, &body, clip, recipe.frames, &params)
-                                .map_err(|e| e.to_string())
-                        });
-                        run.as_ref().map_err(Clone::clone).map(|fs| {
-                            fs.iter()
-                                .map(|f| GarmentFrame {
-                                    garment: f.garments[k].clone(),
-                                    pose: f.pose.clone(),
-                                    penetration: f.penetration[k],
-                                    stretch: f.stretch[k],
-                                    layer_penetration: Some(f.layer_penetration[k]),
-                                })
-                                .collect()
-                        })
-                    }
-                    None => simulate_clip(prep, model, &body, clip, recipe.frames, &params)
-                        .map_err(|e| e.to_string())
-                        .map(|fs| {
-                            fs.into_iter()
-                                .map(|f| GarmentFrame {
-                                    garment: f.garment,
-                                    pose: f.pose,
-                                    penetration: f.penetration,
-                                    stretch: f.stretch,
-                                    layer_penetration: None,
-                                })
-                                .collect()
-                        }),
-                };
-                match result {
-                    Err(e) => {
-                        rec.skipped = Some(e);
-                        stats.skipped += 1;
-                    }
-                    Ok(frames) => {
-                        let mesh_tris = &model.mesh(MeshId::Body).triangles;
-                        let mut poses = Vec::new();
-                        let mut offsets = Vec::new();
-                        for f in &frames {
-                            let posed = body.pose(&f.pose, SkinningMethod::Linear)?;
-                            let rf = posed.root.expect("posed body has its root frame");
-                            let pb = posed.mesh_positions(model, MeshId::Body);
-                            let o: Vec<Vec3> = match prep.mapping {
-                                GarmentMapping::Body => f
-                                    .garment
-                                    .iter()
-                                    .zip(&prep.correspondences)
-                                    .map(|(g, c)| {
-                                        let [a, b, d] =
-                                            mesh_tris[c.triangle as usize].map(|i| pb[i as usize]);
-                                        rf.dir_to_root(
-                                            *g - (a * c.bary.x + b * c.bary.y + d * c.bary.z),
-                                        )
-                                    })
-                                    .collect(),
-                                GarmentMapping::Cylinder(_) => {
-                                    f.garment.iter().map(|g| rf.point_to_root(*g)).collect()
-                                }
-                            };
-                            poses.push(f.pose.clone());
-                            offsets.push(o);
-                        }
-                        let file = format!("sequences/{index:05}.dcseq");
-                        let bytes =
-                            encode_sequence(g_index, shape, params.output_fps, &poses, &offsets);
-                        write_atomic(&out.join(&file), &bytes)?;
-                        rec.sha256 = Some(sha256_hex(&bytes));
-                        rec.file = Some(file);
-                        rec.penetration = frames.iter().map(|f| f.penetration).reduce(f32::max);
-                        rec.stretch = Some(
-                            frames.iter().map(|f| f.stretch).sum::<f32>()
-                                / frames.len().max(1) as f32,
-                        );
-                        rec.layer_penetration = frames
-                            .iter()
-                            .filter_map(|f| f.layer_penetration)
-                            .reduce(f32::max);
-                        stats.simulated += 1;
-                    }
-                }
-                write_atomic(
-                    &record_path,
-                    serde_json::to_string_pretty(&rec)
-                        .expect("plain struct")
-                        .as_bytes(),
-                )?;
-                manifest.sequences.push(rec);
-                done += 1;
-                progress(done, total, &motion);
+                let unit = group_of[gi].map_or(usize::MAX - gi, |(g, _)| g);
+                let job = *job_of.entry((unit, mi)).or_insert_with(|| {
+                    pending.push(Vec::new());
+                    pending.len() - 1
+                });
+                pending[job].push(SequenceSlot {
+                    slot,
+                    gi,
+                    mi,
+                    record: SequenceRecord {
+                        index,
+                        garment: g_index,
+                        motion,
+                        shape: *shape,
+                        split: split.into(),
+                        file: None,
+                        sha256: None,
+                        penetration: None,
+                        stretch: None,
+                        layer_penetration: None,
+                        skipped: None,
+                    },
+                });
             }
         }
+        // The jobs run in parallel on rayon's pool (each simulation serial inside); progress is
+        // reported from this thread as they finish.
+        let shared = ShapeJobs {
+            model,
+            body: &body,
+            garments: &garments,
+            groups: &groups,
+            group_of: &group_of,
+            clips: &clips,
+            frames: recipe.frames,
+            params: DriveParams {
+                cloth: crate::sim::ClothParams {
+                    parallel: false,
+                    ..params.cloth
+                },
+                ..params
+            },
+            out,
+        };
+        done += stats.reused - reused_before;
+        reused_before = stats.reused;
+        progress(done, total, "resumed");
+        let (tx, rx) = std::sync::mpsc::channel::<Result<Vec<(usize, SequenceRecord, bool)>>>();
+        let results = std::thread::scope(|scope| -> Result<()> {
+            let worker = scope.spawn(|| {
+                use rayon::prelude::*;
+                pending.into_par_iter().for_each_with(tx, |tx, job| {
+                    let _ = tx.send(shared.run(job));
+                });
+            });
+            for finished in rx {
+                for (slot, rec, simulated) in finished? {
+                    if simulated {
+                        stats.simulated += 1;
+                    } else {
+                        stats.skipped += 1;
+                    }
+                    done += 1;
+                    progress(done, total, &rec.motion);
+                    slots[slot] = Some(rec);
+                }
+            }
+            worker.join().expect("the dataset workers do not panic");
+            Ok(())
+        });
+        results?;
+        manifest
+            .sequences
+            .extend(slots.into_iter().map(|s| s.expect("every slot is filled")));
     }
     if manifest.sequences.is_empty() {
         return Err(Error::InvalidArgument(

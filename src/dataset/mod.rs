@@ -4,6 +4,7 @@
 
 mod format;
 mod generate;
+mod jobs;
 
 pub use format::{
     DatasetManifest, FORMAT_VERSION, GarmentRecord, Sequence, SequenceRecord, read_garment,

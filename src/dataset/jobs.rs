@@ -1,0 +1,189 @@
+//! One simulation job of the generator: a garment alone, or a real outfit's garments together
+//! (in layers), on one motion; it writes each sequence's file and record and returns the
+//! records. Jobs are independent, so the generator runs them in parallel.
+
+use crate::Result;
+use crate::body::{BodyModel, MeshId, ShapedBody, SkinningMethod};
+use crate::dataset::format::{SequenceRecord, encode_sequence};
+use crate::dataset::generate::sha256_hex;
+use crate::garment::library::{GarmentMapping, PreparedGarment};
+use crate::io::write_atomic;
+use crate::motion::{Pose, RetargetedClip};
+use crate::sim::drive::{DriveParams, simulate_clip};
+use crate::sim::outfit_sim::simulate_outfit;
+use glam::Vec3;
+use std::path::Path;
+
+/// One sequence a job must produce: its slot in the shape's (garment, motion) grid, its
+/// garment and motion, and its record so far.
+#[derive(Debug, Clone)]
+pub(crate) struct SequenceSlot {
+    pub slot: usize,
+    pub gi: usize,
+    pub mi: usize,
+    pub record: SequenceRecord,
+}
+
+/// What the jobs of one body shape share.
+pub(crate) struct ShapeJobs<'a> {
+    pub model: &'a BodyModel,
+    pub body: &'a ShapedBody,
+    pub garments: &'a [PreparedGarment],
+    /// Garment indices of each real outfit in the spec.
+    pub groups: &'a [Vec<usize>],
+    /// (outfit, position in it) of each garment simulated with its outfit.
+    pub group_of: &'a [Option<(usize, usize)>],
+    pub clips: &'a [RetargetedClip],
+    pub frames: usize,
+    pub params: DriveParams,
+    pub out: &'a Path,
+}
+
+/// One output frame of one garment, whether simulated alone or with its outfit.
+struct GarmentFrame {
+    garment: Vec<Vec3>,
+    pose: Pose,
+    penetration: f32,
+    stretch: f32,
+    layer_penetration: Option<f32>,
+}
+
+impl ShapeJobs<'_> {
+    /// Simulates the job (all `slots` share one motion, and one outfit if several) and writes
+    /// its sequences: (slot, record, simulated rather than skipped) for each.
+    pub fn run(&self, slots: Vec<SequenceSlot>) -> Result<Vec<(usize, SequenceRecord, bool)>> {
+        let first = &slots[0];
+        let clip = &self.clips[first.mi];
+        // Each slot's frames, or why its simulation was refused.
+        let per_slot: Vec<std::result::Result<Vec<GarmentFrame>, String>> =
+            match self.group_of[first.gi] {
+                Some((g, _)) => {
+                    let members: Vec<&PreparedGarment> =
+                        self.groups[g].iter().map(|&i| &self.garments[i]).collect();
+                    let run = simulate_outfit(
+                        &members,
+                        self.model,
+                        self.body,
+                        clip,
+                        self.frames,
+                        &self.params,
+                    );
+                    slots
+                        .iter()
+                        .map(|s| {
+                            let k = self.group_of[s.gi].expect("an outfit member").1;
+                            run.as_ref().map_err(|e| e.to_string()).map(|fs| {
+                                fs.iter()
+                                    .map(|f| GarmentFrame {
+                                        garment: f.garments[k].clone(),
+                                        pose: f.pose.clone(),
+                                        penetration: f.penetration[k],
+                                        stretch: f.stretch[k],
+                                        layer_penetration: Some(f.layer_penetration[k]),
+                                    })
+                                    .collect()
+                            })
+                        })
+                        .collect()
+                }
+                None => vec![
+                    simulate_clip(
+                        &self.garments[first.gi],
+                        self.model,
+                        self.body,
+                        clip,
+                        self.frames,
+                        &self.params,
+                    )
+                    .map_err(|e| e.to_string())
+                    .map(|fs| {
+                        fs.into_iter()
+                            .map(|f| GarmentFrame {
+                                garment: f.garment,
+                                pose: f.pose,
+                                penetration: f.penetration,
+                                stretch: f.stretch,
+                                layer_penetration: None,
+                            })
+                            .collect()
+                    }),
+                ],
+            };
+        let mut out = Vec::new();
+        for (s, frames) in slots.into_iter().zip(per_slot) {
+            let mut rec = s.record;
+            let simulated = match frames {
+                Err(why) => {
+                    rec.skipped = Some(why);
+                    false
+                }
+                Ok(frames) => {
+                    self.write_sequence(&self.garments[s.gi], &frames, &mut rec)?;
+                    true
+                }
+            };
+            let record_path = self.out.join(format!("sequences/{:05}.json", rec.index));
+            write_atomic(
+                &record_path,
+                serde_json::to_string_pretty(&rec)
+                    .expect("plain struct")
+                    .as_bytes(),
+            )?;
+            out.push((s.slot, rec, simulated));
+        }
+        Ok(out)
+    }
+
+    /// Stores the frames as root-frame offsets from each vertex's body sub-vertex (positions
+    /// for cylindrical garments) and fills the record's file, checksum and checks.
+    fn write_sequence(
+        &self,
+        prep: &PreparedGarment,
+        frames: &[GarmentFrame],
+        rec: &mut SequenceRecord,
+    ) -> Result<()> {
+        let mesh_tris = &self.model.mesh(MeshId::Body).triangles;
+        let mut poses = Vec::new();
+        let mut offsets = Vec::new();
+        for f in frames {
+            let posed = self.body.pose(&f.pose, SkinningMethod::Linear)?;
+            let rf = posed.root.expect("posed body has its root frame");
+            let pb = posed.mesh_positions(self.model, MeshId::Body);
+            let o: Vec<Vec3> = match prep.mapping {
+                GarmentMapping::Body => f
+                    .garment
+                    .iter()
+                    .zip(&prep.correspondences)
+                    .map(|(g, c)| {
+                        let [a, b, d] = mesh_tris[c.triangle as usize].map(|i| pb[i as usize]);
+                        rf.dir_to_root(*g - (a * c.bary.x + b * c.bary.y + d * c.bary.z))
+                    })
+                    .collect(),
+                GarmentMapping::Cylinder(_) => {
+                    f.garment.iter().map(|g| rf.point_to_root(*g)).collect()
+                }
+            };
+            poses.push(f.pose.clone());
+            offsets.push(o);
+        }
+        let file = format!("sequences/{:05}.dcseq", rec.index);
+        let bytes = encode_sequence(
+            rec.garment,
+            &rec.shape,
+            self.params.output_fps,
+            &poses,
+            &offsets,
+        );
+        write_atomic(&self.out.join(&file), &bytes)?;
+        rec.sha256 = Some(sha256_hex(&bytes));
+        rec.file = Some(file);
+        rec.penetration = frames.iter().map(|f| f.penetration).reduce(f32::max);
+        rec.stretch =
+            Some(frames.iter().map(|f| f.stretch).sum::<f32>() / frames.len().max(1) as f32);
+        rec.layer_penetration = frames
+            .iter()
+            .filter_map(|f| f.layer_penetration)
+            .reduce(f32::max);
+        Ok(())
+    }
+}

@@ -68,6 +68,26 @@ pub struct SimFrame {
 
 /// A particle faster than this means the simulation has become unstable.
 pub const MAX_SPEED_M_S: f32 = 50.0;
+/// More than this fraction of a garment's vertices inside the body in an output frame means
+/// the garment could not be kept out of it (a failed push-out, tunnelling): the sequence is
+/// refused rather than stored.
+pub const MAX_PENETRATION: f32 = 0.05;
+
+/// Refuses a frame with more than [`MAX_PENETRATION`] of the garment inside the body.
+pub(crate) fn check_penetration(garment: &str, penetration: f32, frame: usize) -> Result<()> {
+    if penetration > MAX_PENETRATION {
+        return Err(Error::InvalidPose {
+            frame: Some(frame),
+            message: format!(
+                "{:.1} % of {garment} is inside the body (more than {:.0} %): it cannot be kept out",
+                penetration * 100.0,
+                MAX_PENETRATION * 100.0
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// A joint moving further than this between two source frames is a broken pose stream.
 pub const MAX_JOINT_JUMP_M: f32 = 0.5;
 
@@ -135,6 +155,7 @@ pub fn simulate_clip(
         }
         let (collider, rf) = collider.expect("at least one step");
         let (penetration, stretch) = sim.measure(&collider);
+        check_penetration(&prep.garment.name, penetration, src - 1)?;
         let garment: Vec<Vec3> = sim
             .positions()
             .iter()
@@ -157,4 +178,24 @@ pub fn simulate_clip(
         });
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_frame_with_too_much_of_the_garment_inside_is_refused_with_its_frame() {
+        assert!(check_penetration("shirt", 0.01, 3).is_ok());
+        match check_penetration("shirt", 0.2, 7) {
+            Err(Error::InvalidPose {
+                frame: Some(7),
+                message,
+            }) => assert!(
+                message.contains("20.0 % of shirt is inside the body"),
+                "{message}"
+            ),
+            other => panic!("{other:?}"),
+        }
+    }
 }

@@ -7,7 +7,7 @@
 use crate::body::{BodyModel, MeshId, RootFrame, ShapedBody, SkinningMethod};
 use crate::garment::library::PreparedGarment;
 use crate::motion::{Pose, RetargetedClip};
-use crate::sim::drive::{DriveParams, check_continuity};
+use crate::sim::drive::{DriveParams, check_continuity, check_penetration};
 use crate::sim::garment_collider::{GarmentSurfaceCollider, outward_winding};
 use crate::sim::garment_sim::{GarmentSim, root_frame_body_collider};
 use crate::sim::{Collider, MeshCollider};
@@ -176,6 +176,9 @@ pub fn simulate_outfit(
         }
         let (collider, rf) = last.expect("at least one step");
         let measures: Vec<(f32, f32)> = state.sims.iter().map(|s| s.measure(&collider)).collect();
+        for (p, m) in preps.iter().zip(&measures) {
+            check_penetration(&p.garment.name, m.0, src - 1)?;
+        }
         out.push(OutfitFrame {
             garments: state
                 .sims

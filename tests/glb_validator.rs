@@ -208,6 +208,9 @@ fn three_js_plays_the_crowd_scene_with_the_runtimes_vertices() {
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["skinned"], 1);
+    // Three frames at 30 fps: the animation lasts two frame times.
+    let duration = v["duration"].as_f64().unwrap();
+    assert!((duration - 2.0 / 30.0).abs() < 1e-4, "duration {duration}");
     assert_eq!(v["morphed"].as_u64().unwrap() as usize, garments.len());
     // Distances from three.js's vertices to the runtime's, sorted.
     let diffs = |key: &str, ours: &[glam::Vec3]| {

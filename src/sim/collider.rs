@@ -92,22 +92,56 @@ impl MeshCollider {
 /// many times.
 const CREASE_RETRIES: usize = 2;
 
+/// Where [`MeshCollider::push_out`] put a point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PushOut {
+    /// The point, `clearance` above the body along the normal of the last push.
+    pub point: Vec3,
+    /// The normal of the last push.
+    pub push_normal: Vec3,
+    /// The body triangle of the last push.
+    pub triangle: u32,
+    /// Signed distance, normal and triangle at `point` if the last retry already measured them
+    /// (`None` when the retries ran out after a push).
+    pub checked: Option<(f32, Vec3, u32)>,
+}
+
+impl MeshCollider {
+    /// Moves a point whose closest body point is `q` (normal `n`, triangle `t`) to `clearance`
+    /// above it. In a crease (an armpit, the crotch) the push along one side's interpolated
+    /// normal can land inside the other side: it is pushed again from there, so that the
+    /// point ends outside.
+    pub fn push_out(&self, q: Vec3, n: Vec3, t: u32, clearance: f32) -> PushOut {
+        let mut out = PushOut {
+            point: q + n * clearance,
+            push_normal: n,
+            triangle: t,
+            checked: None,
+        };
+        for _ in 0..CREASE_RETRIES {
+            let (d, q2, n2, t2) = self.signed_distance_near(out.point, Some(out.triangle));
+            if d >= 0.0 {
+                out.checked = Some((d, n2, t2));
+                break;
+            }
+            out = PushOut {
+                point: q2 + n2 * clearance,
+                push_normal: n2,
+                triangle: t2,
+                checked: None,
+            };
+        }
+        out
+    }
+}
+
 impl Collider for MeshCollider {
     fn resolve(&self, p: Vec3, thickness: f32) -> Option<(Vec3, Vec3)> {
         let (d, q, n, t) = self.signed_distance_near(p, None);
         if d >= thickness {
             return None;
         }
-        // In a crease (an armpit, the crotch) the push along one side's interpolated normal can
-        // land inside the other side: push again from there, so that the point ends outside.
-        let (mut target, mut normal, mut hint) = (q + n * thickness, n, t);
-        for _ in 0..CREASE_RETRIES {
-            let (d2, q2, n2, t2) = self.signed_distance_near(target, Some(hint));
-            if d2 >= 0.0 {
-                break;
-            }
-            (target, normal, hint) = (q2 + n2 * thickness, n2, t2);
-        }
-        Some((target, normal))
+        let out = self.push_out(q, n, t, thickness);
+        Some((out.point, out.push_normal))
     }
 }

@@ -36,43 +36,36 @@ pub fn resolve_body_collisions(
     body: &MeshCollider,
     epsilon: f32,
 ) -> ResolveReport {
-    resolve_body_collisions_into(points, body, epsilon, None, &mut Vec::new())
+    resolve_body_collisions_into(points, body, epsilon, |_| None, &mut Vec::new())
 }
 
 /// [`resolve_body_collisions`], also giving each point's contact after the resolve (what the
 /// layer resolve needs, so it does not query the body again). Moved points are queried again,
-/// the others keep their first query. `hints` (a body triangle a point, such as its binding's)
-/// only speed the queries up.
+/// the others keep their first query. `hint(i)` (a body triangle for point `i`, such as its
+/// binding's) only speeds the queries up.
 pub fn resolve_body_collisions_into(
     points: &mut [Vec3],
     body: &MeshCollider,
     epsilon: f32,
-    hints: Option<&[u32]>,
+    hint: impl Fn(usize) -> Option<u32>,
     contacts: &mut Vec<BodyContact>,
 ) -> ResolveReport {
     let n = points.len().max(1) as f32;
     let (mut inside, mut moved, mut after) = (0usize, 0usize, 0usize);
     contacts.clear();
     for (i, p) in points.iter_mut().enumerate() {
-        let hint = hints.and_then(|h| h.get(i).copied());
-        let (mut d, q, mut normal, mut triangle) = body.signed_distance_near(*p, hint);
+        let (mut d, q, mut normal, mut triangle) = body.signed_distance_near(*p, hint(i));
         if d < 0.0 {
             inside += 1;
         }
         if d < epsilon {
-            *p = q + normal * epsilon;
+            let out = body.push_out(q, normal, triangle, epsilon);
+            *p = out.point;
             moved += 1;
-            let mut q2;
-            (d, q2, normal, triangle) = body.signed_distance_near(*p, Some(triangle));
-            // In a crease the push along one side's normal can land inside the other side:
-            // push again from there (a couple of times at most).
-            for _ in 0..2 {
-                if d >= 0.0 {
-                    break;
-                }
-                *p = q2 + normal * epsilon;
-                (d, q2, normal, triangle) = body.signed_distance_near(*p, Some(triangle));
-            }
+            (d, normal, triangle) = out.checked.unwrap_or_else(|| {
+                let (d, _, n, t) = body.signed_distance_near(out.point, Some(out.triangle));
+                (d, n, t)
+            });
         }
         if d < 0.0 {
             after += 1;

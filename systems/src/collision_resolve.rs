@@ -69,13 +69,12 @@ pub fn resolve_collisions(
             if let Ok(BodyCollider(Some(collider))) = bodies.get(owner.0) {
                 // Each vertex's binding triangle starts its search (skinning keeps it close).
                 let corrs = &model.0.correspondences;
-                let hints: Vec<u32> = corrs.iter().map(|c| c.triangle).collect();
-                let usable = hints.len() == mesh.positions.len();
+                let usable = corrs.len() == mesh.positions.len();
                 mesh.collisions = resolve_body_collisions_into(
                     &mut mesh.positions,
                     collider,
                     eps,
-                    usable.then_some(hints.as_slice()),
+                    |i| usable.then(|| corrs[i].triangle),
                     &mut mesh.contacts,
                 );
             } else {

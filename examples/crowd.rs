@@ -51,7 +51,7 @@ fn main() -> deepcloth::Result<()> {
         for g in prepare(outfit, &model, &body, &surface)? {
             // Garments on the body chart get a layer, so the outer one stays outside.
             let layer = (g.mapping == GarmentMapping::Body).then(|| GarmentLayer {
-                rank: GarmentLayer::rank_of(g.garment.kind),
+                rank: g.garment.kind.layer_rank(),
                 plan: Arc::new(GarmentMapPlan::new(
                     &surface,
                     &g.rest,

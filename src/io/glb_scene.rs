@@ -70,21 +70,36 @@ impl AnimatedScene<'_> {
             .bodies
             .iter()
             .map(|b| {
-                b.positions.len() * (12 + 12 + 4 + 16)
-                    + b.triangles.len() * 12
-                    + b.poses.len() * (b.skeleton.len() * 16 + 12 + 4)
+                skinned_body_bytes(
+                    b.positions.len(),
+                    b.triangles.len(),
+                    b.skeleton.len(),
+                    b.poses.len(),
+                )
             })
             .sum();
         let meshes: usize = self
             .meshes
             .iter()
             .map(|m| {
-                let (f, n) = (m.positions.len(), m.positions.first().map_or(0, Vec::len));
-                f * n * 24 + m.triangles.len() * 12 + f * f.saturating_sub(1) * 4
+                let n = m.positions.first().map_or(0, Vec::len);
+                animated_mesh_bytes(n, m.triangles.len(), m.positions.len())
             })
             .sum();
         bodies + meshes
     }
+}
+
+/// Binary bytes a skinned body takes: positions, normals, joints and weights a vertex, indices,
+/// and a rotation a bone plus the root translation and a time a frame.
+pub fn skinned_body_bytes(vertices: usize, triangles: usize, bones: usize, frames: usize) -> usize {
+    vertices * (12 + 12 + 4 + 16) + triangles * 12 + frames * (bones * 16 + 12 + 4)
+}
+
+/// Binary bytes a morphing mesh takes: a position and normal (or their deltas) a vertex a
+/// frame, indices, and a weight a target a frame.
+pub fn animated_mesh_bytes(vertices: usize, triangles: usize, frames: usize) -> usize {
+    frames * vertices * 24 + triangles * 12 + frames * frames.saturating_sub(1) * 4
 }
 
 fn check_frames(name: &str, frames: usize, expected: usize) -> Result<()> {

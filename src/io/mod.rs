@@ -13,7 +13,10 @@ mod source;
 pub use atomic::{write_atomic, write_atomic_with};
 pub use bytes::ByteReader;
 pub use glb::{GlbMesh, glb_bytes, split_by_uv, write_glb};
-pub use glb_scene::{AnimatedMesh, AnimatedScene, SkinnedBody, animated_scene_glb};
+pub use glb_scene::{
+    AnimatedMesh, AnimatedScene, SkinnedBody, animated_mesh_bytes, animated_scene_glb,
+    skinned_body_bytes,
+};
 pub use obj_read::{ObjData, ObjFace, read_obj, read_obj_str};
 pub use obj_write::{ObjMesh, write_obj};
 pub use png::write_png_rgb;

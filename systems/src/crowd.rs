@@ -196,7 +196,7 @@ impl CrowdAssets {
                     .into_iter()
                     .map(|p| {
                         let layer = (p.mapping == GarmentMapping::Body).then(|| GarmentLayer {
-                            rank: GarmentLayer::rank_of(p.garment.kind),
+                            rank: p.garment.kind.layer_rank(),
                             plan: Arc::new(GarmentMapPlan::new(
                                 &surfaces[s],
                                 &p.rest,

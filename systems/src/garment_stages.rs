@@ -3,7 +3,6 @@
 //! `mesh_rebuild.rs`).
 
 use bevy_ecs::prelude::*;
-use deepcloth::garment::GarmentKind;
 use deepcloth::garment::library::PreparedGarment;
 use deepcloth::garment::uv_map::GarmentMapPlan;
 use deepcloth::sim::MeshCollider;
@@ -61,18 +60,11 @@ pub struct GarmentFault(pub Option<String>);
 /// resolve works texel by texel). Garments without one are not layered.
 #[derive(Component, Debug, Clone)]
 pub struct GarmentLayer {
-    /// Larger is further out; equal ranks keep their spawn order.
+    /// Larger is further out (`GarmentKind::layer_rank` gives the default order of kinds);
+    /// equal ranks keep their spawn order.
     pub rank: u8,
     /// The garment's map plan on the body chart at the runtime's resolution.
     pub plan: Arc<GarmentMapPlan>,
-}
-
-impl GarmentLayer {
-    /// The default order of kinds (`GarmentKind::layer_rank`): lower garments and skirts
-    /// innermost, then tops, then jumpsuits (overalls over a T-shirt).
-    pub fn rank_of(kind: GarmentKind) -> u8 {
-        kind.layer_rank()
-    }
 }
 
 /// Everything a garment entity needs: `world.spawn(GarmentBundle::new(body, prepared, layer))`.

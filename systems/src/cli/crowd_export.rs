@@ -20,20 +20,12 @@ const OUTFIT_COLOURS: [[f32; 3]; 7] = [
     [0.60, 0.60, 0.62],
 ];
 
-fn garment_colour(outfit: &str, garment: usize) -> [f32; 3] {
-    let k = deepcloth::assets::outfit_names()
-        .iter()
-        .position(|o| o == outfit)
-        .unwrap_or(0);
+/// The colour of garment `garment` of outfit `outfit`, one hue an outfit in `outfits` order.
+fn garment_colour(outfits: &[String], outfit: &str, garment: usize) -> [f32; 3] {
+    let k = outfits.iter().position(|o| o == outfit).unwrap_or(0);
     let c = OUTFIT_COLOURS[k % OUTFIT_COLOURS.len()];
     // The second garment of an outfit a shade darker, so the layers read apart.
     c.map(|x| x * if garment == 0 { 1.0 } else { 0.7 })
-}
-
-/// Per-shape body data for the skin: rest positions, normals and top-four influences.
-struct ShapeSkin {
-    joints: Vec<[u8; 4]>,
-    weights: Vec<[f32; 4]>,
 }
 
 /// Builds the animated scene of a recorded run and returns its `.glb` bytes.
@@ -47,7 +39,7 @@ pub fn crowd_glb(
     let body = model.mesh(MeshId::Body);
     let rows = body.row_start as usize..(body.row_start + body.row_count) as usize;
     let (joints, weights) = top_four_influences(&model.bundle().skin, rows);
-    let skin = ShapeSkin { joints, weights };
+    let outfits = deepcloth::assets::outfit_names();
     let names: Vec<String> = plan
         .characters
         .iter()
@@ -75,8 +67,8 @@ pub fn crowd_glb(
             positions: shaped.mesh_rest(MeshId::Body),
             normals: &shaped.body_rest_normals,
             triangles: &record.visible_triangles[ci],
-            joints: &skin.joints,
-            weights: &skin.weights,
+            joints: &joints,
+            weights: &weights,
             skeleton: &shaped.skeleton,
             placement: Vec3::from_array(c.placement),
             poses: &record.poses[ci],
@@ -91,7 +83,7 @@ pub fn crowd_glb(
                 triangles: &g.prepared.garment.triangles,
                 positions: &record.garment_positions[ci][gi],
                 normals: &record.garment_normals[ci][gi],
-                colour: garment_colour(&c.outfit, gi),
+                colour: garment_colour(&outfits, &c.outfit, gi),
             });
         }
     }
@@ -105,18 +97,19 @@ pub fn estimated_glb_bytes(
     assets: &CrowdAssets,
     frames: usize,
 ) -> usize {
+    use deepcloth::io::{animated_mesh_bytes, skinned_body_bytes};
     let body = model.mesh(MeshId::Body);
-    let per_body = body.row_count as usize * 44 + body.triangles.len() * 12 + frames * 31 * 16;
+    // All body triangles: the skin the outfits hide is only known once the crowd runs.
     plan.characters
         .iter()
         .map(|c| {
-            per_body
+            let bones = assets.bodies[c.shape].skeleton.len();
+            skinned_body_bytes(body.row_count as usize, body.triangles.len(), bones, frames)
                 + assets.garments[&(c.shape, c.outfit.clone())]
                     .iter()
                     .map(|g| {
-                        g.prepared.rest.len() * 24 * frames
-                            + g.prepared.garment.triangles.len() * 12
-                            + frames * frames.saturating_sub(1) * 4
+                        let p = &g.prepared;
+                        animated_mesh_bytes(p.rest.len(), p.garment.triangles.len(), frames)
                     })
                     .sum::<usize>()
         })
@@ -131,6 +124,7 @@ pub fn crowd_sheet(
     assets: &CrowdAssets,
     record: &CrowdRecord,
 ) -> Canvas {
+    let outfits = deepcloth::assets::outfit_names();
     let view_rot = Quat::from_rotation_x(0.35) * Quat::from_rotation_y(-0.45);
     let eye = |p: Vec3| view_rot * p;
     // Frame the crowd: the bounding box of every recorded body.
@@ -175,7 +169,7 @@ pub fn crowd_sheet(
                     continue;
                 };
                 let pos: Vec<Vec3> = pos.iter().map(|p| eye(*p)).collect();
-                let col = garment_colour(&c.outfit, gi).map(|x| (x * 255.0) as u8);
+                let col = garment_colour(&outfits, &c.outfit, gi).map(|x| (x * 255.0) as u8);
                 tile.draw_mesh(&view, &pos, &g.prepared.garment.triangles, col);
             }
         }

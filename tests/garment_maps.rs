@@ -120,16 +120,15 @@ fn push_out_leaves_no_vertex_inside_and_correspondences_reproduce_the_garment() 
 }
 
 #[test]
-fn round_trip_meets_the_representation_goals_on_the_tight_outfits() {
+fn round_trip_meets_the_representation_goals_on_every_real_garment() {
+    // The goals at R = 128, rest pose: mean <= 2 mm, p95 <= 6 mm (single-layer
+    // vertices, resample mode), chamfer <= 5 mm (regenerate mode). The loose male outfits
+    // met them once close layers were merged and off-chart hems placed on the extended chart.
     let (m, body, surface) = setup();
     let dir = tmp().join("goals");
-    for outfit in [
-        "female_casualsuit01",
-        "female_casualsuit02",
-        "female_sportsuit01",
-        "male_worksuit01",
-    ] {
-        let (path, _) = resolve_garment_spec(outfit).unwrap();
+    let mut garments = 0;
+    for outfit in deepcloth::assets::outfit_names() {
+        let (path, _) = resolve_garment_spec(&outfit).unwrap();
         for prep in prepare_outfit(&path, None, &m, &body, &surface).unwrap() {
             let (r, _) =
                 round_trip(&prep, &m, &body, &surface, MapResolution::R128, None, &dir).unwrap();
@@ -137,15 +136,17 @@ fn round_trip_meets_the_representation_goals_on_the_tight_outfits() {
                 r.mean_mm <= 2.0 && r.p95_mm <= 6.0 && r.chamfer_mm <= 5.0,
                 "{r:?}"
             );
+            garments += 1;
         }
     }
+    assert_eq!(garments, 14);
     std::fs::remove_dir_all(dir).ok();
 }
 
 #[test]
-fn round_trip_of_every_garment_rest_and_posed() {
-    // The loose male outfits miss the p95 goal (pocket layers closer than 10 mm and hems over
-    // the feet, off the chart); see BENCHMARKS.md. These bounds guard against regressions.
+fn round_trip_of_every_real_garment_posed() {
+    // Posed shift maps carry no goal (BENCHMARKS.md); these bounds guard against regressions
+    // on an extreme climbing frame.
     let (m, body, surface) = setup();
     let bvh = deepcloth::motion::Bvh::read(&deepcloth::assets::pose_clip_path("01_03")).unwrap();
     let rt = deepcloth::motion::Retargeter::new(
@@ -161,9 +162,6 @@ fn round_trip_of_every_garment_rest_and_posed() {
     for outfit in deepcloth::assets::outfit_names() {
         let (path, _) = resolve_garment_spec(&outfit).unwrap();
         for prep in prepare_outfit(&path, None, &m, &body, &surface).unwrap() {
-            let (rest, _) =
-                round_trip(&prep, &m, &body, &surface, MapResolution::R128, None, &dir).unwrap();
-            assert!(rest.mean_mm <= 3.0 && rest.chamfer_mm <= 5.0, "{rest:?}");
             let (p, meshes) = round_trip(
                 &prep,
                 &m,
@@ -347,4 +345,41 @@ fn delete_verts_hide_the_skin_under_each_outfit() {
         let body = m.mesh(deepcloth::body::MeshId::Body);
         assert!(hidden.iter().all(|&v| v < body.row_count));
     }
+}
+
+#[test]
+fn off_chart_hems_are_placed_on_the_chart_extended_past_its_border() {
+    // Trouser hems over the feet have their closest body point off the main chart. They are
+    // placed on the closest chart triangle's plane extended past the border (as the maps'
+    // dilation extends it), where the normal line through them reaches, instead of on the
+    // border itself, whose tangential offset the 1-channel map cannot hold.
+    let (m, body, surface) = setup();
+    let (path, _) = resolve_garment_spec("male_casualsuit01").unwrap();
+    let preps = prepare_outfit(&path, None, &m, &body, &surface).unwrap();
+    let lower = preps
+        .iter()
+        .find(|p| p.garment.name.ends_with("/lower"))
+        .unwrap();
+    let (mut n, mut residual, mut on_border) = (0, 0.0f32, 0.0f32);
+    for (g, c) in lower.rest.iter().zip(&lower.correspondences) {
+        if !c.off_chart {
+            continue;
+        }
+        assert!(surface.on_chart[c.triangle as usize]);
+        assert!(c.uv.cmpge(glam::Vec2::ZERO).all() && c.uv.cmple(glam::Vec2::ONE).all());
+        let (p, normal) = surface.point_normal(c.triangle, c.bary);
+        residual += (p + normal * c.distance - *g).length();
+        // What a point on the triangle itself would leave: the tangential part of g - q.
+        let b = c.bary.max(glam::Vec3::ZERO) / c.bary.max(glam::Vec3::ZERO).element_sum();
+        let (q, nq) = surface.point_normal(c.triangle, b);
+        on_border += (*g - q - nq * (*g - q).dot(nq)).length();
+        n += 1;
+    }
+    let (residual, on_border) = (1e3 * residual / n as f32, 1e3 * on_border / n as f32);
+    // Measured: 406 vertices, 0.26 mm left against 12.6 mm on the triangle.
+    assert!(n > 300, "{n} off-chart vertices");
+    assert!(
+        residual < 1.0 && on_border > 5.0 * residual,
+        "{residual:.2} mm left, {on_border:.2} mm on the triangle"
+    );
 }

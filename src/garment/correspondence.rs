@@ -3,13 +3,19 @@
 //! normal and d signed (negative inside). Found by Newton projection along interpolated normals,
 //! starting from the closest point (a BVH query) and walking across triangle edges; when that
 //! fails the closest point is used. Points over a triangle outside the main UV chart (hands,
-//! feet, head) go to the closest point of the chart.
+//! feet, head) go to the closest chart triangle, projected along normals on its plane extended
+//! a little past the chart border, where the maps' dilation holds the same extension.
 
 use crate::body::{BodyModel, MeshId, ShapedBody};
 use crate::geometry::TriangleBvh;
 use crate::uv::UvChart;
 use glam::{Mat3, Vec2, Vec3};
 use std::collections::HashMap;
+
+/// How far past the chart border, in square UV, an off-chart correspondence may be placed:
+/// the body maps' dilation at R = 256 (4 texels), the smallest reach of the three resolutions,
+/// so every resolution's maps hold the extended surface there.
+pub const MAX_OFF_CHART_UV: f32 = 4.0 / 256.0;
 
 /// How a correspondence was found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
@@ -25,7 +31,7 @@ pub enum CorrespondencePath {
 pub struct Correspondence {
     /// Body-mesh triangle.
     pub triangle: u32,
-    /// Barycentric weights on it.
+    /// Barycentric weights on it (outside [0, 1] for off-chart points past the border).
     pub bary: Vec3,
     /// Signed distance along the unit interpolated normal, metres.
     pub distance: f32,
@@ -44,7 +50,7 @@ pub struct CorrespondenceStats {
     pub projected: usize,
     /// Fell back to the closest point.
     pub closest_point: usize,
-    /// Moved from off the chart to its closest chart point.
+    /// Moved from off the chart to its closest chart triangle (extended past the border).
     pub off_chart: usize,
 }
 
@@ -156,48 +162,75 @@ impl BodySurface {
         a * bary.x + b * bary.y + c * bary.z
     }
 
+    /// Newton solve of p(w) + d·n(w) = g over the plane of `tri` (p and n interpolated
+    /// linearly, extrapolating past its edges), from barycentrics `bary`. Returns the
+    /// barycentrics, the distance along the unit normal, and whether it converged.
+    fn solve_on_plane(&self, g: Vec3, tri: u32, bary: Vec3) -> Option<(Vec3, f32, bool)> {
+        let [a, b, c] = self.triangles[tri as usize].map(|i| i as usize);
+        let (pa, pb, pc) = (self.positions[a], self.positions[b], self.positions[c]);
+        let (na, nb, nc) = (self.normals[a], self.normals[b], self.normals[c]);
+        let (mut u, mut v) = (bary.y, bary.z);
+        let n0 = (na * (1.0 - u - v) + nb * u + nc * v).normalize_or_zero();
+        let mut d = (g - (pa * (1.0 - u - v) + pb * u + pc * v)).dot(n0);
+        let mut converged = false;
+        for _ in 0..12 {
+            let p = pa * (1.0 - u - v) + pb * u + pc * v;
+            let n = na * (1.0 - u - v) + nb * u + nc * v;
+            let f = p + n * d - g;
+            if f.length() < 1e-7 {
+                converged = true;
+                break;
+            }
+            let j = Mat3::from_cols(pb - pa + (nb - na) * d, pc - pa + (nc - na) * d, n);
+            if j.determinant().abs() < 1e-14 {
+                break;
+            }
+            let step = j.inverse() * -f;
+            u += step.x;
+            v += step.y;
+            d += step.z;
+            if !(u.is_finite() && v.is_finite() && d.is_finite())
+                || u.abs() > 10.0
+                || v.abs() > 10.0
+            {
+                return None;
+            }
+        }
+        let w = Vec3::new(1.0 - u - v, u, v);
+        let n = na * w.x + nb * w.y + nc * w.z;
+        Some((w, d * n.length(), converged))
+    }
+
+    /// Location of an off-chart point `g` on chart triangle `tri` (its closest chart point at
+    /// `bary`): the triangle's plane is extended past the chart border, as the maps' dilation
+    /// extends it, and `g` is projected along the extended normals, at most
+    /// [`MAX_OFF_CHART_UV`] away from the border in UV. Returns the (extrapolated)
+    /// barycentrics and the distance along the unit normal; only the normal part of what
+    /// remains is representable.
+    fn extend_past_chart(&self, g: Vec3, tri: u32, bary: Vec3) -> (Vec3, f32) {
+        let mut w = bary;
+        if let Some((solved, _, true)) = self.solve_on_plane(g, tri, bary) {
+            let reach = self.uv(tri, solved).distance(self.uv(tri, bary));
+            let t = if reach > MAX_OFF_CHART_UV {
+                MAX_OFF_CHART_UV / reach
+            } else {
+                1.0
+            };
+            w = bary + (solved - bary) * t;
+        }
+        let (p, n) = self.point_normal(tri, w);
+        (w, (g - p).dot(n))
+    }
+
     /// Newton projection of `g` along interpolated normals, walking from `start`.
     fn project(&self, g: Vec3, mut tri: u32, mut bary: Vec3) -> Option<(u32, Vec3, f32)> {
         const EPS: f32 = 1e-4;
         for _walk in 0..8 {
             let [a, b, c] = self.triangles[tri as usize].map(|i| i as usize);
             let (pa, pb, pc) = (self.positions[a], self.positions[b], self.positions[c]);
-            let (na, nb, nc) = (self.normals[a], self.normals[b], self.normals[c]);
-            let (mut u, mut v) = (bary.y, bary.z);
-            let n0 = (na * (1.0 - u - v) + nb * u + nc * v).normalize_or_zero();
-            let mut d = (g - (pa * (1.0 - u - v) + pb * u + pc * v)).dot(n0);
-            let mut converged = false;
-            for _ in 0..12 {
-                let p = pa * (1.0 - u - v) + pb * u + pc * v;
-                let n = na * (1.0 - u - v) + nb * u + nc * v;
-                let f = p + n * d - g;
-                if f.length() < 1e-7 {
-                    converged = true;
-                    break;
-                }
-                let j = Mat3::from_cols(pb - pa + (nb - na) * d, pc - pa + (nc - na) * d, n);
-                if j.determinant().abs() < 1e-14 {
-                    break;
-                }
-                let step = j.inverse() * -f;
-                u += step.x;
-                v += step.y;
-                d += step.z;
-                if !(u.is_finite() && v.is_finite() && d.is_finite())
-                    || u.abs() > 10.0
-                    || v.abs() > 10.0
-                {
-                    return None;
-                }
-            }
-            let w = Vec3::new(1.0 - u - v, u, v);
+            let (w, d, converged) = self.solve_on_plane(g, tri, bary)?;
             if converged && w.min_element() >= -EPS {
-                let n = na * w.x + nb * w.y + nc * w.z;
-                return Some((
-                    tri,
-                    w.max(Vec3::ZERO) / w.max(Vec3::ZERO).element_sum(),
-                    d * n.length(),
-                ));
+                return Some((tri, w.max(Vec3::ZERO) / w.max(Vec3::ZERO).element_sum(), d));
             }
             // Leave across the edge opposite the most negative weight.
             let k = if w.x <= w.y && w.x <= w.z {
@@ -258,10 +291,7 @@ pub fn correspond(
                 .closest(g)
                 .expect("the chart has triangles");
             tri = surface.chart_tris[h.triangle as usize];
-            bary = h.bary;
-            let (p, n) = surface.point_normal(tri, bary);
-            // Only the normal part is representable; the tangential rest is the off-chart error.
-            distance = (g - p).dot(n);
+            (bary, distance) = surface.extend_past_chart(g, tri, h.bary);
             path = CorrespondencePath::ClosestPoint;
         }
         match (path, off_chart) {

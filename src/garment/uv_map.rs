@@ -2,11 +2,14 @@
 //! body's UV chart through its correspondences. The rest map holds the signed normal distance
 //! (1 channel) and the mask, whose bi-distance transform T(M) carries the topology; the posed
 //! map holds the 3-channel shift from the posed body point at the same UV, in the root frame.
-//! Where two layers of one garment cover the same texels, the outer one is kept.
+//! Where two layers of one garment cover the same texels at least [`LAYER_GAP_M`] apart, the
+//! outer one is kept; layers closer than that are one thick sheet and the map holds their mean
+//! (each within half the gap, where keeping the outer one would leave the inner up to a gap off).
 
 use crate::garment::{BodySurface, Correspondence};
 use crate::uv::{
-    MapResolution, RasterPlan, bi_distance_transform, rasterize_triangles_by, sample_bilinear,
+    MapResolution, RasterPlan, TexelSample, bi_distance_transform, covering_samples,
+    rasterize_triangles_by, sample_bilinear,
 };
 use glam::{Vec2, Vec3};
 
@@ -40,8 +43,11 @@ pub struct PosedShiftMap {
 /// The rasterization of one garment at one resolution (fixed by its correspondences).
 #[derive(Debug, Clone)]
 pub struct GarmentMapPlan {
-    /// The texel plan over the kept triangles.
+    /// The texel plan over the kept triangles (the outermost sample of each texel).
     pub plan: RasterPlan,
+    /// More samples of covered texels: layers under the kept one by less than
+    /// [`LAYER_GAP_M`], averaged with it.
+    pub merged: Vec<TexelSample>,
     /// Garment vertex indices of each kept triangle.
     pub corners: Vec<[u32; 3]>,
     /// Triangles whose corners fall on both sides of a UV seam (unfolded onto each side).
@@ -50,6 +56,28 @@ pub struct GarmentMapPlan {
     pub dropped_triangles: usize,
     /// Resolution.
     pub res: usize,
+}
+
+/// Samples of `triangles` (square UVs) that cover a texel of `plan` from less than
+/// [`LAYER_GAP_M`] under the sample the plan kept there (by `distance(triangle, bary)`).
+pub fn close_layers(
+    plan: &RasterPlan,
+    triangles: &[[Vec2; 3]],
+    distance: impl Fn(u32, Vec3) -> f32,
+) -> Vec<TexelSample> {
+    let mut kept = vec![None; plan.res * plan.res];
+    for s in &plan.samples[..plan.covered] {
+        kept[s.texel as usize] = Some((s.triangle, distance(s.triangle, s.bary)));
+    }
+    covering_samples(triangles, plan.res)
+        .into_iter()
+        .filter(|s| match kept[s.texel as usize] {
+            Some((t, outer)) => {
+                t != s.triangle && outer - distance(s.triangle, s.bary) < LAYER_GAP_M
+            }
+            None => false,
+        })
+        .collect()
 }
 
 impl GarmentMapPlan {
@@ -115,11 +143,14 @@ impl GarmentMapPlan {
             .iter()
             .map(|t| t.map(|v| corrs[v as usize].distance))
             .collect();
-        let plan = rasterize_triangles_by(&uvs, res.texels(), res.dilation(), |t, w| {
+        let at = |t: u32, w: Vec3| {
             let d = dist[t as usize];
             d[0] * w.x + d[1] * w.y + d[2] * w.z
-        });
+        };
+        let plan = rasterize_triangles_by(&uvs, res.texels(), res.dilation(), at);
+        let merged = close_layers(&plan, &uvs, at);
         GarmentMapPlan {
+            merged,
             seam_triangles,
             dropped_triangles: dropped,
             plan,
@@ -132,10 +163,26 @@ impl GarmentMapPlan {
     where
         T: Copy + std::ops::Mul<f32, Output = T> + std::ops::Add<Output = T>,
     {
+        let value = |s: &TexelSample| {
+            let [a, b, c] = self.corners[s.triangle as usize].map(|v| per_vertex[v as usize]);
+            a * s.bary.x + b * s.bary.y + c * s.bary.z
+        };
         let mut out = vec![zero; self.res * self.res];
         for s in &self.plan.samples {
-            let [a, b, c] = self.corners[s.triangle as usize].map(|v| per_vertex[v as usize]);
-            out[s.texel as usize] = a * s.bary.x + b * s.bary.y + c * s.bary.z;
+            out[s.texel as usize] = value(s);
+        }
+        if !self.merged.is_empty() {
+            let mut count = vec![1u16; self.res * self.res];
+            for s in &self.merged {
+                out[s.texel as usize] = out[s.texel as usize] + value(s);
+                count[s.texel as usize] += 1;
+            }
+            for s in &self.plan.samples {
+                let n = count[s.texel as usize];
+                if n > 1 {
+                    out[s.texel as usize] = out[s.texel as usize] * (1.0 / n as f32);
+                }
+            }
         }
         out
     }
@@ -179,5 +226,73 @@ impl GarmentMapPlan {
             .iter()
             .map(|c| sample_bilinear(&map.distance, map.res, c.uv) - c.distance >= LAYER_GAP_M)
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two copies of one square (two triangles each) at distances `inner` and `outer`.
+    fn two_layers(inner: f32, outer: f32) -> GarmentUvMap {
+        let q = [
+            Vec2::new(0.2, 0.2),
+            Vec2::new(0.8, 0.2),
+            Vec2::new(0.8, 0.8),
+            Vec2::new(0.2, 0.8),
+        ];
+        let square = [[q[0], q[1], q[2]], [q[0], q[2], q[3]]];
+        let uvs = [square, square].concat();
+        let corners = vec![[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]];
+        let d: Vec<f32> = [[inner; 4], [outer; 4]].concat();
+        let at = |t: u32, w: Vec3| {
+            let c = corners[t as usize].map(|v| d[v as usize]);
+            c[0] * w.x + c[1] * w.y + c[2] * w.z
+        };
+        let plan = rasterize_triangles_by(&uvs, 16, 2, at);
+        let merged = close_layers(&plan, &uvs, at);
+        let plan = GarmentMapPlan {
+            plan,
+            merged,
+            corners: corners.clone(),
+            seam_triangles: 0,
+            dropped_triangles: 0,
+            res: 16,
+        };
+        let corrs: Vec<Correspondence> = d
+            .iter()
+            .map(|&distance| Correspondence {
+                triangle: 0,
+                bary: Vec3::X,
+                distance,
+                uv: Vec2::ZERO,
+                path: crate::garment::CorrespondencePath::Projected,
+                off_chart: false,
+            })
+            .collect();
+        plan.rest_map(&corrs)
+    }
+
+    #[test]
+    fn close_layers_are_averaged_and_distant_ones_keep_the_outer() {
+        let centre = 8 * 16 + 8;
+        let close = two_layers(0.004, 0.012);
+        assert!(
+            (close.distance[centre] - 0.008).abs() < 1e-6,
+            "{}",
+            close.distance[centre]
+        );
+        let apart = two_layers(0.004, 0.025);
+        assert!(
+            (apart.distance[centre] - 0.025).abs() < 1e-6,
+            "{}",
+            apart.distance[centre]
+        );
+        // Every covered texel is a mean of the layers over it, never beyond them.
+        for (m, d) in close.mask.iter().zip(&close.distance) {
+            if *m {
+                assert!((0.004..=0.012).contains(d), "{d}");
+            }
+        }
     }
 }

@@ -186,6 +186,7 @@ mod tests {
         let plan = rasterize_triangles_by(&uvs, 16, 2, |_, _| 0.0);
         let plan = GarmentMapPlan {
             plan,
+            merged: Vec::new(),
             corners: tris,
             seam_triangles: 0,
             dropped_triangles: 0,

@@ -49,6 +49,44 @@ fn barycentric(p: Vec2, a: Vec2, b: Vec2, c: Vec2) -> Option<Vec3> {
     Some(Vec3::new(1.0 - w1 - w2, w1, w2))
 }
 
+/// Calls `f` with every (texel, triangle) pair whose texel centre lies in the triangle;
+/// `tex` holds corners in continuous texel coordinates.
+fn for_each_covering_sample(tex: &[[Vec2; 3]], res: usize, mut f: impl FnMut(TexelSample)) {
+    for (ti, [a, b, c]) in tex.iter().enumerate() {
+        let lo = a.min(*b).min(*c).floor().max(Vec2::ZERO);
+        let hi = a.max(*b).max(*c).ceil().min(Vec2::splat(res as f32 - 1.0));
+        if lo.x > hi.x || lo.y > hi.y {
+            continue;
+        }
+        for y in lo.y as usize..=hi.y as usize {
+            for x in lo.x as usize..=hi.x as usize {
+                let Some(w) = barycentric(Vec2::new(x as f32, y as f32), *a, *b, *c) else {
+                    continue;
+                };
+                if w.min_element() >= -1e-5 {
+                    f(TexelSample {
+                        texel: (y * res + x) as u32,
+                        triangle: ti as u32,
+                        bary: w,
+                    });
+                }
+            }
+        }
+    }
+}
+
+/// Every (texel, triangle) pair of `triangles` (corner UVs in the unit square) at `res`
+/// whose texel centre lies in the triangle, overlaps included (no dilation).
+pub fn covering_samples(triangles: &[[Vec2; 3]], res: usize) -> Vec<TexelSample> {
+    let tex: Vec<[Vec2; 3]> = triangles
+        .iter()
+        .map(|t| t.map(|uv| uv_to_texel(uv, res)))
+        .collect();
+    let mut out = Vec::new();
+    for_each_covering_sample(&tex, res, |s| out.push(s));
+    out
+}
+
 /// Rasterizes `triangles` (corner UVs in the unit square) at `res`, dilating `dilate` rings.
 /// Where triangles overlap, the first one keeps the texel.
 pub fn rasterize_triangles(triangles: &[[Vec2; 3]], res: usize, dilate: usize) -> RasterPlan {
@@ -71,41 +109,21 @@ pub fn rasterize_triangles_by(
         .iter()
         .map(|t| t.map(|uv| uv_to_texel(uv, res)))
         .collect();
-    for (ti, [a, b, c]) in tex.iter().enumerate() {
-        let lo = a.min(*b).min(*c).floor().max(Vec2::ZERO);
-        let hi = a.max(*b).max(*c).ceil().min(Vec2::splat(res as f32 - 1.0));
-        if lo.x > hi.x || lo.y > hi.y {
-            continue;
-        }
-        for y in lo.y as usize..=hi.y as usize {
-            for x in lo.x as usize..=hi.x as usize {
-                let i = y * res + x;
-                let Some(w) = barycentric(Vec2::new(x as f32, y as f32), *a, *b, *c) else {
-                    continue;
-                };
-                if w.min_element() < -1e-5 {
-                    continue;
-                }
-                let sample = TexelSample {
-                    texel: i as u32,
-                    triangle: ti as u32,
-                    bary: w,
-                };
-                if coverage[i] == 0 {
-                    coverage[i] = 1;
-                    owner[i] = ti as u32;
-                    sample_of[i] = samples.len() as u32;
-                    samples.push(sample);
-                } else {
-                    let old = samples[sample_of[i] as usize];
-                    if priority(ti as u32, w) > priority(old.triangle, old.bary) {
-                        owner[i] = ti as u32;
-                        samples[sample_of[i] as usize] = sample;
-                    }
-                }
+    for_each_covering_sample(&tex, res, |sample| {
+        let i = sample.texel as usize;
+        if coverage[i] == 0 {
+            coverage[i] = 1;
+            owner[i] = sample.triangle;
+            sample_of[i] = samples.len() as u32;
+            samples.push(sample);
+        } else {
+            let old = samples[sample_of[i] as usize];
+            if priority(sample.triangle, sample.bary) > priority(old.triangle, old.bary) {
+                owner[i] = sample.triangle;
+                samples[sample_of[i] as usize] = sample;
             }
         }
-    }
+    });
     let covered = samples.len();
     // Breadth-first rings outwards from the covered texels.
     let mut queue: VecDeque<(usize, usize)> =

@@ -138,7 +138,7 @@ fn golden_hash_of_a_posed_body_and_its_maps() {
             fnv1a(&mut h, &((c * 1e3).round() as i32).to_le_bytes());
         }
     }
-    const GOLDEN: u64 = 0x6be5_98c8_1e9d_eed6;
+    const GOLDEN: u64 = 0x575a3a6929625106;
     assert_eq!(
         h, GOLDEN,
         "posed body or maps changed (hash {h:#018x}). If the change is intended (new bundle, \

@@ -14,7 +14,7 @@ fn skeleton() -> deepcloth::body::Skeleton {
 }
 
 #[test]
-fn every_committed_clip_retargets_with_bones_pointing_where_the_source_points() {
+fn every_committed_clip_retargets_with_limbs_pointing_where_the_source_points() {
     let s = skeleton();
     for (name, kind, frames) in [
         ("01_01", SourceKind::Cmu, 2752),
@@ -28,6 +28,7 @@ fn every_committed_clip_retargets_with_bones_pointing_where_the_source_points() 
         let rt = Retargeter::new(&bvh, map, &s).unwrap();
         let c = rt.check(&bvh, (0..bvh.frames()).step_by(5)).unwrap();
         assert!(c.max_bone_direction_error_deg < 0.5, "{name}: {c:?}");
+        assert!(c.max_motion_angle_error_deg < 0.5, "{name}: {c:?}");
         // Retargeting must not add much foot sliding to what the source already has.
         assert!(
             c.foot_sliding_mm_per_frame < c.source_foot_sliding_mm_per_frame * 1.5 + 1.0,

@@ -2,11 +2,13 @@
 //!
 //! 1. A global alignment `R0` maps the source's rest frame (up: hips to neck, left: right to
 //!    left hip) onto the target's, and a scale `s` is the ratio of leg lengths.
-//! 2. Per target bone, a correction `C` is the shortest arc from the source's rest bone
-//!    direction to the target's (this absorbs the source T-pose against hm08's A-pose).
+//! 2. Per limb bone (upper arm, forearm, thigh, shin), a correction `C` is the shortest arc
+//!    from the target's rest bone direction to the source's (this absorbs the source T-pose
+//!    against hm08's A-pose); bones below a limb take the limb's, all others none.
 //! 3. Per frame, with `Q` the source joint's world rotation (identity at rest),
-//!    the target bone's world rotation is `R0 Q R0^-1 C^-1`, so each target bone points where
-//!    its source bone points. Unmapped bones follow their parent.
+//!    the target bone's world rotation is `R0 Q R0^-1 C`, so each limb points where its source
+//!    limb points and every other bone turns as its source does from its own rest direction.
+//!    Unmapped bones follow their parent.
 //! 4. Root motion is the source root scaled by `s`, the ratio of rest leg lengths, with heights
 //!    measured from the lowest the feet get in the clip.
 
@@ -52,11 +54,18 @@ pub struct RetargetCheck {
     pub mean_joint_error_mm: f32,
     /// Largest such distance, mm.
     pub max_joint_error_mm: f32,
-    /// Mean angle between each mapped bone and its source bone (direction from the joint to the
-    /// next mapped joint), degrees: the rotation transfer itself, free of proportions.
+    /// Mean angle between each limb bone (upper arm, forearm, thigh, shin) and its source bone
+    /// (direction from the joint to the next mapped joint), degrees: the limbs point where the
+    /// source's point, free of proportions.
     pub mean_bone_direction_error_deg: f32,
     /// Largest such angle, degrees.
     pub max_bone_direction_error_deg: f32,
+    /// Mean angle, degrees, between the rotation every other mapped bone has turned by from
+    /// its rest and its source joint's (those keep their own rest directions and take the
+    /// source's motion).
+    pub mean_motion_angle_error_deg: f32,
+    /// Largest such difference, degrees.
+    pub max_motion_angle_error_deg: f32,
     /// Mean horizontal slide of a foot in ground contact, mm per frame, on the target.
     pub foot_sliding_mm_per_frame: f32,
     /// The same on the (scaled) source, for comparison.
@@ -64,6 +73,23 @@ pub struct RetargetCheck {
     /// Metres per source unit.
     pub scale_m_per_unit: f32,
 }
+
+/// Target bones whose rest direction is matched to the source's: the limbs, where the two
+/// rest poses differ by a pose (the source's T-pose against hm08's A-pose). Every other bone
+/// (pelvis, hip joints, spine, neck, clavicles, hands, feet) differs by anatomy, not pose, and
+/// takes the source's rotation from its rest only: turning a hip-joint bone 52° to point where
+/// the source's does would rotate the skin it carries and strain the body 12 % in every frame.
+/// Bones below a limb keep their rest angle to it.
+const POSED_LIMBS: [&str; 8] = [
+    "LeftArm",
+    "RightArm",
+    "LeftForeArm",
+    "RightForeArm",
+    "LeftUpLeg",
+    "RightUpLeg",
+    "LeftLeg",
+    "RightLeg",
+];
 
 const FEET: [&str; 4] = ["LeftToeBase", "RightToeBase", "LeftFoot", "RightFoot"];
 
@@ -157,6 +183,14 @@ impl Retargeter {
         let mut corrections = vec![Quat::IDENTITY; n];
         for b in 0..n {
             let Some(sj) = source_joint[b] else { continue };
+            if !POSED_LIMBS.contains(&target.names[b].as_str()) {
+                // Below a limb (hands, fingers, feet), the limb's correction: the bone keeps
+                // its rest angle to the limb. Elsewhere none (parents come first).
+                corrections[b] = target.parents[b]
+                    .map(|p| corrections[p])
+                    .unwrap_or(Quat::IDENTITY);
+                continue;
+            }
             let (dt, ds) = match nearest_mapped_descendant(target, &source_joint, b) {
                 Some(d) => (
                     target.heads[d] - target.heads[b],
@@ -225,17 +259,7 @@ impl Retargeter {
         let (rot, pos) = bvh.world_transforms(Some(frame));
         let t = &self.target;
         let n = t.len();
-        let mut world = vec![Quat::IDENTITY; n];
-        let mut pose = Pose::rest(n);
-        let inv_align = self.align.inverse();
-        for b in 0..n {
-            let parent = t.parents[b].map(|p| world[p]).unwrap_or(Quat::IDENTITY);
-            world[b] = match self.source_joint[b] {
-                Some(j) => (self.align * rot[j] * inv_align * self.corrections[b]).normalize(),
-                None => parent,
-            };
-            pose.rotations[b] = (parent.inverse() * world[b]).normalize();
-        }
+        let mut pose = self.rotations_from(&rot);
         let root = t.root();
         if let Some(j) = self.source_joint[root] {
             pose.root_translation = self.source_point(pos[j]) - t.heads[root];
@@ -248,6 +272,24 @@ impl Retargeter {
             other => other,
         })?;
         Ok(pose)
+    }
+
+    /// The target's bone rotations (root at rest) for source joints' world rotations `rot`.
+    fn rotations_from(&self, rot: &[Quat]) -> Pose {
+        let t = &self.target;
+        let n = t.len();
+        let mut world = vec![Quat::IDENTITY; n];
+        let mut pose = Pose::rest(n);
+        let inv_align = self.align.inverse();
+        for b in 0..n {
+            let parent = t.parents[b].map(|p| world[p]).unwrap_or(Quat::IDENTITY);
+            world[b] = match self.source_joint[b] {
+                Some(j) => (self.align * rot[j] * inv_align * self.corrections[b]).normalize(),
+                None => parent,
+            };
+            pose.rotations[b] = (parent.inverse() * world[b]).normalize();
+        }
+        pose
     }
 
     /// Every frame of the clip.
@@ -271,12 +313,18 @@ impl Retargeter {
             .filter(|&b| self.source_joint[b].is_some())
             .filter_map(|b| nearest_mapped_descendant(t, &self.source_joint, b).map(|d| (b, d)))
             .collect();
+        let is_limb = |b: usize| POSED_LIMBS.contains(&t.names[b].as_str());
+        // The target when the source stands in its rest pose: its own rest, with the limbs
+        // (and what hangs below them) turned onto the source's.
+        let at_rest = t.forward(&self.rotations_from(&vec![Quat::IDENTITY; bvh.joints.len()]));
         let (mut ang_sum, mut ang_n, mut ang_max) = (0f64, 0usize, 0f32);
+        let (mut mot_sum, mut mot_n, mut mot_max) = (0f64, 0usize, 0f32);
+        let inv_align = self.align.inverse();
         let mut used = 0;
         for f in frames {
             let pose = self.pose(bvh, f)?;
             let posed = t.forward(&pose);
-            let (_, pos) = bvh.world_transforms(Some(f));
+            let (rot, pos) = bvh.world_transforms(Some(f));
             for b in 0..t.len() {
                 if let Some(j) = self.source_joint[b] {
                     let e = posed.heads[b].distance(self.source_point(pos[j]));
@@ -289,11 +337,20 @@ impl Retargeter {
                 let dt = posed.heads[d] - posed.heads[b];
                 let ds = self.source_point(pos[self.source_joint[d].unwrap()])
                     - self.source_point(pos[self.source_joint[b].unwrap()]);
-                if dt.length() > 1e-6 && ds.length() > 1e-6 {
-                    let a = dt.angle_between(ds).to_degrees();
-                    ang_sum += a as f64;
-                    ang_n += 1;
-                    ang_max = ang_max.max(a);
+                if is_limb(b) {
+                    if dt.length() > 1e-6 && ds.length() > 1e-6 {
+                        let a = dt.angle_between(ds).to_degrees();
+                        ang_sum += a as f64;
+                        ang_n += 1;
+                        ang_max = ang_max.max(a);
+                    }
+                } else {
+                    let turned = posed.rotations[b] * at_rest.rotations[b].inverse();
+                    let source = self.align * rot[self.source_joint[b].unwrap()] * inv_align;
+                    let a = turned.angle_between(source).to_degrees();
+                    mot_sum += a as f64;
+                    mot_n += 1;
+                    mot_max = mot_max.max(a);
                 }
             }
             tgt_feet.push(feet.iter().map(|&b| posed.heads[b]).collect::<Vec<_>>());
@@ -324,6 +381,12 @@ impl Retargeter {
                 (ang_sum / ang_n as f64) as f32
             },
             max_bone_direction_error_deg: ang_max,
+            mean_motion_angle_error_deg: if mot_n == 0 {
+                0.0
+            } else {
+                (mot_sum / mot_n as f64) as f32
+            },
+            max_motion_angle_error_deg: mot_max,
             foot_sliding_mm_per_frame: mm(slide, slide_n),
             source_foot_sliding_mm_per_frame: mm(src_slide, src_n),
             scale_m_per_unit: self.scale,

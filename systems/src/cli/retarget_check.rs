@@ -56,8 +56,12 @@ pub fn run(a: RetargetCheckArgs) -> Result<()> {
             check.mean_joint_error_mm, check.max_joint_error_mm
         );
         println!(
-            "  bone direction error: mean {:.2} deg, max {:.2} deg",
+            "  limb direction error: mean {:.2} deg, max {:.2} deg",
             check.mean_bone_direction_error_deg, check.max_bone_direction_error_deg
+        );
+        println!(
+            "  other bones' motion angle error: mean {:.2} deg, max {:.2} deg",
+            check.mean_motion_angle_error_deg, check.max_motion_angle_error_deg
         );
         println!(
             "  foot sliding: {:.2} mm/frame retargeted, {:.2} mm/frame in the scaled source",

@@ -119,7 +119,7 @@ pub fn generate(
         recipe: serde_json::json!({
             "command": recipe.command, "garments": recipe.garments, "frames": recipe.frames, "shapes": recipe.shapes,
             "seed": recipe.seed, "motions": recipe.motions.iter().map(|m| match m { MotionSource::Clip { name, .. } => name.clone(), MotionSource::Random(k) => format!("random:{k}") }).collect::<Vec<_>>(),
-            "simulator": {"substeps": params.cloth.substeps, "density": params.density, "bend_stiffness": params.bend_stiffness, "output_fps": params.output_fps},
+            "simulator": {"substeps": params.cloth.substeps, "iterations": params.cloth.iterations, "thickness_m": params.cloth.thickness, "friction": params.cloth.friction, "density": params.density, "stretch_compliance": params.stretch_compliance, "bend_stiffness": params.bend_stiffness, "output_fps": params.output_fps},
         }),
         garments: Vec::new(),
         sequences: Vec::new(),

@@ -14,13 +14,15 @@ use glam::Vec3;
 /// Settings of a garment simulation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DriveParams {
-    /// Cloth settings. Default: 6 substeps a source frame, damping 1/s, 3 mm thickness.
+    /// Cloth settings. Default: 6 substeps a source frame, 4 constraint iterations a substep,
+    /// damping 1/s, 2 mm thickness, friction 0.2 (cloth on skin).
     pub cloth: ClothParams,
     /// Area density, kg/m². Default: `0.15`.
     pub density: f32,
     /// Stretch compliance. Default: `1e-7`.
     pub stretch_compliance: f32,
-    /// Bending stiffness of the fabric, N·m. Default: `1e-4`.
+    /// Bending stiffness of the fabric, N·m. Default: `1e-5` (cotton jersey; KES bending
+    /// rigidities of shirting and knits are 1e-6 to 1e-5 N·m).
     pub bend_stiffness: f32,
     /// Seconds of draping in the rest pose. Default: `0.5`.
     pub drape_s: f32,
@@ -35,14 +37,15 @@ impl Default for DriveParams {
         DriveParams {
             cloth: ClothParams {
                 substeps: 6,
+                iterations: 4,
                 damping: 1.0,
-                thickness: 0.003,
-                friction: 0.5,
+                thickness: 0.002,
+                friction: 0.2,
                 ..Default::default()
             },
             density: 0.15,
             stretch_compliance: 1e-7,
-            bend_stiffness: 1e-4,
+            bend_stiffness: 1e-5,
             drape_s: 0.5,
             blend_s: 0.5,
             output_fps: 30.0,

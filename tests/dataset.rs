@@ -14,6 +14,7 @@ fn a_tiny_dataset_writes_reads_back_and_resumes() {
             MotionSource::Clip {
                 name: "01_03".into(),
                 path: deepcloth::assets::pose_clip_path("01_03"),
+                start: 900,
             },
             MotionSource::Random(0),
         ],
@@ -34,9 +35,10 @@ fn a_tiny_dataset_writes_reads_back_and_resumes() {
     use sha2::Digest;
     let body = model.shape(&MacroParams::default()).unwrap();
     for s in &manifest.sequences {
-        // 01_03 is test only; of two garments, the last is held out for validation.
+        // 01_03 (here its window from frame 900) is test only; of two garments, the last is
+        // held out for validation.
         let expected = match (s.motion.as_str(), s.garment) {
-            ("01_03", _) => "test",
+            ("01_03@900", _) => "test",
             (_, 1) => "val",
             _ => "train",
         };

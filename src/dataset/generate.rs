@@ -19,15 +19,55 @@ use std::path::Path;
 /// A motion of the dataset.
 #[derive(Debug, Clone, PartialEq)]
 pub enum MotionSource {
-    /// A BVH clip (name for the manifest, path to read).
+    /// A window of a BVH clip (name for the manifest, path to read, first frame).
     Clip {
         /// Clip name (`01_01`).
         name: String,
         /// Its file.
         path: std::path::PathBuf,
+        /// First source frame of the window (at least 1: cgspeed frame 0 is a T-pose).
+        start: usize,
     },
     /// The k-th random pose sequence (seeded key poses every half second, slerped).
     Random(usize),
+}
+
+impl MotionSource {
+    /// The motion's name in the manifest: `01_01` (a window from frame 1), `01_01@600`, or
+    /// `random:3`.
+    pub fn name(&self) -> String {
+        match self {
+            MotionSource::Clip { name, start, .. } if *start > 1 => format!("{name}@{start}"),
+            MotionSource::Clip { name, .. } => name.clone(),
+            MotionSource::Random(k) => format!("random:{k}"),
+        }
+    }
+
+    /// Whether it comes from CMU `01_03`, which only the test split may hold.
+    pub fn is_evaluation_clip(&self) -> bool {
+        matches!(self, MotionSource::Clip { name, .. } if name == "01_03")
+    }
+}
+
+/// First source frames of `windows` windows of `frames` output frames (30 fps), spread evenly
+/// over a clip of `clip_frames` source frames of `frame_time` seconds, the first at frame 1
+/// (fewer when the clip is too short to hold them apart).
+pub fn clip_windows(
+    clip_frames: usize,
+    frame_time: f32,
+    frames: usize,
+    windows: usize,
+) -> Vec<usize> {
+    let need = ((frames as f32 / 30.0) / frame_time.max(1e-6)).ceil() as usize + 1;
+    let last = clip_frames.saturating_sub(need).max(1);
+    match windows {
+        0 | 1 => vec![1],
+        k => {
+            let mut starts: Vec<usize> = (0..k).map(|i| 1 + i * (last - 1) / (k - 1)).collect();
+            starts.dedup();
+            starts
+        }
+    }
 }
 
 /// What to generate.
@@ -118,7 +158,7 @@ pub fn generate(
         format_version: FORMAT_VERSION,
         recipe: serde_json::json!({
             "command": recipe.command, "garments": recipe.garments, "frames": recipe.frames, "shapes": recipe.shapes,
-            "seed": recipe.seed, "motions": recipe.motions.iter().map(|m| match m { MotionSource::Clip { name, .. } => name.clone(), MotionSource::Random(k) => format!("random:{k}") }).collect::<Vec<_>>(),
+            "seed": recipe.seed, "motions": recipe.motions.iter().map(MotionSource::name).collect::<Vec<_>>(),
             "simulator": {"substeps": params.cloth.substeps, "iterations": params.cloth.iterations, "thickness_m": params.cloth.thickness, "friction": params.cloth.friction, "density": params.density, "stretch_compliance": params.stretch_compliance, "bend_stiffness": params.bend_stiffness, "output_fps": params.output_fps},
         }),
         garments: Vec::new(),
@@ -137,13 +177,20 @@ pub fn generate(
         }
         // Motions on this body.
         let mut clips = Vec::new();
+        let mut retargeted: std::collections::HashMap<&std::path::Path, RetargetedClip> =
+            Default::default();
         for m in &recipe.motions {
             let clip = match m {
-                MotionSource::Clip { path, .. } => {
-                    let bvh = Bvh::read(path)?;
-                    let rt = Retargeter::new(&bvh, JointMap::detect(&bvh), &body.skeleton)?;
-                    let mut c = rt.clip(&bvh)?;
-                    c.poses.drain(..1.min(c.poses.len().saturating_sub(1))); // cgspeed frame 0 is a T-pose
+                MotionSource::Clip { path, start, .. } => {
+                    if !retargeted.contains_key(path.as_path()) {
+                        let bvh = Bvh::read(path)?;
+                        let rt = Retargeter::new(&bvh, JointMap::detect(&bvh), &body.skeleton)?;
+                        retargeted.insert(path, rt.clip(&bvh)?);
+                    }
+                    let mut c = retargeted[path.as_path()].clone();
+                    // cgspeed frame 0 is a T-pose: windows start at frame 1 or later.
+                    c.poses
+                        .drain(..(*start).max(1).min(c.poses.len().saturating_sub(1)));
                     c
                 }
                 MotionSource::Random(k) => {
@@ -212,10 +259,7 @@ pub fn generate(
         for (gi, slot_gi) in (0..n_garments).map(|gi| (gi, gi * n_motions)) {
             for (mi, m) in recipe.motions.iter().enumerate() {
                 let slot = slot_gi + mi;
-                let motion = match m {
-                    MotionSource::Clip { name, .. } => name.clone(),
-                    MotionSource::Random(k) => format!("random:{k}"),
-                };
+                let motion = m.name();
                 let g_index = first_garment + gi;
                 let index = base + slot;
                 let record_path = out.join(format!("sequences/{index:05}.json"));
@@ -233,7 +277,7 @@ pub fn generate(
                 }
                 // CMU 01_03 is for evaluation only; one garment style in ten is held out (the
                 // last one of a spec with fewer than ten, so that val is never empty).
-                let split = if motion == "01_03" {
+                let split = if m.is_evaluation_clip() {
                     "test"
                 } else if gi % 10 == 9
                     || (n_garments > 1 && n_garments < 10 && gi == n_garments - 1)
@@ -329,4 +373,30 @@ pub fn generate(
             .as_bytes(),
     )?;
     Ok((manifest, stats))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn windows_spread_over_the_clip_and_name_their_start() {
+        // 2,752 frames at 120 fps, windows of 30 output frames (121 source frames).
+        let w = clip_windows(2752, 1.0 / 120.0, 30, 4);
+        assert_eq!(w, vec![1, 877, 1754, 2631]);
+        assert!(w.iter().all(|&s| s + 121 <= 2752));
+        assert_eq!(clip_windows(2752, 1.0 / 120.0, 30, 1), vec![1]);
+        // A clip shorter than a window gives one window, from frame 1.
+        assert_eq!(clip_windows(50, 1.0 / 120.0, 30, 3), vec![1]);
+        let clip = |name: &str, start| MotionSource::Clip {
+            name: name.into(),
+            path: "x.bvh".into(),
+            start,
+        };
+        assert_eq!(clip("01_01", 1).name(), "01_01");
+        assert_eq!(clip("01_01", 877).name(), "01_01@877");
+        assert_eq!(MotionSource::Random(3).name(), "random:3");
+        assert!(clip("01_03", 877).is_evaluation_clip());
+        assert!(!clip("01_01", 1).is_evaluation_clip());
+    }
 }

@@ -10,4 +10,4 @@ pub use format::{
     DatasetManifest, FORMAT_VERSION, GarmentRecord, Sequence, SequenceRecord, read_garment,
     read_sequence,
 };
-pub use generate::{DatasetRecipe, GenerateStats, MotionSource, generate};
+pub use generate::{DatasetRecipe, GenerateStats, MotionSource, clip_windows, generate};

@@ -3,7 +3,7 @@
 use clap::Args;
 use deepcloth::Result;
 use deepcloth::body::BodyModel;
-use deepcloth::dataset::{DatasetRecipe, MotionSource, generate};
+use deepcloth::dataset::{DatasetRecipe, MotionSource, clip_windows, generate};
 use std::path::PathBuf;
 
 /// Arguments of `dataset`.
@@ -18,6 +18,9 @@ pub struct DatasetArgs {
     /// Clips in assets/poses without extension (or paths), comma-separated.
     #[arg(long, default_value = "01_01")]
     pub clips: String,
+    /// Windows of `--frames` frames taken from each clip, spread evenly over it (1: its start).
+    #[arg(long, default_value_t = 1)]
+    pub windows: usize,
     /// Random pose sequences added to the clips.
     #[arg(long, default_value_t = 0)]
     pub random_poses: usize,
@@ -44,20 +47,27 @@ pub fn run(a: DatasetArgs) -> Result<()> {
     }
     deepcloth::uv::MapResolution::from_texels(a.res)?;
     let model = BodyModel::load_default()?;
-    let mut motions: Vec<MotionSource> = a
-        .clips
-        .split(',')
-        .map(str::trim)
-        .filter(|s| !s.is_empty())
-        .map(|c| {
-            let path = crate::cli::common::clip_path(c);
-            let name = path
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_else(|| c.to_string());
-            MotionSource::Clip { name, path }
-        })
-        .collect();
+    let mut motions: Vec<MotionSource> = Vec::new();
+    for c in a.clips.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let path = crate::cli::common::clip_path(c);
+        let name = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| c.to_string());
+        let starts = if a.windows > 1 {
+            let bvh = deepcloth::motion::Bvh::read(&path)?;
+            clip_windows(bvh.frames(), bvh.frame_time, a.frames, a.windows)
+        } else {
+            vec![1]
+        };
+        for start in starts {
+            motions.push(MotionSource::Clip {
+                name: name.clone(),
+                path: path.clone(),
+                start,
+            });
+        }
+    }
     motions.extend((0..a.random_poses).map(MotionSource::Random));
     let command = std::env::args().collect::<Vec<_>>().join(" ");
     let recipe = DatasetRecipe {

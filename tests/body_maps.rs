@@ -147,7 +147,8 @@ fn texel_centres_inside_triangles_are_exact() {
 fn position_map_reads_back_the_vertices_and_converges() {
     // Bilinear reads at a vertex mix texels of the triangles around it; where the surface
     // folds sharply (groin, armpits) the error is first order in the texel size. Measured on
-    // 01_01 frame 900: see BENCHMARKS.md. The goal (1 mm max at 256) is not met there.
+    // 01_01 frame 900: max 2.99 mm, p99 1.86 mm at 256 (BENCHMARKS.md); the goal
+    // (1 mm max at 256) is not met.
     let (max128, p99_128, n) = read_back_error(MapResolution::R128);
     let (max256, p99_256, _) = read_back_error(MapResolution::R256);
     eprintln!(
@@ -159,7 +160,7 @@ fn position_map_reads_back_the_vertices_and_converges() {
     );
     assert!(n > 3500, "only {n} vertices checked");
     assert!(
-        p99_256 < 0.003 && max256 < 0.010,
+        p99_256 < 0.0025 && max256 < 0.004,
         "R256: p99 {p99_256} m, max {max256} m"
     );
     assert!(

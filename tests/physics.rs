@@ -238,8 +238,8 @@ fn a_real_tshirt_follows_a_cmu_clip_without_blowing_up() {
     assert_eq!(frames.len(), 10);
     for (k, f) in frames.iter().enumerate() {
         assert!(f.garment.iter().all(|p| p.is_finite()));
-        // Measured today: about 1.5 % inside and 6.5 % mean stretch (BENCHMARKS.md); the
-        // issue's goals (1 % and 3 %) are not met yet.
+        // Measured on 60 frames from here: at worst 0.74 % inside, 2.7 % mean stretch
+        // (BENCHMARKS.md, "Simulator, second pass").
         assert!(
             f.penetration < 0.05 && f.stretch < 0.12,
             "frame {k}: {:.3} inside, {:.3} stretch",

@@ -241,7 +241,7 @@ fn a_real_tshirt_follows_a_cmu_clip_without_blowing_up() {
         // Measured on 60 frames from here: at worst 0.74 % inside, 2.7 % mean stretch
         // (BENCHMARKS.md, "Simulator, second pass").
         assert!(
-            f.penetration < 0.05 && f.stretch < 0.12,
+            f.penetration < 0.02 && f.stretch < 0.06,
             "frame {k}: {:.3} inside, {:.3} stretch",
             f.penetration,
             f.stretch

@@ -8,8 +8,8 @@
 
 use crate::garment::{BodySurface, Correspondence};
 use crate::uv::{
-    MapResolution, RasterPlan, TexelSample, bi_distance_transform, covering_samples,
-    rasterize_triangles_by, sample_bilinear,
+    MapResolution, RasterPlan, TexelSample, bi_distance_transform,
+    rasterize_triangles_with_overlaps_by, sample_bilinear,
 };
 use glam::{Vec2, Vec3};
 
@@ -58,25 +58,20 @@ pub struct GarmentMapPlan {
     pub res: usize,
 }
 
-/// Samples of `triangles` (square UVs) that cover a texel of `plan` from less than
-/// [`LAYER_GAP_M`] under the sample the plan kept there (by `distance(triangle, bary)`).
+/// The `overlaps` of `plan` (samples it did not keep) that lie less than [`LAYER_GAP_M`]
+/// under the sample it kept at their texel (by `distance(triangle, bary)`).
 pub fn close_layers(
     plan: &RasterPlan,
-    triangles: &[[Vec2; 3]],
+    overlaps: Vec<TexelSample>,
     distance: impl Fn(u32, Vec3) -> f32,
 ) -> Vec<TexelSample> {
-    let mut kept = vec![None; plan.res * plan.res];
+    let mut outer = vec![f32::NAN; plan.res * plan.res];
     for s in &plan.samples[..plan.covered] {
-        kept[s.texel as usize] = Some((s.triangle, distance(s.triangle, s.bary)));
+        outer[s.texel as usize] = distance(s.triangle, s.bary);
     }
-    covering_samples(triangles, plan.res)
+    overlaps
         .into_iter()
-        .filter(|s| match kept[s.texel as usize] {
-            Some((t, outer)) => {
-                t != s.triangle && outer - distance(s.triangle, s.bary) < LAYER_GAP_M
-            }
-            None => false,
-        })
+        .filter(|s| outer[s.texel as usize] - distance(s.triangle, s.bary) < LAYER_GAP_M)
         .collect()
 }
 
@@ -147,8 +142,9 @@ impl GarmentMapPlan {
             let d = dist[t as usize];
             d[0] * w.x + d[1] * w.y + d[2] * w.z
         };
-        let plan = rasterize_triangles_by(&uvs, res.texels(), res.dilation(), at);
-        let merged = close_layers(&plan, &uvs, at);
+        let (plan, overlaps) =
+            rasterize_triangles_with_overlaps_by(&uvs, res.texels(), res.dilation(), at);
+        let merged = close_layers(&plan, overlaps, at);
         GarmentMapPlan {
             merged,
             seam_triangles,
@@ -249,8 +245,8 @@ mod tests {
             let c = corners[t as usize].map(|v| d[v as usize]);
             c[0] * w.x + c[1] * w.y + c[2] * w.z
         };
-        let plan = rasterize_triangles_by(&uvs, 16, 2, at);
-        let merged = close_layers(&plan, &uvs, at);
+        let (plan, overlaps) = rasterize_triangles_with_overlaps_by(&uvs, 16, 2, at);
+        let merged = close_layers(&plan, overlaps, at);
         let plan = GarmentMapPlan {
             plan,
             merged,

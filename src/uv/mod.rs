@@ -12,6 +12,6 @@ pub use distance_transform::{
     MaskEncoding, bi_distance_transform, decode_mask, distance_transform, squared_distance_to,
 };
 pub use raster::{
-    RasterPlan, TexelSample, covering_samples, rasterize_triangles, rasterize_triangles_by,
-    uv_to_texel,
+    RasterPlan, TexelSample, rasterize_triangles, rasterize_triangles_by,
+    rasterize_triangles_with_overlaps_by, uv_to_texel,
 };

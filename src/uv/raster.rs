@@ -75,18 +75,6 @@ fn for_each_covering_sample(tex: &[[Vec2; 3]], res: usize, mut f: impl FnMut(Tex
     }
 }
 
-/// Every (texel, triangle) pair of `triangles` (corner UVs in the unit square) at `res`
-/// whose texel centre lies in the triangle, overlaps included (no dilation).
-pub fn covering_samples(triangles: &[[Vec2; 3]], res: usize) -> Vec<TexelSample> {
-    let tex: Vec<[Vec2; 3]> = triangles
-        .iter()
-        .map(|t| t.map(|uv| uv_to_texel(uv, res)))
-        .collect();
-    let mut out = Vec::new();
-    for_each_covering_sample(&tex, res, |s| out.push(s));
-    out
-}
-
 /// Rasterizes `triangles` (corner UVs in the unit square) at `res`, dilating `dilate` rings.
 /// Where triangles overlap, the first one keeps the texel.
 pub fn rasterize_triangles(triangles: &[[Vec2; 3]], res: usize, dilate: usize) -> RasterPlan {
@@ -100,6 +88,30 @@ pub fn rasterize_triangles_by(
     res: usize,
     dilate: usize,
     priority: impl Fn(u32, Vec3) -> f32,
+) -> RasterPlan {
+    rasterize(triangles, res, dilate, priority, None)
+}
+
+/// [`rasterize_triangles_by`], also returning the covering samples the plan did not keep (the
+/// lower-priority overlaps of each texel), ordered by triangle, then texel.
+pub fn rasterize_triangles_with_overlaps_by(
+    triangles: &[[Vec2; 3]],
+    res: usize,
+    dilate: usize,
+    priority: impl Fn(u32, Vec3) -> f32,
+) -> (RasterPlan, Vec<TexelSample>) {
+    let mut overlaps = Vec::new();
+    let plan = rasterize(triangles, res, dilate, priority, Some(&mut overlaps));
+    overlaps.sort_unstable_by_key(|s| (s.triangle, s.texel));
+    (plan, overlaps)
+}
+
+fn rasterize(
+    triangles: &[[Vec2; 3]],
+    res: usize,
+    dilate: usize,
+    priority: impl Fn(u32, Vec3) -> f32,
+    mut overlaps: Option<&mut Vec<TexelSample>>,
 ) -> RasterPlan {
     let mut coverage = vec![0u8; res * res];
     let mut owner = vec![u32::MAX; res * res];
@@ -118,9 +130,16 @@ pub fn rasterize_triangles_by(
             samples.push(sample);
         } else {
             let old = samples[sample_of[i] as usize];
-            if priority(sample.triangle, sample.bary) > priority(old.triangle, old.bary) {
+            let lost = if priority(sample.triangle, sample.bary) > priority(old.triangle, old.bary)
+            {
                 owner[i] = sample.triangle;
                 samples[sample_of[i] as usize] = sample;
+                old
+            } else {
+                sample
+            };
+            if let Some(o) = overlaps.as_deref_mut() {
+                o.push(lost);
             }
         }
     });

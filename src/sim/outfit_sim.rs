@@ -62,36 +62,34 @@ struct Layered<'a> {
     outward: Vec<f32>,
     /// Garment indices, inner first.
     order: Vec<usize>,
+    /// The surfaces of `order[..n - 1]` after the last step (the outermost covers nothing),
+    /// built once each as its garment is stepped; garment `order[i]` collides with `[..i]`.
+    surfaces: Vec<GarmentSurfaceCollider>,
 }
 
 impl Layered<'_> {
-    fn surfaces_under(&self, k: usize) -> Vec<GarmentSurfaceCollider> {
-        self.order
-            .iter()
-            .take_while(|&&i| i != k)
-            .map(|&i| {
-                GarmentSurfaceCollider::new(
-                    self.sims[i].positions(),
-                    &self.preps[i].garment.triangles,
-                    self.outward[i],
-                )
-            })
-            .collect()
-    }
-
     fn step(&mut self, dt: f32, body: &MeshCollider, targets: &[Vec<Vec3>]) -> Result<()> {
+        self.surfaces.clear();
         for oi in 0..self.order.len() {
             let k = self.order[oi];
-            let under = self.surfaces_under(k);
             let mut colliders: Vec<&dyn Collider> = vec![body];
-            colliders.extend(under.iter().map(|c| c as &dyn Collider));
+            colliders.extend(self.surfaces.iter().map(|c| c as &dyn Collider));
             self.sims[k].step_colliders(dt, &colliders, &targets[k])?;
+            if oi + 1 < self.order.len() {
+                self.surfaces.push(GarmentSurfaceCollider::new(
+                    self.sims[k].positions(),
+                    &self.preps[k].garment.triangles,
+                    self.outward[k],
+                ));
+            }
         }
         Ok(())
     }
 
+    /// Fraction of garment `k`'s vertices under the garments inner to it, after a step.
     fn layer_penetration(&self, k: usize) -> f32 {
-        let under = self.surfaces_under(k);
+        let inner = self.order.iter().position(|&i| i == k).expect("a garment");
+        let under = &self.surfaces[..inner];
         if under.is_empty() {
             return 0.0;
         }
@@ -141,6 +139,7 @@ pub fn simulate_outfit(
             })
             .collect(),
         order,
+        surfaces: Vec::new(),
     };
     let dt = clip.frame_time;
     let rest_pose = Pose::rest(body.skeleton.len());

@@ -383,3 +383,22 @@ fn off_chart_hems_are_placed_on_the_chart_extended_past_its_border() {
         "{residual:.2} mm left, {on_border:.2} mm on the triangle"
     );
 }
+
+#[test]
+fn regenerated_meshes_are_the_same_every_time() {
+    // Seam welding must not depend on hash-map order (it did: a weld's direction changed from
+    // run to run). Two round trips in one process use differently seeded maps.
+    let (m, body, surface) = setup();
+    let dir = tmp().join("determinism");
+    let (path, _) = resolve_garment_spec("male_casualsuit04").unwrap();
+    let prep = prepare_outfit(&path, Some("upper"), &m, &body, &surface)
+        .unwrap()
+        .remove(0);
+    let run = || round_trip(&prep, &m, &body, &surface, MapResolution::R128, None, &dir).unwrap();
+    let ((first, a), (second, b)) = (run(), run());
+    assert!(a.regenerated.welded > 0, "the case must weld a seam");
+    assert_eq!(a.regenerated.triangles, b.regenerated.triangles);
+    assert_eq!(a.regenerated.positions, b.regenerated.positions);
+    assert_eq!(first.chamfer_mm, second.chamfer_mm);
+    std::fs::remove_dir_all(dir).ok();
+}

@@ -92,7 +92,10 @@ pub fn regenerate(
     let h = edge_len.get(edge_len.len() / 2).copied().unwrap_or(0.0);
     // Weld boundary vertices that lie within half an edge of a boundary vertex that is not a
     // neighbour in the texel grid (they face each other across a UV seam).
-    let boundary: Vec<u32> = neighbours.keys().copied().collect();
+    // In index order: which of two facing vertices welds onto the other must not depend on the
+    // map's hashing, or the mesh changes from run to run.
+    let mut boundary: Vec<u32> = neighbours.keys().copied().collect();
+    boundary.sort_unstable();
     let mut remap: Vec<u32> = (0..positions.len() as u32).collect();
     let cell = (h * 0.5).max(1e-6);
     let mut grid: HashMap<(i32, i32, i32), Vec<u32>> = HashMap::new();

@@ -258,7 +258,7 @@ fn regenerate_mode_rebuilds_each_garment_from_its_posed_map() {
 /// Update on purpose only when the crowd's output is meant to change: run
 /// `cargo test --release --test crowd_runtime golden -- --nocapture` and paste the printed
 /// checksum here, saying in the commit why the output changed.
-const GOLDEN_CROWD_CHECKSUM: &str = "ea7fa968f293657e";
+const GOLDEN_CROWD_CHECKSUM: &str = "437269538da1f9af";
 
 #[test]
 fn golden_hash_of_the_crowds_vertex_buffers() {

@@ -91,6 +91,8 @@ impl MeshCollider {
 /// Pushes that land inside the body again are retried from where they landed at most this
 /// many times.
 const CREASE_RETRIES: usize = 2;
+/// Steps of one clearance each along a crease's bisector before a push gives up.
+const CREASE_BISECTOR_STEPS: usize = 8;
 
 /// Where [`MeshCollider::push_out`] put a point.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -109,8 +111,11 @@ pub struct PushOut {
 impl MeshCollider {
     /// Moves a point whose closest body point is `q` (normal `n`, triangle `t`) to `clearance`
     /// above it. In a crease (an armpit, the crotch) the push along one side's interpolated
-    /// normal can land inside the other side: it is pushed again from there, so that the
-    /// point ends outside.
+    /// normal can land inside the other side: it is pushed again from there. Where the two
+    /// sides are closer than two clearances those pushes bounce from side to side; the point
+    /// then walks out of the crease along the bisector of the two sides' normals (the way the
+    /// crease opens) until it is outside both. Without the walk, 1-1.4 % of a tight top's
+    /// vertices stayed up to 1.4 mm inside the armpit (female_sportsuit01/upper on 01_03).
     pub fn push_out(&self, q: Vec3, n: Vec3, t: u32, clearance: f32) -> PushOut {
         let mut out = PushOut {
             point: q + n * clearance,
@@ -131,6 +136,31 @@ impl MeshCollider {
                 checked: None,
             };
         }
+        if out.checked.is_some() {
+            return out;
+        }
+        let (d, _, n2, t2) = self.signed_distance_near(out.point, Some(out.triangle));
+        if d >= 0.0 {
+            out.checked = Some((d, n2, t2));
+            return out;
+        }
+        let bisector = (n + n2).normalize_or_zero();
+        if bisector == Vec3::ZERO {
+            return out;
+        }
+        let mut x = out.point;
+        for _ in 0..CREASE_BISECTOR_STEPS {
+            x += bisector * clearance;
+            let (d, _, n3, t3) = self.signed_distance_near(x, Some(out.triangle));
+            if d >= 0.0 {
+                return PushOut {
+                    point: x,
+                    push_normal: bisector,
+                    triangle: t3,
+                    checked: Some((d, n3, t3)),
+                };
+            }
+        }
         out
     }
 }
@@ -143,5 +173,79 @@ impl Collider for MeshCollider {
         }
         let out = self.push_out(q, n, t, thickness);
         Some((out.point, out.push_normal))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A prism (z from -5 to 5 cm) whose cross-section is a V with a 20° notch cut into its
+    /// top, the notch's apex 10 mm above the V's bottom point: a crease, like an armpit. The
+    /// notch's sides have a vertex a quarter of the way up, in a layer at z = 0, where they are
+    /// 3.5 mm apart, so the vertex normals there are the sides' own.
+    fn notched_prism() -> MeshCollider {
+        let (a, h, apex, l) = (0.05f32, 0.05f32, 0.01f32, 0.05f32);
+        let tan = 10f32.to_radians().tan();
+        let (inner, quarter) = (tan * (h - apex), apex + 0.25 * (h - apex));
+        let outline = [
+            (-a, h),
+            (0.0, 0.0),
+            (a, h),
+            (inner, h),
+            (tan * (quarter - apex), quarter),
+            (0.0, apex),
+            (-tan * (quarter - apex), quarter),
+            (-inner, h),
+        ];
+        let n = outline.len() as u32;
+        let positions: Vec<Vec3> = [-l, 0.0, l]
+            .iter()
+            .flat_map(|&z| outline.iter().map(move |&(x, y)| Vec3::new(x, y, z)))
+            .collect();
+        // The outline runs counter-clockwise seen from +z; the caps are its two convex halves.
+        let cap = [
+            [0u32, 1, 5],
+            [0, 5, 6],
+            [0, 6, 7],
+            [1, 2, 3],
+            [1, 3, 4],
+            [1, 4, 5],
+        ];
+        let mut triangles = Vec::new();
+        for t in cap {
+            triangles.push(t.map(|i| i + 2 * n));
+            triangles.push([t[0], t[2], t[1]]);
+        }
+        for layer in 0..2u32 {
+            let (lo, hi) = (layer * n, (layer + 1) * n);
+            for i in 0..n {
+                let j = (i + 1) % n;
+                triangles.push([lo + i, lo + j, hi + j]);
+                triangles.push([lo + i, hi + j, hi + i]);
+            }
+        }
+        MeshCollider::new(&positions, &triangles)
+    }
+
+    #[test]
+    fn a_point_in_a_crease_narrower_than_the_clearance_walks_out_of_it() {
+        let prism = notched_prism();
+        // 10 mm above the notch's apex its sides are 3.5 mm apart: a push of 5 mm off either
+        // side along its normal lands inside the other, and so does the retry.
+        let clearance = 0.005;
+        for x in [-0.001f32, 0.0005, 0.0012] {
+            let p = Vec3::new(x, 0.02, 0.0);
+            assert!(prism.signed_distance(p).0 > 0.0, "{p:?} starts in the gap");
+            let (out, normal) = prism
+                .resolve(p, clearance)
+                .expect("closer than the clearance");
+            let (d, _, _) = prism.signed_distance(out);
+            assert!(d >= 0.0, "{p:?} ended {:.2} mm inside at {out:?}", -d * 1e3);
+            assert!(
+                out.y > p.y && normal.y > 0.99,
+                "it leaves the crease the way it opens: {out:?} along {normal:?}"
+            );
+        }
     }
 }

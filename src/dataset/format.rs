@@ -58,8 +58,13 @@ pub struct SequenceRecord {
     pub sha256: Option<String>,
     /// Worst fraction of garment vertices inside the body over the sequence.
     pub penetration: Option<f32>,
-    /// Mean relative edge stretch over the sequence.
+    /// Mean relative edge stretch over the sequence, weighted by rest length (Σ|l − l0| / Σ l0
+    /// each frame).
     pub stretch: Option<f32>,
+    /// Unweighted mean of |l − l0| / l0 over the edges and frames (absent in manifests written
+    /// before it was recorded).
+    #[serde(default)]
+    pub stretch_per_edge: Option<f32>,
     /// Worst fraction of garment vertices under another garment of its outfit (outfits are
     /// simulated together; `None` for a garment simulated alone).
     #[serde(default)]

@@ -305,6 +305,7 @@ pub fn generate(
                         sha256: None,
                         penetration: None,
                         stretch: None,
+                        stretch_per_edge: None,
                         layer_penetration: None,
                         skipped: None,
                     },

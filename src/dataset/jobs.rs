@@ -45,6 +45,7 @@ struct GarmentFrame {
     pose: Pose,
     penetration: f32,
     stretch: f32,
+    stretch_per_edge: f32,
     layer_penetration: Option<f32>,
 }
 
@@ -79,6 +80,7 @@ impl ShapeJobs<'_> {
                                         pose: f.pose.clone(),
                                         penetration: f.penetration[k],
                                         stretch: f.stretch[k],
+                                        stretch_per_edge: f.stretch_per_edge[k],
                                         layer_penetration: Some(f.layer_penetration[k]),
                                     })
                                     .collect()
@@ -103,6 +105,7 @@ impl ShapeJobs<'_> {
                                 pose: f.pose,
                                 penetration: f.penetration,
                                 stretch: f.stretch,
+                                stretch_per_edge: f.stretch_per_edge,
                                 layer_penetration: None,
                             })
                             .collect()
@@ -178,8 +181,11 @@ impl ShapeJobs<'_> {
         rec.sha256 = Some(sha256_hex(&bytes));
         rec.file = Some(file);
         rec.penetration = frames.iter().map(|f| f.penetration).reduce(f32::max);
-        rec.stretch =
-            Some(frames.iter().map(|f| f.stretch).sum::<f32>() / frames.len().max(1) as f32);
+        let mean = |f: fn(&GarmentFrame) -> f32| {
+            Some(frames.iter().map(f).sum::<f32>() / frames.len().max(1) as f32)
+        };
+        rec.stretch = mean(|f| f.stretch);
+        rec.stretch_per_edge = mean(|f| f.stretch_per_edge);
         rec.layer_penetration = frames
             .iter()
             .filter_map(|f| f.layer_penetration)

@@ -6,7 +6,7 @@
 use crate::body::{BodyModel, RootFrame, ShapedBody};
 use crate::garment::library::PreparedGarment;
 use crate::motion::{Pose, RetargetedClip};
-use crate::sim::garment_sim::{GarmentSim, root_frame_inputs};
+use crate::sim::garment_sim::{ClothMeasure, GarmentSim, root_frame_inputs};
 use crate::sim::{ClothParams, MeshCollider};
 use crate::{Error, Result};
 use glam::Vec3;
@@ -62,8 +62,10 @@ pub struct SimFrame {
     pub pose: Pose,
     /// Fraction of garment vertices inside the body.
     pub penetration: f32,
-    /// Mean relative edge stretch, |l − l0| / l0.
+    /// Mean relative edge stretch weighted by rest length (see [`ClothMeasure`]).
     pub stretch: f32,
+    /// Unweighted mean relative edge stretch.
+    pub stretch_per_edge: f32,
     /// Mean distance from the linear-blend-skinned garment (through its binding) to the
     /// simulated one, metres: the fidelity of the game-engine baseline.
     pub skinned_error: f32,
@@ -157,7 +159,11 @@ pub fn simulate_clip(
             src += 1;
         }
         let (collider, rf) = collider.expect("at least one step");
-        let (penetration, stretch) = sim.measure(&collider);
+        let ClothMeasure {
+            penetration,
+            stretch,
+            stretch_per_edge,
+        } = sim.measure(&collider);
         check_penetration(&prep.garment.name, penetration, src - 1)?;
         let garment: Vec<Vec3> = sim
             .positions()
@@ -177,6 +183,7 @@ pub fn simulate_clip(
             pose,
             penetration,
             stretch,
+            stretch_per_edge,
             skinned_error,
         });
     }

@@ -12,17 +12,40 @@ use crate::sim::{Attachment, Cloth, Collider, LongRange, MeshCollider};
 use crate::{Error, Result};
 use glam::Vec3;
 
+/// Depth of the attached top band of a lower garment or skirt (the waistband), metres.
+pub const WAISTBAND_DEPTH_M: f32 = 0.012;
+/// Depth of the attached top band of a top or jumpsuit (the collar and the tops of the
+/// shoulders), metres. Attached vertices follow the linear-blend-skinned garment, which strains
+/// 12-17 % over the shoulders when the arms move (female_casualsuit02/upper on 01_03 frame
+/// 1000+): a 5 cm band carried that strain into the cloth, a 2 cm one rests the shoulders on the
+/// body and lowers the tops' stretch by about a quarter (BENCHMARKS.md).
+pub const COLLAR_DEPTH_M: f32 = 0.02;
+
 /// Vertices attached to their skinned positions: the top band of a lower garment (waistband),
 /// the top band of a top or jumpsuit (collar and shoulders).
 fn attached_vertices(kind: GarmentKind, rest: &[Vec3]) -> Vec<u32> {
     let top = rest.iter().map(|p| p.y).fold(f32::MIN, f32::max);
     let band = match kind {
-        GarmentKind::Lower | GarmentKind::Skirt => 0.03,
-        GarmentKind::Upper | GarmentKind::Jumpsuit => 0.05,
+        GarmentKind::Lower | GarmentKind::Skirt => WAISTBAND_DEPTH_M,
+        GarmentKind::Upper | GarmentKind::Jumpsuit => COLLAR_DEPTH_M,
     };
     (0..rest.len() as u32)
         .filter(|&v| rest[v as usize].y > top - band)
         .collect()
+}
+
+/// How far a garment's cloth is from where it should be, after a step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ClothMeasure {
+    /// Fraction of the particles inside the body.
+    pub penetration: f32,
+    /// Mean relative edge stretch weighted by rest length, Σ|l − l0| / Σ l0: the fabric's
+    /// strain, whatever the mesh density. (An unweighted mean counts the sub-4 mm edges of
+    /// seams, pockets and belt loops, 29 % of the edges of female_casualsuit02/lower, as much
+    /// as the panels, and a 0.1 mm contact push is a 20 % strain on a 0.5 mm edge.)
+    pub stretch: f32,
+    /// Unweighted mean of |l − l0| / l0 over the edges, kept for comparison.
+    pub stretch_per_edge: f32,
 }
 
 /// A garment's cloth with its attachments, in the root frame.
@@ -227,21 +250,24 @@ impl GarmentSim {
         Ok(())
     }
 
-    /// Fraction of particles inside `body` (root frame) and mean relative edge stretch.
-    pub fn measure(&self, body: &MeshCollider) -> (f32, f32) {
+    /// Penetration and stretch of the current state against `body` (root frame).
+    pub fn measure(&self, body: &MeshCollider) -> ClothMeasure {
         let x = &self.cloth.x;
         let inside = x
             .iter()
             .filter(|p| body.signed_distance(**p).0 < 0.0)
             .count();
-        let stretch: f32 = self
-            .cloth
-            .distances
-            .iter()
-            .zip(&self.rest_len)
-            .map(|(d, l0)| (x[d.a as usize].distance(x[d.b as usize]) - l0).abs() / l0.max(1e-9))
-            .sum::<f32>()
-            / self.rest_len.len().max(1) as f32;
-        (inside as f32 / x.len().max(1) as f32, stretch)
+        let (mut change, mut length, mut per_edge) = (0f64, 0f64, 0f64);
+        for (d, &l0) in self.cloth.distances.iter().zip(&self.rest_len) {
+            let dl = (x[d.a as usize].distance(x[d.b as usize]) - l0).abs() as f64;
+            change += dl;
+            length += l0 as f64;
+            per_edge += dl / l0.max(1e-9) as f64;
+        }
+        ClothMeasure {
+            penetration: inside as f32 / x.len().max(1) as f32,
+            stretch: (change / length.max(1e-12)) as f32,
+            stretch_per_edge: (per_edge / self.rest_len.len().max(1) as f64) as f32,
+        }
     }
 }

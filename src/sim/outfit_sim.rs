@@ -9,7 +9,7 @@ use crate::garment::library::PreparedGarment;
 use crate::motion::{Pose, RetargetedClip};
 use crate::sim::drive::{DriveParams, check_continuity, check_penetration};
 use crate::sim::garment_collider::{GarmentSurfaceCollider, outward_winding};
-use crate::sim::garment_sim::{GarmentSim, root_frame_body_collider};
+use crate::sim::garment_sim::{ClothMeasure, GarmentSim, root_frame_body_collider};
 use crate::sim::{Collider, MeshCollider};
 use crate::{Error, Result};
 use glam::Vec3;
@@ -23,8 +23,10 @@ pub struct OutfitFrame {
     pub pose: Pose,
     /// Fraction of each garment's vertices inside the body.
     pub penetration: Vec<f32>,
-    /// Mean relative edge stretch of each garment.
+    /// Mean relative edge stretch of each garment, weighted by rest length.
     pub stretch: Vec<f32>,
+    /// Unweighted mean relative edge stretch of each garment.
+    pub stretch_per_edge: Vec<f32>,
     /// Fraction of each garment's vertices under a garment inner to it (0 for the innermost).
     pub layer_penetration: Vec<f32>,
 }
@@ -174,9 +176,9 @@ pub fn simulate_outfit(
             src += 1;
         }
         let (collider, rf) = last.expect("at least one step");
-        let measures: Vec<(f32, f32)> = state.sims.iter().map(|s| s.measure(&collider)).collect();
+        let measures: Vec<ClothMeasure> = state.sims.iter().map(|s| s.measure(&collider)).collect();
         for (p, m) in preps.iter().zip(&measures) {
-            check_penetration(&p.garment.name, m.0, src - 1)?;
+            check_penetration(&p.garment.name, m.penetration, src - 1)?;
         }
         out.push(OutfitFrame {
             garments: state
@@ -190,8 +192,9 @@ pub fn simulate_outfit(
                 })
                 .collect(),
             pose: clip.poses[src - 1].clone(),
-            penetration: measures.iter().map(|m| m.0).collect(),
-            stretch: measures.iter().map(|m| m.1).collect(),
+            penetration: measures.iter().map(|m| m.penetration).collect(),
+            stretch: measures.iter().map(|m| m.stretch).collect(),
+            stretch_per_edge: measures.iter().map(|m| m.stretch_per_edge).collect(),
             layer_penetration: (0..preps.len())
                 .map(|k| state.layer_penetration(k))
                 .collect(),

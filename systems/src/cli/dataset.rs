@@ -120,7 +120,7 @@ pub fn run(a: DatasetArgs) -> Result<()> {
             .count()
     };
     println!(
-        "checks over {} sequences: worst penetration {:.2} % ({} at 1 % or more), worst garment-garment penetration {:.2} % ({}), worst mean stretch {:.2} % ({} at 3 % or more)",
+        "checks over {} sequences: worst penetration {:.2} % ({} at 1 % or more), worst garment-garment penetration {:.2} % ({}), worst mean stretch {:.2} % ({} at 3 % or more; per-edge mean: worst {:.2} %, {} at 3 % or more)",
         written.len(),
         worst(|s| s.penetration),
         over(|s| s.penetration, 0.01),
@@ -128,6 +128,8 @@ pub fn run(a: DatasetArgs) -> Result<()> {
         over(|s| s.layer_penetration, 0.01),
         worst(|s| s.stretch),
         over(|s| s.stretch, 0.03),
+        worst(|s| s.stretch_per_edge),
+        over(|s| s.stretch_per_edge, 0.03),
     );
     Ok(())
 }

@@ -79,15 +79,18 @@ pub fn run(a: SimArgs) -> Result<()> {
         let secs = t0.elapsed().as_secs_f64();
         let pen = frames.iter().map(|f| f.penetration).fold(0.0, f32::max);
         let stretch = frames.iter().map(|f| f.stretch).sum::<f32>() / frames.len().max(1) as f32;
+        let per_edge =
+            frames.iter().map(|f| f.stretch_per_edge).sum::<f32>() / frames.len().max(1) as f32;
         let lbs = frames.iter().map(|f| f.skinned_error).sum::<f32>() / frames.len().max(1) as f32;
         println!(
-            "{}: {} frames at 30 fps, {} vertices, {:.1} simulated frames/s (including drape and blend); worst penetration {:.2} %, mean edge stretch {:.2} %; linear-blend skinning differs from the simulation by {:.1} mm a vertex",
+            "{}: {} frames at 30 fps, {} vertices, {:.1} simulated frames/s (including drape and blend); worst penetration {:.2} %, mean edge stretch {:.2} % (weighted by rest length; {:.2} % a plain per-edge mean); linear-blend skinning differs from the simulation by {:.1} mm a vertex",
             prep.garment.name,
             frames.len(),
             prep.rest.len(),
             frames.len() as f64 / secs,
             pen * 100.0,
             stretch * 100.0,
+            per_edge * 100.0,
             lbs * 1000.0
         );
         if let Some(png) = &a.png {
@@ -149,14 +152,16 @@ fn run_layered(
             .map(|f| f.layer_penetration[k])
             .fold(0.0, f32::max);
         let stretch = frames.iter().map(|f| f.stretch[k]).sum::<f32>() / n;
+        let per_edge = frames.iter().map(|f| f.stretch_per_edge[k]).sum::<f32>() / n;
         println!(
-            "{} (layer {}): {} vertices; worst penetration {:.2} %, worst under an inner garment {:.2} %, mean edge stretch {:.2} %",
+            "{} (layer {}): {} vertices; worst penetration {:.2} %, worst under an inner garment {:.2} %, mean edge stretch {:.2} % (weighted by rest length; {:.2} % a plain per-edge mean)",
             p.garment.name,
             p.garment.kind.layer_rank(),
             p.rest.len(),
             pen * 100.0,
             layer * 100.0,
-            stretch * 100.0
+            stretch * 100.0,
+            per_edge * 100.0
         );
     }
     println!(

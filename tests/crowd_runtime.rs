@@ -273,3 +273,53 @@ fn golden_hash_of_the_crowds_vertex_buffers() {
          (see its comment)"
     );
 }
+
+#[test]
+fn a_bodys_garments_simulated_together_match_each_simulated_alone() {
+    // The simulated deformer poses a body and builds its collider once a step for all of the
+    // body's garments; it must give what stepping each garment on its own body gives.
+    let (model, _, assets) = crowd(1);
+    let ((shape, _), outfit) = assets
+        .garments
+        .iter()
+        .find(|(_, g)| g.len() >= 2)
+        .expect("an outfit of two garments");
+    let body = &assets.bodies[*shape];
+    let clip = assets.clips.values().next().unwrap();
+    let mut world = World::new();
+    let garments: Vec<Entity> = outfit.iter().map(|_| world.spawn_empty().id()).collect();
+    let shared_body = world.spawn_empty().id();
+    let own_bodies: Vec<Entity> = outfit.iter().map(|_| world.spawn_empty().id()).collect();
+    let mut together = SimulatedDeformer::new();
+    let mut alone = SimulatedDeformer::new();
+    for frame in [10usize, 14, 18] {
+        let posed = body
+            .pose(&clip.poses[frame], deepcloth::body::SkinningMethod::Linear)
+            .unwrap();
+        let inputs = |bodies: &[Entity]| -> Vec<DeformInput<'_>> {
+            outfit
+                .iter()
+                .zip(&garments)
+                .zip(bodies)
+                .map(|((g, &entity), &body_entity)| DeformInput {
+                    entity,
+                    body_entity,
+                    garment: &g.prepared,
+                    body,
+                    posed: &posed,
+                    model,
+                    dt: 1.0 / 30.0,
+                })
+                .collect()
+        };
+        let a = together.deform(&inputs(&vec![shared_body; outfit.len()]));
+        let b = alone.deform(&inputs(&own_bodies));
+        for (x, y) in a.iter().zip(&b) {
+            let (x, y) = (x.as_ref().unwrap(), y.as_ref().unwrap());
+            assert_eq!(
+                x, y,
+                "frame {frame}: grouped and separate simulations differ"
+            );
+        }
+    }
+}

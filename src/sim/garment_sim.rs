@@ -3,7 +3,9 @@
 //! The cloth lives in the character's root frame (root translation and heading removed), so
 //! locomotion does not fling it: only the body's motion relative to its root drives it.
 
-use crate::body::{BodyModel, MeshId, PosedBody, RootFrame, ShapedBody, SkinningMethod};
+use crate::body::{
+    BodyModel, MeshId, PosedBody, PosedSkeleton, RootFrame, ShapedBody, SkinningMethod,
+};
 use crate::garment::GarmentKind;
 use crate::garment::library::PreparedGarment;
 use crate::motion::Pose;
@@ -98,12 +100,22 @@ pub fn root_frame_inputs_posed(
         }
     };
     let collider = root_frame_body_collider(model, posed, &rf);
-    let targets = prep
-        .skinned(body, &skeleton)
+    let targets = root_frame_targets(prep, body, &skeleton, &rf);
+    (collider, targets, rf)
+}
+
+/// The attachments' targets of `prep` on a posed skeleton: the skinned garment in the root
+/// frame `rf`.
+pub fn root_frame_targets(
+    prep: &PreparedGarment,
+    body: &ShapedBody,
+    skeleton: &PosedSkeleton,
+    rf: &RootFrame,
+) -> Vec<Vec3> {
+    prep.skinned(body, skeleton)
         .into_iter()
         .map(|p| rf.point_to_root(p))
-        .collect();
-    (collider, targets, rf)
+        .collect()
 }
 
 impl GarmentSim {

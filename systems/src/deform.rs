@@ -8,11 +8,11 @@ use crate::garment_stages::{GarmentFault, GarmentModel, GarmentOf, GarmentVertic
 use crate::plugin::{BodyModelResource, RuntimeConfig};
 use bevy_ecs::prelude::*;
 use bevy_tasks::{ComputeTaskPool, ParallelSlice};
-use deepcloth::body::{BodyModel, PosedBody, ShapedBody};
+use deepcloth::body::{BodyModel, PosedBody, ShapedBody, SkinningMethod};
 use deepcloth::garment::library::PreparedGarment;
 use deepcloth::motion::Pose;
 use deepcloth::sim::drive::DriveParams;
-use deepcloth::sim::garment_sim::{GarmentSim, root_frame_inputs, root_frame_inputs_posed};
+use deepcloth::sim::garment_sim::{GarmentSim, root_frame_body_collider, root_frame_targets};
 use glam::Vec3;
 use std::collections::HashMap;
 
@@ -20,6 +20,8 @@ use std::collections::HashMap;
 pub struct DeformInput<'a> {
     /// The garment entity (a stateful deformer keys its state by it).
     pub entity: Entity,
+    /// Its body's entity (garments of one body share its posing and collider).
+    pub body_entity: Entity,
     /// The garment.
     pub garment: &'a PreparedGarment,
     /// Its body's shape.
@@ -93,7 +95,8 @@ impl GarmentDeformer for SkinnedDeformer {
 /// The XPBD simulator stepping each garment with the dataset's settings: a new garment drapes
 /// in the rest pose and blends to its body's current pose; then every frame replays the body's
 /// motion since the previous frame in 1/120 s steps (poses interpolated) of 6 substeps each, as
-/// the dataset does.
+/// the dataset does. Bodies run in parallel on bevy's compute pool, a body's garments one after
+/// another against the body posed once a step.
 #[derive(Debug)]
 pub struct SimulatedDeformer {
     /// Simulation settings (the dataset's by default).
@@ -141,55 +144,107 @@ struct SimState {
     previous: Pose,
 }
 
-/// One runtime frame of a simulated garment: the body's motion since the previous frame is
-/// replayed in source-rate steps (1/120 s, poses interpolated), as the dataset simulates, so a
-/// fast limb does not jump a whole runtime frame at once through the cloth.
-fn sim_frame(
-    f: &DeformInput<'_>,
-    state: Option<SimState>,
+/// A garment of a body's frame: its simulation state, or why it failed this frame.
+type Slot = Result<SimState, String>;
+
+/// A simulated garment after a frame: its state (none once it failed) and its vertices.
+type SimOutcome = (Option<SimState>, DeformResult);
+
+/// One runtime frame of one body's simulated garments (every input of `garments` belongs to
+/// that body): the body's motion since the previous frame is replayed in source-rate steps
+/// (1/120 s, poses interpolated), as the dataset simulates, so a fast limb does not jump a
+/// whole runtime frame at once through the cloth. The body is posed and its collider built
+/// once a step for all the garments that step with it (an outfit's garments did it once each).
+fn sim_body_frame(
+    garments: &[&DeformInput<'_>],
+    states: Vec<Option<SimState>>,
     params: &DriveParams,
-) -> (Option<SimState>, DeformResult) {
-    let current = body_pose(f.body, f.skeleton());
-    let mut state = match state {
-        Some(s) => s,
-        None => {
-            let mut sim = GarmentSim::new(f.garment, params);
-            if let Err(e) = sim.settle(f.garment, f.model, f.body, &current, SOURCE_FRAME_S) {
-                return (None, Err(e.to_string()));
-            }
-            SimState {
-                sim,
-                previous: current.clone(),
-            }
-        }
-    };
-    let steps = (f.dt / SOURCE_FRAME_S).round().max(1.0) as usize;
-    let h = f.dt / steps as f32;
-    for k in 1..=steps {
-        let result = if k == steps {
-            let (collider, targets, _) =
-                root_frame_inputs_posed(f.garment, f.model, f.body, f.posed);
-            state.sim.step(h, &collider, &targets)
-        } else {
-            let pose = state
-                .previous
-                .interpolate(&current, k as f32 / steps as f32);
-            root_frame_inputs(f.garment, f.model, f.body, &pose)
-                .and_then(|(collider, targets, _)| state.sim.step(h, &collider, &targets))
-        };
-        if let Err(e) = result {
-            return (None, Err(e.to_string()));
-        }
-    }
-    state.previous = current;
-    let rf = f.posed.root.expect("a posed body has its root frame");
-    let out = state
-        .sim
-        .positions()
+) -> Vec<SimOutcome> {
+    let first = garments[0];
+    let current = body_pose(first.body, first.skeleton());
+    let mut slots: Vec<Slot> = garments
         .iter()
-        .map(|p| rf.point_to_world(*p))
+        .zip(states)
+        .map(|(f, state)| match state {
+            Some(s) => Ok(s),
+            None => {
+                let mut sim = GarmentSim::new(f.garment, params);
+                sim.settle(f.garment, f.model, f.body, &current, SOURCE_FRAME_S)
+                    .map(|()| SimState {
+                        sim,
+                        previous: current.clone(),
+                    })
+                    .map_err(|e| e.to_string())
+            }
+        })
         .collect();
-    (Some(state), Ok(out))
+    let steps = (first.dt / SOURCE_FRAME_S).round().max(1.0) as usize;
+    let h = first.dt / steps as f32;
+    // Garments that were at the same pose last frame (all but a garment that just settled)
+    // take the same steps, so they share each step's posed body and collider.
+    let mut pending: Vec<usize> = (0..slots.len()).filter(|&i| slots[i].is_ok()).collect();
+    while let Some(&lead) = pending.first() {
+        let previous = match &slots[lead] {
+            Ok(s) => s.previous.clone(),
+            Err(_) => unreachable!("pending garments have a state"),
+        };
+        let (together, rest): (Vec<usize>, Vec<usize>) = pending
+            .iter()
+            .partition(|&&i| matches!(&slots[i], Ok(s) if s.previous == previous));
+        for k in 1..=steps {
+            let interpolated;
+            let posed = if k == steps {
+                first.posed
+            } else {
+                let pose = previous.interpolate(&current, k as f32 / steps as f32);
+                match first.body.pose(&pose, SkinningMethod::Linear) {
+                    Ok(p) => {
+                        interpolated = p;
+                        &interpolated
+                    }
+                    Err(e) => {
+                        for &i in &together {
+                            slots[i] = Err(e.to_string());
+                        }
+                        break;
+                    }
+                }
+            };
+            let rf = posed.root.expect("a posed body has its root frame");
+            let skeleton = posed
+                .skeleton
+                .as_ref()
+                .expect("a posed body has a skeleton");
+            let collider = root_frame_body_collider(first.model, posed, &rf);
+            for &i in &together {
+                if let Ok(state) = &mut slots[i] {
+                    let targets =
+                        root_frame_targets(garments[i].garment, first.body, skeleton, &rf);
+                    if let Err(e) = state.sim.step(h, &collider, &targets) {
+                        slots[i] = Err(e.to_string());
+                    }
+                }
+            }
+        }
+        pending = rest;
+    }
+    let rf = first.posed.root.expect("a posed body has its root frame");
+    slots
+        .into_iter()
+        .map(|slot| match slot {
+            Ok(mut state) => {
+                state.previous = current.clone();
+                let out = state
+                    .sim
+                    .positions()
+                    .iter()
+                    .map(|p| rf.point_to_world(*p))
+                    .collect();
+                (Some(state), Ok(out))
+            }
+            Err(why) => (None, Err(why)),
+        })
+        .collect()
 }
 
 /// The pose (root translation and parent-relative rotations) of a posed skeleton.
@@ -213,25 +268,43 @@ fn body_pose(body: &ShapedBody, posed: &deepcloth::body::PosedSkeleton) -> Pose 
 impl GarmentDeformer for SimulatedDeformer {
     fn deform(&mut self, frame: &[DeformInput<'_>]) -> Vec<DeformResult> {
         let params = self.params;
-        let states: Vec<Option<SimState>> =
-            frame.iter().map(|f| self.sims.remove(&f.entity)).collect();
-        let work: Vec<(usize, Option<SimState>)> = states.into_iter().enumerate().collect();
+        // One task a body, its garments in frame order; bodies in order of first appearance.
+        let mut bodies: Vec<(Entity, Vec<usize>)> = Vec::new();
+        for (i, f) in frame.iter().enumerate() {
+            match bodies.iter_mut().find(|(b, _)| *b == f.body_entity) {
+                Some((_, members)) => members.push(i),
+                None => bodies.push((f.body_entity, vec![i])),
+            }
+        }
+        let work: Vec<(Vec<usize>, Vec<Option<SimState>>)> = bodies
+            .into_iter()
+            .map(|(_, members)| {
+                let states = members
+                    .iter()
+                    .map(|&i| self.sims.remove(&frame[i].entity))
+                    .collect();
+                (members, states)
+            })
+            .collect();
         let pool = ComputeTaskPool::get_or_init(Default::default);
-        let results: Vec<(usize, Option<SimState>, DeformResult)> = pool.scope(|s| {
-            for (i, state) in work {
-                let f = &frame[i];
+        let results: Vec<(Vec<usize>, Vec<SimOutcome>)> = pool.scope(|s| {
+            for (members, states) in work {
                 s.spawn(async move {
-                    let (sim, out) = sim_frame(f, state, &params);
-                    (i, sim, out)
+                    let inputs: Vec<&DeformInput<'_>> =
+                        members.iter().map(|&i| &frame[i]).collect();
+                    let out = sim_body_frame(&inputs, states, &params);
+                    (members, out)
                 });
             }
         });
         let mut out: Vec<DeformResult> = (0..frame.len()).map(|_| Ok(Vec::new())).collect();
-        for (i, sim, r) in results {
-            if let Some(sim) = sim {
-                self.sims.insert(frame[i].entity, sim);
+        for (members, garments) in results {
+            for (i, (sim, r)) in members.into_iter().zip(garments) {
+                if let Some(sim) = sim {
+                    self.sims.insert(frame[i].entity, sim);
+                }
+                out[i] = r;
             }
-            out[i] = r;
         }
         out
     }
@@ -292,6 +365,7 @@ pub fn deform_garments(
         order.push(e);
         inputs.push(DeformInput {
             entity: e,
+            body_entity: owner.0,
             garment: &garment.0,
             body: &shape.0,
             posed: &posed.0,

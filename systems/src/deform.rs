@@ -268,6 +268,7 @@ fn body_pose(body: &ShapedBody, posed: &deepcloth::body::PosedSkeleton) -> Pose 
 impl GarmentDeformer for SimulatedDeformer {
     fn deform(&mut self, frame: &[DeformInput<'_>]) -> Vec<DeformResult> {
         let params = self.params;
+        let pool = ComputeTaskPool::get_or_init(Default::default);
         // One task a body, its garments in frame order; bodies in order of first appearance.
         let mut bodies: Vec<(Entity, Vec<usize>)> = Vec::new();
         for (i, f) in frame.iter().enumerate() {
@@ -275,6 +276,14 @@ impl GarmentDeformer for SimulatedDeformer {
                 Some((_, members)) => members.push(i),
                 None => bodies.push((f.body_entity, vec![i])),
             }
+        }
+        // With fewer bodies than threads a task a garment keeps the threads busy, which pays
+        // more than sharing the body (1 character of 2 garments on 2 threads: 18 garment-frames/s
+        // a garment a task, 10 a body a task; 16 characters: 15 and 17). Same output either way.
+        if bodies.len() < pool.thread_num() {
+            bodies = (0..frame.len())
+                .map(|i| (frame[i].body_entity, vec![i]))
+                .collect();
         }
         let work: Vec<(Vec<usize>, Vec<Option<SimState>>)> = bodies
             .into_iter()
@@ -286,7 +295,6 @@ impl GarmentDeformer for SimulatedDeformer {
                 (members, states)
             })
             .collect();
-        let pool = ComputeTaskPool::get_or_init(Default::default);
         let results: Vec<(Vec<usize>, Vec<SimOutcome>)> = pool.scope(|s| {
             for (members, states) in work {
                 s.spawn(async move {

@@ -291,7 +291,9 @@ fn a_bodys_garments_simulated_together_match_each_simulated_alone() {
     let shared_body = world.spawn_empty().id();
     let own_bodies: Vec<Entity> = outfit.iter().map(|_| world.spawn_empty().id()).collect();
     let mut together = SimulatedDeformer::new();
+    together.share_bodies = Some(true);
     let mut alone = SimulatedDeformer::new();
+    alone.share_bodies = Some(false);
     for frame in [10usize, 14, 18] {
         let posed = body
             .pose(&clip.poses[frame], deepcloth::body::SkinningMethod::Linear)

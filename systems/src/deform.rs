@@ -101,6 +101,10 @@ impl GarmentDeformer for SkinnedDeformer {
 pub struct SimulatedDeformer {
     /// Simulation settings (the dataset's by default).
     pub params: DriveParams,
+    /// Whether a body's garments share one task (and the body's posing and collider):
+    /// `None` (the default) when the frame has at least as many bodies as the pool has
+    /// threads, `Some` to force it either way. The output is the same.
+    pub share_bodies: Option<bool>,
     sims: HashMap<Entity, SimState>,
 }
 
@@ -122,6 +126,7 @@ impl SimulatedDeformer {
         params.cloth.parallel = false;
         SimulatedDeformer {
             params,
+            share_bodies: None,
             sims: HashMap::new(),
         }
     }
@@ -280,7 +285,10 @@ impl GarmentDeformer for SimulatedDeformer {
         // With fewer bodies than threads a task a garment keeps the threads busy, which pays
         // more than sharing the body (1 character of 2 garments on 2 threads: 18 garment-frames/s
         // a garment a task, 10 a body a task; 16 characters: 15 and 17). Same output either way.
-        if bodies.len() < pool.thread_num() {
+        if !self
+            .share_bodies
+            .unwrap_or(bodies.len() >= pool.thread_num())
+        {
             bodies = (0..frame.len())
                 .map(|i| (frame[i].body_entity, vec![i]))
                 .collect();

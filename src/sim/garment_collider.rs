@@ -6,7 +6,7 @@
 
 use crate::geometry::TriangleBvh;
 use crate::mesh::vertex_normals;
-use crate::sim::Collider;
+use crate::sim::{Collider, MeshCollider};
 use glam::Vec3;
 
 /// Deeper than this under an inner garment, a point is not taken as penetrating it.
@@ -33,6 +33,30 @@ impl GarmentSurfaceCollider {
             normals,
             max_depth: MAX_LAYER_DEPTH_M,
         }
+    }
+
+    /// The surface of `positions`/`triangles` where it is outside `body`: a triangle whose
+    /// centre is inside the body is left out. Collision is per vertex, so an inner garment's
+    /// triangle can pass through a hand or forearm pressed on it between its vertices; a garment
+    /// kept outside that triangle would be pushed into the hand, and a point under it is inside
+    /// the hand, not under the garment anyone sees. Without this, 1.1–1.8 % of an outer
+    /// garment's vertices ended 2–6 mm inside a hand or forearm (`male_casualsuit01/upper` on
+    /// 01_01, the overalls on Boxing_Toes).
+    pub fn outside_body(
+        positions: &[Vec3],
+        triangles: &[[u32; 3]],
+        outward: f32,
+        body: &MeshCollider,
+    ) -> Self {
+        let kept: Vec<[u32; 3]> = triangles
+            .iter()
+            .copied()
+            .filter(|t| {
+                let centre = t.iter().map(|&i| positions[i as usize]).sum::<Vec3>() / 3.0;
+                body.signed_distance(centre).0 >= 0.0
+            })
+            .collect();
+        Self::new(positions, &kept, outward)
     }
 
     /// Signed distance of `p` to the surface (negative under it), the closest point and the
@@ -112,5 +136,47 @@ mod tests {
         let flipped = GarmentSurfaceCollider::new(&p, &t, -1.0);
         let (q, _) = flipped.resolve(Vec3::new(0.5, 0.005, 0.5), 0.003).unwrap();
         assert!((q.y + 0.003).abs() < 1e-6);
+    }
+
+    /// A closed box from `lo` to `hi`, wound outward.
+    fn box_collider(lo: Vec3, hi: Vec3) -> MeshCollider {
+        let p: Vec<Vec3> = (0..8)
+            .map(|i| {
+                Vec3::new(
+                    if i & 1 == 0 { lo.x } else { hi.x },
+                    if i & 2 == 0 { lo.y } else { hi.y },
+                    if i & 4 == 0 { lo.z } else { hi.z },
+                )
+            })
+            .collect();
+        let quads = [
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+        ];
+        let t: Vec<[u32; 3]> = quads
+            .iter()
+            .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
+            .collect();
+        MeshCollider::new(&p, &t)
+    }
+
+    #[test]
+    fn the_part_of_a_sheet_inside_the_body_pushes_nothing() {
+        let (p, t) = sheet();
+        // A "hand" through the sheet's middle of the far triangle [0, 3, 2] (centre x 1/3,
+        // z 2/3), clear of the near one's centre.
+        let hand = box_collider(Vec3::new(0.1, -0.05, 0.5), Vec3::new(0.45, 0.05, 0.9));
+        assert!(hand.signed_distance(Vec3::new(1.0 / 3.0, 0.0, 2.0 / 3.0)).0 < 0.0);
+        assert!(hand.signed_distance(Vec3::new(2.0 / 3.0, 0.0, 1.0 / 3.0)).0 > 0.0);
+        let c = GarmentSurfaceCollider::outside_body(&p, &t, 1.0, &hand);
+        // Under the far triangle, inside the hand: not pushed out over the sheet.
+        assert!(c.resolve(Vec3::new(0.3, -0.005, 0.7), 0.003).is_none());
+        // Under the near triangle, outside the hand: pushed as before.
+        let (q, _) = c.resolve(Vec3::new(0.7, -0.005, 0.3), 0.003).unwrap();
+        assert!(q.distance(Vec3::new(0.7, 0.003, 0.3)) < 1e-6);
     }
 }

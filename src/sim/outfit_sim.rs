@@ -1,8 +1,9 @@
 //! An outfit's garments simulated together: inner garments first each step, and every garment
-//! collides with the body and with the current surfaces of the garments under it (upper over
-//! lower, overalls over the T-shirt: `GarmentKind::layer_rank`). Each output frame reports,
-//! per garment, body penetration, stretch, and the fraction of its vertices under an inner
-//! garment (garment-garment penetration).
+//! collides with the body and with the current surfaces of the garments under it, where those
+//! are outside the body (upper over lower, overalls over the T-shirt:
+//! `GarmentKind::layer_rank`). Each output frame reports, per garment, body penetration,
+//! stretch, and the fraction of its vertices under an inner garment (garment-garment
+//! penetration).
 
 use crate::body::{BodyModel, MeshId, RootFrame, ShapedBody, SkinningMethod};
 use crate::garment::library::PreparedGarment;
@@ -78,10 +79,11 @@ impl Layered<'_> {
             colliders.extend(self.surfaces.iter().map(|c| c as &dyn Collider));
             self.sims[k].step_colliders(dt, &colliders, &targets[k])?;
             if oi + 1 < self.order.len() {
-                self.surfaces.push(GarmentSurfaceCollider::new(
+                self.surfaces.push(GarmentSurfaceCollider::outside_body(
                     self.sims[k].positions(),
                     &self.preps[k].garment.triangles,
                     self.outward[k],
+                    body,
                 ));
             }
         }

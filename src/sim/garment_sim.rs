@@ -54,7 +54,6 @@ pub struct ClothMeasure {
 #[derive(Debug, Clone)]
 pub struct GarmentSim {
     cloth: Cloth,
-    rest_len: Vec<f32>,
     params: DriveParams,
     name: String,
 }
@@ -129,7 +128,6 @@ impl GarmentSim {
             params.stretch_compliance,
             params.bend_stiffness,
         );
-        let rest_len = cloth.distances.iter().map(|d| d.rest).collect();
         let attached = attached_vertices(prep.garment.kind, &prep.rest);
         for &v in &attached {
             cloth.attachments.push(Attachment {
@@ -157,7 +155,6 @@ impl GarmentSim {
         }
         GarmentSim {
             cloth,
-            rest_len,
             params: *params,
             name: prep.garment.name.clone(),
         }
@@ -270,7 +267,8 @@ impl GarmentSim {
             .filter(|p| body.signed_distance(**p).0 < 0.0)
             .count();
         let (mut change, mut length, mut per_edge) = (0f64, 0f64, 0f64);
-        for (d, &l0) in self.cloth.distances.iter().zip(&self.rest_len) {
+        for d in &self.cloth.distances {
+            let l0 = d.rest;
             let dl = (x[d.a as usize].distance(x[d.b as usize]) - l0).abs() as f64;
             change += dl;
             length += l0 as f64;
@@ -279,7 +277,7 @@ impl GarmentSim {
         ClothMeasure {
             penetration: inside as f32 / x.len().max(1) as f32,
             stretch: (change / length.max(1e-12)) as f32,
-            stretch_per_edge: (per_edge / self.rest_len.len().max(1) as f64) as f32,
+            stretch_per_edge: (per_edge / self.cloth.distances.len().max(1) as f64) as f32,
         }
     }
 }

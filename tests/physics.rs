@@ -241,10 +241,10 @@ fn a_real_tshirt_follows_a_cmu_clip_without_blowing_up() {
         // Measured on 60 frames from here: at worst 0.74 % inside, 2.7 % mean stretch
         // (BENCHMARKS.md, "Simulator, second pass").
         assert!(
-            f.penetration < 0.02 && f.stretch < 0.06,
+            f.measure.penetration < 0.02 && f.measure.stretch < 0.06,
             "frame {k}: {:.3} inside, {:.3} stretch",
-            f.penetration,
-            f.stretch
+            f.measure.penetration,
+            f.measure.stretch
         );
     }
     // The shirt moves with the body: its centroid stays within 15 cm of the chest joint.
@@ -369,11 +369,11 @@ fn sleeves_do_not_tunnel_through_the_body_in_fast_punches() {
             .iter()
             .map(|p| -collider.signed_distance(*p).0)
             .fold(0.0f32, f32::max);
-        worst = (worst.0.max(f.penetration), worst.1.max(depth));
+        worst = (worst.0.max(f.measure.penetration), worst.1.max(depth));
         assert!(
-            f.penetration < 0.01 && depth < 0.01,
+            f.measure.penetration < 0.01 && depth < 0.01,
             "frame {k}: {:.2} % inside, {:.1} mm deep (wrist up to {speed:.1} m/s)",
-            f.penetration * 100.0,
+            f.measure.penetration * 100.0,
             depth * 1000.0
         );
     }

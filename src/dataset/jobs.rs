@@ -10,6 +10,7 @@ use crate::garment::library::{GarmentMapping, PreparedGarment};
 use crate::io::write_atomic;
 use crate::motion::{Pose, RetargetedClip};
 use crate::sim::drive::{DriveParams, simulate_clip};
+use crate::sim::garment_sim::ClothMeasure;
 use crate::sim::outfit_sim::simulate_outfit;
 use glam::Vec3;
 use std::path::Path;
@@ -43,9 +44,7 @@ pub(crate) struct ShapeJobs<'a> {
 struct GarmentFrame {
     garment: Vec<Vec3>,
     pose: Pose,
-    penetration: f32,
-    stretch: f32,
-    stretch_per_edge: f32,
+    measure: ClothMeasure,
     layer_penetration: Option<f32>,
 }
 
@@ -78,9 +77,7 @@ impl ShapeJobs<'_> {
                                     .map(|f| GarmentFrame {
                                         garment: f.garments[k].clone(),
                                         pose: f.pose.clone(),
-                                        penetration: f.penetration[k],
-                                        stretch: f.stretch[k],
-                                        stretch_per_edge: f.stretch_per_edge[k],
+                                        measure: f.measures[k],
                                         layer_penetration: Some(f.layer_penetration[k]),
                                     })
                                     .collect()
@@ -103,9 +100,7 @@ impl ShapeJobs<'_> {
                             .map(|f| GarmentFrame {
                                 garment: f.garment,
                                 pose: f.pose,
-                                penetration: f.penetration,
-                                stretch: f.stretch,
-                                stretch_per_edge: f.stretch_per_edge,
+                                measure: f.measure,
                                 layer_penetration: None,
                             })
                             .collect()
@@ -180,12 +175,15 @@ impl ShapeJobs<'_> {
         write_atomic(&self.out.join(&file), &bytes)?;
         rec.sha256 = Some(sha256_hex(&bytes));
         rec.file = Some(file);
-        rec.penetration = frames.iter().map(|f| f.penetration).reduce(f32::max);
+        rec.penetration = frames
+            .iter()
+            .map(|f| f.measure.penetration)
+            .reduce(f32::max);
         let mean = |f: fn(&GarmentFrame) -> f32| {
             Some(frames.iter().map(f).sum::<f32>() / frames.len().max(1) as f32)
         };
-        rec.stretch = mean(|f| f.stretch);
-        rec.stretch_per_edge = mean(|f| f.stretch_per_edge);
+        rec.stretch = mean(|f| f.measure.stretch);
+        rec.stretch_per_edge = mean(|f| f.measure.stretch_per_edge);
         rec.layer_penetration = frames
             .iter()
             .filter_map(|f| f.layer_penetration)

@@ -60,12 +60,8 @@ pub struct SimFrame {
     pub garment: Vec<Vec3>,
     /// The pose of this frame.
     pub pose: Pose,
-    /// Fraction of garment vertices inside the body.
-    pub penetration: f32,
-    /// Mean relative edge stretch weighted by rest length (see [`ClothMeasure`]).
-    pub stretch: f32,
-    /// Unweighted mean relative edge stretch.
-    pub stretch_per_edge: f32,
+    /// Penetration and stretch of this frame.
+    pub measure: ClothMeasure,
     /// Mean distance from the linear-blend-skinned garment (through its binding) to the
     /// simulated one, metres: the fidelity of the game-engine baseline.
     pub skinned_error: f32,
@@ -159,12 +155,8 @@ pub fn simulate_clip(
             src += 1;
         }
         let (collider, rf) = collider.expect("at least one step");
-        let ClothMeasure {
-            penetration,
-            stretch,
-            stretch_per_edge,
-        } = sim.measure(&collider);
-        check_penetration(&prep.garment.name, penetration, src - 1)?;
+        let measure = sim.measure(&collider);
+        check_penetration(&prep.garment.name, measure.penetration, src - 1)?;
         let garment: Vec<Vec3> = sim
             .positions()
             .iter()
@@ -181,9 +173,7 @@ pub fn simulate_clip(
         out.push(SimFrame {
             garment,
             pose,
-            penetration,
-            stretch,
-            stretch_per_edge,
+            measure,
             skinned_error,
         });
     }

@@ -22,12 +22,8 @@ pub struct OutfitFrame {
     pub garments: Vec<Vec<Vec3>>,
     /// The pose of this frame.
     pub pose: Pose,
-    /// Fraction of each garment's vertices inside the body.
-    pub penetration: Vec<f32>,
-    /// Mean relative edge stretch of each garment, weighted by rest length.
-    pub stretch: Vec<f32>,
-    /// Unweighted mean relative edge stretch of each garment.
-    pub stretch_per_edge: Vec<f32>,
+    /// Each garment's penetration and stretch.
+    pub measures: Vec<ClothMeasure>,
     /// Fraction of each garment's vertices under a garment inner to it (0 for the innermost).
     pub layer_penetration: Vec<f32>,
 }
@@ -194,9 +190,7 @@ pub fn simulate_outfit(
                 })
                 .collect(),
             pose: clip.poses[src - 1].clone(),
-            penetration: measures.iter().map(|m| m.penetration).collect(),
-            stretch: measures.iter().map(|m| m.stretch).collect(),
-            stretch_per_edge: measures.iter().map(|m| m.stretch_per_edge).collect(),
+            measures,
             layer_penetration: (0..preps.len())
                 .map(|k| state.layer_penetration(k))
                 .collect(),

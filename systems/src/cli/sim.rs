@@ -77,10 +77,17 @@ pub fn run(a: SimArgs) -> Result<()> {
                 other => other,
             })?;
         let secs = t0.elapsed().as_secs_f64();
-        let pen = frames.iter().map(|f| f.penetration).fold(0.0, f32::max);
-        let stretch = frames.iter().map(|f| f.stretch).sum::<f32>() / frames.len().max(1) as f32;
-        let per_edge =
-            frames.iter().map(|f| f.stretch_per_edge).sum::<f32>() / frames.len().max(1) as f32;
+        let pen = frames
+            .iter()
+            .map(|f| f.measure.penetration)
+            .fold(0.0, f32::max);
+        let stretch =
+            frames.iter().map(|f| f.measure.stretch).sum::<f32>() / frames.len().max(1) as f32;
+        let per_edge = frames
+            .iter()
+            .map(|f| f.measure.stretch_per_edge)
+            .sum::<f32>()
+            / frames.len().max(1) as f32;
         let lbs = frames.iter().map(|f| f.skinned_error).sum::<f32>() / frames.len().max(1) as f32;
         println!(
             "{}: {} frames at 30 fps, {} vertices, {:.1} simulated frames/s (including drape and blend); worst penetration {:.2} %, mean edge stretch {:.2} % (weighted by rest length; {:.2} % a plain per-edge mean); linear-blend skinning differs from the simulation by {:.1} mm a vertex",
@@ -146,13 +153,20 @@ fn run_layered(
     let secs = t0.elapsed().as_secs_f64();
     let n = frames.len().max(1) as f32;
     for (k, p) in prepared.iter().enumerate() {
-        let pen = frames.iter().map(|f| f.penetration[k]).fold(0.0, f32::max);
+        let pen = frames
+            .iter()
+            .map(|f| f.measures[k].penetration)
+            .fold(0.0, f32::max);
         let layer = frames
             .iter()
             .map(|f| f.layer_penetration[k])
             .fold(0.0, f32::max);
-        let stretch = frames.iter().map(|f| f.stretch[k]).sum::<f32>() / n;
-        let per_edge = frames.iter().map(|f| f.stretch_per_edge[k]).sum::<f32>() / n;
+        let stretch = frames.iter().map(|f| f.measures[k].stretch).sum::<f32>() / n;
+        let per_edge = frames
+            .iter()
+            .map(|f| f.measures[k].stretch_per_edge)
+            .sum::<f32>()
+            / n;
         println!(
             "{} (layer {}): {} vertices; worst penetration {:.2} %, worst under an inner garment {:.2} %, mean edge stretch {:.2} % (weighted by rest length; {:.2} % a plain per-edge mean)",
             p.garment.name,

@@ -39,15 +39,18 @@ pub fn run(cmd: AssetsCommand) -> Result<()> {
             );
             let written = write_body_assets(src.as_mut(), &bundle, &report, &a.out, &command)?;
             for (n, r) in &report.mesh_rows {
-                println!("mesh {n}: {r} vertices");
+                say!("mesh {n}: {r} vertices");
             }
-            println!(
+            say!(
                 "{} bones, {} anchors, {} targets, {} unweighted rows",
-                report.bones, report.anchors, report.targets, report.unweighted_rows
+                report.bones,
+                report.anchors,
+                report.targets,
+                report.unweighted_rows
             );
             for w in written {
                 let size = std::fs::metadata(&w).map(|m| m.len()).unwrap_or(0);
-                println!("wrote {} ({size} bytes)", w.display());
+                say!("wrote {} ({size} bytes)", w.display());
             }
             Ok(())
         }

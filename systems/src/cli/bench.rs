@@ -109,7 +109,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let mut lines = Vec::new();
     if sizes.len() == 1 && deforms.len() == 1 {
         lines.push(one(sizes[0], deforms[0], &a)?);
-        println!("{}", lines[0]);
+        say!("{}", lines[0]);
     } else {
         let exe = std::env::current_exe().map_err(|e| Error::io("current executable", e))?;
         for &d in &deforms {
@@ -141,7 +141,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 let v: Value = serde_json::from_str(line).map_err(|e| {
                     Error::InvalidArgument(format!("bench child printed `{line}`: {e}"))
                 })?;
-                println!("{v}");
+                say!("{v}");
                 lines.push(v);
             }
         }

@@ -53,7 +53,7 @@ pub fn run(a: BodyArgs) -> Result<()> {
         });
     }
     write_obj(&a.out, &objects)?;
-    println!(
+    say!(
         "wrote {} ({} frame {})",
         a.out.display(),
         bvh.path.display(),

@@ -57,3 +57,18 @@ pub fn pose_body(body: &ShapedBody, pose: &Pose, dqs: bool) -> Result<PosedBody>
         },
     )
 }
+
+/// Writes one line of a command's output to stdout. A reader that closed the pipe wants no
+/// more: the process ends with success (files are written atomically, so none is left half
+/// written). Any other failure to write stdout ends it with an error.
+pub fn say_line(line: std::fmt::Arguments) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = writeln!(out, "{line}").and_then(|()| out.flush()) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("error: writing to stdout: {e}");
+        std::process::exit(1);
+    }
+}

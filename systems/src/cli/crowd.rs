@@ -55,9 +55,12 @@ pub fn run(a: CrowdArgs) -> Result<()> {
     let setup_s = t0.elapsed().as_secs_f64();
     let budget = estimated_glb_bytes(&model, &plan, &assets, a.frames);
     let budget_mb = budget as f64 / 1e6;
-    println!(
+    say!(
         "crowd: {} characters, {} frames, deform {:?}; scene.glb about {budget_mb:.1} MB (budget {} MB)",
-        a.characters, a.frames, a.deform, a.max_mb
+        a.characters,
+        a.frames,
+        a.deform,
+        a.max_mb
     );
     if budget_mb > a.max_mb {
         return Err(Error::InvalidArgument(format!(
@@ -134,7 +137,7 @@ pub fn run(a: CrowdArgs) -> Result<()> {
     let json_path = a.out.join("summary.json");
     let text = serde_json::to_string_pretty(&summary).expect("plain JSON");
     deepcloth::io::write_atomic(&json_path, text.as_bytes())?;
-    println!(
+    say!(
         "ran {} garment-frames in {run_s:.1} s ({:.0} garment-frames/s in the stages); body penetration {:.3} % -> {:.3} %, between layers {:.3} % -> {:.3} %",
         stats.garments * a.frames,
         stats.garment_frames_per_s,
@@ -143,12 +146,12 @@ pub fn run(a: CrowdArgs) -> Result<()> {
         stats.layer_penetration_before * 100.0,
         stats.layer_penetration_after * 100.0,
     );
-    println!(
+    say!(
         "  scene:         {} ({:.1} MB)",
         glb_path.display(),
         bytes.len() as f64 / 1e6
     );
-    println!("  contact sheet: {}", png_path.display());
-    println!("  summary:       {}", json_path.display());
+    say!("  contact sheet: {}", png_path.display());
+    say!("  summary:       {}", json_path.display());
     Ok(())
 }

@@ -91,7 +91,7 @@ pub fn run(a: DatasetArgs) -> Result<()> {
         bar.set_message(msg.to_string());
     })?;
     bar.finish_and_clear();
-    println!(
+    say!(
         "wrote {} ({} garments, {} sequences: {} simulated, {} resumed, {} skipped)",
         a.out.join("manifest.json").display(),
         manifest.garments.len(),
@@ -119,7 +119,7 @@ pub fn run(a: DatasetArgs) -> Result<()> {
             .filter(|s| f(s).is_some_and(|x| x >= limit))
             .count()
     };
-    println!(
+    say!(
         "checks over {} sequences: worst penetration {:.2} % ({} at 1 % or more), worst garment-garment penetration {:.2} % ({}), worst mean stretch {:.2} % ({} at 3 % or more; per-edge mean: worst {:.2} %, {} at 3 % or more)",
         written.len(),
         worst(|s| s.penetration),

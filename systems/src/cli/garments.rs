@@ -49,7 +49,7 @@ pub fn run(a: GarmentsArgs) -> Result<()> {
                 "source": {"kind": "real_outfit", "outfit": name, "mhclo": path.strip_prefix(deepcloth::assets::assets_dir()).unwrap_or(&path)},
             });
             if a.json || a.png.is_none() {
-                println!("{line}");
+                say!("{line}");
             }
         }
         if a.png.is_some() {
@@ -90,7 +90,7 @@ pub fn run(a: GarmentsArgs) -> Result<()> {
                 "type": spec.kind(),
                 "source": {"kind": "procedural", "seed": deepcloth::garment::procedural::FAMILY_SEED, "parameters": spec},
             });
-            println!("{line}");
+            say!("{line}");
         }
     }
     if a.png.is_some() {
@@ -126,7 +126,7 @@ pub fn run(a: GarmentsArgs) -> Result<()> {
             sheet.blit(t, (k % cols) * tw, (k / cols) * th);
         }
         write_png_rgb(png, sheet.width as u32, sheet.height as u32, &sheet.rgb)?;
-        println!(
+        say!(
             "wrote {} ({} outfits: upper blue, lower orange, jumpsuit green)",
             png.display(),
             names.len()

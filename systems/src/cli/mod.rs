@@ -1,5 +1,13 @@
 //! Subcommands of the `deepcloth` tool, one file each.
 
+/// `println!` for a command's output: a closed stdout (`deepcloth garments | head`) ends the
+/// command quietly, as it does any Unix tool, instead of panicking.
+macro_rules! say {
+    ($($arg:tt)*) => {
+        $crate::cli::common::say_line(format_args!($($arg)*))
+    };
+}
+
 mod assets;
 mod bench;
 mod body;

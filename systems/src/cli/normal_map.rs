@@ -42,7 +42,7 @@ pub fn run(a: NormalMapArgs) -> Result<()> {
     let maps = raster.render_new(&model, &posed);
     let r = res.texels() as u32;
     write_png_rgb(&a.out, r, r, &normal_map_rgb(&maps))?;
-    println!(
+    say!(
         "wrote {} ({r}x{r}, {} texels on the body)",
         a.out.display(),
         raster.plan.covered
@@ -63,7 +63,7 @@ pub fn run(a: NormalMapArgs) -> Result<()> {
             }
         }
         write_png_rgb(p, r, r, &rgb)?;
-        println!("wrote {}", p.display());
+        say!("wrote {}", p.display());
     }
     Ok(())
 }

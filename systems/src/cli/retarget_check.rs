@@ -41,33 +41,37 @@ pub fn run(a: RetargetCheckArgs) -> Result<()> {
         let mut v = serde_json::to_value(check).expect("plain struct");
         v["bvh"] = bvh.path.display().to_string().into();
         v["source"] = format!("{:?}", map.kind).into();
-        println!("{v}");
+        say!("{v}");
     } else {
-        println!(
+        say!(
             "{} ({:?} source, {} frames at {:.1} fps)",
             bvh.path.display(),
             map.kind,
             bvh.frames(),
             1.0 / bvh.frame_time
         );
-        println!("  scale: {:.5} m per source unit", check.scale_m_per_unit);
-        println!(
+        say!("  scale: {:.5} m per source unit", check.scale_m_per_unit);
+        say!(
             "  joint position error: mean {:.1} mm, max {:.1} mm",
-            check.mean_joint_error_mm, check.max_joint_error_mm
+            check.mean_joint_error_mm,
+            check.max_joint_error_mm
         );
-        println!(
+        say!(
             "  limb direction error: mean {:.2} deg, max {:.2} deg",
-            check.mean_bone_direction_error_deg, check.max_bone_direction_error_deg
+            check.mean_bone_direction_error_deg,
+            check.max_bone_direction_error_deg
         );
-        println!(
+        say!(
             "  other bones' motion angle error: mean {:.2} deg, max {:.2} deg",
-            check.mean_motion_angle_error_deg, check.max_motion_angle_error_deg
+            check.mean_motion_angle_error_deg,
+            check.max_motion_angle_error_deg
         );
-        println!(
+        say!(
             "  foot sliding: {:.2} mm/frame retargeted, {:.2} mm/frame in the scaled source",
-            check.foot_sliding_mm_per_frame, check.source_foot_sliding_mm_per_frame
+            check.foot_sliding_mm_per_frame,
+            check.source_foot_sliding_mm_per_frame
         );
-        println!("  licence: {}", map.licence);
+        say!("  licence: {}", map.licence);
     }
     if let Some(png) = &a.png {
         let tiles = a.tiles.max(1);
@@ -117,7 +121,7 @@ pub fn run(a: RetargetCheckArgs) -> Result<()> {
             sheet.blit(tile, (k % cols) * tw, (k / cols) * th);
         }
         write_png_rgb(png, sheet.width as u32, sheet.height as u32, &sheet.rgb)?;
-        println!("wrote {}", png.display());
+        say!("wrote {}", png.display());
     }
     Ok(())
 }

@@ -60,9 +60,9 @@ pub fn run(a: RoundTripArgs) -> Result<()> {
         let (report, meshes) =
             round_trip(prep, &model, &body, &surface, res, posed.as_ref(), &dir)?;
         if a.json {
-            println!("{}", serde_json::to_string(&report).expect("plain struct"));
+            say!("{}", serde_json::to_string(&report).expect("plain struct"));
         } else {
-            println!(
+            say!(
                 "{} at {}²{}: resample mean {:.2} mm, p95 {:.2} mm, max {:.2} mm; regenerate chamfer {:.2} mm; {} single-layer, {} multi-layer; {} projected, {} closest-point, {} off-chart, {} pushed out",
                 report.garment,
                 report.res,
@@ -149,7 +149,7 @@ pub fn run(a: RoundTripArgs) -> Result<()> {
     if a.save.is_none() {
         let _ = std::fs::remove_dir_all(&dir);
     } else if !a.json {
-        println!("wrote maps and meshes into {}", dir.display());
+        say!("wrote maps and meshes into {}", dir.display());
     }
     Ok(())
 }

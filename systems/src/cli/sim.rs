@@ -89,7 +89,7 @@ pub fn run(a: SimArgs) -> Result<()> {
             .sum::<f32>()
             / frames.len().max(1) as f32;
         let lbs = frames.iter().map(|f| f.skinned_error).sum::<f32>() / frames.len().max(1) as f32;
-        println!(
+        say!(
             "{}: {} frames at 30 fps, {} vertices, {:.1} simulated frames/s (including drape and blend); worst penetration {:.2} %, mean edge stretch {:.2} % (weighted by rest length; {:.2} % a plain per-edge mean); linear-blend skinning differs from the simulation by {:.1} mm a vertex",
             prep.garment.name,
             frames.len(),
@@ -131,7 +131,7 @@ pub fn run(a: SimArgs) -> Result<()> {
                 png.clone()
             };
             write_png_rgb(&path, sheet.width as u32, sheet.height as u32, &sheet.rgb)?;
-            println!("wrote {}", path.display());
+            say!("wrote {}", path.display());
         }
     }
     Ok(())
@@ -167,7 +167,7 @@ fn run_layered(
             .map(|f| f.measures[k].stretch_per_edge)
             .sum::<f32>()
             / n;
-        println!(
+        say!(
             "{} (layer {}): {} vertices; worst penetration {:.2} %, worst under an inner garment {:.2} %, mean edge stretch {:.2} % (weighted by rest length; {:.2} % a plain per-edge mean)",
             p.garment.name,
             p.garment.kind.layer_rank(),
@@ -178,7 +178,7 @@ fn run_layered(
             per_edge * 100.0
         );
     }
-    println!(
+    say!(
         "{} frames of the outfit in {secs:.1} s ({:.1} outfit frames/s, drape and blend included)",
         frames.len(),
         frames.len() as f64 / secs
@@ -204,7 +204,7 @@ fn run_layered(
             (&f.pose, garments)
         })?;
         write_png_rgb(png, sheet.width as u32, sheet.height as u32, &sheet.rgb)?;
-        println!("wrote {}", png.display());
+        say!("wrote {}", png.display());
     }
     Ok(())
 }

@@ -104,7 +104,7 @@ pub fn run(a: UvMapArgs) -> Result<()> {
         }
     }
     write_png_rgb(&a.out, w as u32, h as u32, &rgb)?;
-    println!(
+    say!(
         "wrote {} ({} garment rows: distance or positions, mask, T(mask), body normals)",
         a.out.display(),
         prepared.len()

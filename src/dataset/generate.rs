@@ -118,6 +118,20 @@ fn random_shape(rng: &mut rand_chacha::ChaCha8Rng) -> MacroParams {
     }
 }
 
+/// The dataset's `k`-th random pose sequence on `skeleton` for a recipe seeded `seed`, long
+/// enough for `frames` output frames at 30 fps: random key poses (no random heading) every
+/// half second, eased between. The same sequence the generator simulates as `random:k`.
+pub fn random_pose_clip(
+    skeleton: &crate::body::Skeleton,
+    seed: u64,
+    k: usize,
+    frames: usize,
+) -> RetargetedClip {
+    let mut sampler = PoseSampler::new(skeleton, seed.wrapping_add(1000 + k as u64));
+    sampler.random_heading = false;
+    random_clip(&mut sampler, frames * 4 + 4)
+}
+
 fn random_clip(sampler: &mut PoseSampler, frames_120: usize) -> RetargetedClip {
     let key_every = 60; // half a second at 120 fps
     let keys: Vec<_> = (0..frames_120 / key_every + 2)
@@ -194,12 +208,7 @@ pub fn generate(
                     c
                 }
                 MotionSource::Random(k) => {
-                    let mut sampler = PoseSampler::new(
-                        &body.skeleton,
-                        recipe.seed.wrapping_add(1000 + *k as u64),
-                    );
-                    sampler.random_heading = false;
-                    random_clip(&mut sampler, recipe.frames * 4 + 4)
+                    random_pose_clip(&body.skeleton, recipe.seed, *k, recipe.frames)
                 }
             };
             clips.push(clip);

@@ -10,4 +10,6 @@ pub use format::{
     DatasetManifest, FORMAT_VERSION, GarmentRecord, Sequence, SequenceRecord, read_garment,
     read_sequence,
 };
-pub use generate::{DatasetRecipe, GenerateStats, MotionSource, clip_windows, generate};
+pub use generate::{
+    DatasetRecipe, GenerateStats, MotionSource, clip_windows, generate, random_pose_clip,
+};

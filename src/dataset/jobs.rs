@@ -175,15 +175,10 @@ impl ShapeJobs<'_> {
         write_atomic(&self.out.join(&file), &bytes)?;
         rec.sha256 = Some(sha256_hex(&bytes));
         rec.file = Some(file);
-        rec.penetration = frames
-            .iter()
-            .map(|f| f.measure.penetration)
-            .reduce(f32::max);
-        let mean = |f: fn(&GarmentFrame) -> f32| {
-            Some(frames.iter().map(f).sum::<f32>() / frames.len().max(1) as f32)
-        };
-        rec.stretch = mean(|f| f.measure.stretch);
-        rec.stretch_per_edge = mean(|f| f.measure.stretch_per_edge);
+        let sequence = ClothMeasure::over_frames(frames.iter().map(|f| f.measure));
+        rec.penetration = (!frames.is_empty()).then_some(sequence.penetration);
+        rec.stretch = Some(sequence.stretch);
+        rec.stretch_per_edge = Some(sequence.stretch_per_edge);
         rec.layer_penetration = frames
             .iter()
             .filter_map(|f| f.layer_penetration)

@@ -50,6 +50,23 @@ pub struct ClothMeasure {
     pub stretch_per_edge: f32,
 }
 
+impl ClothMeasure {
+    /// A sequence's figures from its frames': the worst penetration and the mean stretches
+    /// (zeros for no frames).
+    pub fn over_frames(frames: impl IntoIterator<Item = ClothMeasure>) -> ClothMeasure {
+        let (mut out, mut n) = (ClothMeasure::default(), 0usize);
+        for m in frames {
+            out.penetration = out.penetration.max(m.penetration);
+            out.stretch += m.stretch;
+            out.stretch_per_edge += m.stretch_per_edge;
+            n += 1;
+        }
+        out.stretch /= n.max(1) as f32;
+        out.stretch_per_edge /= n.max(1) as f32;
+        out
+    }
+}
+
 /// A garment's cloth with its attachments, in the root frame.
 #[derive(Debug, Clone)]
 pub struct GarmentSim {
@@ -279,5 +296,22 @@ impl GarmentSim {
             stretch: (change / length.max(1e-12)) as f32,
             stretch_per_edge: (per_edge / self.cloth.distances.len().max(1) as f64) as f32,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sequence_keeps_its_worst_penetration_and_mean_stretches() {
+        let frame = |penetration, stretch, stretch_per_edge| ClothMeasure {
+            penetration,
+            stretch,
+            stretch_per_edge,
+        };
+        let s = ClothMeasure::over_frames([frame(0.01, 0.02, 0.04), frame(0.03, 0.04, 0.02)]);
+        assert_eq!(s, frame(0.03, 0.03, 0.03));
+        assert_eq!(ClothMeasure::over_frames([]), ClothMeasure::default());
     }
 }

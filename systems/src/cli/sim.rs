@@ -10,6 +10,7 @@ use deepcloth::io::write_png_rgb;
 use deepcloth::motion::{JointMap, Retargeter};
 use deepcloth::render::{Canvas, OrthoView};
 use deepcloth::sim::drive::{DriveParams, simulate_clip};
+use deepcloth::sim::garment_sim::ClothMeasure;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -77,17 +78,7 @@ pub fn run(a: SimArgs) -> Result<()> {
                 other => other,
             })?;
         let secs = t0.elapsed().as_secs_f64();
-        let pen = frames
-            .iter()
-            .map(|f| f.measure.penetration)
-            .fold(0.0, f32::max);
-        let stretch =
-            frames.iter().map(|f| f.measure.stretch).sum::<f32>() / frames.len().max(1) as f32;
-        let per_edge = frames
-            .iter()
-            .map(|f| f.measure.stretch_per_edge)
-            .sum::<f32>()
-            / frames.len().max(1) as f32;
+        let seq = ClothMeasure::over_frames(frames.iter().map(|f| f.measure));
         let lbs = frames.iter().map(|f| f.skinned_error).sum::<f32>() / frames.len().max(1) as f32;
         say!(
             "{}: {} frames at 30 fps, {} vertices, {:.1} simulated frames/s (including drape and blend); worst penetration {:.2} %, mean edge stretch {:.2} % (weighted by rest length; {:.2} % a plain per-edge mean); linear-blend skinning differs from the simulation by {:.1} mm a vertex",
@@ -95,9 +86,9 @@ pub fn run(a: SimArgs) -> Result<()> {
             frames.len(),
             prep.rest.len(),
             frames.len() as f64 / secs,
-            pen * 100.0,
-            stretch * 100.0,
-            per_edge * 100.0,
+            seq.penetration * 100.0,
+            seq.stretch * 100.0,
+            seq.stretch_per_edge * 100.0,
             lbs * 1000.0
         );
         if let Some(png) = &a.png {
@@ -151,31 +142,21 @@ fn run_layered(
     let frames =
         deepcloth::sim::outfit_sim::simulate_outfit(&preps, model, body, clip, a.frames, params)?;
     let secs = t0.elapsed().as_secs_f64();
-    let n = frames.len().max(1) as f32;
     for (k, p) in prepared.iter().enumerate() {
-        let pen = frames
-            .iter()
-            .map(|f| f.measures[k].penetration)
-            .fold(0.0, f32::max);
+        let seq = ClothMeasure::over_frames(frames.iter().map(|f| f.measures[k]));
         let layer = frames
             .iter()
             .map(|f| f.layer_penetration[k])
             .fold(0.0, f32::max);
-        let stretch = frames.iter().map(|f| f.measures[k].stretch).sum::<f32>() / n;
-        let per_edge = frames
-            .iter()
-            .map(|f| f.measures[k].stretch_per_edge)
-            .sum::<f32>()
-            / n;
         say!(
             "{} (layer {}): {} vertices; worst penetration {:.2} %, worst under an inner garment {:.2} %, mean edge stretch {:.2} % (weighted by rest length; {:.2} % a plain per-edge mean)",
             p.garment.name,
             p.garment.kind.layer_rank(),
             p.rest.len(),
-            pen * 100.0,
+            seq.penetration * 100.0,
             layer * 100.0,
-            stretch * 100.0,
-            per_edge * 100.0
+            seq.stretch * 100.0,
+            seq.stretch_per_edge * 100.0
         );
     }
     say!(

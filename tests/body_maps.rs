@@ -148,7 +148,8 @@ fn position_map_reads_back_the_vertices_and_converges() {
     // Bilinear reads at a vertex mix texels of the triangles around it; where the surface
     // folds sharply (groin, armpits) the error is first order in the texel size. Measured on
     // 01_01 frame 900: max 2.99 mm, p99 1.86 mm at 256 (BENCHMARKS.md); the goal
-    // (1 mm max at 256) is not met.
+    // (1 mm max at 256) is not met, and no 256² map whose reads stay on the surface between
+    // the vertices can meet it (the linear-programme bound of docs/position_map_bound.py).
     let (max128, p99_128, n) = read_back_error(MapResolution::R128);
     let (max256, p99_256, _) = read_back_error(MapResolution::R256);
     eprintln!(

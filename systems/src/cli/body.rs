@@ -1,6 +1,6 @@
 //! `deepcloth body`: a shaped body in a BVH frame, written as OBJ.
 
-use crate::cli::common::{clip_pose, pose_body, read_clip, shaped_body};
+use crate::cli::common::BodyFrameArgs;
 use clap::Args;
 use deepcloth::Result;
 use deepcloth::body::MeshId;
@@ -10,15 +10,8 @@ use std::path::PathBuf;
 /// Arguments of `body`.
 #[derive(Debug, Args)]
 pub struct BodyArgs {
-    /// Shape, e.g. `gender=0.2,weight=0.7` (MakeHuman macro parameters in [0, 1]).
-    #[arg(long, default_value = "")]
-    pub shape: String,
-    /// BVH clip: a name in assets/poses (01_01, 01_03, Boxing_Toes) or a path.
-    #[arg(long, default_value = "01_01")]
-    pub bvh: String,
-    /// Frame, 0-based.
-    #[arg(long, default_value_t = 0)]
-    pub frame: usize,
+    #[command(flatten)]
+    pub body: BodyFrameArgs,
     /// Output OBJ.
     #[arg(long, default_value = "body.obj")]
     pub out: PathBuf,
@@ -32,10 +25,7 @@ pub struct BodyArgs {
 
 /// Runs `body`.
 pub fn run(a: BodyArgs) -> Result<()> {
-    let (model, body) = shaped_body(&a.shape)?;
-    let bvh = read_clip(&a.bvh)?;
-    let (_, pose) = clip_pose(&bvh, &body, a.frame)?;
-    let posed = pose_body(&body, &pose, a.dual_quaternion)?;
+    let (model, bvh, posed) = a.body.posed(a.dual_quaternion)?;
     let ids: &[MeshId] = if a.helpers {
         &MeshId::ALL
     } else {
@@ -57,7 +47,7 @@ pub fn run(a: BodyArgs) -> Result<()> {
         "wrote {} ({} frame {})",
         a.out.display(),
         bvh.path.display(),
-        a.frame
+        a.body.frame
     );
     Ok(())
 }

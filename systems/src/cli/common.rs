@@ -1,5 +1,6 @@
 //! Shared helpers of the subcommands: load the body, find a clip, pose a frame.
 
+use clap::Args;
 use deepcloth::Result;
 use deepcloth::body::{BodyModel, MacroParams, PosedBody, ShapedBody, SkinningMethod};
 use deepcloth::motion::{Bvh, JointMap, Pose, Retargeter};
@@ -44,6 +45,32 @@ pub fn clip_pose(bvh: &Bvh, body: &ShapedBody, frame: usize) -> Result<(Retarget
     let rt = Retargeter::new(bvh, JointMap::detect(bvh), &body.skeleton)?;
     let pose = rt.pose(bvh, frame)?;
     Ok((rt, pose))
+}
+
+/// A shaped body in a frame of a clip: the arguments `body` and `normal-map` share.
+#[derive(Debug, Args)]
+pub struct BodyFrameArgs {
+    /// Shape, e.g. `gender=0.2,weight=0.7` (MakeHuman macro parameters in [0, 1]).
+    #[arg(long, default_value = "")]
+    pub shape: String,
+    /// BVH clip: a name in assets/poses (01_01, 01_03, Boxing_Toes) or a path.
+    #[arg(long, default_value = "01_01")]
+    pub bvh: String,
+    /// Frame, 0-based.
+    #[arg(long, default_value_t = 0)]
+    pub frame: usize,
+}
+
+impl BodyFrameArgs {
+    /// The model, the clip, and the body shaped and posed in the frame (dual-quaternion
+    /// skinning when `dqs`).
+    pub fn posed(&self, dqs: bool) -> Result<(BodyModel, Bvh, PosedBody)> {
+        let (model, body) = shaped_body(&self.shape)?;
+        let bvh = read_clip(&self.bvh)?;
+        let (_, pose) = clip_pose(&bvh, &body, self.frame)?;
+        let posed = pose_body(&body, &pose, dqs)?;
+        Ok((model, bvh, posed))
+    }
 }
 
 /// Poses a body.

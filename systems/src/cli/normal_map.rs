@@ -1,6 +1,6 @@
 //! `deepcloth normal-map`: the root-frame body normal map of a BVH frame as PNG.
 
-use crate::cli::common::{clip_pose, pose_body, read_clip, shaped_body};
+use crate::cli::common::BodyFrameArgs;
 use clap::Args;
 use deepcloth::Result;
 use deepcloth::io::write_png_rgb;
@@ -11,15 +11,8 @@ use std::path::PathBuf;
 /// Arguments of `normal-map`.
 #[derive(Debug, Args)]
 pub struct NormalMapArgs {
-    /// Shape, e.g. `gender=0.2,weight=0.7`.
-    #[arg(long, default_value = "")]
-    pub shape: String,
-    /// BVH clip: a name in assets/poses or a path.
-    #[arg(long, default_value = "01_01")]
-    pub bvh: String,
-    /// Frame, 0-based.
-    #[arg(long, default_value_t = 0)]
-    pub frame: usize,
+    #[command(flatten)]
+    pub body: BodyFrameArgs,
     /// Resolution: 64, 128 or 256.
     #[arg(long, default_value_t = 128)]
     pub res: usize,
@@ -34,10 +27,7 @@ pub struct NormalMapArgs {
 /// Runs `normal-map`.
 pub fn run(a: NormalMapArgs) -> Result<()> {
     let res = MapResolution::from_texels(a.res)?;
-    let (model, body) = shaped_body(&a.shape)?;
-    let bvh = read_clip(&a.bvh)?;
-    let (_, pose) = clip_pose(&bvh, &body, a.frame)?;
-    let posed = pose_body(&body, &pose, false)?;
+    let (model, _, posed) = a.body.posed(false)?;
     let raster = BodyUvRaster::new(&model, res);
     let maps = raster.render_new(&model, &posed);
     let r = res.texels() as u32;

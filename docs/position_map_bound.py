@@ -83,12 +83,11 @@ def mm(x):
     return f"{x * 1e3:.2f}"
 
 
-kept = verts[:, 1] == 1
-Bv, P = bilinear(verts[kept, 2:4]), verts[kept, 4:7]
+Bv, P = bilinear(verts[:, 1:3]), verts[:, 3:6]
 Bs, Q = surface_points(0)
 err_v = np.linalg.norm(Bv @ S - P, axis=1)
 err_s = np.linalg.norm(Bs @ S - Q, axis=1)
-print(f"{kept.sum()} vertices, {len(Q)} surface points, R = {R}")
+print(f"{len(P)} vertices, {len(Q)} surface points, R = {R}")
 print(f"rasterized map: vertices max {mm(err_v.max())} p99 {mm(np.quantile(err_v, 0.99))} mm; "
       f"surface max {mm(err_s.max())} p99 {mm(np.quantile(err_s, 0.99))} mm")
 

@@ -1,8 +1,8 @@
 //! Writes what `docs/position_map_bound.py` needs to bound the position map's read-back error: the chart's vertices, triangles and the rasterized map of one posed frame, as text.
 //!
 //! `cargo run --release --example position_map_dump -- --out DIR [--frame 900 --res 256]`
-//! writes `DIR/vertices.txt` (vertex, 1 if it has one UV off the chart border, square UV,
-//! root-frame position, the bilinear read-back error), `DIR/triangles.txt` (the chart's
+//! writes `DIR/vertices.txt` (the vertices with one UV off the chart border: vertex, square
+//! UV, root-frame position, the bilinear read-back error), `DIR/triangles.txt` (the chart's
 //! triangles: three square UVs, three root-frame positions) and `DIR/map.txt` (each texel's
 //! coverage and position). The same frame, clip and vertex filter as the read-back test in
 //! `tests/body_maps.rs`.
@@ -11,7 +11,6 @@ use clap::Parser;
 use deepcloth::body::{BodyModel, MacroParams, MeshId, SkinningMethod};
 use deepcloth::motion::{Bvh, JointMap, Retargeter};
 use deepcloth::uv::{BodyUvRaster, MapResolution, sample_bilinear};
-use std::collections::{HashMap, HashSet};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -42,36 +41,13 @@ fn main() -> deepcloth::Result<()> {
     let mesh = model.mesh(MeshId::Body);
     let p = posed.mesh_positions(&model, MeshId::Body);
 
-    // A vertex with one UV on the chart, not on its border: the read-back test's vertices.
-    let mut uvs_of: HashMap<u32, HashSet<u32>> = HashMap::new();
-    let mut edge_count: HashMap<(u32, u32), u32> = HashMap::new();
-    for &t in &raster.chart.triangles {
-        let (tri, tuv) = (mesh.triangles[t as usize], mesh.triangle_uvs[t as usize]);
-        for k in 0..3 {
-            uvs_of.entry(tri[k]).or_default().insert(tuv[k]);
-            let (u, v) = (tuv[k], tuv[(k + 1) % 3]);
-            *edge_count.entry((u.min(v), u.max(v))).or_default() += 1;
-        }
-    }
-    let border: HashSet<u32> = edge_count
-        .iter()
-        .filter(|(_, n)| **n == 1)
-        .flat_map(|((u, v), _)| [*u, *v])
-        .collect();
-    let mut verts: Vec<_> = uvs_of.into_iter().collect();
-    verts.sort_unstable_by_key(|(v, _)| *v);
+    // The read-back test's vertices: one UV on the chart, off its border.
     let mut text = String::new();
-    for (v, set) in &verts {
-        let uv = *set.iter().min().expect("a vertex on the chart has a UV");
-        let kept = set.len() == 1 && !border.contains(&uv);
+    for (v, uv) in raster.chart.interior_vertices(mesh) {
         let s = raster.chart.to_square(mesh.uvs[uv as usize]);
-        let q = rf.point_to_root(p[*v as usize]);
+        let q = rf.point_to_root(p[v as usize]);
         let err = sample_bilinear(&maps.positions, res.texels(), s).distance(q);
-        let _ = writeln!(
-            text,
-            "{v} {} {} {} {} {} {} {err}",
-            kept as u8, s.x, s.y, q.x, q.y, q.z
-        );
+        let _ = writeln!(text, "{v} {} {} {} {} {} {err}", s.x, s.y, q.x, q.y, q.z);
     }
     write(&a.out, "vertices.txt", &text)?;
 

@@ -6,7 +6,6 @@ use deepcloth::mesh::face_normal;
 use deepcloth::motion::{Bvh, JointMap, Retargeter};
 use deepcloth::uv::{BodyUvRaster, MapResolution, sample_bilinear};
 use glam::{Quat, Vec3};
-use std::collections::{HashMap, HashSet};
 
 fn setup(
     frame: usize,
@@ -93,27 +92,11 @@ fn read_back_error(res: MapResolution) -> (f32, f32, usize) {
     let maps = raster.render_new(&m, &posed);
     let rf = posed.root.unwrap();
     let mesh = m.mesh(MeshId::Body);
-    let mut uvs_of: HashMap<u32, HashSet<u32>> = HashMap::new();
-    let mut edge_count: HashMap<(u32, u32), u32> = HashMap::new();
-    for &t in &raster.chart.triangles {
-        let (tri, tuv) = (mesh.triangles[t as usize], mesh.triangle_uvs[t as usize]);
-        for k in 0..3 {
-            uvs_of.entry(tri[k]).or_default().insert(tuv[k]);
-            let (a, b) = (tuv[k], tuv[(k + 1) % 3]);
-            *edge_count.entry((a.min(b), a.max(b))).or_default() += 1;
-        }
-    }
-    let border_uv: HashSet<u32> = edge_count
-        .iter()
-        .filter(|(_, n)| **n == 1)
-        .flat_map(|((a, b), _)| [*a, *b])
-        .collect();
     let p = posed.mesh_positions(&m, MeshId::Body);
-    let mut errs: Vec<f32> = uvs_of
-        .iter()
-        .filter(|(_, set)| set.len() == 1)
-        .map(|(v, set)| (*v, *set.iter().next().unwrap()))
-        .filter(|(_, uv)| !border_uv.contains(uv))
+    let mut errs: Vec<f32> = raster
+        .chart
+        .interior_vertices(mesh)
+        .into_iter()
         .map(|(v, uv)| {
             let got = sample_bilinear(
                 &maps.positions,

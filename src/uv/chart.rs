@@ -3,6 +3,7 @@
 
 use crate::body::bundle::MeshPart;
 use glam::Vec2;
+use std::collections::{HashMap, HashSet};
 
 /// A chart of a mesh's UV layout and its fit into [0, 1]².
 #[derive(Debug, Clone, PartialEq)]
@@ -42,7 +43,7 @@ impl UvChart {
                 }
             }
         }
-        let mut area = std::collections::HashMap::<u32, f32>::new();
+        let mut area = HashMap::<u32, f32>::new();
         let roots: Vec<u32> = mesh
             .triangle_uvs
             .iter()
@@ -84,6 +85,38 @@ impl UvChart {
     pub fn to_square(&self, uv: Vec2) -> Vec2 {
         uv * self.scale + self.offset
     }
+
+    /// The vertices of `mesh` (the mesh this chart was found on) with one UV on the chart, off
+    /// its border (a border UV edge belongs to one chart triangle), with that UV: the
+    /// vertices that are on no UV seam, which a map gives back by a read at their UV. Sorted
+    /// by vertex.
+    pub fn interior_vertices(&self, mesh: &MeshPart) -> Vec<(u32, u32)> {
+        let mut uvs_of: HashMap<u32, Vec<u32>> = HashMap::new();
+        let mut edge_count: HashMap<(u32, u32), u32> = HashMap::new();
+        for &t in &self.triangles {
+            let (tri, tuv) = (mesh.triangles[t as usize], mesh.triangle_uvs[t as usize]);
+            for k in 0..3 {
+                let uvs = uvs_of.entry(tri[k]).or_default();
+                if !uvs.contains(&tuv[k]) {
+                    uvs.push(tuv[k]);
+                }
+                let (a, b) = (tuv[k], tuv[(k + 1) % 3]);
+                *edge_count.entry((a.min(b), a.max(b))).or_default() += 1;
+            }
+        }
+        let border: HashSet<u32> = edge_count
+            .iter()
+            .filter(|(_, n)| **n == 1)
+            .flat_map(|((a, b), _)| [*a, *b])
+            .collect();
+        let mut out: Vec<(u32, u32)> = uvs_of
+            .into_iter()
+            .filter(|(_, uvs)| uvs.len() == 1 && !border.contains(&uvs[0]))
+            .map(|(v, uvs)| (v, uvs[0]))
+            .collect();
+        out.sort_unstable();
+        out
+    }
 }
 
 #[cfg(test)]
@@ -116,5 +149,36 @@ mod tests {
         let b = c.to_square(Vec2::new(0.5, 0.25));
         assert!((a.x - CHART_MARGIN).abs() < 1e-6 && (b.x - (1.0 - CHART_MARGIN)).abs() < 1e-6);
         assert!(((a.y + b.y) * 0.5 - 0.5).abs() < 1e-6, "centred vertically");
+    }
+
+    #[test]
+    fn interior_vertices_are_off_the_border_and_off_seams() {
+        // A square of four triangles around its centre (vertex 4) and a fifth triangle glued
+        // to its right edge in 3D but cut from it in UV (vertices 1 and 2 get second UVs 5, 6):
+        // a seam. Only the centre has one UV off the chart's border.
+        let uvs = vec![
+            Vec2::new(0.0, 0.0),
+            Vec2::new(1.0, 0.0),
+            Vec2::new(1.0, 1.0),
+            Vec2::new(0.0, 1.0),
+            Vec2::new(0.5, 0.5),
+            Vec2::new(1.2, 0.0),
+            Vec2::new(1.2, 1.0),
+            Vec2::new(1.6, 0.5),
+        ];
+        let triangles = vec![[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4], [1, 5, 2]];
+        let mesh = MeshPart {
+            name: "m".into(),
+            row_start: 0,
+            row_count: 6,
+            triangles,
+            uvs,
+            triangle_uvs: vec![[0, 1, 4], [1, 2, 4], [2, 3, 4], [3, 0, 4], [5, 7, 6]],
+        };
+        let mut c = UvChart::main_chart(&mesh);
+        assert_eq!(c.interior_vertices(&mesh), vec![(4, 4)]);
+        // With the cut-off triangle on the chart too, 1 and 2 have two UVs: still only 4.
+        c.triangles.push(4);
+        assert_eq!(c.interior_vertices(&mesh), vec![(4, 4)]);
     }
 }

@@ -93,15 +93,7 @@ fn main() -> deepcloth::Result<()> {
     let frames = simulate_clip(&prep, &model, &body, &clip, a.frames, &params)?;
 
     let rest = &prep.rest;
-    let mut edges: Vec<(u32, u32)> = prep
-        .garment
-        .triangles
-        .iter()
-        .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
-        .map(|(p, q)| (p.min(q), p.max(q)))
-        .collect();
-    edges.sort_unstable();
-    edges.dedup();
+    let edges = deepcloth::mesh::unique_edges(&prep.garment.triangles);
     let n = a.bands.max(1);
     let top = rest.iter().map(|p| p.y).fold(f32::MIN, f32::max);
     let bottom = rest.iter().map(|p| p.y).fold(f32::MAX, f32::min);

@@ -2,6 +2,8 @@
 
 use deepcloth::body::{BodyModel, MacroParams, MeshId, SkinningMethod};
 use deepcloth::dataset::{DatasetRecipe, MotionSource, generate, read_garment, read_sequence};
+use deepcloth::garment::BodySurface;
+use deepcloth::garment::library::prepare;
 
 #[test]
 fn a_tiny_dataset_writes_reads_back_and_resumes() {
@@ -34,6 +36,7 @@ fn a_tiny_dataset_writes_reads_back_and_resumes() {
     );
     use sha2::Digest;
     let body = model.shape(&MacroParams::default()).unwrap();
+    let surface = BodySurface::new(&model, &body);
     for s in &manifest.sequences {
         // 01_03 (here its window from frame 900) is test only; of two garments, the last is
         // held out for validation.
@@ -63,25 +66,53 @@ fn a_tiny_dataset_writes_reads_back_and_resumes() {
         assert_eq!(seq.offsets[0].len(), rest.len());
         assert_eq!(corrs.is_none(), g.kind == "skirt");
         // Rebuild the garment from the stored pose and offsets: it must sit on the body.
-        let posed = body.pose(&seq.poses[2], SkinningMethod::Linear).unwrap();
-        let rf = posed.root.unwrap();
-        let pb = posed.mesh_positions(&model, MeshId::Body);
         let bt = &model.mesh(MeshId::Body).triangles;
-        let garment: Vec<glam::Vec3> = match &corrs {
-            Some(c) => c
-                .iter()
-                .zip(&seq.offsets[2])
-                .map(|((t, w), o)| {
-                    let [a, b, d] = bt[*t as usize].map(|i| pb[i as usize]);
-                    a * w.x + b * w.y + d * w.z + rf.heading * *o
-                })
-                .collect(),
-            None => seq.offsets[2]
-                .iter()
-                .map(|o| rf.point_to_world(*o))
-                .collect(),
+        let rebuild = |f: usize| {
+            let posed = body.pose(&seq.poses[f], SkinningMethod::Linear).unwrap();
+            let rf = posed.root.unwrap();
+            let pb = posed.mesh_positions(&model, MeshId::Body).to_vec();
+            let garment: Vec<glam::Vec3> = match &corrs {
+                Some(c) => c
+                    .iter()
+                    .zip(&seq.offsets[f])
+                    .map(|((t, w), o)| {
+                        let [a, b, d] = bt[*t as usize].map(|i| pb[i as usize]);
+                        a * w.x + b * w.y + d * w.z + rf.heading * *o
+                    })
+                    .collect(),
+                None => seq.offsets[f]
+                    .iter()
+                    .map(|o| rf.point_to_world(*o))
+                    .collect(),
+            };
+            (garment, pb)
         };
-        let collider = deepcloth::sim::MeshCollider::new(pb, bt);
+        // The recorded baseline is what the stored frames give against the garment skinned
+        // through its binding (to the f16 offsets' precision).
+        let name = g.name.split('@').next().unwrap(); // `@shapeK`: shape 0 here
+        let prep = &prepare(name, &model, &body, &surface).unwrap()[0];
+        let skinned_error = (0..3)
+            .map(|f| {
+                let skinned = prep.skinned(&body, &body.skeleton.forward(&seq.poses[f]));
+                let (garment, _) = rebuild(f);
+                skinned
+                    .iter()
+                    .zip(&garment)
+                    .map(|(a, b)| a.distance(*b))
+                    .sum::<f32>()
+                    / garment.len() as f32
+            })
+            .sum::<f32>()
+            / 3.0;
+        let recorded = s.skinned_error.unwrap();
+        assert!(
+            (recorded - skinned_error).abs() < 1e-3 && recorded > 0.0,
+            "{}: recorded skinned error {recorded} m, from the files {skinned_error} m",
+            g.name
+        );
+        assert!(s.skinned_stretch.is_some_and(|x| x > 0.0 && x < 0.5));
+        let (garment, pb) = rebuild(2);
+        let collider = deepcloth::sim::MeshCollider::new(&pb, bt);
         let far = garment
             .iter()
             .map(|p| collider.signed_distance(*p).0.abs())

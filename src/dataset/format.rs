@@ -69,6 +69,16 @@ pub struct SequenceRecord {
     /// simulated together; `None` for a garment simulated alone).
     #[serde(default)]
     pub layer_penetration: Option<f32>,
+    /// Mean distance (m) from the garment skinned through its binding (linear blend, the
+    /// game-engine deformation) to the simulated one, over vertices and frames: the fidelity
+    /// baseline every model must beat (absent in manifests written before it was recorded).
+    #[serde(default)]
+    pub skinned_error: Option<f32>,
+    /// `stretch` of the garment skinned through its binding on the same frames: the strain of
+    /// the skin under it, which a garment with no ease cannot avoid (absent in older
+    /// manifests).
+    #[serde(default)]
+    pub skinned_stretch: Option<f32>,
     /// Why the sequence was skipped (a pose jump, a divergence), with its frame.
     pub skipped: Option<String>,
 }

@@ -316,6 +316,8 @@ pub fn generate(
                         stretch: None,
                         stretch_per_edge: None,
                         layer_penetration: None,
+                        skinned_error: None,
+                        skinned_stretch: None,
                         skipped: None,
                     },
                 });

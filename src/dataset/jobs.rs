@@ -10,7 +10,7 @@ use crate::garment::library::{GarmentMapping, PreparedGarment};
 use crate::io::write_atomic;
 use crate::motion::{Pose, RetargetedClip};
 use crate::sim::drive::{DriveParams, simulate_clip};
-use crate::sim::garment_sim::ClothMeasure;
+use crate::sim::garment_sim::{ClothMeasure, edge_stretch};
 use crate::sim::outfit_sim::simulate_outfit;
 use glam::Vec3;
 use std::path::Path;
@@ -141,9 +141,28 @@ impl ShapeJobs<'_> {
         rec: &mut SequenceRecord,
     ) -> Result<()> {
         let mesh_tris = &self.model.mesh(MeshId::Body).triangles;
+        let edges = crate::mesh::unique_edges(&prep.garment.triangles);
         let mut poses = Vec::new();
         let mut offsets = Vec::new();
+        let (mut skinned_error, mut skinned_stretch) = (0f64, 0f64);
         for f in frames {
+            // The game-engine baseline on the same frame: the garment skinned through its
+            // binding, its distance to the simulation and its own stretch.
+            let skinned = prep.skinned(self.body, &self.body.skeleton.forward(&f.pose));
+            skinned_error += skinned
+                .iter()
+                .zip(&f.garment)
+                .map(|(a, b)| a.distance(*b) as f64)
+                .sum::<f64>()
+                / skinned.len().max(1) as f64;
+            skinned_stretch += edge_stretch(edges.iter().map(|&(a, b)| {
+                let (a, b) = (a as usize, b as usize);
+                (
+                    prep.rest[a].distance(prep.rest[b]),
+                    skinned[a].distance(skinned[b]),
+                )
+            }))
+            .0 as f64;
             let posed = self.body.pose(&f.pose, SkinningMethod::Linear)?;
             let rf = posed.root.expect("posed body has its root frame");
             let pb = posed.mesh_positions(self.model, MeshId::Body);
@@ -183,6 +202,9 @@ impl ShapeJobs<'_> {
             .iter()
             .filter_map(|f| f.layer_penetration)
             .reduce(f32::max);
+        let n = frames.len().max(1) as f64;
+        rec.skinned_error = (!frames.is_empty()).then_some((skinned_error / n) as f32);
+        rec.skinned_stretch = (!frames.is_empty()).then_some((skinned_stretch / n) as f32);
         Ok(())
     }
 }

@@ -2,10 +2,12 @@
 //! shapes × motions, simulated, stored per frame as the body shape and pose plus each garment
 //! vertex's offset from its body sub-vertex (root frame, f16).
 
+mod baseline;
 mod format;
 mod generate;
 mod jobs;
 
+pub use baseline::SkinnedBaseline;
 pub use format::{
     DatasetManifest, FORMAT_VERSION, GarmentRecord, Sequence, SequenceRecord, read_garment,
     read_sequence,

@@ -48,6 +48,19 @@ pub fn triangles_without(triangles: &[[u32; 3]], hidden: &[u32]) -> Vec<[u32; 3]
         .collect()
 }
 
+/// The edges of `triangles`, each once as (lower, higher) vertex, sorted: the cloth's stretch
+/// constraints, in their order.
+pub fn unique_edges(triangles: &[[u32; 3]]) -> Vec<(u32, u32)> {
+    let mut edges: Vec<(u32, u32)> = triangles
+        .iter()
+        .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
+        .map(|(a, b)| (a.min(b), a.max(b)))
+        .collect();
+    edges.sort_unstable();
+    edges.dedup();
+    edges
+}
+
 /// Splits quads and polygons into a triangle fan.
 pub fn triangulate_polygon(corners: &[u32]) -> impl Iterator<Item = [u32; 3]> + '_ {
     (1..corners.len().saturating_sub(1)).map(move |i| [corners[0], corners[i], corners[i + 1]])
@@ -81,5 +94,11 @@ mod tests {
     fn fan_triangulation() {
         let tris: Vec<_> = triangulate_polygon(&[5, 6, 7, 8]).collect();
         assert_eq!(tris, vec![[5, 6, 7], [5, 7, 8]]);
+    }
+
+    #[test]
+    fn a_quads_two_triangles_have_five_edges() {
+        let edges = unique_edges(&[[0, 1, 2], [0, 2, 3]]);
+        assert_eq!(edges, vec![(0, 1), (0, 2), (0, 3), (1, 2), (2, 3)]);
     }
 }

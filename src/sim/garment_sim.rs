@@ -283,25 +283,50 @@ impl GarmentSim {
             .iter()
             .filter(|p| body.signed_distance(**p).0 < 0.0)
             .count();
-        let (mut change, mut length, mut per_edge) = (0f64, 0f64, 0f64);
-        for d in &self.cloth.distances {
-            let l0 = d.rest;
-            let dl = (x[d.a as usize].distance(x[d.b as usize]) - l0).abs() as f64;
-            change += dl;
-            length += l0 as f64;
-            per_edge += dl / l0.max(1e-9) as f64;
-        }
+        let (stretch, stretch_per_edge) = edge_stretch(
+            self.cloth
+                .distances
+                .iter()
+                .map(|d| (d.rest, x[d.a as usize].distance(x[d.b as usize]))),
+        );
         ClothMeasure {
             penetration: inside as f32 / x.len().max(1) as f32,
-            stretch: (change / length.max(1e-12)) as f32,
-            stretch_per_edge: (per_edge / self.cloth.distances.len().max(1) as f64) as f32,
+            stretch,
+            stretch_per_edge,
         }
     }
+}
+
+/// The stretch of edges given as (rest length, length): the mean relative change weighted by
+/// rest length, Σ|l − l0| / Σ l0, and the unweighted mean of |l − l0| / l0 (zeros for none).
+pub fn edge_stretch(edges: impl IntoIterator<Item = (f32, f32)>) -> (f32, f32) {
+    let (mut change, mut length, mut per_edge, mut n) = (0f64, 0f64, 0f64, 0usize);
+    for (l0, l) in edges {
+        let dl = (l - l0).abs() as f64;
+        change += dl;
+        length += l0 as f64;
+        per_edge += dl / l0.max(1e-9) as f64;
+        n += 1;
+    }
+    (
+        (change / length.max(1e-12)) as f32,
+        (per_edge / n.max(1) as f64) as f32,
+    )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn edge_stretch_weights_by_rest_length() {
+        // A 1 m edge 2 % long and a 1 cm edge 50 % short: by length (0.02 + 0.005) / 1.01,
+        // per edge (0.02 + 0.5) / 2.
+        let (by_length, per_edge) = edge_stretch([(1.0, 1.02), (0.01, 0.005)]);
+        assert!((by_length - 0.025 / 1.01).abs() < 1e-6, "{by_length}");
+        assert!((per_edge - 0.26).abs() < 1e-6, "{per_edge}");
+        assert_eq!(edge_stretch([]), (0.0, 0.0));
+    }
 
     #[test]
     fn a_sequence_keeps_its_worst_penetration_and_mean_stretches() {

@@ -131,5 +131,29 @@ pub fn run(a: DatasetArgs) -> Result<()> {
         worst(|s| s.stretch_per_edge),
         over(|s| s.stretch_per_edge, 0.03),
     );
+    let (within, both) = manifest.stretch_within_skinned();
+    say!(
+        "stretch no more than the garment skinned through its binding on the same frames (the skin under it): {within} of {both} sequences"
+    );
+    for split in ["train", "val", "test"] {
+        let by_kind: Vec<String> = manifest
+            .skinned_baseline(split)
+            .iter()
+            .map(|b| {
+                format!(
+                    "{} {:.1} mm ({} sequences)",
+                    b.kind,
+                    b.mean_error * 1e3,
+                    b.sequences
+                )
+            })
+            .collect();
+        if !by_kind.is_empty() {
+            say!(
+                "skinned-through-the-binding baseline, mean distance to the simulation, {split}: {}",
+                by_kind.join(", ")
+            );
+        }
+    }
     Ok(())
 }

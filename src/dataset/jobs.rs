@@ -148,13 +148,9 @@ impl ShapeJobs<'_> {
         for f in frames {
             // The game-engine baseline on the same frame: the garment skinned through its
             // binding, its distance to the simulation and its own stretch.
-            let skinned = prep.skinned(self.body, &self.body.skeleton.forward(&f.pose));
-            skinned_error += skinned
-                .iter()
-                .zip(&f.garment)
-                .map(|(a, b)| a.distance(*b) as f64)
-                .sum::<f64>()
-                / skinned.len().max(1) as f64;
+            let (skinned, error) =
+                prep.skinned_baseline(self.body, &self.body.skeleton.forward(&f.pose), &f.garment);
+            skinned_error += error as f64;
             skinned_stretch += edge_stretch(edges.iter().map(|&(a, b)| {
                 let (a, b) = (a as usize, b as usize);
                 (

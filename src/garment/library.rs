@@ -50,6 +50,24 @@ impl PreparedGarment {
         skin_linear(&self.rest, None, &self.skin, 0, &t, &mut out, None);
         out
     }
+
+    /// The game-engine baseline on one frame: the garment skinned through its binding onto
+    /// `posed`, and its mean distance (m) from `simulated` (the same vertices, world frame).
+    pub fn skinned_baseline(
+        &self,
+        body: &ShapedBody,
+        posed: &PosedSkeleton,
+        simulated: &[Vec3],
+    ) -> (Vec<Vec3>, f32) {
+        let skinned = self.skinned(body, posed);
+        let sum: f64 = skinned
+            .iter()
+            .zip(simulated)
+            .map(|(a, b)| a.distance(*b) as f64)
+            .sum();
+        let error = (sum / skinned.len().max(1) as f64) as f32;
+        (skinned, error)
+    }
 }
 
 /// The UV layout a garment's maps use.

@@ -163,13 +163,8 @@ pub fn simulate_clip(
             .map(|p| rf.point_to_world(*p))
             .collect();
         let pose = clip.poses[src - 1].clone();
-        let lbs = prep.skinned(body, &body.skeleton.forward(&pose));
-        let skinned_error = lbs
-            .iter()
-            .zip(&garment)
-            .map(|(a, b)| a.distance(*b))
-            .sum::<f32>()
-            / garment.len().max(1) as f32;
+        let (_, skinned_error) =
+            prep.skinned_baseline(body, &body.skeleton.forward(&pose), &garment);
         out.push(SimFrame {
             garment,
             pose,

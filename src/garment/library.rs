@@ -82,6 +82,9 @@ pub enum GarmentMapping {
 /// Prepares the garments named by `spec`: a procedural name (`procedural/upper_017`), a real
 /// garment (`outfit/part`), an outfit (all its garments), or an outfit's `.obj`/`.mhclo` path.
 ///
+/// A style of the continuous space (`style/upper_test_0007`, see
+/// [`style_space`](crate::garment::style_space)) is rebuilt from its name.
+///
 /// Also `real` (every outfit), `procedural` (the whole family), `procedural:N` (its first N
 /// members of each kind), `all`, and comma-separated lists of any of these.
 pub fn prepare(
@@ -124,6 +127,10 @@ pub fn prepare(
             }
         }
         return Ok(out);
+    }
+    if spec.starts_with("style/") {
+        let (name, p) = crate::garment::style_space::parse_style_name(spec)?;
+        return Ok(vec![prepare_procedural(&name, &p, model, body, surface)?]);
     }
     if spec.starts_with("procedural/") {
         let (name, p) = procedural::family()

@@ -5,6 +5,7 @@ pub mod correspondence;
 pub mod cylindrical;
 pub mod library;
 pub mod map_io;
+pub mod map_tensor;
 pub mod mhclo;
 pub mod outfit;
 pub mod procedural;
@@ -12,11 +13,13 @@ pub mod push_out;
 pub mod rebuild;
 pub mod regenerate;
 pub mod roundtrip;
+pub mod style_space;
 pub mod uv_map;
 
 pub use correspondence::{
     BodySurface, Correspondence, CorrespondencePath, CorrespondenceStats, correspond,
 };
+pub use map_tensor::MapTensor;
 pub use mhclo::Mhclo;
 pub use outfit::{Garment, GarmentKind, Outfit};
 pub use uv_map::{GarmentMapPlan, GarmentUvMap, PosedShiftMap};

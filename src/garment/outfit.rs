@@ -30,6 +30,36 @@ pub enum GarmentKind {
 }
 
 impl GarmentKind {
+    /// Every kind, in a fixed order.
+    pub const ALL: [GarmentKind; 4] = [
+        GarmentKind::Upper,
+        GarmentKind::Lower,
+        GarmentKind::Jumpsuit,
+        GarmentKind::Skirt,
+    ];
+
+    /// The serialised name: `upper`, `lower`, `jumpsuit` or `skirt`.
+    pub fn name(self) -> &'static str {
+        match self {
+            GarmentKind::Upper => "upper",
+            GarmentKind::Lower => "lower",
+            GarmentKind::Jumpsuit => "jumpsuit",
+            GarmentKind::Skirt => "skirt",
+        }
+    }
+
+    /// Parses a serialised name.
+    pub fn parse(name: &str) -> crate::Result<Self> {
+        GarmentKind::ALL
+            .into_iter()
+            .find(|k| k.name() == name)
+            .ok_or_else(|| {
+                crate::Error::InvalidArgument(format!(
+                    "garment kind `{name}`: use upper, lower, jumpsuit or skirt"
+                ))
+            })
+    }
+
     /// Where a garment of this kind sits in an outfit's layers, larger further out: lower
     /// garments and skirts innermost, then tops, then jumpsuits (overalls over a T-shirt).
     pub fn layer_rank(self) -> u8 {

@@ -12,7 +12,8 @@ use crate::{Error, Result};
 use glam::Vec3;
 use rand::{Rng, SeedableRng};
 
-/// Parameters of one procedural garment.
+/// Parameters of one procedural garment. The style fields (`sleeve_ease` and after) default
+/// to zero, the fixed family's shape, and are left out of its records when zero.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum ProceduralSpec {
@@ -26,6 +27,15 @@ pub enum ProceduralSpec {
         opening: Option<f32>,
         /// Offset from the tights along their normals, metres.
         looseness: f32,
+        /// Extra offset of the sleeves, metres (wide sleeves).
+        #[serde(default, skip_serializing_if = "is_zero")]
+        sleeve_ease: f32,
+        /// Depth of the front neckline below the collar line at the centre, metres.
+        #[serde(default, skip_serializing_if = "is_zero")]
+        neckline: f32,
+        /// Extra offset growing from the waist down to the hem, metres at the hips (A-line).
+        #[serde(default, skip_serializing_if = "is_zero")]
+        hem_flare: f32,
     },
     /// Pants or shorts.
     Pants {
@@ -33,6 +43,12 @@ pub enum ProceduralSpec {
         leg: f32,
         /// Offset from the tights, metres.
         looseness: f32,
+        /// Extra offset growing down the leg, metres at the ankle (flared legs).
+        #[serde(default, skip_serializing_if = "is_zero")]
+        leg_flare: f32,
+        /// Waistband height above the waist line, metres (negative: low rise).
+        #[serde(default, skip_serializing_if = "is_zero")]
+        rise: f32,
     },
     /// A skirt.
     Skirt {
@@ -40,6 +56,9 @@ pub enum ProceduralSpec {
         length: f32,
         /// Flare: 0 straight to 1.
         flare: f32,
+        /// Waistband drop below the top of `helper-skirt`, metres.
+        #[serde(default, skip_serializing_if = "is_zero")]
+        drop: f32,
     },
     /// A jumpsuit.
     Jumpsuit {
@@ -49,7 +68,17 @@ pub enum ProceduralSpec {
         leg: f32,
         /// Offset from the tights, metres.
         looseness: f32,
+        /// Front neckline depth as for a top, metres.
+        #[serde(default, skip_serializing_if = "is_zero")]
+        neckline: f32,
+        /// Extra offset growing down the leg, as for pants.
+        #[serde(default, skip_serializing_if = "is_zero")]
+        leg_flare: f32,
     },
+}
+
+fn is_zero(x: &f32) -> bool {
+    *x == 0.0
 }
 
 impl ProceduralSpec {
@@ -80,6 +109,9 @@ pub fn family() -> Vec<(String, ProceduralSpec)> {
             hem: rng.random_range(0.0..0.8),
             opening,
             looseness: rng.random_range(0.003..0.03),
+            sleeve_ease: 0.0,
+            neckline: 0.0,
+            hem_flare: 0.0,
         };
         out.push((format!("procedural/upper_{i:03}"), spec));
     }
@@ -89,6 +121,8 @@ pub fn family() -> Vec<(String, ProceduralSpec)> {
             ProceduralSpec::Pants {
                 leg: rng.random_range(0.2..1.0),
                 looseness: rng.random_range(0.003..0.03),
+                leg_flare: 0.0,
+                rise: 0.0,
             },
         ));
     }
@@ -98,6 +132,7 @@ pub fn family() -> Vec<(String, ProceduralSpec)> {
             ProceduralSpec::Skirt {
                 length: rng.random_range(0.25..1.0),
                 flare: rng.random_range(0.0..1.0),
+                drop: 0.0,
             },
         ));
     }
@@ -106,6 +141,8 @@ pub fn family() -> Vec<(String, ProceduralSpec)> {
             sleeve: rng.random_range(0.0..1.0),
             leg: rng.random_range(0.3..1.0),
             looseness: rng.random_range(0.003..0.02),
+            neckline: 0.0,
+            leg_flare: 0.0,
         };
         out.push((format!("procedural/jumpsuit_{i:03}"), spec));
     }
@@ -220,66 +257,125 @@ pub fn build(
     let mut keep = vec![false; n];
     let mut offset = vec![0f32; n];
     let mut out_pos = rest.to_vec();
+    // Each kept vertex moves `offset` along the tights' normal (skirts move radially instead).
+    let ankle = joint("LeftFoot")?.y;
+    let leg_down =
+        |p: Vec3, flare: f32| flare * ((hips.y - p.y) / (hips.y - ankle).max(1e-3)).clamp(0.0, 1.0);
     match *spec {
         ProceduralSpec::Upper { .. } | ProceduralSpec::Jumpsuit { .. } => {
             // A jumpsuit is a top with no hem joined to pants.
-            let (sleeve, hem_y, opening, looseness, leg, jumpsuit) = match *spec {
+            struct Top {
+                sleeve: f32,
+                hem_y: f32,
+                opening: Option<f32>,
+                looseness: f32,
+                sleeve_ease: f32,
+                neckline: f32,
+                hem_flare: f32,
+                leg: f32,
+                leg_flare: f32,
+                jumpsuit: bool,
+            }
+            let top = match *spec {
                 ProceduralSpec::Upper {
                     sleeve,
                     hem,
                     opening,
                     looseness,
-                } => (
+                    sleeve_ease,
+                    neckline,
+                    hem_flare,
+                } => Top {
                     sleeve,
-                    (hips.y - 0.06) + hem * ((spine1.y - 0.02) - (hips.y - 0.06)),
+                    hem_y: (hips.y - 0.06) + hem * ((spine1.y - 0.02) - (hips.y - 0.06)),
                     opening,
                     looseness,
-                    0.0,
-                    false,
-                ),
+                    sleeve_ease,
+                    neckline,
+                    hem_flare,
+                    leg: 0.0,
+                    leg_flare: 0.0,
+                    jumpsuit: false,
+                },
                 ProceduralSpec::Jumpsuit {
                     sleeve,
                     leg,
                     looseness,
-                } => (sleeve, f32::NEG_INFINITY, None, looseness, leg, true),
+                    neckline,
+                    leg_flare,
+                } => Top {
+                    sleeve,
+                    hem_y: f32::NEG_INFINITY,
+                    opening: None,
+                    looseness,
+                    sleeve_ease: 0.0,
+                    neckline,
+                    hem_flare: 0.0,
+                    leg,
+                    leg_flare,
+                    jumpsuit: true,
+                },
                 _ => unreachable!("matched above"),
             };
             for v in 0..n {
                 let p = rest[v];
-                keep[v] = match region(v) {
-                    Region::Torso => {
-                        p.y >= hem_y
-                            && p.y <= neck.y - 0.02
-                            && !(opening.is_some_and(|g| {
+                // The front neckline: a scoop `neckline` deep at the centre, 12 cm wide.
+                let collar = neck.y
+                    - 0.02
+                    - if p.z > hips.z {
+                        top.neckline * (1.0 - p.x.abs() / 0.12).max(0.0)
+                    } else {
+                        0.0
+                    };
+                let (kept, extra) = match region(v) {
+                    Region::Torso => (
+                        p.y >= top.hem_y
+                            && p.y <= collar
+                            && !(top.opening.is_some_and(|g| {
                                 p.z > hips.z && p.x.abs() < g * 0.5 && p.y > hips.y
-                            }))
-                    }
-                    Region::Arm => arm_t(p)? <= sleeve,
-                    Region::Leg => jumpsuit && leg_t(p)? <= leg,
-                    Region::Other => false,
+                            })),
+                        top.hem_flare * ((waist - p.y) / (waist - hips.y + 0.06)).clamp(0.0, 1.0),
+                    ),
+                    Region::Arm => (arm_t(p)? <= top.sleeve, top.sleeve_ease),
+                    Region::Leg => (
+                        top.jumpsuit && leg_t(p)? <= top.leg,
+                        leg_down(p, top.leg_flare),
+                    ),
+                    Region::Other => (false, 0.0),
                 };
-                offset[v] = looseness;
+                keep[v] = kept;
+                offset[v] = top.looseness + extra;
             }
         }
-        ProceduralSpec::Pants { leg, looseness } => {
+        ProceduralSpec::Pants {
+            leg,
+            looseness,
+            leg_flare,
+            rise,
+        } => {
             for v in 0..n {
                 let p = rest[v];
-                keep[v] = match region(v) {
-                    Region::Torso => p.y <= waist,
-                    Region::Leg => leg_t(p)? <= leg,
-                    _ => false,
+                let (kept, extra) = match region(v) {
+                    Region::Torso => (p.y <= waist + rise, 0.0),
+                    Region::Leg => (leg_t(p)? <= leg, leg_down(p, leg_flare)),
+                    _ => (false, 0.0),
                 };
-                offset[v] = looseness;
+                keep[v] = kept;
+                offset[v] = looseness + extra;
             }
         }
-        ProceduralSpec::Skirt { length, flare } => {
+        ProceduralSpec::Skirt {
+            length,
+            flare,
+            drop,
+        } => {
             let (top, bottom) = rest
                 .iter()
                 .fold((f32::MIN, f32::MAX), |(t, b), p| (t.max(p.y), b.min(p.y)));
             let cut = top - length * (top - bottom);
             for v in 0..n {
                 let p = rest[v];
-                keep[v] = p.y >= cut;
+                keep[v] = p.y >= cut && p.y <= top - drop;
                 // Flare: outwards from the body's vertical axis, growing with depth below the top.
                 let radial = Vec3::new(p.x - hips.x, 0.0, p.z - hips.z).normalize_or_zero();
                 out_pos[v] = p + radial * (0.005 + flare * 0.3 * (top - p.y));

@@ -126,6 +126,8 @@ pub enum MaskEncoding {
         /// Distance at which the encoding saturates, texels.
         tau: f32,
     },
+    /// The binary mask itself as ±1 (the paper's ablation without a transform).
+    Binary,
 }
 
 impl MaskEncoding {
@@ -139,6 +141,50 @@ impl MaskEncoding {
                 .iter()
                 .map(|x| (std::f32::consts::FRAC_PI_2 * (x / tau).clamp(-1.0, 1.0)).sin())
                 .collect(),
+            MaskEncoding::Binary => t
+                .iter()
+                .map(|&x| if x > 0.0 { 1.0 } else { -1.0 })
+                .collect(),
+        }
+    }
+
+    /// Texels back from an encoded value: exact for [`MaskEncoding::BiDistance`], and within
+    /// the saturation band for the bounded encodings (their sign, and so the mask, is exact).
+    pub fn decode_texels(self, encoded: &[f32], res: usize) -> Vec<f32> {
+        match self {
+            MaskEncoding::BiDistance => encoded.iter().map(|x| x * res as f32).collect(),
+            MaskEncoding::Truncated { tau } => {
+                encoded.iter().map(|x| x.clamp(-1.0, 1.0) * tau).collect()
+            }
+            MaskEncoding::Cosine { tau } => encoded
+                .iter()
+                .map(|x| x.clamp(-1.0, 1.0).asin() / std::f32::consts::FRAC_PI_2 * tau)
+                .collect(),
+            MaskEncoding::Binary => encoded.to_vec(),
+        }
+    }
+
+    /// The name used on command lines and in run configs.
+    pub fn name(self) -> &'static str {
+        match self {
+            MaskEncoding::BiDistance => "bidistance",
+            MaskEncoding::Truncated { .. } => "truncated",
+            MaskEncoding::Cosine { .. } => "cosine",
+            MaskEncoding::Binary => "binary",
+        }
+    }
+
+    /// Parses `bidistance`, `truncated`, `cosine` or `binary` (the bounded ones saturate at
+    /// `tau` texels).
+    pub fn parse(name: &str, tau: f32) -> crate::Result<Self> {
+        match name {
+            "bidistance" => Ok(MaskEncoding::BiDistance),
+            "truncated" => Ok(MaskEncoding::Truncated { tau }),
+            "cosine" => Ok(MaskEncoding::Cosine { tau }),
+            "binary" => Ok(MaskEncoding::Binary),
+            _ => Err(crate::Error::InvalidArgument(format!(
+                "mask encoding `{name}`: use bidistance, truncated, cosine or binary"
+            ))),
         }
     }
 }
@@ -197,8 +243,22 @@ mod tests {
             MaskEncoding::BiDistance,
             MaskEncoding::Truncated { tau: 3.0 },
             MaskEncoding::Cosine { tau: 4.0 },
+            MaskEncoding::Binary,
         ] {
-            assert_eq!(decode_mask(&enc.encode(&t, w)), mask, "{enc:?}");
+            let encoded = enc.encode(&t, w);
+            assert_eq!(decode_mask(&encoded), mask, "{enc:?}");
+            assert_eq!(decode_mask(&enc.decode_texels(&encoded, w)), mask, "{enc:?}");
+            assert_eq!(MaskEncoding::parse(enc.name(), 3.0).unwrap().name(), enc.name());
+        }
+        // The unbounded encoding inverts exactly; the bounded ones inside their band.
+        let back = MaskEncoding::BiDistance.decode_texels(&MaskEncoding::BiDistance.encode(&t, w), w);
+        assert!(back.iter().zip(&t).all(|(a, b)| (a - b).abs() < 1e-5));
+        let cos = MaskEncoding::Cosine { tau: 4.0 };
+        let back = cos.decode_texels(&cos.encode(&t, w), w);
+        for (a, b) in back.iter().zip(&t) {
+            if b.abs() < 3.9 {
+                assert!((a - b).abs() < 1e-3, "{a} vs {b}");
+            }
         }
         // Centre of the 7x6 box is 3 texels from its outside; a far corner is sqrt(9+4) outside.
         assert_eq!(t[5 * w + 6], 3.0);

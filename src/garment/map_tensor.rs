@@ -1,11 +1,11 @@
 //! Garment maps as the networks read them: planar f32 images, channel-major `[C, R, R]`,
 //! assembled here without burn so that training, evaluation and the runtime share one path.
 //!
-//! A body-UV garment is 2 channels: its normal distance inside the mask (zero outside; the
-//! rasterizer's dilation is for bilinear reads, not for the networks), in units of
-//! [`DISTANCE_SCALE_M`], and its encoded mask. A skirt is 4 channels: its rest positions
-//! relative to the cylinder's disk centre, in units of [`POSITION_SCALE_M`], zero outside the
-//! mask, and its encoded mask.
+//! A body-UV garment is 2 channels: its normal distance in units of [`DISTANCE_SCALE_M`] and
+//! its encoded mask. A skirt is 4 channels: its rest positions relative to the cylinder's disk
+//! centre, in units of [`POSITION_SCALE_M`], and its encoded mask. Values are kept in the
+//! rasterizer's dilation ring past the mask (zero beyond it), so that bilinear reads at the
+//! garment's boundary vertices stay valid; the networks learn them too.
 
 use crate::garment::GarmentUvMap;
 use crate::garment::cylindrical::{CylinderFrame, PositionMap};
@@ -61,14 +61,9 @@ impl MapTensor {
         self.mask_channel().iter().map(|&t| t > 0.0).collect()
     }
 
-    /// A body-UV rest map: `[distance / DISTANCE_SCALE_M · M, encoded T]`.
+    /// A body-UV rest map: `[distance / DISTANCE_SCALE_M, encoded T]`.
     pub fn from_rest_map(m: &GarmentUvMap, encoding: MaskEncoding) -> Self {
-        let mut data: Vec<f32> = m
-            .distance
-            .iter()
-            .zip(&m.mask)
-            .map(|(d, &inside)| if inside { d / DISTANCE_SCALE_M } else { 0.0 })
-            .collect();
+        let mut data: Vec<f32> = m.distance.iter().map(|d| d / DISTANCE_SCALE_M).collect();
         data.extend(encoding.encode(&m.t_mask, m.res));
         MapTensor {
             res: m.res,
@@ -89,8 +84,8 @@ impl MapTensor {
         })
     }
 
-    /// A skirt's position map: `[(p − origin) / POSITION_SCALE_M · M (3 channels), encoded T]`,
-    /// the origin being the cylinder's disk centre.
+    /// A skirt's position map: `[(p − origin) / POSITION_SCALE_M (3 channels), encoded T]`, the
+    /// origin being the cylinder's disk centre; texels no triangle reaches stay zero.
     pub fn from_position_map(
         m: &PositionMap,
         frame: &CylinderFrame,
@@ -99,8 +94,8 @@ impl MapTensor {
         let n = m.res * m.res;
         let origin = cylinder_origin(frame);
         let mut data = vec![0f32; 4 * n];
-        for (i, (p, &inside)) in m.positions.iter().zip(&m.mask).enumerate() {
-            if inside {
+        for (i, p) in m.positions.iter().enumerate() {
+            if *p != Vec3::ZERO {
                 let q = (*p - origin) / POSITION_SCALE_M;
                 data[i] = q.x;
                 data[n + i] = q.y;
@@ -125,7 +120,14 @@ impl MapTensor {
         let origin = cylinder_origin(frame);
         let (x, y, z) = (self.channel(0), self.channel(1), self.channel(2));
         let positions = (0..self.res * self.res)
-            .map(|i| Vec3::new(x[i], y[i], z[i]) * POSITION_SCALE_M + origin)
+            .map(|i| {
+                let q = Vec3::new(x[i], y[i], z[i]);
+                if q == Vec3::ZERO {
+                    Vec3::ZERO
+                } else {
+                    q * POSITION_SCALE_M + origin
+                }
+            })
             .collect();
         let t_mask = encoding.decode_texels(self.channel(3), self.res);
         Ok(PositionMap {
@@ -182,8 +184,7 @@ mod tests {
         let back = t.to_rest_map(MaskEncoding::BiDistance).unwrap();
         assert_eq!(back.mask, mask);
         for i in 0..res * res {
-            let want = if mask[i] { m.distance[i] } else { 0.0 };
-            assert!((back.distance[i] - want).abs() < 1e-6);
+            assert!((back.distance[i] - m.distance[i]).abs() < 1e-6);
             assert!((back.t_mask[i] - m.t_mask[i]).abs() < 1e-5);
         }
         assert!(t.to_position_map(&frame(), MaskEncoding::BiDistance).is_err());

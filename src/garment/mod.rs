@@ -12,6 +12,7 @@ pub mod procedural;
 pub mod push_out;
 pub mod rebuild;
 pub mod regenerate;
+pub mod rest_maps;
 pub mod roundtrip;
 pub mod style_space;
 pub mod uv_map;

@@ -1,0 +1,16 @@
+//! The networks of DeepCloth (Su et al., TPAMI 2022) on burn: ParamNet, the encoder–decoder of
+//! rest-pose garment maps whose latents give the PCA style space, with its training loop,
+//! checkpoints and PCA. Library code takes a `&Device`; binaries and tests choose it
+//! (`Device::flex()` on CPU, wgpu on GPU).
+
+pub mod batch;
+pub mod blocks;
+pub mod checkpoint;
+pub mod error;
+pub mod paramnet;
+pub mod paramnet_train;
+pub mod pca;
+
+pub use error::{NetError, Result};
+pub use paramnet::{ParamNet, ParamNetConfig, ParamNetLoss, paramnet_loss};
+pub use pca::Pca;

@@ -90,7 +90,10 @@ pub fn matrix(rows: &[Vec<f32>], device: &Device) -> Result<Tensor<2>> {
         return Err(NetError::Input("a latent value is not finite".into()));
     }
     let data: Vec<f32> = rows.iter().flatten().copied().collect();
-    Ok(Tensor::from_data(TensorData::new(data, [rows.len(), k]), device))
+    Ok(Tensor::from_data(
+        TensorData::new(data, [rows.len(), k]),
+        device,
+    ))
 }
 
 #[cfg(test)]

@@ -24,9 +24,17 @@ pub fn conv3x3(cin: usize, cout: usize, stride: usize, device: &Device) -> Conv2
         .init(device)
 }
 
-/// A group norm over `channels`.
-pub fn norm(channels: usize, device: &Device) -> GroupNorm {
-    GroupNormConfig::new(groups(channels), channels).init(device)
+/// A group norm over `channels`, or none.
+pub fn norm(channels: usize, on: bool, device: &Device) -> Option<GroupNorm> {
+    on.then(|| GroupNormConfig::new(groups(channels), channels).init(device))
+}
+
+/// Applies an optional norm.
+pub fn apply(norm: &Option<GroupNorm>, x: Tensor<4>) -> Tensor<4> {
+    match norm {
+        Some(n) => n.forward(x),
+        None => x,
+    }
 }
 
 /// A residual block that halves the resolution: conv(stride 2)–norm–ReLU–conv–norm, plus a
@@ -34,20 +42,20 @@ pub fn norm(channels: usize, device: &Device) -> GroupNorm {
 #[derive(Module, Debug)]
 pub struct ResDown {
     conv1: Conv2d,
-    norm1: GroupNorm,
+    norm1: Option<GroupNorm>,
     conv2: Conv2d,
-    norm2: GroupNorm,
+    norm2: Option<GroupNorm>,
     skip: Conv2d,
 }
 
 impl ResDown {
-    /// A block from `cin` to `cout` channels.
-    pub fn new(cin: usize, cout: usize, device: &Device) -> Self {
+    /// A block from `cin` to `cout` channels, with group norms when `normed`.
+    pub fn new(cin: usize, cout: usize, normed: bool, device: &Device) -> Self {
         ResDown {
             conv1: conv3x3(cin, cout, 2, device),
-            norm1: norm(cout, device),
+            norm1: norm(cout, normed, device),
             conv2: conv3x3(cout, cout, 1, device),
-            norm2: norm(cout, device),
+            norm2: norm(cout, normed, device),
             skip: Conv2dConfig::new([cin, cout], [1, 1])
                 .with_stride([2, 2])
                 .init(device),
@@ -58,8 +66,8 @@ impl ResDown {
     /// - input: `[batch, cin, H, W]`
     /// - output: `[batch, cout, H/2, W/2]`
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        let y = relu(self.norm1.forward(self.conv1.forward(x.clone())));
-        let y = self.norm2.forward(self.conv2.forward(y));
+        let y = relu(apply(&self.norm1, self.conv1.forward(x.clone())));
+        let y = apply(&self.norm2, self.conv2.forward(y));
         relu(y + self.skip.forward(x))
     }
 }
@@ -69,19 +77,19 @@ impl ResDown {
 pub struct UpConv {
     up: Interpolate2d,
     conv: Conv2d,
-    norm: GroupNorm,
+    norm: Option<GroupNorm>,
 }
 
 impl UpConv {
-    /// A stage from `cin` to `cout` channels.
-    pub fn new(cin: usize, cout: usize, device: &Device) -> Self {
+    /// A stage from `cin` to `cout` channels, with a group norm when `normed`.
+    pub fn new(cin: usize, cout: usize, normed: bool, device: &Device) -> Self {
         UpConv {
             up: Interpolate2dConfig::new()
                 .with_scale_factor(Some([2.0, 2.0]))
                 .with_mode(InterpolateMode::Nearest)
                 .init(),
             conv: conv3x3(cin, cout, 1, device),
-            norm: norm(cout, device),
+            norm: norm(cout, normed, device),
         }
     }
 
@@ -89,6 +97,6 @@ impl UpConv {
     /// - input: `[batch, cin, H, W]`
     /// - output: `[batch, cout, 2H, 2W]`
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        relu(self.norm.forward(self.conv.forward(self.up.forward(x))))
+        relu(apply(&self.norm, self.conv.forward(self.up.forward(x))))
     }
 }

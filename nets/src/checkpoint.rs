@@ -36,8 +36,8 @@ pub fn save<M: Module, S: Serialize>(
     optim
         .save(&optim_path)
         .map_err(|e| NetError::record(&optim_path, format!("{e:?}")))?;
-    let json = serde_json::to_vec_pretty(state)
-        .map_err(|e| NetError::run(&tmp, format!("state: {e}")))?;
+    let json =
+        serde_json::to_vec_pretty(state).map_err(|e| NetError::run(&tmp, format!("state: {e}")))?;
     deepcloth::io::write_atomic(&tmp.join("state.json"), &json)?;
     if done.exists() {
         std::fs::remove_dir_all(&done).map_err(|e| deepcloth::Error::io(&done, e))?;

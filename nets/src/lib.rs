@@ -10,7 +10,9 @@ pub mod error;
 pub mod paramnet;
 pub mod paramnet_train;
 pub mod pca;
+pub mod style_model;
 
 pub use error::{NetError, Result};
 pub use paramnet::{ParamNet, ParamNetConfig, ParamNetLoss, paramnet_loss};
 pub use pca::Pca;
+pub use style_model::StyleModel;

@@ -5,7 +5,7 @@
 //! (Sec. 9), and a 3×3 head. The loss is the paper's: L1 on the map inside the ground-truth mask
 //! plus L1 on the encoded mask everywhere.
 
-use crate::blocks::{ResDown, UpConv, conv3x3, norm};
+use crate::blocks::{ResDown, UpConv, apply, conv3x3, norm};
 use burn::nn::conv::Conv2d;
 use burn::nn::{GroupNorm, Linear, LinearConfig};
 use burn::prelude::*;
@@ -31,6 +31,9 @@ pub struct ParamNetConfig {
     /// Append the texel's normalised (u, v) as two input channels (beyond the paper).
     #[config(default = false)]
     pub coords: bool,
+    /// Group norms after the convolutions.
+    #[config(default = true)]
+    pub norm: bool,
 }
 
 impl ParamNetConfig {
@@ -42,7 +45,9 @@ impl ParamNetConfig {
     /// Checks that the configuration describes a network that can be built.
     pub fn validate(&self) -> Result<(), String> {
         if self.widths.is_empty() || self.channels < 2 || self.latent == 0 || self.stem == 0 {
-            return Err(format!("ParamNet config {self:?}: empty widths or zero sizes"));
+            return Err(format!(
+                "ParamNet config {self:?}: empty widths or zero sizes"
+            ));
         }
         if !self.res.is_power_of_two() || self.bottom() < 2 {
             return Err(format!(
@@ -65,7 +70,7 @@ impl ParamNetConfig {
         let mut down = Vec::new();
         let mut prev = self.stem;
         for &w in &self.widths {
-            down.push(ResDown::new(prev, w, device));
+            down.push(ResDown::new(prev, w, self.norm, device));
             prev = w;
         }
         let bottom_channels = prev;
@@ -73,12 +78,12 @@ impl ParamNetConfig {
         let mut up = Vec::new();
         for i in (0..self.widths.len()).rev() {
             let cout = if i > 0 { self.widths[i - 1] } else { self.stem };
-            up.push(UpConv::new(prev, cout, device));
+            up.push(UpConv::new(prev, cout, self.norm, device));
             prev = cout;
         }
         ParamNet {
             stem: conv3x3(cin, self.stem, 1, device),
-            stem_norm: norm(self.stem, device),
+            stem_norm: norm(self.stem, self.norm, device),
             down,
             to_latent: LinearConfig::new(cells, self.latent).init(device),
             from_latent: LinearConfig::new(self.latent, cells).init(device),
@@ -121,7 +126,7 @@ impl ParamNetConfig {
 #[derive(Module, Debug)]
 pub struct ParamNet {
     stem: Conv2d,
-    stem_norm: GroupNorm,
+    stem_norm: Option<GroupNorm>,
     down: Vec<ResDown>,
     to_latent: Linear,
     from_latent: Linear,
@@ -144,7 +149,7 @@ impl ParamNet {
         } else {
             maps
         };
-        let mut x = relu(self.stem_norm.forward(self.stem.forward(x)));
+        let mut x = relu(apply(&self.stem_norm, self.stem.forward(x)));
         for block in &self.down {
             x = block.forward(x);
         }
@@ -198,8 +203,8 @@ fn with_coordinates(maps: Tensor<4>) -> Tensor<4> {
     let mut grid = Vec::with_capacity(2 * h * w);
     grid.extend((0..h * w).map(|i| xs[i % w]));
     grid.extend((0..h * w).map(|i| ys[i / w]));
-    let coords = Tensor::<4>::from_data(TensorData::new(grid, [1, 2, h, w]), &device)
-        .repeat_dim(0, batch);
+    let coords =
+        Tensor::<4>::from_data(TensorData::new(grid, [1, 2, h, w]), &device).repeat_dim(0, batch);
     Tensor::cat(vec![maps, coords], 1)
 }
 

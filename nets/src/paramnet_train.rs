@@ -321,9 +321,7 @@ pub fn train(
     on_step: &mut dyn FnMut(&StepReport),
     stop: &dyn Fn() -> bool,
 ) -> Result<Option<TrainOutcome>> {
-    run.net
-        .validate()
-        .map_err(|e| NetError::run(dir, e))?;
+    run.net.validate().map_err(|e| NetError::run(dir, e))?;
     let cfg = &run.train;
     let encoding = cfg.mask_encoding()?;
     if set.recipe != run.data {
@@ -446,12 +444,16 @@ pub fn train(
             val,
         });
         if last_ckpt.elapsed().as_secs_f64() >= cfg.checkpoint_minutes * 60.0 {
-            metrics.flush().map_err(|e| deepcloth::Error::io(&metrics_path, e))?;
+            metrics
+                .flush()
+                .map_err(|e| deepcloth::Error::io(&metrics_path, e))?;
             checkpoint::save(dir, state.step, &net, &optim, &state)?;
             last_ckpt = Instant::now();
         }
     }
-    metrics.flush().map_err(|e| deepcloth::Error::io(&metrics_path, e))?;
+    metrics
+        .flush()
+        .map_err(|e| deepcloth::Error::io(&metrics_path, e))?;
     checkpoint::save(dir, state.step, &net, &optim, &state)?;
     let valid = net.valid();
     let model = dir.join("model.bpk");

@@ -52,7 +52,10 @@ impl Pca {
             .try_into_vec()
             .map_err(|e| NetError::Input(format!("{e:?}")))?;
         let vt = rows(vt)?;
-        let var: Vec<f64> = s.iter().map(|x| (*x as f64).powi(2) / (n - 1) as f64).collect();
+        let var: Vec<f64> = s
+            .iter()
+            .map(|x| (*x as f64).powi(2) / (n - 1) as f64)
+            .collect();
         let total: f64 = var.iter().sum::<f64>().max(1e-30);
         // Components by decreasing variance (the SVD's order, checked rather than assumed).
         let mut order: Vec<usize> = (0..var.len()).collect();
@@ -69,7 +72,10 @@ impl Pca {
         Ok(Pca {
             mean,
             components: kept.iter().map(|&i| vt[i].clone()).collect(),
-            sigma: kept.iter().map(|&i| var[i].sqrt().max(1e-12) as f32).collect(),
+            sigma: kept
+                .iter()
+                .map(|&i| var[i].sqrt().max(1e-12) as f32)
+                .collect(),
             explained: kept.iter().map(|&i| (var[i] / total) as f32).collect(),
             samples: n,
         })
@@ -122,8 +128,11 @@ mod tests {
             .map(|_| {
                 let (u, v): (f32, f32) = (rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
                 (0..5)
-                    .map(|i| 1.0 + 3.0 * 3f32.sqrt() * u * a[i] + 3f32.sqrt() * v * b[i]
-                        + 1e-3 * rng.random_range(-1.0f32..1.0))
+                    .map(|i| {
+                        1.0 + 3.0 * 3f32.sqrt() * u * a[i]
+                            + 3f32.sqrt() * v * b[i]
+                            + 1e-3 * rng.random_range(-1.0f32..1.0)
+                    })
                     .collect()
             })
             .collect();

@@ -114,7 +114,11 @@ pub fn real_garments(
             let held = HELD_OUT_OUTFITS
                 .iter()
                 .any(|o| p.garment.name.starts_with(&format!("{o}/")));
-            let split = if held { MapSplit::Test } else { MapSplit::Train };
+            let split = if held {
+                MapSplit::Test
+            } else {
+                MapSplit::Train
+            };
             (p, split)
         })
         .collect())
@@ -161,15 +165,7 @@ impl StyleMapSet {
 
     /// Entry `i`'s tensor with `encoding` for its mask channel.
     pub fn encoded(&self, i: usize, encoding: MaskEncoding) -> MapTensor {
-        let t = &self.tensors[i];
-        if encoding == MaskEncoding::BiDistance {
-            return t.clone();
-        }
-        let texels = MaskEncoding::BiDistance.decode_texels(t.mask_channel(), t.res);
-        let mut out = t.clone();
-        let n = t.res * t.res;
-        out.data[(t.channels - 1) * n..].copy_from_slice(&encoding.encode(&texels, t.res));
-        out
+        self.tensors[i].reencoded(MaskEncoding::BiDistance, encoding)
     }
 
     /// Entry `i`'s loss region: the mask and `rings` texels past it.
@@ -207,9 +203,8 @@ impl StyleMapSet {
         c.header(MAGIC, VERSION, "deepcloth style-map set")?;
         let len = c.count(1 << 28)?;
         let (recipe, entries): (StyleMapRecipe, Vec<StyleMapEntry>) =
-            serde_json::from_slice(c.take(len)?).map_err(|e| {
-                Error::parse(path, Place::Entry("header".into()), e.to_string())
-            })?;
+            serde_json::from_slice(c.take(len)?)
+                .map_err(|e| Error::parse(path, Place::Entry("header".into()), e.to_string()))?;
         let res = MapResolution::from_texels(recipe.res)
             .map_err(|e| Error::parse(path, Place::Entry("res".into()), e.to_string()))?
             .texels();

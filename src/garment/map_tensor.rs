@@ -78,7 +78,11 @@ impl MapTensor {
         let t_mask = encoding.decode_texels(self.channel(1), self.res);
         Ok(GarmentUvMap {
             res: self.res,
-            distance: self.channel(0).iter().map(|d| d * DISTANCE_SCALE_M).collect(),
+            distance: self
+                .channel(0)
+                .iter()
+                .map(|d| d * DISTANCE_SCALE_M)
+                .collect(),
             mask: t_mask.iter().map(|&t| t > 0.0).collect(),
             t_mask,
         })
@@ -138,6 +142,18 @@ impl MapTensor {
         })
     }
 
+    /// The same map with its mask channel encoded by `to` instead of `from`.
+    pub fn reencoded(&self, from: MaskEncoding, to: MaskEncoding) -> MapTensor {
+        if from == to {
+            return self.clone();
+        }
+        let texels = from.decode_texels(self.mask_channel(), self.res);
+        let mut out = self.clone();
+        let n = self.res * self.res;
+        out.data[(self.channels - 1) * n..].copy_from_slice(&to.encode(&texels, self.res));
+        out
+    }
+
     fn expect_channels(&self, c: usize) -> Result<()> {
         if self.channels != c || self.data.len() != c * self.res * self.res {
             return Err(Error::InvalidArgument(format!(
@@ -187,7 +203,10 @@ mod tests {
             assert!((back.distance[i] - m.distance[i]).abs() < 1e-6);
             assert!((back.t_mask[i] - m.t_mask[i]).abs() < 1e-5);
         }
-        assert!(t.to_position_map(&frame(), MaskEncoding::BiDistance).is_err());
+        assert!(
+            t.to_position_map(&frame(), MaskEncoding::BiDistance)
+                .is_err()
+        );
     }
 
     fn frame() -> CylinderFrame {

@@ -112,7 +112,11 @@ impl RestMapper {
 
     /// A mesh of its own from `tensor` alone (regenerate mode): a body-UV garment when the
     /// tensor has 2 channels, a skirt when it has 4.
-    pub fn regenerate(&self, tensor: &MapTensor, encoding: MaskEncoding) -> Result<RegeneratedMesh> {
+    pub fn regenerate(
+        &self,
+        tensor: &MapTensor,
+        encoding: MaskEncoding,
+    ) -> Result<RegeneratedMesh> {
         self.check_res(tensor)?;
         let r = tensor.res;
         if tensor.channels == 4 {
@@ -146,6 +150,53 @@ impl RestMapper {
             )));
         }
         Ok(())
+    }
+}
+
+/// How well a map tensor gives a garment back (the `eval paramnet` figures).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Reconstruction {
+    /// Resample mode: mean vertex error over every vertex, mm.
+    pub v2v_mean_mm: f32,
+    /// Resample mode: 95th percentile, mm.
+    pub v2v_p95_mm: f32,
+    /// Regenerate mode: chamfer against the garment's own mesh, mm.
+    pub chamfer_mm: f32,
+    /// The tensor's mask against the garment's own.
+    pub mask_iou: f32,
+}
+
+impl RestMapper {
+    /// The figures of `tensor` as a reconstruction of `prep`.
+    pub fn reconstruction(
+        &self,
+        prep: &PreparedGarment,
+        tensor: &MapTensor,
+        encoding: MaskEncoding,
+    ) -> Result<Reconstruction> {
+        let own = self.tensor(prep, MaskEncoding::BiDistance)?;
+        let resampled = self.resample(prep, tensor, encoding)?;
+        let mut errs: Vec<f32> = resampled
+            .iter()
+            .zip(&prep.rest)
+            .map(|(a, b)| a.distance(*b) * 1e3)
+            .collect();
+        errs.sort_by(f32::total_cmp);
+        let n = errs.len().max(1);
+        let regenerated = self.regenerate(tensor, encoding)?;
+        Ok(Reconstruction {
+            v2v_mean_mm: errs.iter().sum::<f32>() / n as f32,
+            v2v_p95_mm: errs
+                .get((errs.len() * 95 / 100).min(n - 1))
+                .copied()
+                .unwrap_or(0.0),
+            chamfer_mm: crate::garment::roundtrip::chamfer_mm(
+                &prep.rest,
+                &prep.garment.triangles,
+                &regenerated,
+            ),
+            mask_iou: mask_iou(&tensor.mask(), &own.mask()),
+        })
     }
 }
 

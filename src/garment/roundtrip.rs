@@ -68,6 +68,19 @@ fn mean_point_to_surface(points: &[Vec3], bvh: &TriangleBvh) -> f64 {
         / points.len() as f64
 }
 
+/// Point-to-surface chamfer between a source mesh and a regenerated one (the mean of both
+/// directions' mean distances), millimetres; infinite when either mesh has no triangles.
+pub fn chamfer_mm(source: &[Vec3], triangles: &[[u32; 3]], regenerated: &RegeneratedMesh) -> f32 {
+    if triangles.is_empty() || regenerated.triangles.is_empty() {
+        return f32::INFINITY;
+    }
+    let src_bvh = TriangleBvh::new(source, triangles);
+    let regen_bvh = TriangleBvh::new(&regenerated.positions, &regenerated.triangles);
+    (0.5 * (mean_point_to_surface(source, &regen_bvh)
+        + mean_point_to_surface(&regenerated.positions, &src_bvh))
+        * 1e3) as f32
+}
+
 /// Runs the round trip of `prep` on `body` at `res`, in the rest pose or in `posed` (the body
 /// posed, with the garment skinned through its binding), writing the maps into `dir`.
 pub fn round_trip(
@@ -196,12 +209,7 @@ fn measure(
     } else {
         errs.iter().sum::<f32>() / errs.len() as f32 * 1e3
     };
-    let src_bvh = TriangleBvh::new(source, &g.triangles);
-    let regen_bvh = TriangleBvh::new(&regenerated.positions, &regenerated.triangles);
-    let chamfer = 0.5
-        * (mean_point_to_surface(source, &regen_bvh)
-            + mean_point_to_surface(&regenerated.positions, &src_bvh))
-        * 1e3;
+    let chamfer = chamfer_mm(source, &g.triangles, regenerated);
     RoundTripReport {
         garment: g.name.clone(),
         res: r,
@@ -209,7 +217,7 @@ fn measure(
         mean_mm: mean,
         p95_mm: pick(0.95),
         max_mm: errs.last().copied().unwrap_or(0.0) * 1e3,
-        chamfer_mm: chamfer as f32,
+        chamfer_mm: chamfer,
         single_layer_vertices: errs.len(),
         multi_layer_vertices: multi.iter().filter(|&&m| m).count(),
         projected_vertices: prep.stats.projected,

@@ -44,9 +44,7 @@ pub fn sample(kind: GarmentKind, rng: &mut impl Rng) -> ProceduralSpec {
                 rng.random_range(0.0..1.0)
             },
             hem: rng.random_range(0.0..0.8),
-            opening: rng
-                .random_bool(0.35)
-                .then(|| rng.random_range(0.01..0.08)),
+            opening: rng.random_bool(0.35).then(|| rng.random_range(0.01..0.08)),
             looseness: rng.random_range(0.003..0.035),
             sleeve_ease: rng.random_range(0.0..0.03),
             neckline: rng.random_range(0.0..0.12),
@@ -106,7 +104,9 @@ pub fn split_of(spec: &ProceduralSpec) -> StyleSplit {
 /// lands in the split.
 pub fn style(kind: GarmentKind, split: StyleSplit, index: usize) -> ProceduralSpec {
     let tag = (kind as u64) << 56 | (split as u64) << 48 | index as u64;
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(STYLE_SEED ^ tag.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(
+        STYLE_SEED ^ tag.wrapping_mul(0x9E37_79B9_7F4A_7C15),
+    );
     loop {
         let s = sample(kind, &mut rng);
         if split_of(&s) == split {

@@ -247,11 +247,19 @@ mod tests {
         ] {
             let encoded = enc.encode(&t, w);
             assert_eq!(decode_mask(&encoded), mask, "{enc:?}");
-            assert_eq!(decode_mask(&enc.decode_texels(&encoded, w)), mask, "{enc:?}");
-            assert_eq!(MaskEncoding::parse(enc.name(), 3.0).unwrap().name(), enc.name());
+            assert_eq!(
+                decode_mask(&enc.decode_texels(&encoded, w)),
+                mask,
+                "{enc:?}"
+            );
+            assert_eq!(
+                MaskEncoding::parse(enc.name(), 3.0).unwrap().name(),
+                enc.name()
+            );
         }
         // The unbounded encoding inverts exactly; the bounded ones inside their band.
-        let back = MaskEncoding::BiDistance.decode_texels(&MaskEncoding::BiDistance.encode(&t, w), w);
+        let back =
+            MaskEncoding::BiDistance.decode_texels(&MaskEncoding::BiDistance.encode(&t, w), w);
         assert!(back.iter().zip(&t).all(|(a, b)| (a - b).abs() < 1e-5));
         let cos = MaskEncoding::Cosine { tau: 4.0 };
         let back = cos.decode_texels(&cos.encode(&t, w), w);

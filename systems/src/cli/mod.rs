@@ -15,12 +15,15 @@ mod common;
 mod crowd;
 mod crowd_export;
 mod dataset;
+mod eval;
 mod garments;
 mod normal_map;
 mod plot;
 mod retarget_check;
 mod roundtrip;
 mod sim;
+mod style;
+mod train;
 mod uvmap;
 
 use clap::{Parser, Subcommand};
@@ -61,6 +64,15 @@ pub enum Command {
     Crowd(crowd::CrowdArgs),
     /// Measure the crowd's throughput: one JSON line a crowd size.
     Bench(bench::BenchArgs),
+    /// Train a network (resumable; progress, metrics, loss curve, checkpoints).
+    #[command(subcommand)]
+    Train(train::TrainCommand),
+    /// Measure a trained network.
+    #[command(subcommand)]
+    Eval(eval::EvalCommand),
+    /// Garment styles in ParamNet's PCA space: encode, edit, interpolate.
+    #[command(subcommand)]
+    Style(style::StyleCommand),
 }
 
 /// Runs a parsed command line.
@@ -78,6 +90,9 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Dataset(a)) => dataset::run(a),
         Some(Command::Crowd(a)) => crowd::run(a),
         Some(Command::Bench(a)) => bench::run(a),
+        Some(Command::Train(c)) => train::run(c),
+        Some(Command::Eval(c)) => eval::run(c),
+        Some(Command::Style(c)) => style::run(c),
     }
 }
 

@@ -174,3 +174,74 @@ pub fn scaling_plot(
     }
     deepcloth::io::write_png_rgb(path, w as u32, h as u32, &img.rgb)
 }
+
+/// Writes a training run's loss curves: each series `(colour, points)` of (step, loss), log y,
+/// linear x; grid lines at the powers of ten, labelled with their exponent's magnitude digits
+/// (`1` for 10⁻¹, `2` for 10⁻², the loss being below one), and the last step at the right.
+pub fn loss_plot(path: &Path, series: &[([u8; 3], Vec<(f64, f64)>)]) -> Result<()> {
+    let (w, h, left, bottom, top, right) = (640usize, 420usize, 40.0, 40.0, 20.0, 20.0);
+    let mut img = Image {
+        w,
+        h,
+        rgb: [255u8, 255, 255].repeat(w * h),
+    };
+    let all: Vec<(f64, f64)> = series
+        .iter()
+        .flat_map(|s| s.1.iter().copied())
+        .filter(|p| p.1 > 0.0 && p.1.is_finite())
+        .collect();
+    let xmax = all.iter().map(|p| p.0).fold(1.0, f64::max);
+    let ymin = all
+        .iter()
+        .map(|p| p.1)
+        .fold(f64::MAX, f64::min)
+        .max(1e-6)
+        .log10()
+        .floor();
+    let ymax = all
+        .iter()
+        .map(|p| p.1)
+        .fold(1e-6, f64::max)
+        .log10()
+        .ceil()
+        .max(ymin + 1.0);
+    let px = |x: f64| left + x / xmax * (w as f64 - left - right);
+    let py = |y: f64| {
+        h as f64 - bottom - (y.max(1e-6).log10() - ymin) / (ymax - ymin) * (h as f64 - bottom - top)
+    };
+    let (grey, ink) = ([215, 215, 215], [40, 40, 40]);
+    for e in ymin as i32..=ymax as i32 {
+        let y = py(10f64.powi(e));
+        img.line((left, y), (w as f64 - right, y), grey, false);
+        img.text(4, y as i64 - 5, &e.unsigned_abs().to_string(), ink);
+    }
+    for k in 0..=4 {
+        let x = px(xmax * k as f64 / 4.0);
+        img.line((x, top), (x, h as f64 - bottom), grey, false);
+    }
+    let label = (xmax as u64).to_string();
+    img.text(
+        (w as f64 - right) as i64 - 8 * label.len() as i64,
+        (h as f64 - bottom + 8.0) as i64,
+        &label,
+        ink,
+    );
+    img.line((left, top), (left, h as f64 - bottom), ink, false);
+    img.line(
+        (left, h as f64 - bottom),
+        (w as f64 - right, h as f64 - bottom),
+        ink,
+        false,
+    );
+    for (colour, pts) in series {
+        for pair in pts.windows(2) {
+            img.line(
+                (px(pair[0].0), py(pair[0].1)),
+                (px(pair[1].0), py(pair[1].1)),
+                *colour,
+                false,
+            );
+        }
+    }
+    deepcloth::io::write_png_rgb(path, w as u32, h as u32, &img.rgb)
+}

@@ -1,0 +1,252 @@
+//! `deepcloth train paramnet`: train ParamNet on the style maps of one garment kind, with a
+//! progress bar, `metrics.jsonl`, a loss-curve PNG and checkpoints; `--resume` goes on from the
+//! last checkpoint (after any interruption, `kill -9` included), `--minutes` ends this part of
+//! a run early with a checkpoint, so a long run can be done as a series of resumed parts.
+
+use crate::cli::common::shaped_body;
+use crate::cli::plot::loss_plot;
+use clap::{Args, Subcommand};
+use deepcloth::Result;
+use deepcloth::dataset::style_maps::{MapSplit, StyleMapRecipe, StyleMapSet};
+use deepcloth::garment::GarmentKind;
+use deepcloth_nets::ParamNetConfig;
+use deepcloth_nets::paramnet_train::{ParamNetRun, ParamNetTrainConfig, read_metrics, train};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Networks to train.
+#[derive(Debug, Subcommand)]
+pub enum TrainCommand {
+    /// ParamNet: rest-pose maps of one garment kind to a latent and back.
+    Paramnet(ParamNetArgs),
+}
+
+/// Arguments of `train paramnet`.
+#[derive(Debug, Args)]
+pub struct ParamNetArgs {
+    /// Garment kind: upper, lower, jumpsuit or skirt.
+    #[arg(long)]
+    pub kind: String,
+    /// Map resolution: 64 or 128.
+    #[arg(long, default_value_t = 64)]
+    pub res: usize,
+    /// Run folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Go on from the run's last checkpoint (the other arguments must be the run's own).
+    #[arg(long)]
+    pub resume: bool,
+    /// Backend: flex (CPU) or wgpu (GPU; needs the `wgpu` feature).
+    #[arg(long, default_value = "flex")]
+    pub device: String,
+    /// Optimiser steps in all.
+    #[arg(long, default_value_t = 6000)]
+    pub steps: u64,
+    /// Samples a step.
+    #[arg(long, default_value_t = 32)]
+    pub batch: usize,
+    /// Peak learning rate.
+    #[arg(long, default_value_t = 1e-3)]
+    pub lr: f64,
+    /// Seed of the initialisation and the batch order.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Mask encoding: bidistance, truncated, cosine or binary.
+    #[arg(long, default_value = "bidistance")]
+    pub encoding: String,
+    /// Saturation of the truncated and cosine encodings, texels.
+    #[arg(long, default_value_t = 8.0)]
+    pub tau: f32,
+    /// Latent size.
+    #[arg(long, default_value_t = 64)]
+    pub latent: usize,
+    /// Add texel coordinates as input channels.
+    #[arg(long)]
+    pub coords: bool,
+    /// Training styles.
+    #[arg(long, default_value_t = 3000)]
+    pub train: usize,
+    /// Validation styles.
+    #[arg(long, default_value_t = 200)]
+    pub val: usize,
+    /// Test styles (held-out regions).
+    #[arg(long, default_value_t = 200)]
+    pub test: usize,
+    /// Leave the real garments out.
+    #[arg(long)]
+    pub no_real: bool,
+    /// The style-map set's cache file (built there when missing).
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    /// Minutes between checkpoints.
+    #[arg(long, default_value_t = 5.0)]
+    pub checkpoint_minutes: f64,
+    /// End this part of the run after this many minutes (with a checkpoint).
+    #[arg(long)]
+    pub minutes: Option<f64>,
+}
+
+/// The device a command line names.
+pub fn device(name: &str) -> Result<burn::tensor::Device> {
+    match name {
+        "flex" => Ok(burn::tensor::Device::flex()),
+        #[cfg(feature = "wgpu")]
+        "wgpu" => Ok(burn::tensor::Device::wgpu(
+            burn::tensor::DeviceKind::DefaultDevice,
+        )),
+        #[cfg(not(feature = "wgpu"))]
+        "wgpu" => Err(deepcloth::Error::InvalidArgument(
+            "--device wgpu: this build has no wgpu backend; build with `--features wgpu`".into(),
+        )),
+        other => Err(deepcloth::Error::InvalidArgument(format!(
+            "--device {other}: use flex or wgpu"
+        ))),
+    }
+}
+
+/// Runs `train`.
+pub fn run(c: TrainCommand) -> Result<()> {
+    match c {
+        TrainCommand::Paramnet(a) => paramnet(a),
+    }
+}
+
+fn paramnet(a: ParamNetArgs) -> Result<()> {
+    let kind = GarmentKind::parse(&a.kind)?;
+    if a.batch == 0 || a.steps == 0 || !(a.lr > 0.0 && a.lr.is_finite()) {
+        return Err(deepcloth::Error::InvalidArgument(
+            "--batch, --steps and --lr must be positive".into(),
+        ));
+    }
+    if a.minutes.is_some_and(|m| !(m > 0.0)) || !(a.checkpoint_minutes > 0.0) {
+        return Err(deepcloth::Error::InvalidArgument(
+            "--minutes and --checkpoint-minutes must be positive".into(),
+        ));
+    }
+    let device = device(&a.device)?;
+    let data = StyleMapRecipe {
+        kind: kind.name().into(),
+        res: a.res,
+        train: a.train,
+        val: a.val,
+        test: a.test,
+        real: !a.no_real,
+    };
+    let channels = if kind == GarmentKind::Skirt { 4 } else { 2 };
+    let run = ParamNetRun {
+        net: ParamNetConfig::new(channels)
+            .with_res(a.res)
+            .with_latent(a.latent)
+            .with_coords(a.coords),
+        train: ParamNetTrainConfig {
+            steps: a.steps,
+            batch: a.batch,
+            lr: a.lr,
+            encoding: a.encoding.clone(),
+            tau: a.tau,
+            seed: a.seed,
+            checkpoint_minutes: a.checkpoint_minutes,
+            ..Default::default()
+        },
+        data: data.clone(),
+    };
+    run.train.mask_encoding()?;
+    run.net
+        .validate()
+        .map_err(deepcloth::Error::InvalidArgument)?;
+    let cache = a.data.clone().unwrap_or_else(|| {
+        PathBuf::from("runs/data").join(format!(
+            "styles_{}_{}_{}_{}_{}{}.dcstyles",
+            data.kind,
+            data.res,
+            data.train,
+            data.val,
+            data.test,
+            if data.real { "" } else { "_noreal" }
+        ))
+    });
+    let (model, body) = shaped_body("")?;
+    let t0 = Instant::now();
+    let set = StyleMapSet::load_or_build(&cache, &data, &model, &body)?;
+    say!(
+        "data: {} ({} train, {} val, {} test maps at {}², {:.1} s)",
+        cache.display(),
+        set.indices(MapSplit::Train).len(),
+        set.indices(MapSplit::Val).len(),
+        set.indices(MapSplit::Test).len(),
+        data.res,
+        t0.elapsed().as_secs_f64()
+    );
+    say!(
+        "ParamNet: {:.3} GFLOP a forward pass, {} steps of {}",
+        run.net.flops() / 1e9,
+        a.steps,
+        a.batch
+    );
+    let bar = indicatif::ProgressBar::new(a.steps);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} steps {msg} [{elapsed}, eta {eta}]",
+        )
+        .expect("static template"),
+    );
+    let deadline = a
+        .minutes
+        .map(|m| Instant::now() + std::time::Duration::from_secs_f64(m * 60.0));
+    let mut last_val = None;
+    let outcome = train(
+        &a.out,
+        &run,
+        &set,
+        &device,
+        a.resume,
+        &mut |r| {
+            bar.set_position(r.step);
+            if r.val.is_some() {
+                last_val = r.val;
+            }
+            bar.set_message(format!(
+                "loss {:.4} val {} {:.0} samples/s",
+                r.loss,
+                last_val.map_or("-".into(), |v| format!("{v:.4}")),
+                r.samples_per_s
+            ));
+        },
+        &|| deadline.is_some_and(|d| Instant::now() >= d),
+    )?;
+    bar.finish_and_clear();
+    write_loss_plot(&a.out)?;
+    match outcome {
+        None => say!(
+            "stopped after --minutes with a checkpoint in {}; go on with the same command and --resume",
+            a.out.display()
+        ),
+        Some(o) => say!(
+            "{}: {} steps, {} samples, {:.1} min; PCA keeps {} components ({:.1} % of the variance); wrote model.bpk, pca.json, loss.png",
+            a.out.display(),
+            o.state.step,
+            o.state.samples,
+            o.state.wall_s / 60.0,
+            o.pca.components.len(),
+            o.pca.explained_total() * 100.0
+        ),
+    }
+    Ok(())
+}
+
+/// `loss.png` of a run: training loss (blue) and validation loss (orange).
+fn write_loss_plot(run: &Path) -> Result<()> {
+    let m = read_metrics(run)?;
+    let train: Vec<(f64, f64)> = m
+        .iter()
+        .map(|l| (l.step as f64, l.train_loss as f64))
+        .collect();
+    let val: Vec<(f64, f64)> = m
+        .iter()
+        .filter_map(|l| l.val_loss.map(|v| (l.step as f64, v as f64)))
+        .collect();
+    loss_plot(
+        &run.join("loss.png"),
+        &[([30, 90, 200], train), ([230, 130, 20], val)],
+    )
+}

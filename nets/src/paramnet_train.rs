@@ -113,6 +113,10 @@ pub struct TrainState {
     pub wall_s: f64,
     /// Best validation loss so far.
     pub best_val: Option<f32>,
+    /// Sums of the loss terms (total, map, mask) since the last metrics line, and their steps:
+    /// kept so that a resumed run logs exactly what an uninterrupted one does.
+    #[serde(default)]
+    pub pending: ([f64; 3], u32),
 }
 
 /// What the caller is told after each step.
@@ -377,7 +381,6 @@ pub fn train(
     let part_start = Instant::now();
     let wall_before = state.wall_s;
     let mut last_ckpt = Instant::now();
-    let mut acc = ([0f64; 3], 0u32);
     let mut part_samples = 0u64;
     while state.step < cfg.steps {
         if stop() {
@@ -396,6 +399,7 @@ pub fn train(
                 format!("the loss is not finite at step {}; lower --lr", state.step),
             ));
         }
+        let acc = &mut state.pending;
         acc.0[0] += total as f64;
         acc.0[1] += loss.map.clone().into_scalar::<f32>() as f64;
         acc.0[2] += loss.mask.clone().into_scalar::<f32>() as f64;
@@ -410,6 +414,7 @@ pub fn train(
         let validate = state.step % cfg.val_every == 0 || state.step == cfg.steps;
         let mut val = None;
         if validate || state.step % 20 == 0 {
+            let acc = std::mem::take(&mut state.pending);
             let n = acc.1.max(1) as f64;
             let mut line = MetricsLine {
                 step: state.step,
@@ -422,7 +427,6 @@ pub fn train(
                 val_map_mm: None,
                 val_mask: None,
             };
-            acc = ([0f64; 3], 0);
             if validate && !val_idx.is_empty() {
                 let valid = net.valid();
                 let (t, m, k) = evaluate_loss(&valid, set, &val_idx, cfg, device)?;

@@ -190,6 +190,10 @@ pub fn loss_plot(path: &Path, series: &[([u8; 3], Vec<(f64, f64)>)]) -> Result<(
         .flat_map(|s| s.1.iter().copied())
         .filter(|p| p.1 > 0.0 && p.1.is_finite())
         .collect();
+    if all.is_empty() {
+        // Nothing logged yet (a run stopped before its first metrics line): a blank plot.
+        return deepcloth::io::write_png_rgb(path, w as u32, h as u32, &img.rgb);
+    }
     let xmax = all.iter().map(|p| p.0).fold(1.0, f64::max);
     let ymin = all
         .iter()

@@ -1,0 +1,89 @@
+//! `deepcloth train paramnet` survives `kill -9`: a tiny run killed after its first checkpoint
+//! and resumed with `--resume` ends exactly as an uninterrupted run does (same metrics lines,
+//! wall times aside, and the same validation losses), and a resume with other arguments is
+//! refused.
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const BIN: &str = env!("CARGO_BIN_EXE_deepcloth");
+
+fn args<'a>(out: &'a Path, data: &'a Path) -> Vec<std::ffi::OsString> {
+    let mut v: Vec<std::ffi::OsString> = [
+        "train", "paramnet", "--kind", "lower", "--train", "24", "--val", "8", "--test", "4",
+        "--steps", "60", "--batch", "4", "--no-real", "--checkpoint-minutes", "0.005",
+    ]
+    .iter()
+    .map(Into::into)
+    .collect();
+    v.extend(["--out".into(), out.into(), "--data".into(), data.into()]);
+    v
+}
+
+/// Metrics lines without their wall-clock field.
+fn metrics(run: &Path) -> Vec<String> {
+    std::fs::read_to_string(run.join("metrics.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+            v.as_object_mut().unwrap().remove("wall_s");
+            v.to_string()
+        })
+        .collect()
+}
+
+#[test]
+fn killed_run_resumes_to_the_same_end() {
+    let dir = std::env::temp_dir().join(format!("dc-train-resume-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let data = dir.join("styles.dcstyles");
+    let (whole, killed) = (dir.join("whole"), dir.join("killed"));
+    let ok = Command::new(BIN)
+        .args(args(&whole, &data))
+        .stdout(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(ok.success());
+
+    let mut child = Command::new(BIN)
+        .args(args(&killed, &data))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    let latest = killed.join("checkpoints/latest");
+    while !latest.exists() {
+        assert!(start.elapsed() < Duration::from_secs(120), "no checkpoint");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    assert!(
+        !killed.join("model.bpk").exists(),
+        "the run finished before it was killed; make it longer"
+    );
+    let mut again = args(&killed, &data);
+    again.push("--resume".into());
+    let out = Command::new(BIN).args(&again).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(killed.join("model.bpk").exists() && killed.join("loss.png").exists());
+    let (a, b) = (metrics(&whole), metrics(&killed));
+    assert_eq!(a.len(), 3, "{a:?}");
+    assert_eq!(a, b, "the resumed run logged something else");
+
+    // Another recipe in the same folder is refused, naming what to do.
+    let mut other = args(&killed, &data);
+    other.extend(["--resume".into(), "--lr".into(), "0.01".into()]);
+    let out = Command::new(BIN).args(&other).output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("same arguments"), "{err}");
+    // And a fresh start over an existing run too.
+    let out = Command::new(BIN).args(args(&killed, &data)).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--resume"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

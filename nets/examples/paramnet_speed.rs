@@ -17,18 +17,27 @@ fn time<T>(reps: usize, mut f: impl FnMut() -> T) -> f64 {
 fn main() {
     let device = Device::flex();
     let ad = device.clone().autodiff();
-    let batch: usize = std::env::args().nth(1).and_then(|b| b.parse().ok()).unwrap_or(32);
+    let batch: usize = std::env::args()
+        .nth(1)
+        .and_then(|b| b.parse().ok())
+        .unwrap_or(32);
     let configs = [
         ("default", ParamNetConfig::new(2)),
         ("no norm", ParamNetConfig::new(2).with_norm(false)),
         (
             "stem 8",
-            ParamNetConfig::new(2).with_stem(8).with_widths(vec![16, 64, 128, 128]),
+            ParamNetConfig::new(2)
+                .with_stem(8)
+                .with_widths(vec![16, 64, 128, 128]),
         ),
     ];
     for (name, cfg) in configs {
         let valid = cfg.init(&device);
-        let x = Tensor::<4>::random([batch, 2, 64, 64], burn::tensor::Distribution::Default, &device);
+        let x = Tensor::<4>::random(
+            [batch, 2, 64, 64],
+            burn::tensor::Distribution::Default,
+            &device,
+        );
         let enc = time(3, || valid.encode(x.clone()).into_data());
         let z = valid.encode(x.clone());
         let dec = time(3, || valid.decode(z.clone()).into_data());

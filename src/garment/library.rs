@@ -233,15 +233,26 @@ pub fn resolve_garment_spec(spec: &str) -> Result<(PathBuf, Option<String>)> {
 
 /// Skin weights of outfit vertices: the barycentric blend of their three bound rows' weights.
 pub fn binding_skin_weights(outfit: &Outfit, model: &BodyModel, vertices: &[u32]) -> SkinWeights {
+    blend_skin_weights(
+        model,
+        vertices.iter().map(|&v| outfit.binding_rows(v as usize)),
+    )
+}
+
+/// Skin weights blended from bindings to three rows each: each row's weights times its
+/// (non-negative) binding weight, normalised.
+pub fn blend_skin_weights(
+    model: &BodyModel,
+    bindings: impl Iterator<Item = ([u32; 3], [f32; 3])>,
+) -> SkinWeights {
     let w = &model.bundle().skin;
     let mut out = SkinWeights {
         offsets: vec![0],
         ..Default::default()
     };
     let mut acc: Vec<(u16, f32)> = Vec::new();
-    for &v in vertices {
+    for (rows, weights) in bindings {
         acc.clear();
-        let (rows, weights) = outfit.binding_rows(v as usize);
         for k in 0..3 {
             let r = rows[k] as usize;
             for i in w.offsets[r] as usize..w.offsets[r + 1] as usize {
@@ -260,6 +271,62 @@ pub fn binding_skin_weights(outfit: &Outfit, model: &BodyModel, vertices: &[u32]
         out.offsets.push(out.bones.len() as u32);
     }
     out
+}
+
+/// Prepares a garment that has no artist mesh: one regenerated from a decoded or edited map
+/// (`positions` and `triangles` on `body`, rest pose). Its correspondences are found afresh,
+/// and its skin weights are those of the body under each vertex.
+pub fn prepare_regenerated(
+    name: &str,
+    kind: GarmentKind,
+    positions: Vec<Vec3>,
+    triangles: Vec<[u32; 3]>,
+    model: &BodyModel,
+    body: &ShapedBody,
+    surface: &BodySurface,
+) -> Result<PreparedGarment> {
+    crate::mesh::validate_mesh(name, &positions, &triangles)?;
+    let (correspondences, stats) = correspond(surface, &positions);
+    check_covers_body(name, Path::new(name), &correspondences)?;
+    let body_rows = model.mesh(crate::body::MeshId::Body).row_start;
+    let skin = blend_skin_weights(
+        model,
+        correspondences.iter().map(|c| {
+            let t = surface.triangles[c.triangle as usize];
+            (
+                t.map(|v| v + body_rows),
+                c.bary.clamp(Vec3::ZERO, Vec3::ONE).to_array(),
+            )
+        }),
+    );
+    let mapping = if kind == GarmentKind::Skirt {
+        GarmentMapping::Cylinder(CylinderFrame::for_body(body, &positions))
+    } else {
+        GarmentMapping::Body
+    };
+    let n = positions.len() as u32;
+    Ok(PreparedGarment {
+        garment: Garment {
+            name: name.to_string(),
+            kind,
+            vertices: (0..n).collect(),
+            triangles,
+            triangle_uvs: Vec::new(),
+        },
+        rest: positions,
+        correspondences: if kind == GarmentKind::Skirt {
+            Vec::new()
+        } else {
+            correspondences
+        },
+        stats,
+        pushed_out: 0,
+        skin,
+        source: PathBuf::from(name),
+        mapping,
+        spec: None,
+        hidden_body: Vec::new(),
+    })
 }
 
 /// Loads an outfit and prepares every garment of it (or only `part`) on `body`.

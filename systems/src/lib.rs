@@ -19,6 +19,7 @@ mod normal_map_render;
 mod plugin;
 mod pose_update;
 pub mod stage_timing;
+mod style_decode;
 
 pub use bevy_app;
 pub use bevy_ecs;
@@ -37,3 +38,4 @@ pub use plugin::{
     two_core_task_pools,
 };
 pub use stage_timing::StageTimings;
+pub use style_decode::{GarmentStyle, StyleModels, decode_styles};

@@ -6,6 +6,7 @@ use crate::mesh_rebuild::{rebuild_meshes, update_visible_skin};
 use crate::normal_map_render::render_body_maps;
 use crate::pose_update::{advance_clock, update_poses};
 use crate::stage_timing::{StageTimings, mark_frame_start, mark_stage_end};
+use crate::style_decode::decode_styles;
 use bevy_app::{App, Plugin, TaskPoolOptions, TaskPoolPlugin, Update};
 use bevy_ecs::prelude::*;
 use deepcloth::body::{BodyModel, SkinningMethod};
@@ -15,7 +16,8 @@ use std::sync::Arc;
 /// The runtime's stages, in order.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum DeepClothSystems {
-    /// Advance the clock, pull poses from clips and streams, resample, skin the body.
+    /// Decode changed garment styles (ParamNet), advance the clock, pull poses from clips and
+    /// streams, resample, skin the body.
     PoseUpdate,
     /// Render each body's root-frame normal and position maps.
     NormalMapRender,
@@ -109,7 +111,7 @@ impl Plugin for DeepClothPlugin {
             )
             .add_systems(
                 Update,
-                (advance_clock, update_poses)
+                (decode_styles, advance_clock, update_poses)
                     .chain()
                     .in_set(DeepClothSystems::PoseUpdate),
             )

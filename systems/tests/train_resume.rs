@@ -11,8 +11,23 @@ const BIN: &str = env!("CARGO_BIN_EXE_deepcloth");
 
 fn args<'a>(out: &'a Path, data: &'a Path) -> Vec<std::ffi::OsString> {
     let mut v: Vec<std::ffi::OsString> = [
-        "train", "paramnet", "--kind", "lower", "--train", "24", "--val", "8", "--test", "4",
-        "--steps", "60", "--batch", "4", "--no-real", "--checkpoint-minutes", "0.005",
+        "train",
+        "paramnet",
+        "--kind",
+        "lower",
+        "--train",
+        "24",
+        "--val",
+        "8",
+        "--test",
+        "4",
+        "--steps",
+        "60",
+        "--batch",
+        "4",
+        "--no-real",
+        "--checkpoint-minutes",
+        "0.005",
     ]
     .iter()
     .map(Into::into)
@@ -68,7 +83,11 @@ fn killed_run_resumes_to_the_same_end() {
     let mut again = args(&killed, &data);
     again.push("--resume".into());
     let out = Command::new(BIN).args(&again).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(killed.join("model.bpk").exists() && killed.join("loss.png").exists());
     let (a, b) = (metrics(&whole), metrics(&killed));
     assert_eq!(a.len(), 3, "{a:?}");
@@ -82,7 +101,10 @@ fn killed_run_resumes_to_the_same_end() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("same arguments"), "{err}");
     // And a fresh start over an existing run too.
-    let out = Command::new(BIN).args(args(&killed, &data)).output().unwrap();
+    let out = Command::new(BIN)
+        .args(args(&killed, &data))
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--resume"));
     std::fs::remove_dir_all(&dir).unwrap();

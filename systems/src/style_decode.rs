@@ -1,0 +1,183 @@
+//! Styled garments: a garment entity that carries a [`GarmentStyle`] (ParamNet's PCA
+//! parameters) instead of an artist mesh is decoded by ParamNet when it is spawned or when its
+//! style changes, rebuilt on its body's shape (regenerate mode, correspondences found afresh),
+//! and from then on animates like any other garment. The system gathers the changed styles,
+//! decodes them in one batch a kind, calls the core to rebuild, and writes the garment back.
+
+use crate::components::BodyShape;
+use crate::garment_stages::{
+    GarmentFault, GarmentLayer, GarmentMesh, GarmentModel, GarmentOf, GarmentVertices,
+};
+use crate::plugin::{BodyModelResource, RuntimeConfig};
+use bevy_ecs::prelude::*;
+use deepcloth::body::ShapedBody;
+use deepcloth::garment::library::{GarmentMapping, prepare_regenerated};
+use deepcloth::garment::rest_maps::RestMapper;
+use deepcloth::garment::{GarmentKind, GarmentMapPlan};
+use deepcloth::uv::{MapResolution, MaskEncoding};
+use deepcloth_nets::StyleModel;
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+
+/// A garment given by its style: the kind and its PCA parameters (in sigmas) in that kind's
+/// ParamNet space. Changing it re-decodes the garment.
+#[derive(Component, Debug, Clone, PartialEq)]
+pub struct GarmentStyle {
+    /// Which model decodes it.
+    pub kind: GarmentKind,
+    /// Style parameters; missing trailing ones are zero.
+    pub params: Vec<f32>,
+}
+
+/// The ParamNet models styled garments are decoded with, one a kind.
+#[derive(Resource, Default)]
+pub struct StyleModels {
+    models: HashMap<GarmentKind, Arc<Mutex<StyleModel>>>,
+}
+
+impl StyleModels {
+    /// Adds (or replaces) the model of its kind.
+    pub fn insert(&mut self, model: StyleModel) -> deepcloth::Result<()> {
+        let kind = model.kind()?;
+        self.models.insert(kind, Arc::new(Mutex::new(model)));
+        Ok(())
+    }
+
+    /// The model of `kind`.
+    pub fn get(&self, kind: GarmentKind) -> Option<&Arc<Mutex<StyleModel>>> {
+        self.models.get(&kind)
+    }
+}
+
+/// Rest maps of each body shape at each model resolution, built on first use.
+#[derive(Default)]
+pub struct MapperCache(HashMap<(usize, usize), Arc<RestMapper>>);
+
+impl MapperCache {
+    fn get(
+        &mut self,
+        model: &deepcloth::body::BodyModel,
+        body: &Arc<ShapedBody>,
+        res: usize,
+    ) -> deepcloth::Result<Arc<RestMapper>> {
+        let key = (Arc::as_ptr(body) as usize, res);
+        if let Some(m) = self.0.get(&key) {
+            return Ok(m.clone());
+        }
+        let m = Arc::new(RestMapper::new(
+            model,
+            body,
+            MapResolution::from_texels(res)?,
+        )?);
+        self.0.insert(key, m.clone());
+        Ok(m)
+    }
+}
+
+/// Decodes every garment whose style was added or changed this frame. A garment that cannot be
+/// decoded (no model for its kind, parameters out of range, a decoded map that covers no body)
+/// gets a [`GarmentFault`] and no mesh; the others go on.
+pub fn decode_styles(
+    mut commands: Commands,
+    models: Option<Res<StyleModels>>,
+    body_model: Res<BodyModelResource>,
+    config: Res<RuntimeConfig>,
+    bodies: Query<&BodyShape>,
+    styled: Query<(Entity, &GarmentStyle, &GarmentOf), Changed<GarmentStyle>>,
+    mut mappers: Local<MapperCache>,
+) {
+    let mut by_kind: HashMap<GarmentKind, Vec<(Entity, &GarmentStyle, &GarmentOf)>> =
+        HashMap::new();
+    for item in styled.iter() {
+        by_kind.entry(item.1.kind).or_default().push(item);
+    }
+    let mut kinds: Vec<GarmentKind> = by_kind.keys().copied().collect();
+    kinds.sort_by_key(|k| k.name());
+    for kind in kinds {
+        let items = &by_kind[&kind];
+        let fault = |commands: &mut Commands, e: Entity, why: String| {
+            commands.entity(e).insert(GarmentFault(Some(why)));
+        };
+        let Some(model) = models.as_ref().and_then(|m| m.get(kind)) else {
+            for (e, ..) in items {
+                fault(
+                    &mut commands,
+                    *e,
+                    format!("no ParamNet model for {}", kind.name()),
+                );
+            }
+            continue;
+        };
+        let model = model.lock().expect("a style model lock is never poisoned");
+        let mut latents = Vec::new();
+        let mut ok = Vec::new();
+        for (e, style, owner) in items {
+            match model.latent(&style.params) {
+                Ok(z) => {
+                    latents.push(z);
+                    ok.push((*e, *owner));
+                }
+                Err(err) => fault(&mut commands, *e, err.to_string()),
+            }
+        }
+        if latents.is_empty() {
+            continue;
+        }
+        let maps = match model.decode(&latents) {
+            Ok(m) => m,
+            Err(err) => {
+                for (e, _) in &ok {
+                    fault(&mut commands, *e, err.to_string());
+                }
+                continue;
+            }
+        };
+        for ((e, owner), map) in ok.into_iter().zip(maps) {
+            let Ok(shape) = bodies.get(owner.0) else {
+                fault(&mut commands, e, "its body has no shape".into());
+                continue;
+            };
+            let built = mappers
+                .get(&body_model.model, &shape.0, map.res)
+                .and_then(|mapper| {
+                    let mesh = mapper.regenerate(&map, MaskEncoding::BiDistance)?;
+                    let prep = prepare_regenerated(
+                        &format!("style/{}", kind.name()),
+                        kind,
+                        mesh.positions,
+                        mesh.triangles,
+                        &body_model.model,
+                        &shape.0,
+                        &mapper.surface,
+                    )?;
+                    let layer = (prep.mapping == GarmentMapping::Body).then(|| GarmentLayer {
+                        rank: kind.layer_rank(),
+                        plan: Arc::new(GarmentMapPlan::new(
+                            &mapper.surface,
+                            &prep.rest,
+                            &prep.garment.triangles,
+                            &prep.correspondences,
+                            config.map_resolution,
+                        )),
+                    });
+                    Ok((prep, layer))
+                });
+            match built {
+                Ok((prep, layer)) => {
+                    let mut entity = commands.entity(e);
+                    entity.insert((
+                        GarmentModel(Arc::new(prep)),
+                        GarmentVertices::default(),
+                        GarmentMesh::default(),
+                        GarmentFault::default(),
+                    ));
+                    match layer {
+                        Some(l) => entity.insert(l),
+                        None => entity.remove::<GarmentLayer>(),
+                    };
+                }
+                Err(err) => fault(&mut commands, e, err.to_string()),
+            }
+        }
+    }
+}

@@ -285,8 +285,8 @@ mod tests {
         let target = Tensor::<4>::from_data(TensorData::new(t.clone(), [1, 2, r, r]), &device);
         // Prediction: map off by 0.5 inside and by 9 outside (ignored); mask exact.
         let mut p = t;
-        for i in 0..n {
-            p[i] += if i % r < 2 { 0.5 } else { 9.0 };
+        for (i, x) in p[..n].iter_mut().enumerate() {
+            *x += if i % r < 2 { 0.5 } else { 9.0 };
         }
         let pred = Tensor::<4>::from_data(TensorData::new(p, [1, 2, r, r]), &device);
         let region: Vec<f32> = (0..n).map(|i| if i % r < 2 { 1.0 } else { 0.0 }).collect();

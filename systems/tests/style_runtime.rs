@@ -54,13 +54,19 @@ fn a_styled_garment_decodes_animates_and_redecodes_when_its_style_changes() {
     let world = app.world();
     let fault = world.get::<GarmentFault>(unmodelled).unwrap();
     assert!(
-        fault.0.as_deref().is_some_and(|f| f.contains("no ParamNet model")),
+        fault
+            .0
+            .as_deref()
+            .is_some_and(|f| f.contains("no ParamNet model")),
         "{fault:?}"
     );
     let garment = world.get::<GarmentModel>(styled).expect("decoded");
     let n = garment.0.rest.len();
     let before = garment.0.rest.clone();
-    assert!(n > 500, "a mean top has hundreds of texel vertices, got {n}");
+    assert!(
+        n > 500,
+        "a mean top has hundreds of texel vertices, got {n}"
+    );
     let mesh = world.get::<GarmentMesh>(styled).unwrap();
     assert_eq!(mesh.positions.len(), n);
     assert!(mesh.positions.iter().all(|p| p.is_finite()));

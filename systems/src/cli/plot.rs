@@ -175,10 +175,18 @@ pub fn scaling_plot(
     deepcloth::io::write_png_rgb(path, w as u32, h as u32, &img.rgb)
 }
 
-/// Writes a training run's loss curves: each series `(colour, points)` of (step, loss), log y,
+/// One curve of a loss plot.
+pub struct LossSeries {
+    /// Line colour.
+    pub colour: [u8; 3],
+    /// (step, loss) points.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// Writes a training run's loss curves: each series' (step, loss) points, log y,
 /// linear x; grid lines at the powers of ten, labelled with their exponent's magnitude digits
 /// (`1` for 10⁻¹, `2` for 10⁻², the loss being below one), and the last step at the right.
-pub fn loss_plot(path: &Path, series: &[([u8; 3], Vec<(f64, f64)>)]) -> Result<()> {
+pub fn loss_plot(path: &Path, series: &[LossSeries]) -> Result<()> {
     let (w, h, left, bottom, top, right) = (640usize, 420usize, 40.0, 40.0, 20.0, 20.0);
     let mut img = Image {
         w,
@@ -187,7 +195,7 @@ pub fn loss_plot(path: &Path, series: &[([u8; 3], Vec<(f64, f64)>)]) -> Result<(
     };
     let all: Vec<(f64, f64)> = series
         .iter()
-        .flat_map(|s| s.1.iter().copied())
+        .flat_map(|s| s.points.iter().copied())
         .filter(|p| p.1 > 0.0 && p.1.is_finite())
         .collect();
     if all.is_empty() {
@@ -237,12 +245,12 @@ pub fn loss_plot(path: &Path, series: &[([u8; 3], Vec<(f64, f64)>)]) -> Result<(
         ink,
         false,
     );
-    for (colour, pts) in series {
-        for pair in pts.windows(2) {
+    for s in series {
+        for pair in s.points.windows(2) {
             img.line(
                 (px(pair[0].0), py(pair[0].1)),
                 (px(pair[1].0), py(pair[1].1)),
-                *colour,
+                s.colour,
                 false,
             );
         }

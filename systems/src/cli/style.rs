@@ -194,6 +194,7 @@ fn encode(a: EncodeArgs) -> Result<()> {
         "kind": kind.name(),
         "style": net.style(&z),
         "explained": net.pca.explained,
+        "spec": g.spec,
     });
     say!("{line}");
     Ok(())

@@ -4,7 +4,7 @@
 //! a run early with a checkpoint, so a long run can be done as a series of resumed parts.
 
 use crate::cli::common::shaped_body;
-use crate::cli::plot::loss_plot;
+use crate::cli::plot::{LossSeries, loss_plot};
 use clap::{Args, Subcommand};
 use deepcloth::Result;
 use deepcloth::dataset::style_maps::{MapSplit, StyleMapRecipe, StyleMapSet};
@@ -118,7 +118,8 @@ fn paramnet(a: ParamNetArgs) -> Result<()> {
             "--batch, --steps and --lr must be positive".into(),
         ));
     }
-    if a.minutes.is_some_and(|m| !(m > 0.0)) || !(a.checkpoint_minutes > 0.0) {
+    let positive = |m: f64| m > 0.0 && m.is_finite();
+    if a.minutes.is_some_and(|m| !positive(m)) || !positive(a.checkpoint_minutes) {
         return Err(deepcloth::Error::InvalidArgument(
             "--minutes and --checkpoint-minutes must be positive".into(),
         ));
@@ -247,6 +248,15 @@ fn write_loss_plot(run: &Path) -> Result<()> {
         .collect();
     loss_plot(
         &run.join("loss.png"),
-        &[([30, 90, 200], train), ([230, 130, 20], val)],
+        &[
+            LossSeries {
+                colour: [30, 90, 200],
+                points: train,
+            },
+            LossSeries {
+                colour: [230, 130, 20],
+                points: val,
+            },
+        ],
     )
 }

@@ -12,7 +12,9 @@ use deepcloth_nets::ParamNetConfig;
 fn paramnet_agrees_on_flex_and_wgpu() {
     let flex = Device::flex();
     let gpu = Device::wgpu(burn::tensor::DeviceKind::DefaultDevice);
-    let cfg = ParamNetConfig::new(2).with_res(32).with_widths(vec![16, 32, 32]);
+    let cfg = ParamNetConfig::new(2)
+        .with_res(32)
+        .with_widths(vec![16, 32, 32]);
     flex.seed(3);
     let net = cfg.init(&flex);
     let dir = std::env::temp_dir().join(format!("dc-flex-wgpu-{}", std::process::id()));
@@ -37,7 +39,10 @@ fn paramnet_agrees_on_flex_and_wgpu() {
         .zip(&b)
         .map(|(x, y)| (x - y).abs())
         .fold(0f32, f32::max);
-    println!("flex vs wgpu: largest difference {worst:e} over {} values", a.len());
+    println!(
+        "flex vs wgpu: largest difference {worst:e} over {} values",
+        a.len()
+    );
     assert!(worst < 1e-3, "flex and wgpu differ by {worst}");
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -131,8 +131,8 @@ pub fn styles(
         .collect()
 }
 
-/// The style a name stands for (`style/upper_test_0007`).
-pub fn parse_style_name(name: &str) -> Result<(String, ProceduralSpec)> {
+/// The kind, split and index a style name stands for (`style/upper_test_0007`).
+pub fn parse_style_index(name: &str) -> Result<(GarmentKind, StyleSplit, usize)> {
     let bad = || {
         Error::InvalidArgument(format!(
             "style `{name}`: expected style/KIND_SPLIT_INDEX, e.g. style/upper_test_0007"
@@ -160,6 +160,12 @@ pub fn parse_style_name(name: &str) -> Result<(String, ProceduralSpec)> {
             "style `{name}`: index {index} is beyond the space's 1,000,000 a kind"
         )));
     }
+    Ok((kind, split, index))
+}
+
+/// The style a name stands for (`style/upper_test_0007`), with its canonical name.
+pub fn parse_style_name(name: &str) -> Result<(String, ProceduralSpec)> {
+    let (kind, split, index) = parse_style_index(name)?;
     Ok((style_name(kind, split, index), style(kind, split, index)))
 }
 

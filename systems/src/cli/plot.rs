@@ -69,6 +69,39 @@ impl Image {
     }
 }
 
+/// The decades a log axis spans: from the smallest value (at least `floor`) rounded down to a
+/// power of ten, to the largest (at least `start`) rounded up, one decade at the least.
+fn decades(values: impl Iterator<Item = f64> + Clone, floor: f64, start: f64) -> (f64, f64) {
+    let lo = values
+        .clone()
+        .fold(f64::MAX, f64::min)
+        .max(floor)
+        .log10()
+        .floor();
+    let hi = values.fold(start, f64::max).log10().ceil().max(lo + 1.0);
+    (lo, hi)
+}
+
+impl Image {
+    /// The left and bottom axes of a plot area with the given margins.
+    fn axes(&mut self, left: f64, top: f64, right: f64, bottom: f64, ink: [u8; 3]) {
+        let (w, h) = (self.w as f64, self.h as f64);
+        self.line((left, top), (left, h - bottom), ink, false);
+        self.line((left, h - bottom), (w - right, h - bottom), ink, false);
+    }
+
+    /// A polyline through `points` (already in pixels).
+    fn polyline(&mut self, points: impl Iterator<Item = (f64, f64)>, colour: [u8; 3]) {
+        let mut last = None;
+        for p in points {
+            if let Some(q) = last {
+                self.line(q, p, colour, false);
+            }
+            last = Some(p);
+        }
+    }
+}
+
 /// Writes the plot: `series` of (characters, garment-frames/s) points a deformer, the `goal`
 /// in garment-frames/s dashed.
 pub fn scaling_plot(
@@ -90,22 +123,7 @@ pub fn scaling_plot(
         .log2()
         .ceil()
         .max(1.0);
-    let ymin = all
-        .iter()
-        .map(|p| p.1)
-        .chain([goal])
-        .fold(f64::MAX, f64::min)
-        .max(1e-3)
-        .log10()
-        .floor();
-    let ymax = all
-        .iter()
-        .map(|p| p.1)
-        .chain([goal])
-        .fold(1.0, f64::max)
-        .log10()
-        .ceil()
-        .max(ymin + 1.0);
+    let (ymin, ymax) = decades(all.iter().map(|p| p.1).chain([goal]), 1e-3, 1.0);
     let px = |x: f64| left + x.max(1.0).log2() / xmax * (w as f64 - left - right);
     let py = |y: f64| {
         h as f64 - bottom - (y.max(1e-3).log10() - ymin) / (ymax - ymin) * (h as f64 - bottom - top)
@@ -135,13 +153,7 @@ pub fn scaling_plot(
         };
         img.text(4, y as i64 - 5, &label, ink);
     }
-    img.line((left, top), (left, h as f64 - bottom), ink, false);
-    img.line(
-        (left, h as f64 - bottom),
-        (w as f64 - right, h as f64 - bottom),
-        ink,
-        false,
-    );
+    img.axes(left, top, right, bottom, ink);
     img.line(
         (left, py(goal)),
         (w as f64 - right, py(goal)),
@@ -155,14 +167,7 @@ pub fn scaling_plot(
         };
         let mut pts = pts.clone();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-        for pair in pts.windows(2) {
-            img.line(
-                (px(pair[0].0), py(pair[0].1)),
-                (px(pair[1].0), py(pair[1].1)),
-                colour,
-                false,
-            );
-        }
+        img.polyline(pts.iter().map(|p| (px(p.0), py(p.1))), colour);
         for p in &pts {
             let (x, y) = (px(p.0) as i64, py(p.1) as i64);
             for dy in -3..=3 {
@@ -203,20 +208,7 @@ pub fn loss_plot(path: &Path, series: &[LossSeries]) -> Result<()> {
         return deepcloth::io::write_png_rgb(path, w as u32, h as u32, &img.rgb);
     }
     let xmax = all.iter().map(|p| p.0).fold(1.0, f64::max);
-    let ymin = all
-        .iter()
-        .map(|p| p.1)
-        .fold(f64::MAX, f64::min)
-        .max(1e-6)
-        .log10()
-        .floor();
-    let ymax = all
-        .iter()
-        .map(|p| p.1)
-        .fold(1e-6, f64::max)
-        .log10()
-        .ceil()
-        .max(ymin + 1.0);
+    let (ymin, ymax) = decades(all.iter().map(|p| p.1), 1e-6, 1e-6);
     let px = |x: f64| left + x / xmax * (w as f64 - left - right);
     let py = |y: f64| {
         h as f64 - bottom - (y.max(1e-6).log10() - ymin) / (ymax - ymin) * (h as f64 - bottom - top)
@@ -238,22 +230,9 @@ pub fn loss_plot(path: &Path, series: &[LossSeries]) -> Result<()> {
         &label,
         ink,
     );
-    img.line((left, top), (left, h as f64 - bottom), ink, false);
-    img.line(
-        (left, h as f64 - bottom),
-        (w as f64 - right, h as f64 - bottom),
-        ink,
-        false,
-    );
+    img.axes(left, top, right, bottom, ink);
     for s in series {
-        for pair in s.points.windows(2) {
-            img.line(
-                (px(pair[0].0), py(pair[0].1)),
-                (px(pair[1].0), py(pair[1].1)),
-                s.colour,
-                false,
-            );
-        }
+        img.polyline(s.points.iter().map(|p| (px(p.0), py(p.1))), s.colour);
     }
     deepcloth::io::write_png_rgb(path, w as u32, h as u32, &img.rgb)
 }

@@ -49,13 +49,9 @@ pub fn run(c: EvalCommand) -> Result<()> {
 /// Whether `g` was among the training garments of `net`.
 fn in_training(g: &PreparedGarment, net: &StyleModel) -> bool {
     let name = &g.garment.name;
-    if let Some(rest) = name.strip_prefix("style/") {
-        let parts: Vec<&str> = rest.split('_').collect();
-        return parts.len() == 3
-            && parts[1] == "train"
-            && parts[2]
-                .parse::<usize>()
-                .is_ok_and(|i| i < net.run.data.train);
+    if name.starts_with("style/") {
+        return parse_style_index(name)
+            .is_ok_and(|(_, split, i)| split == StyleSplit::Train && i < net.run.data.train);
     }
     net.run.data.real
         && g.spec.is_none()

@@ -40,6 +40,37 @@ fn every_committed_clip_retargets_with_limbs_pointing_where_the_source_points() 
 }
 
 #[test]
+fn a_cc_base_clip_retargets_from_its_most_upright_frame() {
+    // CC_Base's zero pose is each bone's own frame (legs point along +Y of their parents),
+    // not a stance: rotations must be measured from a frame of the clip.
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/cc_base_002_01_every14.bvh");
+    let bvh = Bvh::read(&path).unwrap();
+    assert_eq!(bvh.frames(), 13);
+    let map = JointMap::detect(&bvh);
+    assert_eq!(map.kind, SourceKind::CcBase);
+    let s = skeleton();
+    let rt = Retargeter::new(&bvh, map, &s).unwrap();
+    let rest = rt
+        .rest_frame
+        .expect("a CC_Base clip rests on one of its frames");
+    assert!(rest < 13);
+    let c = rt.check(&bvh, 0..bvh.frames()).unwrap();
+    assert!(c.mean_bone_direction_error_deg < 1.0, "{c:?}");
+    assert!(c.max_motion_angle_error_deg < 0.5, "{c:?}");
+    // Centimetres onto a 1.7 m body: the source is taller than hm08, so a bit under 0.01.
+    assert!((0.007..0.01).contains(&c.scale_m_per_unit), "{c:?}");
+    // Upright and walking: the head stays above the hips by most of a torso in every frame,
+    // which a zero-pose rest (bones stacked sideways) would not give.
+    let (hips, head) = (s.bone("Hips").unwrap(), s.bone("Head").unwrap());
+    for f in 0..bvh.frames() {
+        let posed = s.forward(&rt.pose(&bvh, f).unwrap());
+        let rise = posed.heads[head].y - posed.heads[hips].y;
+        assert!(rise > 0.45, "frame {f}: head {rise} m above the hips");
+    }
+}
+
+#[test]
 fn boxing_declares_one_frame_less_than_it_has() {
     let bvh = Bvh::read(&deepcloth::assets::pose_clip_path("Boxing_Toes")).unwrap();
     assert_eq!(bvh.warnings.len(), 1, "{:?}", bvh.warnings);

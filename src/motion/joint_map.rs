@@ -9,6 +9,9 @@ pub enum SourceKind {
     Cmu,
     /// `Boxing_Toes.bvh` (21 joints, centimetres; its `LeftShoulder` is the upper arm).
     BoxingToes,
+    /// CMU motion capture converted onto Reallusion's CC_Base rig (100 joints, Z up,
+    /// centimetres; every joint's zero rotation is its own bone frame, not a stance).
+    CcBase,
     /// A source whose joint names match the rig's bone names.
     SameNames,
 }
@@ -22,6 +25,20 @@ pub struct JointMap {
     pub pairs: Vec<(String, String)>,
     /// Licence and provenance of such sources, for reports.
     pub licence: &'static str,
+    /// The source pose taken as its rest.
+    pub rest: SourceRest,
+}
+
+/// Which pose of a source is its rest: the pose its rotations are measured from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SourceRest {
+    /// Every channel zero (a T-pose in CMU's and Boxing_Toes' files).
+    ZeroChannels,
+    /// Frame `f` of the clip.
+    Frame(usize),
+    /// The clip's most upright frame: spine, elbows and knees straightest and arms hanging,
+    /// for rigs whose zero pose is each bone's own frame rather than a stance (CC_Base).
+    MostNeutralFrame,
 }
 
 const CMU_NAMES: [&str; 29] = [
@@ -80,6 +97,35 @@ const BOXING: [(&str, &str); 21] = [
     ("RightToeBase", "RightToes"),
 ];
 
+// CC_Base names its hip joint `Hip` and the bone the legs hang from `Pelvis`; hm08's `Hips`
+// carries the pelvis skin, so it takes `Pelvis`. Twist, share, toe and finger bones are left
+// to follow their parents (the clips are CMU data, which has no finger motion).
+const CC_BASE: [(&str, &str); 23] = [
+    ("Hips", "CC_Base_Pelvis"),
+    ("LowerBack", "CC_Base_Waist"),
+    ("Spine", "CC_Base_Spine01"),
+    ("Spine1", "CC_Base_Spine02"),
+    ("Neck", "CC_Base_NeckTwist01"),
+    ("Neck1", "CC_Base_NeckTwist02"),
+    ("Head", "CC_Base_Head"),
+    ("LeftShoulder", "CC_Base_L_Clavicle"),
+    ("LeftArm", "CC_Base_L_Upperarm"),
+    ("LeftForeArm", "CC_Base_L_Forearm"),
+    ("LeftHand", "CC_Base_L_Hand"),
+    ("RightShoulder", "CC_Base_R_Clavicle"),
+    ("RightArm", "CC_Base_R_Upperarm"),
+    ("RightForeArm", "CC_Base_R_Forearm"),
+    ("RightHand", "CC_Base_R_Hand"),
+    ("LeftUpLeg", "CC_Base_L_Thigh"),
+    ("LeftLeg", "CC_Base_L_Calf"),
+    ("LeftFoot", "CC_Base_L_Foot"),
+    ("LeftToeBase", "CC_Base_L_ToeBase"),
+    ("RightUpLeg", "CC_Base_R_Thigh"),
+    ("RightLeg", "CC_Base_R_Calf"),
+    ("RightFoot", "CC_Base_R_Foot"),
+    ("RightToeBase", "CC_Base_R_ToeBase"),
+];
+
 impl JointMap {
     /// The map for a source kind.
     pub fn of(kind: SourceKind) -> JointMap {
@@ -96,6 +142,10 @@ impl JointMap {
                 .iter()
                 .map(|(t, s)| (t.to_string(), s.to_string()))
                 .collect(),
+            SourceKind::CcBase => CC_BASE
+                .iter()
+                .map(|(t, s)| (t.to_string(), s.to_string()))
+                .collect(),
             SourceKind::SameNames => Vec::new(),
         };
         let licence = match kind {
@@ -105,12 +155,20 @@ impl JointMap {
             SourceKind::BoxingToes => {
                 "Boxing_Toes.bvh from Debian assimp-testmodels, BSD-3-Clause (see assets/poses/LICENSE-assimp-testmodels.txt); not CMU data"
             }
+            SourceKind::CcBase => {
+                "CMU Graphics Lab Motion Capture Database, converted onto the CC_Base rig by DragonForgedTheArtist/IClone-CMU-Mocap (79529f9): \"The data used in this project was obtained from mocap.cs.cmu.edu.\""
+            }
             SourceKind::SameNames => "unknown source",
+        };
+        let rest = match kind {
+            SourceKind::CcBase => SourceRest::MostNeutralFrame,
+            _ => SourceRest::ZeroChannels,
         };
         JointMap {
             kind,
             pairs,
             licence,
+            rest,
         }
     }
 
@@ -121,6 +179,8 @@ impl JointMap {
             JointMap::of(SourceKind::Cmu)
         } else if has("Ab") && has("LeftCollar") && has("LeftElbow") {
             JointMap::of(SourceKind::BoxingToes)
+        } else if has("CC_Base_Pelvis") && has("CC_Base_L_Upperarm") {
+            JointMap::of(SourceKind::CcBase)
         } else {
             let mut m = JointMap::of(SourceKind::SameNames);
             m.pairs = bvh

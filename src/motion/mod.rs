@@ -9,7 +9,7 @@ mod sampler;
 pub mod stream;
 
 pub use bvh::{Bvh, BvhJoint, Channel};
-pub use joint_map::{JointMap, SourceKind};
+pub use joint_map::{JointMap, SourceKind, SourceRest};
 pub use mirror::{mirror_bones, mirror_pose};
 pub use pose::Pose;
 pub use retarget::{RetargetCheck, RetargetedClip, Retargeter};

@@ -5,7 +5,8 @@
 //! 2. Per limb bone (upper arm, forearm, thigh, shin), a correction `C` is the shortest arc
 //!    from the target's rest bone direction to the source's (this absorbs the source T-pose
 //!    against hm08's A-pose); bones below a limb take the limb's, all others none.
-//! 3. Per frame, with `Q` the source joint's world rotation (identity at rest),
+//! 3. Per frame, with `Q` the source joint's world rotation from its rest (the joint map's
+//!    rest frame, or all channels zero),
 //!    the target bone's world rotation is `R0 Q R0^-1 C`, so each limb points where its source
 //!    limb points and every other bone turns as its source does from its own rest direction.
 //!    Unmapped bones follow their parent.
@@ -13,7 +14,7 @@
 //!    measured from the lowest the feet get in the clip.
 
 use crate::body::Skeleton;
-use crate::motion::{Bvh, JointMap, Pose};
+use crate::motion::{Bvh, JointMap, Pose, SourceRest};
 use crate::{Error, Result};
 use glam::{Mat3, Quat, Vec3};
 
@@ -27,6 +28,10 @@ pub struct Retargeter {
     /// Metres of target per source unit.
     pub scale: f32,
     corrections: Vec<Quat>,
+    /// Each source joint's world rotation in the source's rest pose.
+    source_rest: Vec<Quat>,
+    /// The frame taken as the source's rest (`None`: every channel zero).
+    pub rest_frame: Option<usize>,
     source_ground: f32,
     /// Height the source floor maps to (the target rest toe height, corrected so that the
     /// target's own toes reach it).
@@ -118,7 +123,22 @@ impl Retargeter {
             })?;
             Ok((b, j))
         };
-        let (_, src_rest) = bvh.world_transforms(None);
+        let rest_frame = match map.rest {
+            SourceRest::ZeroChannels => None,
+            SourceRest::Frame(f) if f < bvh.frames() => Some(f),
+            SourceRest::Frame(f) => {
+                return Err(Error::parse(
+                    &bvh.path,
+                    crate::error::Place::Whole,
+                    format!(
+                        "the rest frame {f} is past the clip's {} frames",
+                        bvh.frames()
+                    ),
+                ));
+            }
+            SourceRest::MostNeutralFrame => Some(most_neutral_frame(bvh, &map)?),
+        };
+        let (source_rest, src_rest) = bvh.world_transforms(rest_frame);
         let (hb, hj) = need("Hips")?;
         let (lb, lj) = need("LeftUpLeg")?;
         let (rb, rj) = need("RightUpLeg")?;
@@ -203,7 +223,8 @@ impl Retargeter {
                             .find(|j| j.parent == Some(sj))
                             .map(|j| j.offset)
                     });
-                    (target.tails[b] - target.heads[b], ds.unwrap_or(Vec3::ZERO))
+                    let ds = source_rest[sj] * ds.unwrap_or(Vec3::ZERO);
+                    (target.tails[b] - target.heads[b], ds)
                 }
             };
             let ds = align * ds;
@@ -217,6 +238,8 @@ impl Retargeter {
             align,
             scale,
             corrections,
+            source_rest,
+            rest_frame,
             source_ground,
             target_ground,
             target: target.clone(),
@@ -284,12 +307,19 @@ impl Retargeter {
         for b in 0..n {
             let parent = t.parents[b].map(|p| world[p]).unwrap_or(Quat::IDENTITY);
             world[b] = match self.source_joint[b] {
-                Some(j) => (self.align * rot[j] * inv_align * self.corrections[b]).normalize(),
+                Some(j) => {
+                    (self.align * self.turned(rot, j) * inv_align * self.corrections[b]).normalize()
+                }
                 None => parent,
             };
             pose.rotations[b] = (parent.inverse() * world[b]).normalize();
         }
         pose
+    }
+
+    /// Source joint `j`'s world rotation from its rest, for world rotations `rot`.
+    fn turned(&self, rot: &[Quat], j: usize) -> Quat {
+        rot[j] * self.source_rest[j].inverse()
     }
 
     /// Every frame of the clip.
@@ -316,7 +346,7 @@ impl Retargeter {
         let is_limb = |b: usize| POSED_LIMBS.contains(&t.names[b].as_str());
         // The target when the source stands in its rest pose: its own rest, with the limbs
         // (and what hangs below them) turned onto the source's.
-        let at_rest = t.forward(&self.rotations_from(&vec![Quat::IDENTITY; bvh.joints.len()]));
+        let at_rest = t.forward(&self.rotations_from(&self.source_rest));
         let (mut ang_sum, mut ang_n, mut ang_max) = (0f64, 0usize, 0f32);
         let (mut mot_sum, mut mot_n, mut mot_max) = (0f64, 0usize, 0f32);
         let inv_align = self.align.inverse();
@@ -346,7 +376,8 @@ impl Retargeter {
                     }
                 } else {
                     let turned = posed.rotations[b] * at_rest.rotations[b].inverse();
-                    let source = self.align * rot[self.source_joint[b].unwrap()] * inv_align;
+                    let source =
+                        self.align * self.turned(&rot, self.source_joint[b].unwrap()) * inv_align;
                     let a = turned.angle_between(source).to_degrees();
                     mot_sum += a as f64;
                     mot_n += 1;
@@ -411,6 +442,63 @@ fn foot_sliding(frames: &[Vec<Vec3>]) -> (f64, usize) {
         }
     }
     (sum, n)
+}
+
+/// The frame of `bvh` nearest an upright stance: the sum, in degrees, of the bends at the
+/// spine (hips, chest, neck, head), elbows and knees, and of each upper arm's angle from
+/// hanging down, is smallest.
+fn most_neutral_frame(bvh: &Bvh, map: &JointMap) -> Result<usize> {
+    let joint = |bone: &str| map.source_of(bone).and_then(|s| bvh.joint(s));
+    let chain = |names: &[&str]| names.iter().map(|n| joint(n)).collect::<Option<Vec<_>>>();
+    let chains: Vec<Vec<usize>> = [
+        &["Hips", "Spine1", "Neck", "Head"][..],
+        &["LeftArm", "LeftForeArm", "LeftHand"],
+        &["RightArm", "RightForeArm", "RightHand"],
+        &["LeftUpLeg", "LeftLeg", "LeftFoot"],
+        &["RightUpLeg", "RightLeg", "RightFoot"],
+    ]
+    .iter()
+    .filter_map(|c| chain(c))
+    .collect();
+    let arms: Vec<[usize; 2]> = [["LeftArm", "LeftForeArm"], ["RightArm", "RightForeArm"]]
+        .iter()
+        .filter_map(|[a, b]| Some([joint(a)?, joint(b)?]))
+        .collect();
+    let (hips, neck) = match (joint("Hips"), joint("Neck").or_else(|| joint("Spine1"))) {
+        (Some(h), Some(n)) => (h, n),
+        _ => {
+            return Err(Error::parse(
+                &bvh.path,
+                crate::error::Place::Whole,
+                "no hips or neck joint to find an upright frame with",
+            ));
+        }
+    };
+    let angle = |a: Vec3, b: Vec3| {
+        if a.length() < 1e-9 || b.length() < 1e-9 {
+            0.0
+        } else {
+            a.angle_between(b).to_degrees()
+        }
+    };
+    let mut best = (f32::INFINITY, 0);
+    for f in 0..bvh.frames() {
+        let (_, p) = bvh.world_transforms(Some(f));
+        let down = p[hips] - p[neck];
+        let mut score = 0.0;
+        for c in &chains {
+            for w in c.windows(3) {
+                score += angle(p[w[1]] - p[w[0]], p[w[2]] - p[w[1]]);
+            }
+        }
+        for [a, b] in &arms {
+            score += angle(p[*b] - p[*a], down);
+        }
+        if score < best.0 {
+            best = (score, f);
+        }
+    }
+    Ok(best.1)
 }
 
 /// The closest descendant of `b` that has a source joint, searching through unmapped bones,

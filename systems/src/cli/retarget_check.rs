@@ -41,6 +41,7 @@ pub fn run(a: RetargetCheckArgs) -> Result<()> {
         let mut v = serde_json::to_value(check).expect("plain struct");
         v["bvh"] = bvh.path.display().to_string().into();
         v["source"] = format!("{:?}", map.kind).into();
+        v["rest_frame"] = rt.rest_frame.into();
         say!("{v}");
     } else {
         say!(
@@ -50,6 +51,10 @@ pub fn run(a: RetargetCheckArgs) -> Result<()> {
             bvh.frames(),
             1.0 / bvh.frame_time
         );
+        match rt.rest_frame {
+            Some(f) => say!("  source rest: frame {f} ({:?})", map.rest),
+            None => say!("  source rest: every channel zero"),
+        }
         say!("  scale: {:.5} m per source unit", check.scale_m_per_unit);
         say!(
             "  joint position error: mean {:.1} mm, max {:.1} mm",

@@ -24,6 +24,7 @@ fn a_tiny_dataset_writes_reads_back_and_resumes() {
         shapes: 1,
         seed: 4,
         command: "test".into(),
+        sampling: None,
     };
     let (manifest, stats) = generate(&recipe, &model, &out, &mut |_, _, _| {}).unwrap();
     assert_eq!(

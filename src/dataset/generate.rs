@@ -7,8 +7,9 @@ use crate::dataset::format::{
     DatasetManifest, FORMAT_VERSION, GarmentRecord, SequenceRecord, encode_garment,
 };
 use crate::dataset::jobs::{SequenceSlot, ShapeJobs};
+use crate::dataset::sampling::{PlannedSequence, Sampling, spread_shapes};
 use crate::garment::BodySurface;
-use crate::garment::library::{GarmentMapping, prepare};
+use crate::garment::library::{GarmentMapping, expand_spec, prepare};
 use crate::io::write_atomic;
 use crate::motion::{Bvh, JointMap, PoseSampler, RetargetedClip, Retargeter};
 use crate::sim::drive::DriveParams;
@@ -85,6 +86,9 @@ pub struct DatasetRecipe {
     pub seed: u64,
     /// The command line, for the manifest.
     pub command: String,
+    /// The sampled recipe: each sequence one draw of (garment, shape, motion window), and
+    /// `motions` unused. `None`: every garment on every motion and shape.
+    pub sampling: Option<Sampling>,
 }
 
 /// How a run went.
@@ -158,23 +162,41 @@ pub fn generate(
     progress: &mut dyn FnMut(usize, usize, &str),
 ) -> Result<(DatasetManifest, GenerateStats)> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(recipe.seed);
-    let shapes: Vec<MacroParams> = (0..recipe.shapes.max(1))
-        .map(|i| {
-            if i == 0 {
-                MacroParams::default()
-            } else {
-                random_shape(&mut rng)
-            }
-        })
-        .collect();
+    let shapes: Vec<MacroParams> = match &recipe.sampling {
+        Some(_) => spread_shapes(recipe.shapes.max(1), recipe.seed),
+        None => (0..recipe.shapes.max(1))
+            .map(|i| {
+                if i == 0 {
+                    MacroParams::default()
+                } else {
+                    random_shape(&mut rng)
+                }
+            })
+            .collect(),
+    };
+    let units = expand_spec(&recipe.garments)?;
+    let plan: Option<Vec<PlannedSequence>> = match &recipe.sampling {
+        Some(s) => {
+            s.check_disjoint()?;
+            Some(s.plan(units.len(), shapes.len(), recipe.frames, recipe.seed)?)
+        }
+        None => None,
+    };
     let params = DriveParams::default();
-    let mut manifest = DatasetManifest {
-        format_version: FORMAT_VERSION,
-        recipe: serde_json::json!({
+    let mut recipe_json = serde_json::json!({
             "command": recipe.command, "garments": recipe.garments, "frames": recipe.frames, "shapes": recipe.shapes,
             "seed": recipe.seed, "motions": recipe.motions.iter().map(MotionSource::name).collect::<Vec<_>>(),
             "simulator": {"substeps": params.cloth.substeps, "iterations": params.cloth.iterations, "thickness_m": params.cloth.thickness, "friction": params.cloth.friction, "density": params.density, "stretch_compliance": params.stretch_compliance, "bend_stiffness": params.bend_stiffness, "output_fps": params.output_fps},
-        }),
+    });
+    if let Some(s) = &recipe.sampling {
+        recipe_json["sampling"] = serde_json::json!({
+            "samples": s.samples, "test_samples": s.test_samples, "random_share": s.random_share,
+            "train_clips": s.train_clips, "test_clips": s.test_clips,
+        });
+    }
+    let mut manifest = DatasetManifest {
+        format_version: FORMAT_VERSION,
+        recipe: recipe_json,
         garments: Vec::new(),
         sequences: Vec::new(),
     };
@@ -185,15 +207,65 @@ pub fn generate(
     for (si, shape) in shapes.iter().enumerate() {
         let body = model.shape(shape)?;
         let surface = BodySurface::new(model, &body);
-        let garments = prepare(&recipe.garments, model, &body, &surface)?;
-        if total == 0 {
-            total = garments.len() * shapes.len() * recipe.motions.len();
-        }
+        // What this shape simulates: (garment, motion, split) triples over its garments and
+        // motions; every pair in the grid recipe, the shape's draws in the sampled one.
+        let (garments, motions, wanted) = match &plan {
+            None => {
+                let garments = prepare(&recipe.garments, model, &body, &surface)?;
+                let n = garments.len();
+                let wanted = (0..n)
+                    .flat_map(|gi| {
+                        recipe.motions.iter().enumerate().map(move |(mi, m)| {
+                            // CMU 01_03 is for evaluation only; one garment style in ten is
+                            // held out (the last one of a spec with fewer than ten, so that
+                            // val is never empty).
+                            let split = if m.is_evaluation_clip() {
+                                "test"
+                            } else if gi % 10 == 9 || (n > 1 && n < 10 && gi == n - 1) {
+                                "val"
+                            } else {
+                                "train"
+                            };
+                            (gi, mi, split)
+                        })
+                    })
+                    .collect::<Vec<_>>();
+                if total == 0 {
+                    total = wanted.len() * shapes.len();
+                }
+                (garments, recipe.motions.clone(), wanted)
+            }
+            Some(plan) => {
+                let mine: Vec<&PlannedSequence> = plan.iter().filter(|p| p.shape == si).collect();
+                let mut used: Vec<usize> = mine.iter().map(|p| p.unit).collect();
+                used.sort_unstable();
+                used.dedup();
+                let mut garments = Vec::new();
+                let mut range_of = std::collections::HashMap::new();
+                for &u in &used {
+                    let first = garments.len();
+                    garments.extend(prepare(&units[u], model, &body, &surface)?);
+                    range_of.insert(u, first..garments.len());
+                }
+                let wanted: Vec<(usize, usize, &str)> = mine
+                    .iter()
+                    .enumerate()
+                    .flat_map(|(mi, p)| range_of[&p.unit].clone().map(move |gi| (gi, mi, p.split)))
+                    .collect();
+                let later = plan.iter().filter(|p| p.shape > si).count();
+                total = done + wanted.len() + later;
+                (
+                    garments,
+                    mine.iter().map(|p| p.motion.clone()).collect(),
+                    wanted,
+                )
+            }
+        };
         // Motions on this body.
         let mut clips = Vec::new();
         let mut retargeted: std::collections::HashMap<&std::path::Path, RetargetedClip> =
             Default::default();
-        for m in &recipe.motions {
+        for m in &motions {
             let clip = match m {
                 MotionSource::Clip { path, start, .. } => {
                     if !retargeted.contains_key(path.as_path()) {
@@ -236,7 +308,6 @@ pub fn generate(
                 }
             }
         }
-        let n_garments = garments.len();
         let first_garment = manifest.garments.len();
         for prep in &garments {
             let g_index = manifest.garments.len();
@@ -258,17 +329,15 @@ pub fn generate(
                 sha256: sha256_hex(&bytes),
             });
         }
-        // One slot a (garment, motion), garment-major; finished ones from an earlier run are
-        // kept, the others become jobs: a garment alone, or a real outfit's garments together.
+        // One slot a wanted (garment, motion); finished ones from an earlier run are kept, the
+        // others become jobs: a garment alone, or a real outfit's garments together.
         let base = manifest.sequences.len();
-        let n_motions = recipe.motions.len();
-        let mut slots: Vec<Option<SequenceRecord>> = vec![None; n_garments * n_motions];
+        let mut slots: Vec<Option<SequenceRecord>> = vec![None; wanted.len()];
         let mut pending: Vec<Vec<SequenceSlot>> = Vec::new();
         let mut job_of: std::collections::HashMap<(usize, usize), usize> = Default::default();
-        for (gi, slot_gi) in (0..n_garments).map(|gi| (gi, gi * n_motions)) {
-            for (mi, m) in recipe.motions.iter().enumerate() {
-                let slot = slot_gi + mi;
-                let motion = m.name();
+        {
+            for (slot, &(gi, mi, split)) in wanted.iter().enumerate() {
+                let motion = motions[mi].name();
                 let g_index = first_garment + gi;
                 let index = base + slot;
                 let record_path = out.join(format!("sequences/{index:05}.json"));
@@ -284,17 +353,6 @@ pub fn generate(
                     slots[slot] = Some(rec);
                     continue;
                 }
-                // CMU 01_03 is for evaluation only; one garment style in ten is held out (the
-                // last one of a spec with fewer than ten, so that val is never empty).
-                let split = if m.is_evaluation_clip() {
-                    "test"
-                } else if gi % 10 == 9
-                    || (n_garments > 1 && n_garments < 10 && gi == n_garments - 1)
-                {
-                    "val"
-                } else {
-                    "train"
-                };
                 let unit = group_of[gi].map_or(usize::MAX - gi, |(g, _)| g);
                 let job = *job_of.entry((unit, mi)).or_insert_with(|| {
                     pending.push(Vec::new());

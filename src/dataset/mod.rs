@@ -6,6 +6,7 @@ mod baseline;
 mod format;
 mod generate;
 mod jobs;
+pub mod sampling;
 pub mod style_maps;
 
 pub use baseline::SkinnedBaseline;

@@ -86,48 +86,70 @@ pub enum GarmentMapping {
 /// [`style_space`](crate::garment::style_space)) is rebuilt from its name.
 ///
 /// Also `real` (every outfit), `procedural` (the whole family), `procedural:N` (its first N
-/// members of each kind), `all`, and comma-separated lists of any of these.
+/// members of each kind), `styles:N` (the first N training styles of each kind), `all`, and
+/// comma-separated lists of any of these (see [`expand_spec`]).
 pub fn prepare(
     spec: &str,
     model: &BodyModel,
     body: &ShapedBody,
     surface: &BodySurface,
 ) -> Result<Vec<PreparedGarment>> {
-    if spec.contains(',') {
-        let mut out = Vec::new();
-        for s in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-            out.extend(prepare(s, model, body, surface)?);
-        }
-        return Ok(out);
+    let mut out = Vec::new();
+    for unit in expand_spec(spec)? {
+        out.extend(prepare_unit(&unit, model, body, surface)?);
     }
-    match spec {
-        "all" => return prepare("real,procedural", model, body, surface),
-        "real" => {
-            let names = crate::assets::outfit_names().join(",");
-            return prepare(&names, model, body, surface);
-        }
-        _ => {}
-    }
-    if spec == "procedural" || spec.starts_with("procedural:") {
-        let per_kind: usize = match spec.strip_prefix("procedural:") {
-            Some(n) => n
-                .parse()
-                .map_err(|_| Error::InvalidArgument(format!("`{spec}`: expected procedural:N")))?,
-            None => usize::MAX,
-        };
-        let mut out = Vec::new();
-        for (name, p) in procedural::family() {
-            let index: usize = name
-                .rsplit('_')
-                .next()
-                .and_then(|i| i.parse().ok())
-                .unwrap_or(0);
-            if index < per_kind {
-                out.push(prepare_procedural(&name, &p, model, body, surface)?);
+    Ok(out)
+}
+
+/// The units a garment spec names, in order: each a procedural or style name, an outfit
+/// (whose garments are simulated together), a garment of one, or a path. `real`, `all`,
+/// `procedural[:N]`, `styles:N` and comma-separated lists are expanded.
+pub fn expand_spec(spec: &str) -> Result<Vec<String>> {
+    let mut out = Vec::new();
+    for s in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        match s {
+            "all" => out.extend(expand_spec("real,procedural")?),
+            "real" => out.extend(crate::assets::outfit_names()),
+            _ if s == "procedural" || s.starts_with("procedural:") => {
+                let per_kind: usize = match s.strip_prefix("procedural:") {
+                    Some(n) => n.parse().map_err(|_| {
+                        Error::InvalidArgument(format!("`{s}`: expected procedural:N"))
+                    })?,
+                    None => usize::MAX,
+                };
+                for (name, _) in procedural::family() {
+                    let index: usize = name
+                        .rsplit('_')
+                        .next()
+                        .and_then(|i| i.parse().ok())
+                        .unwrap_or(0);
+                    if index < per_kind {
+                        out.push(name);
+                    }
+                }
             }
+            _ if s.starts_with("styles:") => {
+                let n: usize = s["styles:".len()..]
+                    .parse()
+                    .map_err(|_| Error::InvalidArgument(format!("`{s}`: expected styles:N")))?;
+                use crate::garment::style_space::{StyleSplit, style_name};
+                for kind in GarmentKind::ALL {
+                    out.extend((0..n).map(|i| style_name(kind, StyleSplit::Train, i)));
+                }
+            }
+            _ => out.push(s.to_string()),
         }
-        return Ok(out);
     }
+    Ok(out)
+}
+
+/// Prepares one unit of [`expand_spec`].
+fn prepare_unit(
+    spec: &str,
+    model: &BodyModel,
+    body: &ShapedBody,
+    surface: &BodySurface,
+) -> Result<Vec<PreparedGarment>> {
     if spec.starts_with("style/") {
         let (name, p) = crate::garment::style_space::parse_style_name(spec)?;
         return Ok(vec![prepare_procedural(&name, &p, model, body, surface)?]);

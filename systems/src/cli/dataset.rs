@@ -3,6 +3,7 @@
 use clap::Args;
 use deepcloth::Result;
 use deepcloth::body::BodyModel;
+use deepcloth::dataset::sampling::{ClipSource, Sampling};
 use deepcloth::dataset::{DatasetRecipe, MotionSource, clip_windows, generate};
 use std::path::PathBuf;
 
@@ -15,9 +16,25 @@ pub struct DatasetArgs {
     /// Garments: names, outfits, `real`, `procedural`, `procedural:N`, `all`, comma-separated.
     #[arg(long, default_value = "procedural:2")]
     pub garments: String,
-    /// Clips in assets/poses without extension (or paths), comma-separated.
+    /// Clips in assets/poses without extension, paths, or folders of .bvh files,
+    /// comma-separated.
     #[arg(long, default_value = "01_01")]
     pub clips: String,
+    /// The sampled recipe: this many training and validation sequences, each one seeded draw of
+    /// (garment unit, body shape, motion window from `--clips` or random poses), instead of
+    /// every garment on every motion and shape.
+    #[arg(long)]
+    pub sample: Option<usize>,
+    /// With `--sample`: test sequences, drawn from `--test-clips` only.
+    #[arg(long, default_value_t = 0)]
+    pub test_sample: usize,
+    /// With `--sample`: whole clips kept for the test split (names, paths or folders),
+    /// refused when one has a training clip's content.
+    #[arg(long, default_value = "")]
+    pub test_clips: String,
+    /// With `--sample`: share of training sequences on random poses.
+    #[arg(long, default_value_t = 0.15)]
+    pub random_share: f32,
     /// Windows of `--frames` frames taken from each clip, spread evenly over it (1: its start).
     #[arg(long, default_value_t = 1)]
     pub windows: usize,
@@ -38,6 +55,34 @@ pub struct DatasetArgs {
     pub seed: u64,
 }
 
+/// The .bvh files a comma-separated list names: clip names in assets/poses, paths, and folders
+/// (their .bvh files, sorted).
+fn clip_files(list: &str) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for c in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let p = PathBuf::from(c);
+        if p.is_dir() {
+            let mut found: Vec<PathBuf> = std::fs::read_dir(&p)
+                .map_err(|e| deepcloth::Error::io(&p, e))?
+                .flatten()
+                .map(|e| e.path())
+                .filter(|f| f.extension().is_some_and(|x| x.eq_ignore_ascii_case("bvh")))
+                .collect();
+            found.sort();
+            if found.is_empty() {
+                return Err(deepcloth::Error::InvalidArgument(format!(
+                    "{}: no .bvh file in the folder",
+                    p.display()
+                )));
+            }
+            out.extend(found);
+        } else {
+            out.push(crate::cli::common::clip_path(c));
+        }
+    }
+    Ok(out)
+}
+
 /// Runs `dataset`.
 pub fn run(a: DatasetArgs) -> Result<()> {
     if a.frames == 0 {
@@ -47,13 +92,43 @@ pub fn run(a: DatasetArgs) -> Result<()> {
     }
     deepcloth::uv::MapResolution::from_texels(a.res)?;
     let model = BodyModel::load_default()?;
+    let sampling = match a.sample {
+        Some(samples) => {
+            let read = |list: &str| -> Result<Vec<ClipSource>> {
+                clip_files(list)?
+                    .iter()
+                    .map(|p| ClipSource::read(p))
+                    .collect()
+            };
+            let test_clips = read(&a.test_clips)?;
+            // A folder of clips may hold the test clips too: those leave training.
+            let (kept_out, train_clips): (Vec<ClipSource>, Vec<ClipSource>) = read(&a.clips)?
+                .into_iter()
+                .partition(|c| test_clips.iter().any(|t| t.sha256 == c.sha256));
+            for c in &kept_out {
+                say!("{}: a test clip, kept out of training", c.path.display());
+            }
+            Some(Sampling {
+                samples,
+                test_samples: a.test_sample,
+                train_clips,
+                test_clips,
+                random_share: a.random_share,
+            })
+        }
+        None => None,
+    };
     let mut motions: Vec<MotionSource> = Vec::new();
-    for c in a.clips.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-        let path = crate::cli::common::clip_path(c);
+    let grid_clips = if sampling.is_some() {
+        Vec::new()
+    } else {
+        clip_files(&a.clips)?
+    };
+    for path in grid_clips {
         let name = path
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| c.to_string());
+            .unwrap_or_default();
         let starts = if a.windows > 1 {
             let bvh = deepcloth::motion::Bvh::read(&path)?;
             clip_windows(bvh.frames(), bvh.frame_time, a.frames, a.windows)
@@ -77,6 +152,7 @@ pub fn run(a: DatasetArgs) -> Result<()> {
         shapes: a.shapes,
         seed: a.seed,
         command,
+        sampling,
     };
     let bar = indicatif::ProgressBar::new(1);
     bar.set_style(

@@ -1,0 +1,282 @@
+//! The sampled recipe: instead of every garment on every motion and shape, each sequence is
+//! one seeded draw of (garment unit, body shape, motion window). This is how AnimNet's data
+//! gets many garments, shapes and motions at a bounded cost.
+
+use crate::body::MacroParams;
+use crate::dataset::generate::{MotionSource, sha256_hex};
+use crate::motion::Bvh;
+use crate::{Error, Result};
+use rand::{Rng, SeedableRng};
+use std::path::PathBuf;
+
+/// A clip the sampler may draw windows from.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ClipSource {
+    /// Name in the manifest (the file stem).
+    pub name: String,
+    /// Its file.
+    pub path: PathBuf,
+    /// Source frames.
+    pub frames: usize,
+    /// Seconds per source frame.
+    pub frame_time: f32,
+    /// sha256 of the file: the manifest keeps it, so that a model's data is known by content.
+    pub sha256: String,
+}
+
+impl ClipSource {
+    /// Reads a clip's length and checksum.
+    pub fn read(path: &std::path::Path) -> Result<ClipSource> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let bvh = Bvh::read(path)?;
+        Ok(ClipSource {
+            name: path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            path: path.to_path_buf(),
+            frames: bvh.frames(),
+            frame_time: bvh.frame_time,
+            sha256: sha256_hex(&bytes),
+        })
+    }
+}
+
+/// What the sampled recipe draws from.
+#[derive(Debug, Clone)]
+pub struct Sampling {
+    /// Sequences for training and validation (every tenth is validation).
+    pub samples: usize,
+    /// Sequences for the test split, from `test_clips` only.
+    pub test_samples: usize,
+    /// Clips training and validation windows come from.
+    pub train_clips: Vec<ClipSource>,
+    /// Whole clips kept for the test split.
+    pub test_clips: Vec<ClipSource>,
+    /// Share of training sequences on random poses instead of a clip.
+    pub random_share: f32,
+}
+
+/// One sequence of the sampled recipe.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannedSequence {
+    /// Index into the garment units ([`expand_spec`](crate::garment::library::expand_spec)).
+    pub unit: usize,
+    /// Index into the shapes.
+    pub shape: usize,
+    /// The motion window.
+    pub motion: MotionSource,
+    /// `train`, `val` or `test`.
+    pub split: &'static str,
+}
+
+impl Sampling {
+    /// Refuses a test clip that is also a training clip, by content (sha256).
+    pub fn check_disjoint(&self) -> Result<()> {
+        for t in &self.test_clips {
+            if let Some(c) = self.train_clips.iter().find(|c| c.sha256 == t.sha256) {
+                return Err(Error::InvalidArgument(format!(
+                    "test clip {} has the same content as training clip {}",
+                    t.path.display(),
+                    c.path.display()
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// The seeded plan: `samples` training/validation draws, then `test_samples` test draws.
+    /// Windows are `frames` output frames (30 fps) starting anywhere in their clip (from
+    /// frame 1: cgspeed's frame 0 is a T-pose).
+    pub fn plan(
+        &self,
+        units: usize,
+        shapes: usize,
+        frames: usize,
+        seed: u64,
+    ) -> Result<Vec<PlannedSequence>> {
+        if units == 0 || shapes == 0 {
+            return Err(Error::InvalidArgument(
+                "the sampled recipe needs at least one garment and one shape".into(),
+            ));
+        }
+        if self.samples > 0 && self.train_clips.is_empty() && self.random_share <= 0.0 {
+            return Err(Error::InvalidArgument(
+                "no training motion: give clips or a share of random poses".into(),
+            ));
+        }
+        if self.test_samples > 0 && self.test_clips.is_empty() {
+            return Err(Error::InvalidArgument(
+                "test samples asked for, but no test clip given".into(),
+            ));
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5A3D_1E5B);
+        let window = |rng: &mut rand_chacha::ChaCha8Rng, c: &ClipSource| {
+            let need = ((frames as f32 / 30.0) / c.frame_time.max(1e-6)).ceil() as usize + 1;
+            let last = c.frames.saturating_sub(need).max(1);
+            MotionSource::Clip {
+                name: c.name.clone(),
+                path: c.path.clone(),
+                start: rng.random_range(1..=last),
+            }
+        };
+        let mut plan = Vec::with_capacity(self.samples + self.test_samples);
+        for k in 0..self.samples {
+            let unit = rng.random_range(0..units);
+            let shape = rng.random_range(0..shapes);
+            let motion = if self.train_clips.is_empty() || rng.random::<f32>() < self.random_share {
+                MotionSource::Random(k)
+            } else {
+                let c = &self.train_clips[rng.random_range(0..self.train_clips.len())];
+                window(&mut rng, c)
+            };
+            let split = if k % 10 == 9 { "val" } else { "train" };
+            plan.push(PlannedSequence {
+                unit,
+                shape,
+                motion,
+                split,
+            });
+        }
+        for _ in 0..self.test_samples {
+            let unit = rng.random_range(0..units);
+            let shape = rng.random_range(0..shapes);
+            let c = &self.test_clips[rng.random_range(0..self.test_clips.len())];
+            plan.push(PlannedSequence {
+                unit,
+                shape,
+                motion: window(&mut rng, c),
+                split: "test",
+            });
+        }
+        Ok(plan)
+    }
+}
+
+/// `count` body shapes spread over gender, weight and height: the default body first, then
+/// alternately male and female, with weight and height from a seeded Latin hypercube (each
+/// tenth of the range `0.1..0.9` used once per ten shapes).
+pub fn spread_shapes(count: usize, seed: u64) -> Vec<MacroParams> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5EED_5A9E);
+    let n = count.saturating_sub(1);
+    let strata = |rng: &mut rand_chacha::ChaCha8Rng| {
+        let mut v: Vec<usize> = (0..n).collect();
+        for i in (1..v.len()).rev() {
+            v.swap(i, rng.random_range(0..=i));
+        }
+        v
+    };
+    let (w, h) = (strata(&mut rng), strata(&mut rng));
+    let mut out = vec![MacroParams::default()];
+    for i in 0..n {
+        let at = |s: usize, rng: &mut rand_chacha::ChaCha8Rng| {
+            0.1 + 0.8 * (s as f32 + rng.random_range(0.0..1.0)) / n as f32
+        };
+        out.push(MacroParams {
+            gender: if i % 2 == 0 {
+                rng.random_range(0.85..1.0)
+            } else {
+                rng.random_range(0.0..0.15)
+            },
+            age: rng.random_range(0.4..0.7),
+            muscle: rng.random_range(0.3..0.7),
+            weight: at(w[i], &mut rng),
+            height: at(h[i], &mut rng),
+            proportions: 0.5,
+            ..Default::default()
+        });
+    }
+    out.truncate(count);
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn clip(name: &str, frames: usize, sha: &str) -> ClipSource {
+        ClipSource {
+            name: name.into(),
+            path: format!("{name}.bvh").into(),
+            frames,
+            frame_time: 1.0 / 60.0,
+            sha256: sha.into(),
+        }
+    }
+
+    #[test]
+    fn the_plan_is_seeded_keeps_windows_inside_clips_and_tests_on_test_clips_only() {
+        let s = Sampling {
+            samples: 200,
+            test_samples: 20,
+            train_clips: vec![clip("a", 500, "1"), clip("b", 70, "2")],
+            test_clips: vec![clip("t", 300, "3")],
+            random_share: 0.2,
+        };
+        let plan = s.plan(7, 8, 30, 1).unwrap();
+        assert_eq!(plan, s.plan(7, 8, 30, 1).unwrap());
+        assert_ne!(plan, s.plan(7, 8, 30, 2).unwrap());
+        assert_eq!(plan.len(), 220);
+        let mut randoms = 0;
+        for (k, p) in plan.iter().enumerate() {
+            assert!(p.unit < 7 && p.shape < 8);
+            match &p.motion {
+                MotionSource::Clip { name, start, .. } => {
+                    let frames = [("a", 500), ("b", 70), ("t", 300)]
+                        .iter()
+                        .find(|(n, _)| n == name)
+                        .unwrap()
+                        .1;
+                    // 30 output frames at 30 fps are 61 source frames at 60 fps.
+                    assert!(
+                        *start >= 1 && (*start + 61 <= frames || *start == 1),
+                        "{p:?}"
+                    );
+                    assert_eq!(name == "t", k >= 200, "{p:?}");
+                }
+                MotionSource::Random(_) => randoms += 1,
+            }
+            let want = if k >= 200 {
+                "test"
+            } else if k % 10 == 9 {
+                "val"
+            } else {
+                "train"
+            };
+            assert_eq!(p.split, want);
+        }
+        assert!(
+            (20..60).contains(&randoms),
+            "{randoms} random sequences of 200"
+        );
+    }
+
+    #[test]
+    fn a_test_clip_with_a_training_clips_content_is_refused() {
+        let s = Sampling {
+            samples: 1,
+            test_samples: 1,
+            train_clips: vec![clip("a", 500, "same")],
+            test_clips: vec![clip("t", 300, "same")],
+            random_share: 0.0,
+        };
+        assert!(s.check_disjoint().is_err());
+    }
+
+    #[test]
+    fn spread_shapes_cover_both_genders_and_the_weight_and_height_range() {
+        let s = spread_shapes(9, 3);
+        assert_eq!(s.len(), 9);
+        assert_eq!(s[0], MacroParams::default());
+        let rest = &s[1..];
+        assert_eq!(rest.iter().filter(|p| p.gender > 0.5).count(), 4);
+        for f in [|p: &MacroParams| p.weight, |p: &MacroParams| p.height] {
+            let mut v: Vec<f32> = rest.iter().map(f).collect();
+            v.sort_by(f32::total_cmp);
+            // One shape in each eighth of 0.1..0.9.
+            for (i, x) in v.iter().enumerate() {
+                assert!((0.1 + 0.1 * i as f32..0.1 + 0.1 * (i + 1) as f32).contains(x));
+            }
+        }
+    }
+}

@@ -44,9 +44,9 @@ fn a_cc_base_clip_retargets_from_its_most_upright_frame() {
     // CC_Base's zero pose is each bone's own frame (legs point along +Y of their parents),
     // not a stance: rotations must be measured from a frame of the clip.
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/fixtures/cc_base_002_01_every14.bvh");
+        .join("tests/fixtures/cc_base_002_01_first16.bvh");
     let bvh = Bvh::read(&path).unwrap();
-    assert_eq!(bvh.frames(), 13);
+    assert_eq!(bvh.frames(), 16);
     let map = JointMap::detect(&bvh);
     assert_eq!(map.kind, SourceKind::CcBase);
     let s = skeleton();
@@ -54,7 +54,7 @@ fn a_cc_base_clip_retargets_from_its_most_upright_frame() {
     let rest = rt
         .rest_frame
         .expect("a CC_Base clip rests on one of its frames");
-    assert!(rest < 13);
+    assert!(rest < 16);
     let c = rt.check(&bvh, 0..bvh.frames()).unwrap();
     assert!(c.mean_bone_direction_error_deg < 1.0, "{c:?}");
     assert!(c.max_motion_angle_error_deg < 0.5, "{c:?}");

@@ -3,6 +3,7 @@
 //! checkpoints and PCA. Library code takes a `&Device`; binaries and tests choose it
 //! (`Device::flex()` on CPU, wgpu on GPU).
 
+pub mod animnet;
 pub mod batch;
 pub mod blocks;
 pub mod checkpoint;
@@ -12,6 +13,7 @@ pub mod paramnet_train;
 pub mod pca;
 pub mod style_model;
 
+pub use animnet::{AnimNet, AnimNetConfig, animnet_loss};
 pub use error::{NetError, Result};
 pub use paramnet::{ParamNet, ParamNetConfig, ParamNetLoss, paramnet_loss};
 pub use pca::Pca;

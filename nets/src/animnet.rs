@@ -1,0 +1,247 @@
+//! AnimNet (the paper's Sec. 6): a UNet from a garment's rest map and the posed body's
+//! root-frame normal map to the garment's posed shift map. Encoder: a stem, then one residual
+//! block a level, each halving the resolution; decoder: nearest ×2 up-sampling, concatenation
+//! with the encoder's map of the same size (the skip), convolution, up to a 3×3 head.
+//!
+//! Beyond the paper, the network may predict the residual over the garment skinned through its
+//! binding: the skinned shift map is then an input, and the output is added to it. The head
+//! starts at zero, so an untrained residual network is exactly the skinning baseline.
+
+use crate::blocks::{ResDown, apply, conv3x3, norm};
+use burn::nn::conv::Conv2d;
+use burn::nn::interpolate::{Interpolate2d, Interpolate2dConfig, InterpolateMode};
+use burn::nn::{GroupNorm, Initializer};
+use burn::prelude::*;
+use burn::tensor::activation::relu;
+
+/// AnimNet's hyper-parameters.
+#[derive(Config, Debug, PartialEq)]
+pub struct AnimNetConfig {
+    /// Rest-map channels: 2 for body-UV garments (distance, encoded mask), 4 for skirts on the
+    /// cylinder (x, y, z, encoded mask).
+    pub garment_channels: usize,
+    /// Texels per side.
+    #[config(default = 64)]
+    pub res: usize,
+    /// Width of the full-resolution stem.
+    #[config(default = 8)]
+    pub stem: usize,
+    /// Encoder widths, one a level (the decoder mirrors them).
+    #[config(default = "vec![16, 32, 64, 96]")]
+    pub widths: Vec<usize>,
+    /// Predict the residual over the skinned shift map (an extra 3-channel input).
+    #[config(default = true)]
+    pub residual: bool,
+    /// Group norms after the convolutions.
+    #[config(default = true)]
+    pub norm: bool,
+}
+
+/// Channels of the body's normal map.
+pub const BODY_CHANNELS: usize = 3;
+/// Channels of a shift map.
+pub const SHIFT_CHANNELS: usize = 3;
+
+impl AnimNetConfig {
+    /// Input channels: the rest map, the body normals, and the skinned shifts when residual.
+    pub fn input_channels(&self) -> usize {
+        self.garment_channels + BODY_CHANNELS + if self.residual { SHIFT_CHANNELS } else { 0 }
+    }
+
+    /// Checks that the configuration describes a network that can be built.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.widths.is_empty() || self.garment_channels < 2 || self.stem == 0 {
+            return Err(format!(
+                "AnimNet config {self:?}: empty widths or zero sizes"
+            ));
+        }
+        if !self.res.is_power_of_two() || (self.res >> self.widths.len()) < 2 {
+            return Err(format!(
+                "AnimNet at {}² with {} levels: the resolution must be a power of two that \
+                 halves to at least 2",
+                self.res,
+                self.widths.len()
+            ));
+        }
+        Ok(())
+    }
+
+    /// Builds the network on `device`; panics on a configuration [`validate`](Self::validate)
+    /// refuses.
+    pub fn init(&self, device: &Device) -> AnimNet {
+        if let Err(e) = self.validate() {
+            panic!("{e}");
+        }
+        let mut down = Vec::new();
+        let mut prev = self.stem;
+        for &w in &self.widths {
+            down.push(ResDown::new(prev, w, self.norm, device));
+            prev = w;
+        }
+        let mut up = Vec::new();
+        for i in (0..self.widths.len()).rev() {
+            let skip = if i > 0 { self.widths[i - 1] } else { self.stem };
+            up.push(SkipUp::new(prev, skip, skip, self.norm, device));
+            prev = skip;
+        }
+        let mut head = conv3x3(self.stem, SHIFT_CHANNELS, 1, device);
+        if self.residual {
+            // Zero weights and bias: the untrained network adds nothing to the skinned shifts.
+            head = burn::nn::conv::Conv2dConfig::new([self.stem, SHIFT_CHANNELS], [3, 3])
+                .with_padding(burn::nn::PaddingConfig2d::Explicit(1, 1, 1, 1))
+                .with_initializer(Initializer::Zeros)
+                .init(device);
+        }
+        AnimNet {
+            stem: conv3x3(self.input_channels(), self.stem, 1, device),
+            stem_norm: norm(self.stem, self.norm, device),
+            down,
+            up,
+            head,
+            residual: self.residual,
+        }
+    }
+
+    /// Multiply-adds ×2 of one forward pass of one sample.
+    pub fn flops(&self) -> f64 {
+        let conv = |side: usize, ci: usize, co: usize, k: usize| {
+            2.0 * (side * side * ci * co * k * k) as f64
+        };
+        let mut f = conv(self.res, self.input_channels(), self.stem, 3);
+        let (mut side, mut prev) = (self.res, self.stem);
+        for &w in &self.widths {
+            side /= 2;
+            f += conv(side, prev, w, 3) + conv(side, w, w, 3) + conv(side, prev, w, 1);
+            prev = w;
+        }
+        for i in (0..self.widths.len()).rev() {
+            let skip = if i > 0 { self.widths[i - 1] } else { self.stem };
+            side *= 2;
+            f += conv(side, prev + skip, skip, 3);
+            prev = skip;
+        }
+        f + conv(self.res, self.stem, SHIFT_CHANNELS, 3)
+    }
+}
+
+/// A decoder stage: nearest ×2 up-sampling, concatenation with the skip, conv–norm–ReLU.
+#[derive(Module, Debug)]
+pub struct SkipUp {
+    up: Interpolate2d,
+    conv: Conv2d,
+    norm: Option<GroupNorm>,
+}
+
+impl SkipUp {
+    /// A stage from `cin` channels (plus `skip` from the encoder) to `cout`.
+    pub fn new(cin: usize, skip: usize, cout: usize, normed: bool, device: &Device) -> Self {
+        SkipUp {
+            up: Interpolate2dConfig::new()
+                .with_scale_factor(Some([2.0, 2.0]))
+                .with_mode(InterpolateMode::Nearest)
+                .init(),
+            conv: conv3x3(cin + skip, cout, 1, device),
+            norm: norm(cout, normed, device),
+        }
+    }
+
+    /// # Shapes
+    /// - x: `[batch, cin, H, W]`, skip: `[batch, skip, 2H, 2W]`
+    /// - output: `[batch, cout, 2H, 2W]`
+    pub fn forward(&self, x: Tensor<4>, skip: Tensor<4>) -> Tensor<4> {
+        let x = Tensor::cat(vec![self.up.forward(x), skip], 1);
+        relu(apply(&self.norm, self.conv.forward(x)))
+    }
+}
+
+/// The network. Build it with [`AnimNetConfig::init`].
+#[derive(Module, Debug)]
+pub struct AnimNet {
+    stem: Conv2d,
+    stem_norm: Option<GroupNorm>,
+    down: Vec<ResDown>,
+    up: Vec<SkipUp>,
+    head: Conv2d,
+    residual: bool,
+}
+
+impl AnimNet {
+    /// The posed shift map, in the units of its skinned input (metres over
+    /// `deepcloth::garment::SHIFT_SCALE_M` for body-UV garments).
+    ///
+    /// # Shapes
+    /// - garment: `[batch, garment_channels, R, R]` (the rest map tensor)
+    /// - body: `[batch, 3, R, R]` (root-frame normals)
+    /// - skinned: `[batch, 3, R, R]` (the skinned shift map; used only when residual)
+    /// - output: `[batch, 3, R, R]`
+    pub fn forward(&self, garment: Tensor<4>, body: Tensor<4>, skinned: Tensor<4>) -> Tensor<4> {
+        let x = if self.residual {
+            Tensor::cat(vec![garment, body, skinned.clone()], 1)
+        } else {
+            Tensor::cat(vec![garment, body], 1)
+        };
+        let mut x = relu(apply(&self.stem_norm, self.stem.forward(x)));
+        let mut skips = vec![x.clone()];
+        for d in &self.down {
+            x = d.forward(x);
+            skips.push(x.clone());
+        }
+        skips.pop(); // the bottom itself
+        for u in &self.up {
+            x = u.forward(x, skips.pop().expect("one skip a level"));
+        }
+        let out = self.head.forward(x);
+        if self.residual { skinned + out } else { out }
+    }
+}
+
+/// The paper's loss: L1 between predicted and ground-truth shift maps inside `region` (the
+/// ground-truth mask and its dilation ring, which boundary vertices read), averaged over the
+/// region's texels and the three channels.
+///
+/// # Shapes
+/// - pred, target: `[batch, 3, R, R]`; region: `[batch, 1, R, R]` of 0 and 1
+/// - output: `[1]`
+pub fn animnet_loss(pred: Tensor<4>, target: Tensor<4>, region: Tensor<4>) -> Tensor<1> {
+    let texels = region.clone().sum().clamp_min(1.0);
+    let diff = (pred - target).abs() * region;
+    diff.sum() / (texels * SHIFT_CHANNELS as f32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shapes_flops_and_an_untrained_residual_net_that_is_the_skinned_input() {
+        let device = Device::flex();
+        let cfg = AnimNetConfig::new(2).with_res(16).with_widths(vec![8, 16]);
+        let net = cfg.init(&device);
+        let g = Tensor::<4>::random([2, 2, 16, 16], burn::tensor::Distribution::Default, &device);
+        let b = Tensor::<4>::random([2, 3, 16, 16], burn::tensor::Distribution::Default, &device);
+        let s = Tensor::<4>::random([2, 3, 16, 16], burn::tensor::Distribution::Default, &device);
+        let out = net.forward(g.clone(), b.clone(), s.clone());
+        assert_eq!(out.dims(), [2, 3, 16, 16]);
+        let diff: f32 = (out - s.clone()).abs().max().into_scalar();
+        assert_eq!(
+            diff, 0.0,
+            "zero head: the residual net starts as the skinned baseline"
+        );
+        let plain = cfg.clone().with_residual(false).init(&device);
+        assert_eq!(plain.forward(g, b, s).dims(), [2, 3, 16, 16]);
+        // The shipped size stays within the CPU budget (0.1 GFLOP a sample at 64²).
+        let shipped = AnimNetConfig::new(2);
+        assert!(shipped.flops() < 0.1e9, "{} GFLOP", shipped.flops() / 1e9);
+        assert!(shipped.flops() > 0.03e9, "{} GFLOP", shipped.flops() / 1e9);
+    }
+
+    #[test]
+    fn the_loss_counts_only_the_region() {
+        let device = Device::flex();
+        let pred = Tensor::<4>::ones([1, 3, 2, 2], &device);
+        let target = Tensor::<4>::zeros([1, 3, 2, 2], &device);
+        let region = Tensor::<4>::from_floats([[[[1.0, 0.0], [0.0, 0.0]]]], &device);
+        let l: f32 = animnet_loss(pred, target, region).into_scalar();
+        assert!((l - 1.0).abs() < 1e-6);
+    }
+}

@@ -1,0 +1,361 @@
+//! AnimNet's training samples, rendered from a dataset's stored frames as they are read (a
+//! 128² map for every stored frame would be gigabytes): for a (sequence, frame), the garment's
+//! rest map, the posed body's root-frame normal map, the garment skinned through its binding
+//! as a shift map (the baseline, and the residual network's input), the simulated shift map
+//! (the target) and the region the loss counts. Body-UV garments only (upper, lower,
+//! jumpsuit); skirts live on their cylinder and are not covered yet.
+//!
+//! Each garment is prepared again from its name on its body (the generator's own path) and
+//! checked against the stored rest positions, so a changed garment pipeline cannot silently
+//! pair new maps with old frames.
+
+use crate::body::{BodyModel, MacroParams, MeshId, ShapedBody, SkinningMethod};
+use crate::dataset::format::{DatasetManifest, Sequence, read_garment, read_sequence};
+use crate::error::Place;
+use crate::garment::library::{GarmentMapping, PreparedGarment, prepare};
+use crate::garment::uv_map::GarmentMapPlan;
+use crate::garment::{BodySurface, GarmentKind, MapTensor};
+use crate::motion::Pose;
+use crate::uv::{BodyUvRaster, MapResolution, MaskEncoding, sample_bilinear};
+use crate::{Error, Result};
+use glam::Vec3;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Metres a unit of a shift map tensor: offsets from the body are centimetres to a decimetre.
+pub const SHIFT_SCALE_M: f32 = 0.05;
+
+/// One training sample, planar f32 at the dataset's resolution R.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AnimSample {
+    /// The garment's rest map tensor `[C, R, R]`.
+    pub rest: Vec<f32>,
+    /// Root-frame body normals `[3, R, R]`.
+    pub body: Vec<f32>,
+    /// The garment skinned through its binding, as a shift map `[3, R, R]`.
+    pub skinned: Vec<f32>,
+    /// The simulated garment's shift map `[3, R, R]`.
+    pub target: Vec<f32>,
+    /// 1 where the loss counts (the mask and its dilation ring), else 0 `[R, R]`.
+    pub region: Vec<f32>,
+}
+
+/// A dataset garment ready to make samples.
+#[derive(Debug, Clone)]
+pub struct AnimGarment {
+    /// The garment, prepared again on its body.
+    pub prep: PreparedGarment,
+    /// Its rasterization at the dataset's resolution.
+    pub plan: GarmentMapPlan,
+    /// Its rest map tensor.
+    pub rest: MapTensor,
+    /// Loss region, `[R, R]`.
+    pub region: Vec<f32>,
+    /// Index of its body in [`AnimDataset::bodies`].
+    pub body: usize,
+}
+
+/// A dataset opened for AnimNet.
+pub struct AnimDataset<'m> {
+    /// Its folder.
+    pub dir: PathBuf,
+    /// Its manifest.
+    pub manifest: DatasetManifest,
+    model: &'m BodyModel,
+    res: MapResolution,
+    encoding: MaskEncoding,
+    raster: BodyUvRaster,
+    /// Shaped bodies met so far, with their surfaces.
+    pub bodies: Vec<(MacroParams, ShapedBody, BodySurface)>,
+    garments: HashMap<usize, AnimGarment>,
+}
+
+/// The garment's unit name (what `prepare` takes) from its manifest name `NAME@shapeK`.
+fn unit_name(name: &str) -> &str {
+    name.rsplit_once("@shape").map_or(name, |(n, _)| n)
+}
+
+impl<'m> AnimDataset<'m> {
+    /// Opens the dataset in `dir` for samples at `res` with masks encoded as `encoding`.
+    pub fn open(
+        dir: &Path,
+        model: &'m BodyModel,
+        res: MapResolution,
+        encoding: MaskEncoding,
+    ) -> Result<Self> {
+        let path = dir.join("manifest.json");
+        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+        let manifest: DatasetManifest = serde_json::from_str(&text).map_err(|e| {
+            Error::parse(
+                &path,
+                Place::Line(e.line()),
+                format!("not a dataset manifest: {e}"),
+            )
+        })?;
+        Ok(AnimDataset {
+            dir: dir.to_path_buf(),
+            manifest,
+            model,
+            res,
+            encoding,
+            raster: BodyUvRaster::new(model, res),
+            bodies: Vec::new(),
+            garments: HashMap::new(),
+        })
+    }
+
+    /// The kind of garment `g` of the manifest.
+    pub fn kind(&self, g: usize) -> Option<GarmentKind> {
+        self.manifest
+            .garments
+            .get(g)
+            .and_then(|r| GarmentKind::parse(&r.kind).ok())
+    }
+
+    /// Indices into the manifest's sequences of those written, in `split` (any split for
+    /// `all`), of a body-UV garment of `kind` (any for `None`).
+    pub fn sequences(&self, split: &str, kind: Option<GarmentKind>) -> Vec<usize> {
+        self.manifest
+            .sequences
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.file.is_some() && (split == "all" || s.split == split))
+            .filter(|(_, s)| {
+                let k = self.kind(s.garment);
+                k.is_some_and(|k| k != GarmentKind::Skirt) && (kind.is_none() || k == kind)
+            })
+            .map(|(i, _)| i)
+            .collect()
+    }
+
+    /// Reads sequence `i` of the manifest.
+    pub fn read(&self, i: usize) -> Result<Sequence> {
+        let rec = &self.manifest.sequences[i];
+        let file = rec.file.as_ref().ok_or_else(|| {
+            Error::InvalidArgument(format!("sequence {i} was skipped: it has no file"))
+        })?;
+        read_sequence(&self.dir.join(file))
+    }
+
+    fn body_index(&mut self, shape: &MacroParams) -> Result<usize> {
+        if let Some(i) = self.bodies.iter().position(|(p, _, _)| p == shape) {
+            return Ok(i);
+        }
+        let body = self.model.shape(shape)?;
+        let surface = BodySurface::new(self.model, &body);
+        self.bodies.push((*shape, body, surface));
+        Ok(self.bodies.len() - 1)
+    }
+
+    /// Garment `g` of the manifest, prepared on first use.
+    pub fn garment(&mut self, g: usize, shape: &MacroParams) -> Result<&AnimGarment> {
+        if !self.garments.contains_key(&g) {
+            let made = self.prepare_garment(g, shape)?;
+            self.garments.insert(g, made);
+        }
+        Ok(&self.garments[&g])
+    }
+
+    fn prepare_garment(&mut self, g: usize, shape: &MacroParams) -> Result<AnimGarment> {
+        let rec =
+            self.manifest.garments.get(g).cloned().ok_or_else(|| {
+                Error::InvalidArgument(format!("the manifest has no garment {g}"))
+            })?;
+        let file = self.dir.join(&rec.file);
+        let stored = read_garment(&file)?;
+        let b = self.body_index(shape)?;
+        let (_, body, surface) = &self.bodies[b];
+        let unit = unit_name(&rec.name);
+        // A real garment was prepared with its whole outfit, or alone: whichever matches.
+        let mut candidates = vec![unit];
+        if let Some((outfit, _)) = unit.split_once('/')
+            && !unit.starts_with("style/")
+            && !unit.starts_with("procedural/")
+        {
+            candidates.push(outfit);
+        }
+        let mut best: Option<(f32, PreparedGarment)> = None;
+        for c in candidates {
+            let Some(p) = prepare(c, self.model, body, surface)?
+                .into_iter()
+                .find(|p| p.garment.name == unit)
+            else {
+                continue;
+            };
+            let drift = if p.rest.len() == stored.rest.len() {
+                p.rest
+                    .iter()
+                    .zip(&stored.rest)
+                    .map(|(a, b)| a.distance(*b))
+                    .fold(0.0f32, f32::max)
+            } else {
+                f32::INFINITY
+            };
+            if best.as_ref().is_none_or(|(d, _)| drift < *d) {
+                best = Some((drift, p));
+            }
+            if drift <= 1e-5 {
+                break;
+            }
+        }
+        let Some((drift, prep)) = best else {
+            return Err(Error::parse(
+                &file,
+                Place::Whole,
+                format!("`{unit}` prepares no garment of that name"),
+            ));
+        };
+        if drift > 1e-5 {
+            return Err(Error::parse(
+                &file,
+                Place::Whole,
+                format!(
+                    "`{unit}` prepared today differs from the stored garment ({} against {} \
+                     vertices, {drift:.2e} m apart): regenerate the dataset",
+                    prep.rest.len(),
+                    stored.rest.len(),
+                ),
+            ));
+        }
+        let name = unit;
+        if prep.mapping != GarmentMapping::Body {
+            return Err(Error::InvalidArgument(format!(
+                "{name}: cylindrical garments (skirts) have no AnimNet samples yet"
+            )));
+        }
+        let plan = GarmentMapPlan::new(
+            surface,
+            &prep.rest,
+            &prep.garment.triangles,
+            &prep.correspondences,
+            self.res,
+        );
+        let rest = MapTensor::from_rest_map(&plan.rest_map(&prep.correspondences), self.encoding);
+        let region = plan
+            .plan
+            .coverage
+            .iter()
+            .map(|&c| (c > 0) as u8 as f32)
+            .collect();
+        Ok(AnimGarment {
+            prep,
+            plan,
+            rest,
+            region,
+            body: b,
+        })
+    }
+
+    /// The sample of frame `frame` of sequence `i` (read as `seq`).
+    pub fn sample(&mut self, i: usize, seq: &Sequence, frame: usize) -> Result<AnimSample> {
+        let pose = seq.poses.get(frame).ok_or_else(|| {
+            Error::InvalidArgument(format!(
+                "sequence {i} has {} frames, not {}",
+                seq.poses.len(),
+                frame + 1
+            ))
+        })?;
+        let g = seq.garment;
+        self.garment(g, &seq.shape)?;
+        let garment = &self.garments[&g];
+        let (_, body, _) = &self.bodies[garment.body];
+        let frame_shifts = &seq.offsets[frame];
+        let skinned = skinned_shifts(self.model, body, &garment.prep, pose)?;
+        let posed = body.pose(pose, SkinningMethod::Linear)?;
+        let maps = self.raster.render_new(self.model, &posed);
+        Ok(AnimSample {
+            rest: garment.rest.data.clone(),
+            body: planar(&maps.normals, 1.0),
+            skinned: planar(&garment.plan.posed_map(&skinned).shift, SHIFT_SCALE_M),
+            target: planar(&garment.plan.posed_map(frame_shifts).shift, SHIFT_SCALE_M),
+            region: garment.region.clone(),
+        })
+    }
+}
+
+/// Planar `[3, R, R]` of a texel grid of vectors, divided by `scale`.
+fn planar(v: &[Vec3], scale: f32) -> Vec<f32> {
+    let n = v.len();
+    let mut out = vec![0.0; 3 * n];
+    for (t, p) in v.iter().enumerate() {
+        out[t] = p.x / scale;
+        out[n + t] = p.y / scale;
+        out[2 * n + t] = p.z / scale;
+    }
+    out
+}
+
+/// The garment skinned through its binding on `pose`, as the dataset stores frames: each
+/// vertex minus its posed body sub-vertex, in the root frame.
+pub fn skinned_shifts(
+    model: &BodyModel,
+    body: &ShapedBody,
+    prep: &PreparedGarment,
+    pose: &Pose,
+) -> Result<Vec<Vec3>> {
+    let posed = body.pose(pose, SkinningMethod::Linear)?;
+    let skeleton = posed
+        .skeleton
+        .as_ref()
+        .expect("a posed body has its skeleton");
+    let skinned = prep.skinned(body, skeleton);
+    Ok(body_offsets(model, &posed, prep, &skinned))
+}
+
+/// World positions of a body-UV garment's vertices as root-frame offsets from their posed body
+/// sub-vertices (the dataset's convention).
+pub fn body_offsets(
+    model: &BodyModel,
+    posed: &crate::body::PosedBody,
+    prep: &PreparedGarment,
+    world: &[Vec3],
+) -> Vec<Vec3> {
+    let tris = &model.mesh(MeshId::Body).triangles;
+    let rf = posed.root.expect("a posed body has its root frame");
+    let pb = posed.mesh_positions(model, MeshId::Body);
+    world
+        .iter()
+        .zip(&prep.correspondences)
+        .map(|(g, c)| {
+            let [a, b, d] = tris[c.triangle as usize].map(|i| pb[i as usize]);
+            rf.dir_to_root(*g - (a * c.bary.x + b * c.bary.y + d * c.bary.z))
+        })
+        .collect()
+}
+
+/// Per-vertex root-frame offsets read back from a shift map tensor `[3, R, R]` (in
+/// [`SHIFT_SCALE_M`] units) at each vertex's UV.
+pub fn read_shifts(prep: &PreparedGarment, shift: &[f32], res: usize) -> Vec<Vec3> {
+    let n = res * res;
+    let grid: Vec<Vec3> = (0..n)
+        .map(|t| Vec3::new(shift[t], shift[n + t], shift[2 * n + t]) * SHIFT_SCALE_M)
+        .collect();
+    prep.correspondences
+        .iter()
+        .map(|c| sample_bilinear(&grid, res, c.uv))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unit_names_drop_the_shape_suffix() {
+        assert_eq!(
+            unit_name("style/upper_train_0001@shape3"),
+            "style/upper_train_0001"
+        );
+        assert_eq!(
+            unit_name("female_casualsuit01/upper@shape0"),
+            "female_casualsuit01/upper"
+        );
+        assert_eq!(unit_name("plain"), "plain");
+    }
+
+    #[test]
+    fn planar_splits_channels() {
+        let v = [Vec3::new(1.0, 2.0, 3.0), Vec3::new(4.0, 5.0, 6.0)];
+        assert_eq!(planar(&v, 0.5), vec![2.0, 8.0, 4.0, 10.0, 6.0, 12.0]);
+    }
+}

@@ -12,6 +12,7 @@ pub mod paramnet;
 pub mod paramnet_train;
 pub mod pca;
 pub mod style_model;
+pub mod train_loop;
 
 pub use animnet::{AnimNet, AnimNetConfig, animnet_loss};
 pub use error::{NetError, Result};

@@ -8,20 +8,18 @@
 //! the end `model.bpk` and `pca.json`.
 
 use crate::batch::{rows, stack, stack_planes};
-use crate::checkpoint;
 use crate::error::{NetError, Result};
 use crate::paramnet::{ParamNet, ParamNetConfig, paramnet_loss};
 use crate::pca::Pca;
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use crate::train_loop::{CosineSchedule, TrainTask, open_run, run_steps};
+pub use crate::train_loop::{StepReport, TrainState};
 use burn::prelude::*;
 use deepcloth::dataset::style_maps::{MapSplit, StyleMapRecipe, StyleMapSet};
 use deepcloth::garment::map_tensor::DISTANCE_SCALE_M;
 use deepcloth::uv::MaskEncoding;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
-use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 /// How ParamNet is trained.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -80,14 +78,14 @@ impl ParamNetTrainConfig {
         Ok(MaskEncoding::parse(&self.encoding, self.tau)?)
     }
 
-    /// The learning rate at `step` (0-based).
-    pub fn lr_at(&self, step: u64) -> f64 {
-        if step < self.warmup {
-            return self.lr * (step + 1) as f64 / self.warmup as f64;
+    /// The learning rate schedule.
+    pub fn schedule(&self) -> CosineSchedule {
+        CosineSchedule {
+            steps: self.steps,
+            lr: self.lr,
+            lr_min: self.lr_min,
+            warmup: self.warmup,
         }
-        let span = self.steps.saturating_sub(self.warmup).max(1) as f64;
-        let t = ((step - self.warmup) as f64 / span).min(1.0);
-        self.lr_min + 0.5 * (self.lr - self.lr_min) * (1.0 + (std::f64::consts::PI * t).cos())
     }
 }
 
@@ -100,38 +98,6 @@ pub struct ParamNetRun {
     pub train: ParamNetTrainConfig,
     /// The data.
     pub data: StyleMapRecipe,
-}
-
-/// Where a run stands (a checkpoint's `state.json`).
-#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct TrainState {
-    /// Steps done.
-    pub step: u64,
-    /// Samples seen.
-    pub samples: u64,
-    /// Training wall time so far, seconds (over all resumed parts).
-    pub wall_s: f64,
-    /// Best validation loss so far.
-    pub best_val: Option<f32>,
-    /// Sums of the loss terms (total, map, mask) since the last metrics line, and their steps:
-    /// kept so that a resumed run logs exactly what an uninterrupted one does.
-    #[serde(default)]
-    pub pending: ([f64; 3], u32),
-}
-
-/// What the caller is told after each step.
-#[derive(Debug, Clone)]
-pub struct StepReport {
-    /// Steps done.
-    pub step: u64,
-    /// Steps in all.
-    pub steps: u64,
-    /// This step's loss.
-    pub loss: f32,
-    /// Samples a second over this part of the run.
-    pub samples_per_s: f64,
-    /// Validation loss, when this step validated.
-    pub val: Option<f32>,
 }
 
 /// One `metrics.jsonl` line.
@@ -265,30 +231,6 @@ pub fn latents(
     Ok(out)
 }
 
-fn read_run(path: &Path) -> Result<ParamNetRun> {
-    let bytes = std::fs::read(path).map_err(|e| deepcloth::Error::io(path, e))?;
-    serde_json::from_slice(&bytes).map_err(|e| NetError::run(path, format!("run.json: {e}")))
-}
-
-/// Keeps the metrics lines up to `step` (a resumed run rewrites what came after its
-/// checkpoint).
-fn truncate_metrics(path: &Path, step: u64) -> Result<()> {
-    let Ok(text) = std::fs::read_to_string(path) else {
-        return Ok(());
-    };
-    let kept: String = text
-        .lines()
-        .filter(|l| {
-            serde_json::from_str::<MetricsLine>(l)
-                .map(|m| m.step <= step)
-                .unwrap_or(false)
-        })
-        .map(|l| format!("{l}\n"))
-        .collect();
-    deepcloth::io::write_atomic(path, kept.as_bytes())?;
-    Ok(())
-}
-
 /// The metrics of a run folder.
 pub fn read_metrics(run: &Path) -> Result<Vec<MetricsLine>> {
     let path = run.join("metrics.jsonl");
@@ -313,6 +255,81 @@ pub struct TrainOutcome {
     pub pca: Pca,
 }
 
+/// ParamNet's [`TrainTask`]: batches of style maps, the paper's loss.
+struct ParamNetTask<'a> {
+    run: &'a ParamNetRun,
+    set: &'a StyleMapSet,
+    encoding: MaskEncoding,
+    val_idx: Vec<usize>,
+    device: Device,
+}
+
+impl TrainTask for ParamNetTask<'_> {
+    type Net = ParamNet;
+
+    fn schedule(&self) -> CosineSchedule {
+        self.run.train.schedule()
+    }
+
+    fn val_every(&self) -> u64 {
+        self.run.train.val_every
+    }
+
+    fn checkpoint_minutes(&self) -> f64 {
+        self.run.train.checkpoint_minutes
+    }
+
+    fn batch_loss(
+        &mut self,
+        net: &ParamNet,
+        step: u64,
+        device: &Device,
+    ) -> Result<(Tensor<1>, Vec<f64>, usize)> {
+        let cfg = &self.run.train;
+        let idx = batch_entries(self.set, cfg, step)?;
+        let (x, region) = inputs(self.set, &idx, self.encoding, device)?;
+        let (_, out) = net.forward(x.clone());
+        let loss = paramnet_loss(out, x, region, cfg.mask_weight);
+        let terms = vec![
+            loss.total.clone().into_scalar::<f32>() as f64,
+            loss.map.into_scalar::<f32>() as f64,
+            loss.mask.into_scalar::<f32>() as f64,
+        ];
+        Ok((loss.total, terms, idx.len()))
+    }
+
+    fn validate(&mut self, net: &ParamNet) -> Result<Option<Vec<f64>>> {
+        if self.val_idx.is_empty() {
+            return Ok(None);
+        }
+        let (t, m, k) = evaluate_loss(net, self.set, &self.val_idx, &self.run.train, &self.device)?;
+        Ok(Some(vec![t as f64, m as f64, k as f64]))
+    }
+
+    fn metrics_line(
+        &self,
+        step: u64,
+        wall_s: f64,
+        lr: f64,
+        train: &[f64],
+        val: Option<&[f64]>,
+    ) -> Result<String> {
+        let channels = self.run.net.channels;
+        let line = MetricsLine {
+            step,
+            wall_s,
+            lr,
+            train_loss: train[0] as f32,
+            train_map_mm: map_mm(train[1] as f32, channels),
+            train_mask: train[2] as f32,
+            val_loss: val.map(|v| v[0] as f32),
+            val_map_mm: val.map(|v| map_mm(v[1] as f32, channels)),
+            val_mask: val.map(|v| v[2] as f32),
+        };
+        serde_json::to_string(&line).map_err(|e| NetError::Input(e.to_string()))
+    }
+}
+
 /// Trains (or resumes, with `resume`) the run in `dir` on `set`. `device` is the plain device;
 /// training runs on its autodiff twin. `stop` is polled between steps: when it turns true the
 /// run checkpoints and returns `Ok(None)`.
@@ -326,168 +343,33 @@ pub fn train(
     stop: &dyn Fn() -> bool,
 ) -> Result<Option<TrainOutcome>> {
     run.net.validate().map_err(|e| NetError::run(dir, e))?;
-    let cfg = &run.train;
-    let encoding = cfg.mask_encoding()?;
+    let encoding = run.train.mask_encoding()?;
     if set.recipe != run.data {
         return Err(NetError::run(dir, "the data set is not the run's recipe"));
     }
-    let run_path = dir.join("run.json");
     let ad = device.clone().autodiff();
-    ad.seed(cfg.seed);
-    let mut net = run.net.init(&ad);
-    let mut optim: ModuleOptimizer = AdamConfig::new().init();
-    let mut state = TrainState::default();
-    match (resume, checkpoint::latest(dir)?) {
-        (true, Some(ckpt)) => {
-            let stored = read_run(&run_path)?;
-            if &stored != run {
-                return Err(NetError::run(
-                    &run_path,
-                    format!("the run was started as {stored:?}; resume it with the same arguments"),
-                ));
-            }
-            let (n, o, s) = checkpoint::load(&ckpt, net, optim)?;
-            (net, optim, state) = (n, o, s);
-            truncate_metrics(&dir.join("metrics.jsonl"), state.step)?;
-        }
-        (true, None) | (false, None) => {
-            if !resume && run_path.exists() {
-                return Err(NetError::run(
-                    dir,
-                    "holds a run already: pass --resume to go on, or choose another folder",
-                ));
-            }
-            std::fs::create_dir_all(dir).map_err(|e| deepcloth::Error::io(dir, e))?;
-            let json = serde_json::to_vec_pretty(run)
-                .map_err(|e| NetError::run(&run_path, e.to_string()))?;
-            deepcloth::io::write_atomic(&run_path, &json)?;
-            let _ = std::fs::remove_file(dir.join("metrics.jsonl"));
-        }
-        (false, Some(_)) => {
-            return Err(NetError::run(
-                dir,
-                "holds a run already: pass --resume to go on, or choose another folder",
-            ));
-        }
-    }
-    let val_idx = set.indices(MapSplit::Val);
-    let channels = run.net.channels;
-    let metrics_path = dir.join("metrics.jsonl");
-    let mut metrics = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(&metrics_path)
-        .map_err(|e| deepcloth::Error::io(&metrics_path, e))?;
-    let part_start = Instant::now();
-    let wall_before = state.wall_s;
-    let mut last_ckpt = Instant::now();
-    let mut part_samples = 0u64;
-    while state.step < cfg.steps {
-        if stop() {
-            state.wall_s = wall_before + part_start.elapsed().as_secs_f64();
-            checkpoint::save(dir, state.step, &net, &optim, &state)?;
-            return Ok(None);
-        }
-        let idx = batch_entries(set, cfg, state.step)?;
-        let (x, region) = inputs(set, &idx, encoding, &ad)?;
-        let (_, out) = net.forward(x.clone());
-        let loss = paramnet_loss(out, x, region, cfg.mask_weight);
-        let total: f32 = loss.total.clone().into_scalar();
-        if !total.is_finite() {
-            return Err(NetError::run(
-                dir,
-                format!("the loss is not finite at step {}; lower --lr", state.step),
-            ));
-        }
-        let acc = &mut state.pending;
-        acc.0[0] += total as f64;
-        acc.0[1] += loss.map.clone().into_scalar::<f32>() as f64;
-        acc.0[2] += loss.mask.clone().into_scalar::<f32>() as f64;
-        acc.1 += 1;
-        let lr = cfg.lr_at(state.step);
-        let grads = GradientsParams::from_grads(loss.total.backward(), &net);
-        net = optim.step(lr, net, grads);
-        state.step += 1;
-        state.samples += idx.len() as u64;
-        part_samples += idx.len() as u64;
-        state.wall_s = wall_before + part_start.elapsed().as_secs_f64();
-        let validate = state.step % cfg.val_every == 0 || state.step == cfg.steps;
-        let mut val = None;
-        if validate || state.step % 20 == 0 {
-            let acc = std::mem::take(&mut state.pending);
-            let n = acc.1.max(1) as f64;
-            let mut line = MetricsLine {
-                step: state.step,
-                wall_s: state.wall_s,
-                lr,
-                train_loss: (acc.0[0] / n) as f32,
-                train_map_mm: map_mm((acc.0[1] / n) as f32, channels),
-                train_mask: (acc.0[2] / n) as f32,
-                val_loss: None,
-                val_map_mm: None,
-                val_mask: None,
-            };
-            if validate && !val_idx.is_empty() {
-                let valid = net.valid();
-                let (t, m, k) = evaluate_loss(&valid, set, &val_idx, cfg, device)?;
-                line.val_loss = Some(t);
-                line.val_map_mm = Some(map_mm(m, channels));
-                line.val_mask = Some(k);
-                state.best_val = Some(state.best_val.map_or(t, |b| b.min(t)));
-                val = Some(t);
-            }
-            let json = serde_json::to_string(&line)
-                .map_err(|e| NetError::run(&metrics_path, e.to_string()))?;
-            writeln!(metrics, "{json}").map_err(|e| deepcloth::Error::io(&metrics_path, e))?;
-        }
-        on_step(&StepReport {
-            step: state.step,
-            steps: cfg.steps,
-            loss: total,
-            samples_per_s: part_samples as f64 / part_start.elapsed().as_secs_f64().max(1e-9),
-            val,
-        });
-        if last_ckpt.elapsed().as_secs_f64() >= cfg.checkpoint_minutes * 60.0 {
-            metrics
-                .flush()
-                .map_err(|e| deepcloth::Error::io(&metrics_path, e))?;
-            checkpoint::save(dir, state.step, &net, &optim, &state)?;
-            last_ckpt = Instant::now();
-        }
-    }
-    metrics
-        .flush()
-        .map_err(|e| deepcloth::Error::io(&metrics_path, e))?;
-    checkpoint::save(dir, state.step, &net, &optim, &state)?;
-    let valid = net.valid();
+    ad.seed(run.train.seed);
+    let (net, optim, state) = open_run(dir, run, run.net.init(&ad), resume)?;
+    let mut task = ParamNetTask {
+        run,
+        set,
+        encoding,
+        val_idx: set.indices(MapSplit::Val),
+        device: device.clone(),
+    };
+    let Some((valid, state)) = run_steps(dir, &mut task, net, optim, state, &ad, on_step, stop)?
+    else {
+        return Ok(None);
+    };
     let model = dir.join("model.bpk");
     valid
         .clone()
         .save_file(&model)
         .map_err(|e| NetError::record(&model, format!("{e:?}")))?;
     let z = latents(&valid, set, &set.indices(MapSplit::Train), encoding, device)?;
-    let pca = Pca::fit(&z, cfg.pca_share, device)?;
+    let pca = Pca::fit(&z, run.train.pca_share, device)?;
     let pca_json =
         serde_json::to_vec_pretty(&pca).map_err(|e| NetError::run(dir, e.to_string()))?;
     deepcloth::io::write_atomic(&dir.join("pca.json"), &pca_json)?;
     Ok(Some(TrainOutcome { state, model, pca }))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn cosine_schedule_warms_up_and_decays() {
-        let c = ParamNetTrainConfig {
-            steps: 1100,
-            warmup: 100,
-            ..Default::default()
-        };
-        assert!((c.lr_at(0) - 1e-5).abs() < 1e-12);
-        assert!((c.lr_at(99) - 1e-3).abs() < 1e-12);
-        assert!((c.lr_at(100) - 1e-3).abs() < 1e-12);
-        assert!((c.lr_at(600) - 0.5 * (1e-3 + 1e-5)).abs() < 1e-9);
-        assert!((c.lr_at(1100) - 1e-5).abs() < 1e-12);
-    }
 }

@@ -1,0 +1,295 @@
+//! The training loop the networks share: a run folder (`run.json`, `metrics.jsonl`,
+//! `checkpoints/`), resume from the last checkpoint with the same `run.json` only, Adam steps
+//! on a task's batch loss, a metrics line every 20 steps and at each validation, checkpoints
+//! at least every few minutes and at the end, and a stop flag polled between steps. What a
+//! task trains on, and how its loss and metrics read, is the task's ([`TrainTask`]).
+
+use crate::checkpoint;
+use crate::error::{NetError, Result};
+use burn::module::Module;
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::prelude::*;
+use serde::{Serialize, de::DeserializeOwned};
+use std::io::Write;
+use std::path::Path;
+use std::time::Instant;
+
+/// Steps between metrics lines (validation steps write one too).
+pub const METRICS_EVERY: u64 = 20;
+
+/// Where a run stands (a checkpoint's `state.json`).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TrainState {
+    /// Steps done.
+    pub step: u64,
+    /// Samples seen.
+    pub samples: u64,
+    /// Training wall time so far, seconds (over all resumed parts).
+    pub wall_s: f64,
+    /// Best validation loss so far.
+    pub best_val: Option<f32>,
+    /// Sums of the task's loss terms since the last metrics line, and their steps: kept so
+    /// that a resumed run logs exactly what an uninterrupted one does.
+    #[serde(default)]
+    pub pending: (Vec<f64>, u32),
+}
+
+/// What the caller is told after each step.
+#[derive(Debug, Clone)]
+pub struct StepReport {
+    /// Steps done.
+    pub step: u64,
+    /// Steps in all.
+    pub steps: u64,
+    /// This step's loss.
+    pub loss: f32,
+    /// Samples a second over this part of the run.
+    pub samples_per_s: f64,
+    /// Validation loss, when this step validated.
+    pub val: Option<f32>,
+}
+
+/// The cosine learning rate with a linear warm-up both networks use.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CosineSchedule {
+    /// Steps in all.
+    pub steps: u64,
+    /// Peak rate, reached after `warmup` steps.
+    pub lr: f64,
+    /// Rate at the last step.
+    pub lr_min: f64,
+    /// Linear warm-up steps.
+    pub warmup: u64,
+}
+
+impl CosineSchedule {
+    /// The learning rate at `step` (0-based).
+    pub fn at(&self, step: u64) -> f64 {
+        if step < self.warmup {
+            return self.lr * (step + 1) as f64 / self.warmup as f64;
+        }
+        let span = self.steps.saturating_sub(self.warmup).max(1) as f64;
+        let t = ((step - self.warmup) as f64 / span).min(1.0);
+        self.lr_min + 0.5 * (self.lr - self.lr_min) * (1.0 + (std::f64::consts::PI * t).cos())
+    }
+}
+
+/// One network's training: its batches, loss and metrics.
+pub trait TrainTask {
+    /// The network.
+    type Net: Module;
+    /// The schedule (its `steps` is the run's length).
+    fn schedule(&self) -> CosineSchedule;
+    /// Steps between validations.
+    fn val_every(&self) -> u64;
+    /// Minutes between checkpoints, at most.
+    fn checkpoint_minutes(&self) -> f64;
+    /// The loss of batch `step` on the autodiff device `device`: the total to back-propagate,
+    /// the terms to log (the total first), and the batch's samples.
+    fn batch_loss(
+        &mut self,
+        net: &Self::Net,
+        step: u64,
+        device: &Device,
+    ) -> Result<(Tensor<1>, Vec<f64>, usize)>;
+    /// Validation terms (the total first) of the plain network, or none without a validation
+    /// set.
+    fn validate(&mut self, net: &Self::Net) -> Result<Option<Vec<f64>>>;
+    /// A metrics line (one JSON object): steps done, wall time, learning rate, the mean
+    /// training terms since the last line, and the validation terms on validation steps.
+    fn metrics_line(
+        &self,
+        step: u64,
+        wall_s: f64,
+        lr: f64,
+        train: &[f64],
+        val: Option<&[f64]>,
+    ) -> Result<String>;
+}
+
+/// Opens the run folder `dir` for `run`: a new run writes `run.json`; `resume` loads the last
+/// checkpoint into `net` (refusing a different `run.json`) and drops the metrics lines after it.
+pub fn open_run<R, M>(
+    dir: &Path,
+    run: &R,
+    net: M,
+    resume: bool,
+) -> Result<(M, ModuleOptimizer, TrainState)>
+where
+    R: Serialize + DeserializeOwned + PartialEq + std::fmt::Debug,
+    M: Module,
+{
+    let run_path = dir.join("run.json");
+    let optim: ModuleOptimizer = AdamConfig::new().init();
+    match (resume, checkpoint::latest(dir)?) {
+        (true, Some(ckpt)) => {
+            let bytes = std::fs::read(&run_path).map_err(|e| deepcloth::Error::io(&run_path, e))?;
+            let stored: R = serde_json::from_slice(&bytes)
+                .map_err(|e| NetError::run(&run_path, format!("run.json: {e}")))?;
+            if &stored != run {
+                return Err(NetError::run(
+                    &run_path,
+                    format!("the run was started as {stored:?}; resume it with the same arguments"),
+                ));
+            }
+            let (net, optim, state): (M, ModuleOptimizer, TrainState) =
+                checkpoint::load(&ckpt, net, optim)?;
+            truncate_metrics(&dir.join("metrics.jsonl"), state.step)?;
+            Ok((net, optim, state))
+        }
+        (false, Some(_)) => Err(NetError::run(
+            dir,
+            "holds a run already: pass --resume to go on, or choose another folder",
+        )),
+        (_, None) => {
+            if !resume && run_path.exists() {
+                return Err(NetError::run(
+                    dir,
+                    "holds a run already: pass --resume to go on, or choose another folder",
+                ));
+            }
+            std::fs::create_dir_all(dir).map_err(|e| deepcloth::Error::io(dir, e))?;
+            let json = serde_json::to_vec_pretty(run)
+                .map_err(|e| NetError::run(&run_path, e.to_string()))?;
+            deepcloth::io::write_atomic(&run_path, &json)?;
+            let _ = std::fs::remove_file(dir.join("metrics.jsonl"));
+            Ok((net, optim, TrainState::default()))
+        }
+    }
+}
+
+/// Keeps the metrics lines up to `step` (a resumed run rewrites what came after its
+/// checkpoint).
+fn truncate_metrics(path: &Path, step: u64) -> Result<()> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Ok(());
+    };
+    let kept: String = text
+        .lines()
+        .filter(|l| {
+            serde_json::from_str::<serde_json::Value>(l)
+                .ok()
+                .and_then(|v| v["step"].as_u64())
+                .is_some_and(|s| s <= step)
+        })
+        .map(|l| format!("{l}\n"))
+        .collect();
+    deepcloth::io::write_atomic(path, kept.as_bytes())?;
+    Ok(())
+}
+
+/// Runs `task` from `state` to its last step on the autodiff device `ad`, writing metrics and
+/// checkpoints into `dir`. Returns the trained network (plain) and the final state, or `None`
+/// when `stop` turned true (the run is checkpointed first).
+#[allow(clippy::too_many_arguments)]
+pub fn run_steps<T: TrainTask>(
+    dir: &Path,
+    task: &mut T,
+    mut net: T::Net,
+    mut optim: ModuleOptimizer,
+    mut state: TrainState,
+    ad: &Device,
+    on_step: &mut dyn FnMut(&StepReport),
+    stop: &dyn Fn() -> bool,
+) -> Result<Option<(T::Net, TrainState)>> {
+    let schedule = task.schedule();
+    let metrics_path = dir.join("metrics.jsonl");
+    let mut metrics = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&metrics_path)
+        .map_err(|e| deepcloth::Error::io(&metrics_path, e))?;
+    let part_start = Instant::now();
+    let wall_before = state.wall_s;
+    let mut last_ckpt = Instant::now();
+    let mut part_samples = 0u64;
+    while state.step < schedule.steps {
+        if stop() {
+            state.wall_s = wall_before + part_start.elapsed().as_secs_f64();
+            checkpoint::save(dir, state.step, &net, &optim, &state)?;
+            return Ok(None);
+        }
+        let (loss, terms, samples) = task.batch_loss(&net, state.step, ad)?;
+        let total = terms.first().copied().unwrap_or(f64::NAN);
+        if !total.is_finite() {
+            return Err(NetError::run(
+                dir,
+                format!("the loss is not finite at step {}; lower --lr", state.step),
+            ));
+        }
+        let acc = &mut state.pending;
+        if acc.0.len() != terms.len() {
+            acc.0 = vec![0.0; terms.len()];
+        }
+        for (a, t) in acc.0.iter_mut().zip(&terms) {
+            *a += t;
+        }
+        acc.1 += 1;
+        let lr = schedule.at(state.step);
+        let grads = GradientsParams::from_grads(loss.backward(), &net);
+        net = optim.step(lr, net, grads);
+        state.step += 1;
+        state.samples += samples as u64;
+        part_samples += samples as u64;
+        state.wall_s = wall_before + part_start.elapsed().as_secs_f64();
+        let validate = state.step % task.val_every() == 0 || state.step == schedule.steps;
+        let mut val = None;
+        if validate || state.step % METRICS_EVERY == 0 {
+            let acc = std::mem::take(&mut state.pending);
+            let n = acc.1.max(1) as f64;
+            let means: Vec<f64> = acc.0.iter().map(|s| s / n).collect();
+            let val_terms = if validate {
+                task.validate(&net.valid())?
+            } else {
+                None
+            };
+            if let Some(v) = &val_terms {
+                let t = v[0] as f32;
+                state.best_val = Some(state.best_val.map_or(t, |b| b.min(t)));
+                val = Some(t);
+            }
+            let line =
+                task.metrics_line(state.step, state.wall_s, lr, &means, val_terms.as_deref())?;
+            writeln!(metrics, "{line}").map_err(|e| deepcloth::Error::io(&metrics_path, e))?;
+        }
+        on_step(&StepReport {
+            step: state.step,
+            steps: schedule.steps,
+            loss: total as f32,
+            samples_per_s: part_samples as f64 / part_start.elapsed().as_secs_f64().max(1e-9),
+            val,
+        });
+        if last_ckpt.elapsed().as_secs_f64() >= task.checkpoint_minutes() * 60.0 {
+            metrics
+                .flush()
+                .map_err(|e| deepcloth::Error::io(&metrics_path, e))?;
+            checkpoint::save(dir, state.step, &net, &optim, &state)?;
+            last_ckpt = Instant::now();
+        }
+    }
+    metrics
+        .flush()
+        .map_err(|e| deepcloth::Error::io(&metrics_path, e))?;
+    checkpoint::save(dir, state.step, &net, &optim, &state)?;
+    Ok(Some((net.valid(), state)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cosine_schedule_warms_up_and_decays() {
+        let c = CosineSchedule {
+            steps: 1100,
+            lr: 1e-3,
+            lr_min: 1e-5,
+            warmup: 100,
+        };
+        assert!((c.at(0) - 1e-5).abs() < 1e-12);
+        assert!((c.at(99) - 1e-3).abs() < 1e-12);
+        assert!((c.at(100) - 1e-3).abs() < 1e-12);
+        assert!((c.at(600) - 0.5 * (1e-3 + 1e-5)).abs() < 1e-9);
+        assert!((c.at(1100) - 1e-5).abs() < 1e-12);
+    }
+}

@@ -60,7 +60,8 @@ fn a_sampled_dataset_gives_animnet_samples_that_read_back_to_its_frames() {
     let r = 64;
     for &i in &all {
         let seq = data.read(i).unwrap();
-        let sample = data.sample(i, &seq, 2).unwrap();
+        data.garment(seq.garment, &seq.shape).unwrap();
+        let sample = data.sample(&seq, 2).unwrap();
         assert_eq!(sample.body.len(), 3 * r * r);
         assert_eq!(sample.target.len(), 3 * r * r);
         assert_eq!(sample.rest.len(), 2 * r * r);

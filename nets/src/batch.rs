@@ -34,18 +34,34 @@ pub fn stack(maps: &[&MapTensor], device: &Device) -> Result<Tensor<4>> {
 
 /// Stacks single-channel planes (loss regions) into `[n, 1, res, res]`.
 pub fn stack_planes(planes: &[Vec<f32>], res: usize, device: &Device) -> Result<Tensor<4>> {
-    let mut data = Vec::with_capacity(planes.len() * res * res);
-    for p in planes {
-        if p.len() != res * res {
+    let refs: Vec<&[f32]> = planes.iter().map(Vec::as_slice).collect();
+    stack_channels(&refs, 1, res, device)
+}
+
+/// Stacks planar `[channels, res, res]` images into `[n, channels, res, res]`, refusing a
+/// wrong size or a value that is not finite.
+pub fn stack_channels(
+    images: &[&[f32]],
+    channels: usize,
+    res: usize,
+    device: &Device,
+) -> Result<Tensor<4>> {
+    let size = channels * res * res;
+    let mut data = Vec::with_capacity(images.len() * size);
+    for p in images {
+        if p.len() != size {
             return Err(NetError::Input(format!(
-                "a plane of {} values at {res}²",
+                "an image of {} values in a batch of {channels}-channel {res}² images",
                 p.len()
             )));
+        }
+        if let Some(i) = p.iter().position(|x| !x.is_finite()) {
+            return Err(NetError::Input(format!("image value {i} is not finite")));
         }
         data.extend_from_slice(p);
     }
     Ok(Tensor::from_data(
-        TensorData::new(data, [planes.len(), 1, res, res]),
+        TensorData::new(data, [images.len(), channels, res, res]),
         device,
     ))
 }

@@ -147,13 +147,18 @@ impl<'m> AnimDataset<'m> {
         Ok(self.bodies.len() - 1)
     }
 
-    /// Garment `g` of the manifest, prepared on first use.
+    /// Garment `g` of the manifest (on body `shape`), prepared on first use.
     pub fn garment(&mut self, g: usize, shape: &MacroParams) -> Result<&AnimGarment> {
         if !self.garments.contains_key(&g) {
             let made = self.prepare_garment(g, shape)?;
             self.garments.insert(g, made);
         }
         Ok(&self.garments[&g])
+    }
+
+    /// Garment `g`, if prepared.
+    pub fn prepared(&self, g: usize) -> Option<&AnimGarment> {
+        self.garments.get(&g)
     }
 
     fn prepare_garment(&mut self, g: usize, shape: &MacroParams) -> Result<AnimGarment> {
@@ -246,30 +251,47 @@ impl<'m> AnimDataset<'m> {
         })
     }
 
-    /// The sample of frame `frame` of sequence `i` (read as `seq`).
-    pub fn sample(&mut self, i: usize, seq: &Sequence, frame: usize) -> Result<AnimSample> {
+    /// The sample of frame `frame` of `seq`, whose garment must be prepared
+    /// ([`garment`](Self::garment)); `&self`, so a batch renders in parallel.
+    pub fn sample(&self, seq: &Sequence, frame: usize) -> Result<AnimSample> {
         let pose = seq.poses.get(frame).ok_or_else(|| {
             Error::InvalidArgument(format!(
-                "sequence {i} has {} frames, not {}",
+                "the sequence has {} frames, not {}",
                 seq.poses.len(),
                 frame + 1
             ))
         })?;
-        let g = seq.garment;
-        self.garment(g, &seq.shape)?;
-        let garment = &self.garments[&g];
+        let garment = self.prepared(seq.garment).ok_or_else(|| {
+            Error::InvalidArgument(format!("garment {} is not prepared", seq.garment))
+        })?;
         let (_, body, _) = &self.bodies[garment.body];
-        let frame_shifts = &seq.offsets[frame];
-        let skinned = skinned_shifts(self.model, body, &garment.prep, pose)?;
         let posed = body.pose(pose, SkinningMethod::Linear)?;
+        let skeleton = posed
+            .skeleton
+            .as_ref()
+            .expect("a posed body has its skeleton");
+        let skinned = body_offsets(
+            self.model,
+            &posed,
+            &garment.prep,
+            &garment.prep.skinned(body, skeleton),
+        );
         let maps = self.raster.render_new(self.model, &posed);
         Ok(AnimSample {
             rest: garment.rest.data.clone(),
             body: planar(&maps.normals, 1.0),
             skinned: planar(&garment.plan.posed_map(&skinned).shift, SHIFT_SCALE_M),
-            target: planar(&garment.plan.posed_map(frame_shifts).shift, SHIFT_SCALE_M),
+            target: planar(
+                &garment.plan.posed_map(&seq.offsets[frame]).shift,
+                SHIFT_SCALE_M,
+            ),
             region: garment.region.clone(),
         })
+    }
+
+    /// Output frames a sequence of this dataset holds (its recipe's).
+    pub fn frames(&self) -> usize {
+        self.manifest.recipe["frames"].as_u64().unwrap_or(0) as usize
     }
 }
 

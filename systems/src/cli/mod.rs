@@ -24,6 +24,7 @@ mod roundtrip;
 mod sim;
 mod style;
 mod train;
+mod train_animnet;
 mod uvmap;
 
 use clap::{Parser, Subcommand};

@@ -19,6 +19,9 @@ use std::time::Instant;
 pub enum TrainCommand {
     /// ParamNet: rest-pose maps of one garment kind to a latent and back.
     Paramnet(ParamNetArgs),
+    /// AnimNet: a garment's rest map and the posed body's normal map to its posed shift map,
+    /// on a generated dataset.
+    Animnet(crate::cli::train_animnet::AnimNetArgs),
 }
 
 /// Arguments of `train paramnet`.
@@ -108,22 +111,13 @@ pub fn device(name: &str) -> Result<burn::tensor::Device> {
 pub fn run(c: TrainCommand) -> Result<()> {
     match c {
         TrainCommand::Paramnet(a) => paramnet(a),
+        TrainCommand::Animnet(a) => crate::cli::train_animnet::run(a),
     }
 }
 
 fn paramnet(a: ParamNetArgs) -> Result<()> {
     let kind = GarmentKind::parse(&a.kind)?;
-    if a.batch == 0 || a.steps == 0 || !(a.lr > 0.0 && a.lr.is_finite()) {
-        return Err(deepcloth::Error::InvalidArgument(
-            "--batch, --steps and --lr must be positive".into(),
-        ));
-    }
-    let positive = |m: f64| m > 0.0 && m.is_finite();
-    if a.minutes.is_some_and(|m| !positive(m)) || !positive(a.checkpoint_minutes) {
-        return Err(deepcloth::Error::InvalidArgument(
-            "--minutes and --checkpoint-minutes must be positive".into(),
-        ));
-    }
+    check_schedule(a.batch, a.steps, a.lr, a.minutes, a.checkpoint_minutes)?;
     let device = device(&a.device)?;
     let data = StyleMapRecipe {
         kind: kind.name().into(),
@@ -184,38 +178,17 @@ fn paramnet(a: ParamNetArgs) -> Result<()> {
         a.steps,
         a.batch
     );
-    let bar = indicatif::ProgressBar::new(a.steps);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} steps {msg} [{elapsed}, eta {eta}]",
-        )
-        .expect("static template"),
-    );
-    let deadline = a
-        .minutes
-        .map(|m| Instant::now() + std::time::Duration::from_secs_f64(m * 60.0));
-    let mut last_val = None;
+    let progress = Progress::new(a.steps, a.minutes);
     let outcome = train(
         &a.out,
         &run,
         &set,
         &device,
         a.resume,
-        &mut |r| {
-            bar.set_position(r.step);
-            if r.val.is_some() {
-                last_val = r.val;
-            }
-            bar.set_message(format!(
-                "loss {:.4} val {} {:.0} samples/s",
-                r.loss,
-                last_val.map_or("-".into(), |v| format!("{v:.4}")),
-                r.samples_per_s
-            ));
-        },
-        &|| deadline.is_some_and(|d| Instant::now() >= d),
+        &mut |r| progress.step(r),
+        &|| progress.past_deadline(),
     )?;
-    bar.finish_and_clear();
+    progress.finish();
     write_loss_plot(&a.out)?;
     match outcome {
         None => say!(
@@ -235,7 +208,82 @@ fn paramnet(a: ParamNetArgs) -> Result<()> {
     Ok(())
 }
 
-/// `loss.png` of a run: training loss (blue) and validation loss (orange).
+/// A training command's progress bar (loss, validation loss, samples/s, ETA) and its
+/// `--minutes` deadline.
+pub struct Progress {
+    bar: indicatif::ProgressBar,
+    deadline: Option<Instant>,
+    last_val: std::cell::Cell<Option<f32>>,
+}
+
+impl Progress {
+    /// A bar over `steps`, ending this part of the run after `minutes`.
+    pub fn new(steps: u64, minutes: Option<f64>) -> Self {
+        let bar = indicatif::ProgressBar::new(steps);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {pos}/{len} steps {msg} [{elapsed}, eta {eta}]",
+            )
+            .expect("static template"),
+        );
+        Progress {
+            bar,
+            deadline: minutes
+                .map(|m| Instant::now() + std::time::Duration::from_secs_f64(m * 60.0)),
+            last_val: Default::default(),
+        }
+    }
+
+    /// Shows a step.
+    pub fn step(&self, r: &deepcloth_nets::train_loop::StepReport) {
+        self.bar.set_position(r.step);
+        if r.val.is_some() {
+            self.last_val.set(r.val);
+        }
+        self.bar.set_message(format!(
+            "loss {:.4} val {} {:.0} samples/s",
+            r.loss,
+            self.last_val
+                .get()
+                .map_or("-".into(), |v| format!("{v:.4}")),
+            r.samples_per_s
+        ));
+    }
+
+    /// Whether `--minutes` have passed.
+    pub fn past_deadline(&self) -> bool {
+        self.deadline.is_some_and(|d| Instant::now() >= d)
+    }
+
+    /// Clears the bar.
+    pub fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+/// Checks the arguments every training command shares.
+pub fn check_schedule(
+    batch: usize,
+    steps: u64,
+    lr: f64,
+    minutes: Option<f64>,
+    checkpoint_minutes: f64,
+) -> Result<()> {
+    if batch == 0 || steps == 0 || !(lr > 0.0 && lr.is_finite()) {
+        return Err(deepcloth::Error::InvalidArgument(
+            "--batch, --steps and --lr must be positive".into(),
+        ));
+    }
+    let positive = |m: f64| m > 0.0 && m.is_finite();
+    if minutes.is_some_and(|m| !positive(m)) || !positive(checkpoint_minutes) {
+        return Err(deepcloth::Error::InvalidArgument(
+            "--minutes and --checkpoint-minutes must be positive".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// `loss.png` of a ParamNet run: training loss (blue) and validation loss (orange).
 fn write_loss_plot(run: &Path) -> Result<()> {
     let m = read_metrics(run)?;
     let train: Vec<(f64, f64)> = m
@@ -246,6 +294,11 @@ fn write_loss_plot(run: &Path) -> Result<()> {
         .iter()
         .filter_map(|l| l.val_loss.map(|v| (l.step as f64, v as f64)))
         .collect();
+    write_curves(run, train, val)
+}
+
+/// `loss.png` of a run from its training and validation curves.
+pub fn write_curves(run: &Path, train: Vec<(f64, f64)>, val: Vec<(f64, f64)>) -> Result<()> {
     loss_plot(
         &run.join("loss.png"),
         &[

@@ -1,0 +1,441 @@
+//! Training AnimNet on a generated dataset: batches of (sequence, frame) entries drawn in a
+//! seeded order a resume reproduces (epoch `e` shuffled by `seed` and `e`), each sample
+//! rendered from the stored frame as it is read (in parallel over the batch), the paper's L1
+//! inside the mask, and a fixed validation subset rendered once, measured beside the skinned
+//! baseline of the same samples. The loop itself is [`train_loop`](crate::train_loop)'s.
+//!
+//! A run folder: `run.json`, `metrics.jsonl`, `checkpoints/`, and at the end `model.bpk`.
+
+use crate::animnet::{AnimNet, AnimNetConfig, animnet_loss};
+use crate::batch::stack_channels;
+use crate::error::{NetError, Result};
+use crate::train_loop::{CosineSchedule, StepReport, TrainState, TrainTask, open_run, run_steps};
+use burn::prelude::*;
+use deepcloth::dataset::Sequence;
+use deepcloth::dataset::anim_samples::{AnimDataset, AnimSample, SHIFT_SCALE_M};
+use deepcloth::garment::GarmentKind;
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// How AnimNet is trained.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AnimNetTrainConfig {
+    /// Optimiser steps in all.
+    pub steps: u64,
+    /// Samples a step.
+    pub batch: usize,
+    /// Peak learning rate (Adam), reached after `warmup` steps.
+    pub lr: f64,
+    /// Learning rate at the last step (cosine decay).
+    pub lr_min: f64,
+    /// Linear warm-up steps.
+    pub warmup: u64,
+    /// Seed of the initialisation, the batch order and the validation subset.
+    pub seed: u64,
+    /// Steps between validations.
+    pub val_every: u64,
+    /// Validation samples (a seeded subset of the validation split's frames).
+    pub val_samples: usize,
+    /// Minutes between checkpoints (at most).
+    pub checkpoint_minutes: f64,
+}
+
+impl Default for AnimNetTrainConfig {
+    fn default() -> Self {
+        AnimNetTrainConfig {
+            steps: 4000,
+            batch: 16,
+            lr: 1e-3,
+            lr_min: 1e-5,
+            warmup: 100,
+            seed: 1,
+            val_every: 250,
+            val_samples: 256,
+            checkpoint_minutes: 5.0,
+        }
+    }
+}
+
+/// The data a run trains on.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AnimDataRecipe {
+    /// The dataset folder.
+    pub dir: PathBuf,
+    /// sha256 of its `manifest.json`: a resume on other data is refused.
+    pub manifest_sha256: String,
+    /// Garment kind (`upper`, `lower`, `jumpsuit`), or `all` body-UV kinds.
+    pub kind: String,
+    /// Mask encoding of the rest maps and its saturation.
+    pub encoding: String,
+    /// Saturation of the bounded encodings, texels.
+    pub tau: f32,
+}
+
+impl AnimDataRecipe {
+    /// The kind it selects (`None`: all body-UV kinds).
+    pub fn garment_kind(&self) -> Result<Option<GarmentKind>> {
+        match self.kind.as_str() {
+            "all" => Ok(None),
+            k => {
+                let kind = GarmentKind::parse(k)?;
+                if kind == GarmentKind::Skirt {
+                    return Err(NetError::Input(
+                        "skirts have no AnimNet samples yet: use upper, lower, jumpsuit or all"
+                            .into(),
+                    ));
+                }
+                Ok(Some(kind))
+            }
+        }
+    }
+}
+
+/// Everything that defines a run (`run.json`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AnimNetRun {
+    /// The network.
+    pub net: AnimNetConfig,
+    /// The training.
+    pub train: AnimNetTrainConfig,
+    /// The data.
+    pub data: AnimDataRecipe,
+}
+
+/// One `metrics.jsonl` line.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct AnimMetricsLine {
+    /// Steps done.
+    pub step: u64,
+    /// Training wall time so far, seconds.
+    pub wall_s: f64,
+    /// Learning rate of the last step.
+    pub lr: f64,
+    /// Mean training loss since the last line (shift-map units).
+    pub train_loss: f32,
+    /// The same, millimetres (mean per channel).
+    pub train_mm: f32,
+    /// Validation loss.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub val_loss: Option<f32>,
+    /// Validation loss, millimetres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub val_mm: Option<f32>,
+    /// The skinned baseline's loss on the same validation samples, millimetres.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub val_skinned_mm: Option<f32>,
+}
+
+/// A batch of samples as tensors: (rest maps, body normals, skinned shifts, targets, regions).
+pub type AnimBatch = (Tensor<4>, Tensor<4>, Tensor<4>, Tensor<4>, Tensor<4>);
+
+/// Stacks samples into a batch on `device`.
+pub fn stack_samples(samples: &[AnimSample], res: usize, device: &Device) -> Result<AnimBatch> {
+    let pick = |f: fn(&AnimSample) -> &[f32], channels: usize| {
+        let images: Vec<&[f32]> = samples.iter().map(f).collect();
+        stack_channels(&images, channels, res, device)
+    };
+    let garment_channels = samples.first().map_or(2, |s| s.rest.len() / (res * res));
+    Ok((
+        pick(|s| &s.rest, garment_channels)?,
+        pick(|s| &s.body, 3)?,
+        pick(|s| &s.skinned, 3)?,
+        pick(|s| &s.target, 3)?,
+        pick(|s| &s.region, 1)?,
+    ))
+}
+
+/// Training and validation entries of a dataset, and the sequences read so far.
+pub struct AnimEntries<'d, 'm> {
+    /// The dataset.
+    pub data: &'d mut AnimDataset<'m>,
+    /// (sequence, frame) of every training frame.
+    pub train: Vec<(usize, usize)>,
+    /// The validation subset.
+    pub val: Vec<(usize, usize)>,
+    cache: HashMap<usize, Arc<Sequence>>,
+}
+
+impl<'d, 'm> AnimEntries<'d, 'm> {
+    /// The entries of `kind` in `data`, with `val_samples` seeded validation frames.
+    pub fn new(
+        data: &'d mut AnimDataset<'m>,
+        kind: Option<GarmentKind>,
+        val_samples: usize,
+        seed: u64,
+    ) -> Result<Self> {
+        let frames = data.frames();
+        let expand = |seqs: Vec<usize>| -> Vec<(usize, usize)> {
+            seqs.into_iter()
+                .flat_map(|s| (0..frames).map(move |f| (s, f)))
+                .collect()
+        };
+        let train = expand(data.sequences("train", kind));
+        let mut val = expand(data.sequences("val", kind));
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x7A1D_5EED);
+        val.shuffle(&mut rng);
+        val.truncate(val_samples);
+        val.sort_unstable();
+        if train.is_empty() {
+            return Err(NetError::Input(format!(
+                "{}: no training sequence of kind {kind:?}",
+                data.dir.display()
+            )));
+        }
+        Ok(AnimEntries {
+            data,
+            train,
+            val,
+            cache: HashMap::new(),
+        })
+    }
+
+    /// The samples of `entries`, rendered in parallel.
+    pub fn samples(&mut self, entries: &[(usize, usize)]) -> Result<Vec<AnimSample>> {
+        // Sequences are a few hundred kB each; keep a bounded number read.
+        if self.cache.len() > 512 {
+            self.cache.clear();
+        }
+        let mut seqs = Vec::with_capacity(entries.len());
+        for &(s, _) in entries {
+            let seq = match self.cache.get(&s) {
+                Some(q) => q.clone(),
+                None => {
+                    let q = Arc::new(self.data.read(s)?);
+                    self.cache.insert(s, q.clone());
+                    q
+                }
+            };
+            self.data.garment(seq.garment, &seq.shape)?;
+            seqs.push(seq);
+        }
+        use rayon::prelude::*;
+        let data = &*self.data;
+        seqs.par_iter()
+            .zip(entries)
+            .map(|(q, &(_, f))| data.sample(q, f).map_err(NetError::from))
+            .collect()
+    }
+}
+
+/// The entries of batch `step`: epoch `step / per_epoch` shuffled by the seed.
+fn batch_entries(
+    train: &[(usize, usize)],
+    cfg: &AnimNetTrainConfig,
+    step: u64,
+) -> Vec<(usize, usize)> {
+    let per_epoch = (train.len() / cfg.batch).max(1) as u64;
+    let (epoch, pos) = (step / per_epoch, (step % per_epoch) as usize);
+    let mut order: Vec<usize> = (0..train.len()).collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(
+        cfg.seed ^ (epoch + 1).wrapping_mul(0xA076_1D64_78BD_642F),
+    );
+    order.shuffle(&mut rng);
+    order
+        .iter()
+        .cycle()
+        .skip(pos * cfg.batch)
+        .take(cfg.batch)
+        .map(|&i| train[i])
+        .collect()
+}
+
+/// Mean loss of `net` and of the skinned baseline over `samples`, without gradients.
+pub fn evaluate(
+    net: &AnimNet,
+    samples: &[AnimSample],
+    res: usize,
+    device: &Device,
+) -> Result<(f32, f32)> {
+    let (mut net_sum, mut skin_sum, mut n) = (0f64, 0f64, 0usize);
+    for chunk in samples.chunks(32) {
+        let (rest, body, skinned, target, region) = stack_samples(chunk, res, device)?;
+        let out = net.forward(rest, body, skinned.clone());
+        let w = chunk.len() as f64;
+        net_sum +=
+            animnet_loss(out, target.clone(), region.clone()).into_scalar::<f32>() as f64 * w;
+        skin_sum += animnet_loss(skinned, target, region).into_scalar::<f32>() as f64 * w;
+        n += chunk.len();
+    }
+    let m = |s: f64| (s / n.max(1) as f64) as f32;
+    Ok((m(net_sum), m(skin_sum)))
+}
+
+struct AnimNetTask<'a, 'd, 'm> {
+    run: &'a AnimNetRun,
+    entries: AnimEntries<'d, 'm>,
+    val: Vec<AnimSample>,
+    device: Device,
+}
+
+fn mm(x: f64) -> f32 {
+    (x * SHIFT_SCALE_M as f64 * 1e3) as f32
+}
+
+impl TrainTask for AnimNetTask<'_, '_, '_> {
+    type Net = AnimNet;
+
+    fn schedule(&self) -> CosineSchedule {
+        let t = &self.run.train;
+        CosineSchedule {
+            steps: t.steps,
+            lr: t.lr,
+            lr_min: t.lr_min,
+            warmup: t.warmup,
+        }
+    }
+
+    fn val_every(&self) -> u64 {
+        self.run.train.val_every
+    }
+
+    fn checkpoint_minutes(&self) -> f64 {
+        self.run.train.checkpoint_minutes
+    }
+
+    fn batch_loss(
+        &mut self,
+        net: &AnimNet,
+        step: u64,
+        device: &Device,
+    ) -> Result<(Tensor<1>, Vec<f64>, usize)> {
+        let idx = batch_entries(&self.entries.train, &self.run.train, step);
+        let samples = self.entries.samples(&idx)?;
+        let (rest, body, skinned, target, region) =
+            stack_samples(&samples, self.run.net.res, device)?;
+        let loss = animnet_loss(net.forward(rest, body, skinned), target, region);
+        let total = loss.clone().into_scalar::<f32>() as f64;
+        Ok((loss, vec![total], idx.len()))
+    }
+
+    fn validate(&mut self, net: &AnimNet) -> Result<Option<Vec<f64>>> {
+        if self.val.is_empty() {
+            return Ok(None);
+        }
+        let (l, skinned) = evaluate(net, &self.val, self.run.net.res, &self.device)?;
+        Ok(Some(vec![l as f64, skinned as f64]))
+    }
+
+    fn metrics_line(
+        &self,
+        step: u64,
+        wall_s: f64,
+        lr: f64,
+        train: &[f64],
+        val: Option<&[f64]>,
+    ) -> Result<String> {
+        let line = AnimMetricsLine {
+            step,
+            wall_s,
+            lr,
+            train_loss: train[0] as f32,
+            train_mm: mm(train[0]),
+            val_loss: val.map(|v| v[0] as f32),
+            val_mm: val.map(|v| mm(v[0])),
+            val_skinned_mm: val.map(|v| mm(v[1])),
+        };
+        serde_json::to_string(&line).map_err(|e| NetError::Input(e.to_string()))
+    }
+}
+
+/// sha256 of a dataset's manifest.
+pub fn manifest_sha256(dir: &Path) -> Result<String> {
+    use sha2::Digest;
+    let path = dir.join("manifest.json");
+    let bytes = std::fs::read(&path).map_err(|e| deepcloth::Error::io(&path, e))?;
+    Ok(sha2::Sha256::digest(&bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect())
+}
+
+/// Trains (or resumes, with `resume`) the run in `dir` on `data` (opened at the run's
+/// resolution and encoding). `device` is the plain device. Returns the final state and the
+/// model file, or `None` when `stop` turned true (after a checkpoint).
+pub fn train(
+    dir: &Path,
+    run: &AnimNetRun,
+    data: &mut AnimDataset<'_>,
+    device: &Device,
+    resume: bool,
+    on_step: &mut dyn FnMut(&StepReport),
+    stop: &dyn Fn() -> bool,
+) -> Result<Option<(TrainState, PathBuf)>> {
+    run.net.validate().map_err(|e| NetError::run(dir, e))?;
+    if manifest_sha256(&data.dir)? != run.data.manifest_sha256 {
+        return Err(NetError::run(
+            dir,
+            "the dataset is not the run's (its manifest changed)",
+        ));
+    }
+    let kind = run.data.garment_kind()?;
+    let entries = AnimEntries::new(data, kind, run.train.val_samples, run.train.seed)?;
+    let ad = device.clone().autodiff();
+    ad.seed(run.train.seed);
+    let (net, optim, state) = open_run(dir, run, run.net.init(&ad), resume)?;
+    let mut task = AnimNetTask {
+        run,
+        val: Vec::new(),
+        entries,
+        device: device.clone(),
+    };
+    let val_idx = task.entries.val.clone();
+    task.val = task.entries.samples(&val_idx)?;
+    let Some((valid, state)) = run_steps(dir, &mut task, net, optim, state, &ad, on_step, stop)?
+    else {
+        return Ok(None);
+    };
+    let model = dir.join("model.bpk");
+    valid
+        .save_file(&model)
+        .map_err(|e| NetError::record(&model, format!("{e:?}")))?;
+    Ok(Some((state, model)))
+}
+
+/// The metrics of an AnimNet run folder.
+pub fn read_metrics(run: &Path) -> Result<Vec<AnimMetricsLine>> {
+    let path = run.join("metrics.jsonl");
+    let text = std::fs::read_to_string(&path).map_err(|e| deepcloth::Error::io(&path, e))?;
+    text.lines()
+        .enumerate()
+        .map(|(i, l)| {
+            serde_json::from_str(l)
+                .map_err(|e| NetError::run(&path, format!("line {}: {e}", i + 1)))
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn batches_are_seeded_cover_an_epoch_and_wrap() {
+        let train: Vec<(usize, usize)> = (0..10).map(|i| (i, 0)).collect();
+        let cfg = AnimNetTrainConfig {
+            batch: 4,
+            ..Default::default()
+        };
+        let a = batch_entries(&train, &cfg, 0);
+        assert_eq!(a, batch_entries(&train, &cfg, 0));
+        assert_eq!(a.len(), 4);
+        let epoch: Vec<_> = (0..2)
+            .flat_map(|s| batch_entries(&train, &cfg, s))
+            .collect();
+        let mut seen = epoch.clone();
+        seen.sort_unstable();
+        seen.dedup();
+        assert_eq!(
+            seen.len(),
+            8,
+            "two batches of an epoch do not repeat an entry"
+        );
+        assert_ne!(
+            batch_entries(&train, &cfg, 2),
+            a,
+            "the next epoch is reshuffled"
+        );
+    }
+}

@@ -1,0 +1,160 @@
+//! `deepcloth train animnet`: train AnimNet on a generated dataset (`deepcloth dataset`), with
+//! the same progress bar, `metrics.jsonl`, loss curve, checkpoints, `--resume` and `--minutes`
+//! as ParamNet's.
+
+use crate::cli::common::shaped_body;
+use crate::cli::train::{Progress, check_schedule, device, write_curves};
+use clap::Args;
+use deepcloth::Result;
+use deepcloth::dataset::anim_samples::AnimDataset;
+use deepcloth::uv::{MapResolution, MaskEncoding};
+use deepcloth_nets::AnimNetConfig;
+use deepcloth_nets::animnet_train::{
+    AnimDataRecipe, AnimNetRun, AnimNetTrainConfig, manifest_sha256, read_metrics, train,
+};
+use std::path::PathBuf;
+
+/// Arguments of `train animnet`.
+#[derive(Debug, Args)]
+pub struct AnimNetArgs {
+    /// The dataset folder (made by `deepcloth dataset`).
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Garment kind: upper, lower, jumpsuit, or all (one model for every body-UV kind).
+    #[arg(long, default_value = "all")]
+    pub kind: String,
+    /// Map resolution: 64 or 128.
+    #[arg(long, default_value_t = 64)]
+    pub res: usize,
+    /// Run folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Go on from the run's last checkpoint (the other arguments must be the run's own).
+    #[arg(long)]
+    pub resume: bool,
+    /// Backend: flex (CPU) or wgpu (GPU; needs the `wgpu` feature).
+    #[arg(long, default_value = "flex")]
+    pub device: String,
+    /// Optimiser steps in all.
+    #[arg(long, default_value_t = 4000)]
+    pub steps: u64,
+    /// Samples a step.
+    #[arg(long, default_value_t = 16)]
+    pub batch: usize,
+    /// Peak learning rate.
+    #[arg(long, default_value_t = 1e-3)]
+    pub lr: f64,
+    /// Seed of the initialisation, the batch order and the validation subset.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Predict the shift map itself, as the paper does, not the residual over skinning.
+    #[arg(long)]
+    pub plain: bool,
+    /// Mask encoding of the rest maps: bidistance, truncated, cosine or binary.
+    #[arg(long, default_value = "bidistance")]
+    pub encoding: String,
+    /// Saturation of the truncated and cosine encodings, texels.
+    #[arg(long, default_value_t = 8.0)]
+    pub tau: f32,
+    /// Validation frames (a seeded subset of the validation split).
+    #[arg(long, default_value_t = 256)]
+    pub val_samples: usize,
+    /// Minutes between checkpoints.
+    #[arg(long, default_value_t = 5.0)]
+    pub checkpoint_minutes: f64,
+    /// End this part of the run after this many minutes (with a checkpoint).
+    #[arg(long)]
+    pub minutes: Option<f64>,
+}
+
+/// Runs `train animnet`.
+pub fn run(a: AnimNetArgs) -> Result<()> {
+    check_schedule(a.batch, a.steps, a.lr, a.minutes, a.checkpoint_minutes)?;
+    let device = device(&a.device)?;
+    let res = MapResolution::from_texels(a.res)?;
+    let encoding = MaskEncoding::parse(&a.encoding, a.tau)?;
+    let data = AnimDataRecipe {
+        dir: a.data.clone(),
+        manifest_sha256: manifest_sha256(&a.data)?,
+        kind: a.kind.clone(),
+        encoding: a.encoding.clone(),
+        tau: a.tau,
+    };
+    data.garment_kind()?;
+    let run = AnimNetRun {
+        net: AnimNetConfig::new(2)
+            .with_res(a.res)
+            .with_residual(!a.plain),
+        train: AnimNetTrainConfig {
+            steps: a.steps,
+            batch: a.batch,
+            lr: a.lr,
+            seed: a.seed,
+            checkpoint_minutes: a.checkpoint_minutes,
+            ..Default::default()
+        },
+        data,
+    };
+    run.net
+        .validate()
+        .map_err(deepcloth::Error::InvalidArgument)?;
+    let (model, _) = shaped_body("")?;
+    let mut set = AnimDataset::open(&a.data, &model, res, encoding)?;
+    say!(
+        "data: {} ({} training and {} validation sequences of {} frames)",
+        a.data.display(),
+        set.sequences("train", run.data.garment_kind()?).len(),
+        set.sequences("val", run.data.garment_kind()?).len(),
+        set.frames()
+    );
+    say!(
+        "AnimNet ({}): {:.3} GFLOP a forward pass, {} steps of {}",
+        if a.plain {
+            "plain"
+        } else {
+            "residual over skinning"
+        },
+        run.net.flops() / 1e9,
+        a.steps,
+        a.batch
+    );
+    let progress = Progress::new(a.steps, a.minutes);
+    let outcome = train(
+        &a.out,
+        &run,
+        &mut set,
+        &device,
+        a.resume,
+        &mut |r| progress.step(r),
+        &|| progress.past_deadline(),
+    )?;
+    progress.finish();
+    let m = read_metrics(&a.out)?;
+    write_curves(
+        &a.out,
+        m.iter()
+            .map(|l| (l.step as f64, l.train_mm as f64))
+            .collect(),
+        m.iter()
+            .filter_map(|l| l.val_mm.map(|v| (l.step as f64, v as f64)))
+            .collect(),
+    )?;
+    let last_val = m.iter().rev().find_map(|l| l.val_mm.zip(l.val_skinned_mm));
+    match outcome {
+        None => say!(
+            "stopped after --minutes with a checkpoint in {}; go on with the same command and --resume",
+            a.out.display()
+        ),
+        Some((state, path)) => say!(
+            "{}: {} steps, {} samples, {:.1} min; validation L1 {} (skinned {}); wrote {}, loss.png",
+            a.out.display(),
+            state.step,
+            state.samples,
+            state.wall_s / 60.0,
+            last_val.map_or("-".into(), |(v, _)| format!("{v:.2} mm")),
+            last_val.map_or("-".into(), |(_, s)| format!("{s:.2} mm")),
+            path.display()
+        ),
+    }
+    Ok(())
+}

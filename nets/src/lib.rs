@@ -4,6 +4,7 @@
 //! (`Device::flex()` on CPU, wgpu on GPU).
 
 pub mod animnet;
+pub mod animnet_eval;
 pub mod animnet_train;
 pub mod batch;
 pub mod blocks;

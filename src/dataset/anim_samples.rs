@@ -289,6 +289,11 @@ impl<'m> AnimDataset<'m> {
         })
     }
 
+    /// The body model samples are made on.
+    pub fn body_model(&self) -> &'m BodyModel {
+        self.model
+    }
+
     /// Output frames a sequence of this dataset holds (its recipe's).
     pub fn frames(&self) -> usize {
         self.manifest.recipe["frames"].as_u64().unwrap_or(0) as usize

@@ -17,6 +17,8 @@ use deepcloth_nets::StyleModel;
 pub enum EvalCommand {
     /// ParamNet's reconstructions.
     Paramnet(EvalParamNetArgs),
+    /// AnimNet against the simulation on a dataset.
+    Animnet(crate::cli::eval_animnet::EvalAnimNetArgs),
 }
 
 /// Arguments of `eval paramnet`.
@@ -43,6 +45,7 @@ pub struct EvalParamNetArgs {
 pub fn run(c: EvalCommand) -> Result<()> {
     match c {
         EvalCommand::Paramnet(a) => paramnet(a),
+        EvalCommand::Animnet(a) => crate::cli::eval_animnet::run(a),
     }
 }
 

@@ -16,6 +16,7 @@ mod crowd;
 mod crowd_export;
 mod dataset;
 mod eval;
+mod eval_animnet;
 mod garments;
 mod normal_map;
 mod plot;

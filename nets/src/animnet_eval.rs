@@ -1,0 +1,248 @@
+//! A trained AnimNet loaded from its run folder, and its evaluation on a dataset's sequences
+//! against the simulation: vertex error (v2v, root frame), the same for the garment skinned
+//! through its binding, the map's own ceiling (the simulated shift map read back), temporal
+//! noise (how far per-vertex acceleration departs from the simulation's), and the share of
+//! vertices inside the body before and after the collision resolve.
+//!
+//! A residual network's vertices are the garment's own skinned vertices plus the network's
+//! correction read at their UVs (so vertices under another layer keep their own geometry);
+//! a plain network's are its shift map read at their UVs.
+
+use crate::animnet::AnimNet;
+use crate::animnet_train::{AnimNetRun, stack_samples};
+use crate::error::{NetError, Result};
+use burn::prelude::*;
+use deepcloth::body::{MeshId, SkinningMethod};
+use deepcloth::dataset::Sequence;
+use deepcloth::dataset::anim_samples::{AnimDataset, AnimSample, read_shifts};
+use deepcloth::sim::MeshCollider;
+use deepcloth::sim::resolve::{DEFAULT_EPSILON_M, resolve_body_collisions};
+use glam::Vec3;
+use std::path::Path;
+
+/// AnimNet with the run that made it.
+#[derive(Debug)]
+pub struct AnimModel {
+    /// The run's configuration.
+    pub run: AnimNetRun,
+    /// The network (no autodiff).
+    pub net: AnimNet,
+    /// The device it runs on.
+    pub device: Device,
+}
+
+impl AnimModel {
+    /// Loads the model in `dir` (`run.json`, `model.bpk`) onto `device`.
+    pub fn load(dir: &Path, device: &Device) -> Result<Self> {
+        let path = dir.join("model.bpk");
+        if !path.exists() {
+            return Err(deepcloth::Error::MissingAsset {
+                path,
+                hint: "train one with `deepcloth train animnet --data DIR --out RUN`".into(),
+            }
+            .into());
+        }
+        let run_path = dir.join("run.json");
+        let bytes = std::fs::read(&run_path).map_err(|e| deepcloth::Error::io(&run_path, e))?;
+        let run: AnimNetRun =
+            serde_json::from_slice(&bytes).map_err(|e| NetError::run(&run_path, e.to_string()))?;
+        run.net.validate().map_err(|e| NetError::run(dir, e))?;
+        let net = run
+            .net
+            .init(device)
+            .try_load_file(&path)
+            .map_err(|e| NetError::record(&path, format!("{e:?}")))?;
+        Ok(AnimModel {
+            run,
+            net,
+            device: device.clone(),
+        })
+    }
+
+    /// The network's shift maps for `samples` (`[3, R, R]` each).
+    pub fn predict(&self, samples: &[AnimSample]) -> Result<Vec<Vec<f32>>> {
+        let res = self.run.net.res;
+        let mut out = Vec::with_capacity(samples.len());
+        for chunk in samples.chunks(32) {
+            let (rest, body, skinned, _, _) = stack_samples(chunk, res, &self.device)?;
+            let pred = self.net.forward(rest, body, skinned);
+            let data: Vec<f32> = pred
+                .into_data()
+                .try_into_vec()
+                .map_err(|e| NetError::Input(format!("{e:?}")))?;
+            let n = 3 * res * res;
+            out.extend(data.chunks(n).map(<[f32]>::to_vec));
+        }
+        Ok(out)
+    }
+}
+
+/// Figures of one sequence (sums over its vertices and frames, to be pooled).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SequenceFigures {
+    /// Per-vertex errors of the network, metres (every vertex of every frame).
+    pub errors: Vec<f32>,
+    /// Sum of the skinned garment's per-vertex errors, metres, and of the map ceiling's.
+    pub skinned_sum: f64,
+    /// Sum of the simulated map read back's errors (what a perfect network would leave).
+    pub ceiling_sum: f64,
+    /// Sums of |a − a_sim| per vertex and inner frame, metres per frame², network and skinned.
+    pub noise_sum: (f64, f64),
+    /// Vertex-frames the noise sums count.
+    pub noise_count: usize,
+    /// Vertices inside the body before and after the resolve (counts).
+    pub inside: (usize, usize),
+}
+
+impl SequenceFigures {
+    /// Pools `other` into `self`.
+    pub fn add(&mut self, other: SequenceFigures) {
+        self.errors.extend(other.errors);
+        self.skinned_sum += other.skinned_sum;
+        self.ceiling_sum += other.ceiling_sum;
+        self.noise_sum.0 += other.noise_sum.0;
+        self.noise_sum.1 += other.noise_sum.1;
+        self.noise_count += other.noise_count;
+        self.inside.0 += other.inside.0;
+        self.inside.1 += other.inside.1;
+    }
+
+    /// The pooled figures as the eval command prints them.
+    pub fn summary(&self) -> serde_json::Value {
+        let n = self.errors.len().max(1) as f64;
+        let mut e = self.errors.clone();
+        e.sort_by(f32::total_cmp);
+        let p95 = e.get(e.len() * 95 / 100).copied().unwrap_or(0.0);
+        let mean = e.iter().map(|&x| x as f64).sum::<f64>() / n;
+        let nc = self.noise_count.max(1) as f64;
+        serde_json::json!({
+            "animnet_mean_mm": mean * 1e3,
+            "animnet_p95_mm": p95 as f64 * 1e3,
+            "skinned_mean_mm": self.skinned_sum / n * 1e3,
+            "map_ceiling_mm": self.ceiling_sum / n * 1e3,
+            "temporal_noise_mm": self.noise_sum.0 / nc * 1e3,
+            "skinned_temporal_noise_mm": self.noise_sum.1 / nc * 1e3,
+            "penetration_before": self.inside.0 as f64 / n,
+            "penetration_after": self.inside.1 as f64 / n,
+        })
+    }
+}
+
+/// Mean over vertices and inner frames of |a − a_sim|, a the second difference of positions.
+fn acceleration_gap(a: &[Vec<Vec3>], sim: &[Vec<Vec3>]) -> (f64, usize) {
+    let (mut sum, mut n) = (0f64, 0usize);
+    for t in 1..a.len().saturating_sub(1) {
+        for v in 0..a[t].len() {
+            let acc = a[t + 1][v] - 2.0 * a[t][v] + a[t - 1][v];
+            let acc_sim = sim[t + 1][v] - 2.0 * sim[t][v] + sim[t - 1][v];
+            sum += acc.distance(acc_sim) as f64;
+            n += 1;
+        }
+    }
+    (sum, n)
+}
+
+/// Evaluates `model` on sequence `seq` of `data` (its garment prepared on first use).
+pub fn evaluate_sequence(
+    model: &AnimModel,
+    data: &mut AnimDataset<'_>,
+    seq: &Sequence,
+) -> Result<SequenceFigures> {
+    data.garment(seq.garment, &seq.shape)?;
+    let frames = seq.poses.len();
+    let samples = {
+        use rayon::prelude::*;
+        let d = &*data;
+        (0..frames)
+            .into_par_iter()
+            .map(|f| d.sample(seq, f).map_err(NetError::from))
+            .collect::<Result<Vec<_>>>()?
+    };
+    let pred = model.predict(&samples)?;
+    let garment = data.prepared(seq.garment).expect("prepared above");
+    let (_, body, _) = &data.bodies[garment.body];
+    let prep = &garment.prep;
+    let res = model.run.net.res;
+    let body_model = data.body_model();
+    let tris = &body_model.mesh(MeshId::Body).triangles;
+    let mut fig = SequenceFigures::default();
+    let (mut net_world, mut skin_world, mut sim_world) = (Vec::new(), Vec::new(), Vec::new());
+    for f in 0..frames {
+        let posed = body.pose(&seq.poses[f], SkinningMethod::Linear)?;
+        let skeleton = posed
+            .skeleton
+            .as_ref()
+            .expect("a posed body has its skeleton");
+        let skinned_world = prep.skinned(body, skeleton);
+        let skinned = deepcloth::dataset::anim_samples::body_offsets(
+            body_model,
+            &posed,
+            prep,
+            &skinned_world,
+        );
+        let net_read = read_shifts(prep, &pred[f], res);
+        let offsets: Vec<Vec3> = if model.run.net.residual {
+            let skinned_read = read_shifts(prep, &samples[f].skinned, res);
+            net_read
+                .iter()
+                .zip(&skinned_read)
+                .zip(&skinned)
+                .map(|((p, m), o)| *p - *m + *o)
+                .collect()
+        } else {
+            net_read
+        };
+        let truth = &seq.offsets[f];
+        let ceiling = read_shifts(prep, &samples[f].target, res);
+        for v in 0..truth.len() {
+            fig.errors.push(offsets[v].distance(truth[v]));
+            fig.skinned_sum += skinned[v].distance(truth[v]) as f64;
+            fig.ceiling_sum += ceiling[v].distance(truth[v]) as f64;
+        }
+        // World positions: body sub-vertex plus the root-frame offset turned back.
+        let rf = posed.root.expect("a posed body has its root frame");
+        let pb = posed.mesh_positions(body_model, MeshId::Body);
+        let world = |o: &[Vec3]| -> Vec<Vec3> {
+            prep.correspondences
+                .iter()
+                .zip(o)
+                .map(|(c, o)| {
+                    let [a, b, d] = tris[c.triangle as usize].map(|i| pb[i as usize]);
+                    a * c.bary.x + b * c.bary.y + d * c.bary.z + rf.heading * *o
+                })
+                .collect()
+        };
+        let mut mine = world(&offsets);
+        let collider = MeshCollider::new(pb, tris);
+        let report = resolve_body_collisions(&mut mine, &collider, DEFAULT_EPSILON_M);
+        let n = mine.len() as f32;
+        fig.inside.0 += (report.inside_before * n).round() as usize;
+        fig.inside.1 += (report.inside_after * n).round() as usize;
+        net_world.push(mine);
+        skin_world.push(skinned_world);
+        sim_world.push(world(truth));
+    }
+    let (a, n) = acceleration_gap(&net_world, &sim_world);
+    let (b, _) = acceleration_gap(&skin_world, &sim_world);
+    fig.noise_sum = (a, b);
+    fig.noise_count = n;
+    Ok(fig)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn acceleration_gap_is_zero_for_a_copy_and_counts_inner_frames() {
+        let a: Vec<Vec<Vec3>> = (0..4)
+            .map(|t| vec![Vec3::splat((t * t) as f32); 2])
+            .collect();
+        assert_eq!(acceleration_gap(&a, &a), (0.0, 4));
+        let mut b = a.clone();
+        b[2][0].x += 1.0; // a bump: second differences change by 1 at t = 1 and -2 at t = 2
+        let (sum, n) = acceleration_gap(&b, &a);
+        assert_eq!(n, 4);
+        assert!((sum - 3.0).abs() < 1e-9);
+    }
+}

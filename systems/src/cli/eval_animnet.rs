@@ -1,0 +1,104 @@
+//! `deepcloth eval animnet`: AnimNet against the simulation on a dataset's sequences, beside
+//! the garment skinned through its binding and the map's own ceiling; one JSON line a garment
+//! kind and motion, then one a kind over every motion.
+
+use clap::Args;
+use deepcloth::Result;
+use deepcloth::dataset::anim_samples::AnimDataset;
+use deepcloth::uv::{MapResolution, MaskEncoding};
+use deepcloth_nets::animnet_eval::{AnimModel, SequenceFigures, evaluate_sequence};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+/// Arguments of `eval animnet`.
+#[derive(Debug, Args)]
+pub struct EvalAnimNetArgs {
+    /// The dataset folder.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Split: test, val, train, or all (every sequence, e.g. of motions never seen).
+    #[arg(long, default_value = "test")]
+    pub split: String,
+    /// The model folder (run.json, model.bpk).
+    #[arg(long)]
+    pub model: PathBuf,
+    /// Backend: flex or wgpu.
+    #[arg(long, default_value = "flex")]
+    pub device: String,
+    /// At most this many sequences (spread over the split), for a quick look.
+    #[arg(long)]
+    pub max_sequences: Option<usize>,
+    /// Print JSON lines (the default output; kept for symmetry with other commands).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The motion a sequence's manifest name stands for: its clip without the window's start.
+fn motion_of(name: &str) -> &str {
+    name.split('@').next().unwrap_or(name)
+}
+
+/// Runs `eval animnet`.
+pub fn run(a: EvalAnimNetArgs) -> Result<()> {
+    if !["test", "val", "train", "all"].contains(&a.split.as_str()) {
+        return Err(deepcloth::Error::InvalidArgument(format!(
+            "--split {}: use test, val, train or all",
+            a.split
+        )));
+    }
+    let device = crate::cli::train::device(&a.device)?;
+    let model = AnimModel::load(&a.model, &device)?;
+    let res = MapResolution::from_texels(model.run.net.res)?;
+    let encoding = MaskEncoding::parse(&model.run.data.encoding, model.run.data.tau)?;
+    let (body_model, _) = crate::cli::common::shaped_body("")?;
+    let mut data = AnimDataset::open(&a.data, &body_model, res, encoding)?;
+    let mut seqs = data.sequences(&a.split, model.run.data.garment_kind()?);
+    if let Some(m) = a.max_sequences.filter(|&m| m > 0 && m < seqs.len()) {
+        let step = seqs.len() as f64 / m as f64;
+        seqs = (0..m).map(|k| seqs[(k as f64 * step) as usize]).collect();
+    }
+    if seqs.is_empty() {
+        return Err(deepcloth::Error::InvalidArgument(format!(
+            "{}: no {} sequence of a kind the model knows",
+            a.data.display(),
+            a.split
+        )));
+    }
+    let bar = indicatif::ProgressBar::new(seqs.len() as u64);
+    let mut groups: BTreeMap<(String, String), (usize, SequenceFigures)> = BTreeMap::new();
+    for &i in &seqs {
+        let rec = data.manifest.sequences[i].clone();
+        let kind = data.manifest.garments[rec.garment].kind.clone();
+        let seq = data.read(i)?;
+        let fig = evaluate_sequence(&model, &mut data, &seq)?;
+        for key in [
+            (kind.clone(), motion_of(&rec.motion).to_string()),
+            (kind, "all".to_string()),
+        ] {
+            let g = groups.entry(key).or_default();
+            g.0 += 1;
+            g.1.add(fig.clone());
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    for ((kind, motion), (n, fig)) in &groups {
+        let mut line = fig.summary();
+        line["kind"] = kind.clone().into();
+        line["motion"] = motion.clone().into();
+        line["sequences"] = (*n).into();
+        // The PointNet baseline of the paper's comparison is not trained yet.
+        line["pointnet_mean_mm"] = serde_json::Value::Null;
+        say!("{line}");
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn motions_drop_the_window_start() {
+        assert_eq!(super::motion_of("002_03@418"), "002_03");
+        assert_eq!(super::motion_of("random:7"), "random:7");
+    }
+}

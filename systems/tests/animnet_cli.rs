@@ -1,0 +1,123 @@
+//! AnimNet end to end through the command line on a tiny sampled dataset: `dataset --sample`,
+//! `train animnet`, `eval animnet`. An untrained residual network is exactly the skinning
+//! baseline (its head starts at zero), and a few steps of training lower the loss.
+
+use std::path::Path;
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_deepcloth");
+
+fn run(args: &[&str]) -> String {
+    let out = Command::new(BIN).args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "deepcloth {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+fn eval_lines(data: &str, model: &str) -> Vec<serde_json::Value> {
+    run(&[
+        "eval", "animnet", "--data", data, "--model", model, "--split", "all", "--json",
+    ])
+    .lines()
+    .map(|l| serde_json::from_str(l).unwrap())
+    .collect()
+}
+
+#[test]
+fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
+    let root = std::env::temp_dir().join(format!("dc-animnet-cli-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let data = root.join("data");
+    let fixture =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/cc_base_002_01_first16.bvh");
+    let d = data.to_str().unwrap();
+    run(&[
+        "dataset",
+        "--out",
+        d,
+        "--garments",
+        "style/upper_train_0000,style/lower_train_0000",
+        "--clips",
+        fixture.to_str().unwrap(),
+        "--sample",
+        "10",
+        "--random-share",
+        "0.3",
+        "--frames",
+        "3",
+        "--shapes",
+        "2",
+        "--seed",
+        "3",
+    ]);
+    let train = |out: &Path, steps: &str, lr: &str| {
+        run(&[
+            "train",
+            "animnet",
+            "--data",
+            d,
+            "--out",
+            out.to_str().unwrap(),
+            "--steps",
+            steps,
+            "--batch",
+            "4",
+            "--lr",
+            lr,
+            "--val-samples",
+            "3",
+        ])
+    };
+    // One step at a negligible rate: the network is still its zero-headed start.
+    let untrained = root.join("untrained");
+    train(&untrained, "1", "1e-12");
+    let lines = eval_lines(d, untrained.to_str().unwrap());
+    assert!(!lines.is_empty());
+    for l in &lines {
+        for key in [
+            "kind",
+            "motion",
+            "sequences",
+            "animnet_mean_mm",
+            "animnet_p95_mm",
+            "pointnet_mean_mm",
+            "skinned_mean_mm",
+            "temporal_noise_mm",
+            "skinned_temporal_noise_mm",
+            "penetration_before",
+            "penetration_after",
+        ] {
+            assert!(l.get(key).is_some(), "{key} missing in {l}");
+        }
+        let (a, s) = (
+            l["animnet_mean_mm"].as_f64().unwrap(),
+            l["skinned_mean_mm"].as_f64().unwrap(),
+        );
+        assert!(s > 1.0, "{l}");
+        assert!(
+            (a - s).abs() < 0.01,
+            "untrained {a} mm against skinned {s} mm: {l}"
+        );
+        assert!(
+            l["penetration_after"].as_f64().unwrap() <= l["penetration_before"].as_f64().unwrap()
+        );
+    }
+    // Forty steps: the training loss comes down.
+    let trained = root.join("trained");
+    train(&trained, "40", "1e-3");
+    let metrics: Vec<serde_json::Value> = std::fs::read_to_string(trained.join("metrics.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let (first, last) = (
+        metrics[0]["train_mm"].as_f64().unwrap(),
+        metrics.last().unwrap()["train_mm"].as_f64().unwrap(),
+    );
+    assert!(last < first, "training loss {first} -> {last} mm");
+    assert!(trained.join("loss.png").exists() && trained.join("model.bpk").exists());
+    std::fs::remove_dir_all(root).ok();
+}

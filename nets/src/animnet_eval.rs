@@ -4,17 +4,19 @@
 //! noise (how far per-vertex acceleration departs from the simulation's), and the share of
 //! vertices inside the body before and after the collision resolve.
 //!
-//! A residual network's vertices are the garment's own skinned vertices plus the network's
-//! correction read at their UVs (so vertices under another layer keep their own geometry);
-//! a plain network's are its shift map read at their UVs.
+//! Vertices come from the network's map as the runtime takes them
+//! ([`predicted_offsets`](deepcloth::dataset::anim_samples::predicted_offsets)).
 
 use crate::animnet::AnimNet;
-use crate::animnet_train::{AnimNetRun, stack_samples};
+use crate::animnet_train::{AnimNetRun, stack_inputs};
 use crate::error::{NetError, Result};
 use burn::prelude::*;
 use deepcloth::body::{MeshId, SkinningMethod};
 use deepcloth::dataset::Sequence;
-use deepcloth::dataset::anim_samples::{AnimDataset, AnimSample, read_shifts};
+use deepcloth::dataset::anim_samples::{
+    AnimDataset, AnimSample, FrameInputs, body_offsets, predicted_offsets, read_shifts,
+    world_positions,
+};
 use deepcloth::sim::MeshCollider;
 use deepcloth::sim::resolve::{DEFAULT_EPSILON_M, resolve_body_collisions};
 use glam::Vec3;
@@ -64,7 +66,7 @@ impl AnimModel {
         let res = self.run.net.res;
         let mut out = Vec::with_capacity(samples.len());
         for chunk in samples.chunks(32) {
-            let (rest, body, skinned, _, _) = stack_samples(chunk, res, &self.device)?;
+            let (rest, body, skinned) = stack_inputs(chunk, res, &self.device)?;
             let pred = self.net.forward(rest, body, skinned);
             let data: Vec<f32> = pred
                 .into_data()
@@ -173,54 +175,28 @@ pub fn evaluate_sequence(
             .skeleton
             .as_ref()
             .expect("a posed body has its skeleton");
-        let skinned_world = prep.skinned(body, skeleton);
-        let skinned = deepcloth::dataset::anim_samples::body_offsets(
-            body_model,
-            &posed,
-            prep,
-            &skinned_world,
-        );
-        let net_read = read_shifts(prep, &pred[f], res);
-        let offsets: Vec<Vec3> = if model.run.net.residual {
-            let skinned_read = read_shifts(prep, &samples[f].skinned, res);
-            net_read
-                .iter()
-                .zip(&skinned_read)
-                .zip(&skinned)
-                .map(|((p, m), o)| *p - *m + *o)
-                .collect()
-        } else {
-            net_read
+        let inputs = FrameInputs {
+            body: Vec::new(),
+            skinned_map: samples[f].skinned.clone(),
+            skinned: body_offsets(body_model, &posed, prep, &prep.skinned(body, skeleton)),
         };
+        let offsets = predicted_offsets(prep, &pred[f], &inputs, res, model.run.net.residual);
         let truth = &seq.offsets[f];
         let ceiling = read_shifts(prep, &samples[f].target, res);
         for v in 0..truth.len() {
             fig.errors.push(offsets[v].distance(truth[v]));
-            fig.skinned_sum += skinned[v].distance(truth[v]) as f64;
+            fig.skinned_sum += inputs.skinned[v].distance(truth[v]) as f64;
             fig.ceiling_sum += ceiling[v].distance(truth[v]) as f64;
         }
-        // World positions: body sub-vertex plus the root-frame offset turned back.
-        let rf = posed.root.expect("a posed body has its root frame");
-        let pb = posed.mesh_positions(body_model, MeshId::Body);
-        let world = |o: &[Vec3]| -> Vec<Vec3> {
-            prep.correspondences
-                .iter()
-                .zip(o)
-                .map(|(c, o)| {
-                    let [a, b, d] = tris[c.triangle as usize].map(|i| pb[i as usize]);
-                    a * c.bary.x + b * c.bary.y + d * c.bary.z + rf.heading * *o
-                })
-                .collect()
-        };
-        let mut mine = world(&offsets);
-        let collider = MeshCollider::new(pb, tris);
+        let mut mine = world_positions(body_model, &posed, prep, &offsets);
+        let collider = MeshCollider::new(posed.mesh_positions(body_model, MeshId::Body), tris);
         let report = resolve_body_collisions(&mut mine, &collider, DEFAULT_EPSILON_M);
         let n = mine.len() as f32;
         fig.inside.0 += (report.inside_before * n).round() as usize;
         fig.inside.1 += (report.inside_after * n).round() as usize;
         net_world.push(mine);
-        skin_world.push(skinned_world);
-        sim_world.push(world(truth));
+        skin_world.push(world_positions(body_model, &posed, prep, &inputs.skinned));
+        sim_world.push(world_positions(body_model, &posed, prep, truth));
     }
     let (a, n) = acceleration_gap(&net_world, &sim_world);
     let (b, _) = acceleration_gap(&skin_world, &sim_world);

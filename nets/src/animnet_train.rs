@@ -133,6 +133,25 @@ pub type AnimBatch = (Tensor<4>, Tensor<4>, Tensor<4>, Tensor<4>, Tensor<4>);
 
 /// Stacks samples into a batch on `device`.
 pub fn stack_samples(samples: &[AnimSample], res: usize, device: &Device) -> Result<AnimBatch> {
+    let (rest, body, skinned) = stack_inputs(samples, res, device)?;
+    let target: Vec<&[f32]> = samples.iter().map(|s| s.target.as_slice()).collect();
+    let region: Vec<&[f32]> = samples.iter().map(|s| s.region.as_slice()).collect();
+    Ok((
+        rest,
+        body,
+        skinned,
+        stack_channels(&target, 3, res, device)?,
+        stack_channels(&region, 1, res, device)?,
+    ))
+}
+
+/// Stacks the network's inputs of samples (rest maps, body normals, skinned shifts), which is
+/// all the runtime has (no target).
+pub fn stack_inputs(
+    samples: &[AnimSample],
+    res: usize,
+    device: &Device,
+) -> Result<(Tensor<4>, Tensor<4>, Tensor<4>)> {
     let pick = |f: fn(&AnimSample) -> &[f32], channels: usize| {
         let images: Vec<&[f32]> = samples.iter().map(f).collect();
         stack_channels(&images, channels, res, device)
@@ -142,8 +161,6 @@ pub fn stack_samples(samples: &[AnimSample], res: usize, device: &Device) -> Res
         pick(|s| &s.rest, garment_channels)?,
         pick(|s| &s.body, 3)?,
         pick(|s| &s.skinned, 3)?,
-        pick(|s| &s.target, 3)?,
-        pick(|s| &s.region, 1)?,
     ))
 }
 

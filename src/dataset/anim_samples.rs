@@ -266,21 +266,19 @@ impl<'m> AnimDataset<'m> {
         })?;
         let (_, body, _) = &self.bodies[garment.body];
         let posed = body.pose(pose, SkinningMethod::Linear)?;
-        let skeleton = posed
-            .skeleton
-            .as_ref()
-            .expect("a posed body has its skeleton");
-        let skinned = body_offsets(
+        let maps = self.raster.render_new(self.model, &posed);
+        let inputs = frame_inputs(
             self.model,
+            body,
             &posed,
             &garment.prep,
-            &garment.prep.skinned(body, skeleton),
+            &garment.plan,
+            &maps.normals,
         );
-        let maps = self.raster.render_new(self.model, &posed);
         Ok(AnimSample {
             rest: garment.rest.data.clone(),
-            body: planar(&maps.normals, 1.0),
-            skinned: planar(&garment.plan.posed_map(&skinned).shift, SHIFT_SCALE_M),
+            body: inputs.body,
+            skinned: inputs.skinned_map,
             target: planar(
                 &garment.plan.posed_map(&seq.offsets[frame]).shift,
                 SHIFT_SCALE_M,
@@ -327,6 +325,83 @@ pub fn skinned_shifts(
         .expect("a posed body has its skeleton");
     let skinned = prep.skinned(body, skeleton);
     Ok(body_offsets(model, &posed, prep, &skinned))
+}
+
+/// What AnimNet reads of one garment on one posed body, beside its rest map: the body's
+/// normal map and the garment skinned through its binding, as a shift map and per vertex.
+#[derive(Debug, Clone)]
+pub struct FrameInputs {
+    /// Root-frame body normals, planar `[3, R, R]`.
+    pub body: Vec<f32>,
+    /// The skinned garment's shift map, planar `[3, R, R]`, [`SHIFT_SCALE_M`] units.
+    pub skinned_map: Vec<f32>,
+    /// The skinned garment's root-frame offsets, per vertex, metres.
+    pub skinned: Vec<Vec3>,
+}
+
+/// [`FrameInputs`] of `prep` (rasterized by `plan`) on `posed`, whose normal map is `normals`.
+pub fn frame_inputs(
+    model: &BodyModel,
+    body: &ShapedBody,
+    posed: &crate::body::PosedBody,
+    prep: &PreparedGarment,
+    plan: &GarmentMapPlan,
+    normals: &[Vec3],
+) -> FrameInputs {
+    let skeleton = posed
+        .skeleton
+        .as_ref()
+        .expect("a posed body has its skeleton");
+    let skinned = body_offsets(model, posed, prep, &prep.skinned(body, skeleton));
+    FrameInputs {
+        body: planar(normals, 1.0),
+        skinned_map: planar(&plan.posed_map(&skinned).shift, SHIFT_SCALE_M),
+        skinned,
+    }
+}
+
+/// Per-vertex root-frame offsets from a network's shift map `pred` (`[3, R, R]`). A residual
+/// network's vertices are their own skinned offsets plus its correction read at their UVs
+/// (vertices under another layer keep their own geometry); a plain network's are its map read
+/// at their UVs.
+pub fn predicted_offsets(
+    prep: &PreparedGarment,
+    pred: &[f32],
+    inputs: &FrameInputs,
+    res: usize,
+    residual: bool,
+) -> Vec<Vec3> {
+    let read = read_shifts(prep, pred, res);
+    if !residual {
+        return read;
+    }
+    let skinned_read = read_shifts(prep, &inputs.skinned_map, res);
+    read.iter()
+        .zip(&skinned_read)
+        .zip(&inputs.skinned)
+        .map(|((p, m), o)| *p - *m + *o)
+        .collect()
+}
+
+/// World positions from root-frame offsets: each vertex's posed body sub-vertex plus its offset
+/// turned back from the root frame.
+pub fn world_positions(
+    model: &BodyModel,
+    posed: &crate::body::PosedBody,
+    prep: &PreparedGarment,
+    offsets: &[Vec3],
+) -> Vec<Vec3> {
+    let tris = &model.mesh(MeshId::Body).triangles;
+    let rf = posed.root.expect("a posed body has its root frame");
+    let pb = posed.mesh_positions(model, MeshId::Body);
+    prep.correspondences
+        .iter()
+        .zip(offsets)
+        .map(|(c, o)| {
+            let [a, b, d] = tris[c.triangle as usize].map(|i| pb[i as usize]);
+            a * c.bary.x + b * c.bary.y + d * c.bary.z + rf.heading * *o
+        })
+        .collect()
 }
 
 /// World positions of a body-UV garment's vertices as root-frame offsets from their posed body

@@ -297,16 +297,25 @@ pub fn spawn_crowd(world: &mut World, plan: &CrowdPlan, assets: &CrowdAssets) ->
 
 /// An app with the plugin (two compute threads, as on a 2-core machine) and the deformer.
 pub fn crowd_app(model: &BodyModel, config: RuntimeConfig, deform: DeformKind) -> App {
+    crowd_app_with(
+        model,
+        config,
+        match deform {
+            DeformKind::Skin => ActiveDeformer(Box::new(SkinnedDeformer)),
+            DeformKind::Sim => ActiveDeformer(Box::new(SimulatedDeformer::new())),
+        },
+    )
+}
+
+/// [`crowd_app`] with a deformer of the caller's (the neural one, which needs its model).
+pub fn crowd_app_with(model: &BodyModel, config: RuntimeConfig, deformer: ActiveDeformer) -> App {
     let mut app = App::new();
     app.add_plugins(crate::plugin::two_core_task_pools());
     app.add_plugins(DeepClothPlugin {
         model: model.clone(),
         config,
     });
-    app.insert_resource(match deform {
-        DeformKind::Skin => ActiveDeformer(Box::new(SkinnedDeformer)),
-        DeformKind::Sim => ActiveDeformer(Box::new(SimulatedDeformer::new())),
-    });
+    app.insert_resource(deformer);
     app.finish();
     app.cleanup();
     app

@@ -3,20 +3,23 @@
 //! writes the vertices back. Two deformers: skinned (the game-engine default and fidelity
 //! baseline) and simulated (XPBD, the physics baseline).
 
-use crate::components::{BodyShape, CurrentPose, PosedBodyState};
-use crate::garment_stages::{GarmentFault, GarmentModel, GarmentOf, GarmentVertices};
+use crate::components::{BodyMapsState, BodyShape, CurrentPose, PosedBodyState};
+use crate::garment_stages::{GarmentFault, GarmentLayer, GarmentModel, GarmentOf, GarmentVertices};
 use crate::plugin::{BodyModelResource, RuntimeConfig};
 use bevy_ecs::prelude::*;
 use bevy_tasks::{ComputeTaskPool, ParallelSlice};
 use deepcloth::body::{BodyModel, PosedBody, ShapedBody, SkinningMethod};
 use deepcloth::garment::library::PreparedGarment;
+use deepcloth::garment::uv_map::GarmentMapPlan;
 use deepcloth::motion::Pose;
 use deepcloth::sim::drive::DriveParams;
 use deepcloth::sim::garment_sim::{GarmentSim, root_frame_body_collider, root_frame_targets};
+use deepcloth::uv::BodyMaps;
 use glam::Vec3;
 use std::collections::HashMap;
 
 /// One garment of the frame, as a deformer sees it.
+#[derive(Clone, Copy)]
 pub struct DeformInput<'a> {
     /// The garment entity (a stateful deformer keys its state by it).
     pub entity: Entity,
@@ -30,12 +33,16 @@ pub struct DeformInput<'a> {
     pub posed: &'a PosedBody,
     /// The body model.
     pub model: &'a BodyModel,
+    /// Its body's maps this frame (normals and positions, root frame).
+    pub maps: &'a BodyMaps,
+    /// The garment's map plan on the body chart, when it has one (body-UV garments).
+    pub plan: Option<&'a GarmentMapPlan>,
     /// Seconds since the previous frame.
     pub dt: f32,
 }
 
 impl DeformInput<'_> {
-    fn skeleton(&self) -> &deepcloth::body::PosedSkeleton {
+    pub(crate) fn skeleton(&self) -> &deepcloth::body::PosedSkeleton {
         self.posed
             .skeleton
             .as_ref()
@@ -65,7 +72,7 @@ pub trait GarmentDeformer: Send + Sync {
 }
 
 /// Maps `f` over the frame's garments on bevy's compute pool (one task a chunk of garments).
-fn par_garments<T: Send + 'static>(
+pub(crate) fn par_garments<T: Send + 'static>(
     frame: &[DeformInput<'_>],
     f: impl Fn(&DeformInput<'_>) -> T + Send + Sync,
 ) -> Vec<T> {
@@ -356,11 +363,12 @@ pub fn deform_garments(
     model: Res<BodyModelResource>,
     config: Res<RuntimeConfig>,
     mut removed: RemovedComponents<GarmentModel>,
-    bodies: Query<(&BodyShape, &PosedBodyState, &CurrentPose)>,
+    bodies: Query<(&BodyShape, &PosedBodyState, &CurrentPose, &BodyMapsState)>,
     mut garments: Query<(
         Entity,
         &GarmentOf,
         &GarmentModel,
+        Option<&GarmentLayer>,
         &mut GarmentVertices,
         &mut GarmentFault,
     )>,
@@ -371,8 +379,8 @@ pub fn deform_garments(
     let dt = (1.0 / config.frame_rate) as f32;
     let mut order = Vec::new();
     let mut inputs = Vec::new();
-    for (e, owner, garment, _, _) in garments.iter() {
-        let Ok((shape, posed, current)) = bodies.get(owner.0) else {
+    for (e, owner, garment, layer, _, _) in garments.iter() {
+        let Ok((shape, posed, current, maps)) = bodies.get(owner.0) else {
             continue;
         };
         if posed.0.skeleton.is_none() || current.fault.is_some() {
@@ -386,13 +394,15 @@ pub fn deform_garments(
             body: &shape.0,
             posed: &posed.0,
             model: &model.model,
+            maps: &maps.0,
+            plan: layer.map(|l| &*l.plan),
             dt,
         });
     }
     let out = deformer.0.deform(&inputs);
     drop(inputs);
     for (e, result) in order.into_iter().zip(out) {
-        if let Ok((_, _, _, mut v, mut fault)) = garments.get_mut(e) {
+        if let Ok((_, _, _, _, mut v, mut fault)) = garments.get_mut(e) {
             match result {
                 Ok(verts) => {
                     v.0 = verts;

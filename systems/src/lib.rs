@@ -15,6 +15,7 @@ pub mod crowd_run;
 mod deform;
 mod garment_stages;
 mod mesh_rebuild;
+pub mod neural_deform;
 mod normal_map_render;
 mod plugin;
 mod pose_update;

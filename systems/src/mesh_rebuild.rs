@@ -33,6 +33,12 @@ pub fn rebuild_meshes(
         .par_iter_mut()
         .for_each(|(owner, garment, layer, mut mesh)| {
             let mesh = &mut *mesh;
+            // A garment faulted on its first frame has no vertices yet.
+            if mesh.positions.len() != garment.0.rest.len() {
+                mesh.normals.clear();
+                mesh.regenerated = None;
+                return;
+            }
             vertex_normals_into(
                 &mesh.positions,
                 &garment.0.garment.triangles,

@@ -26,6 +26,43 @@ fn eval_lines(data: &str, model: &str) -> Vec<serde_json::Value> {
     .collect()
 }
 
+/// Every garment's deformed vertices after three frames of a two-character crowd at 64²,
+/// deformed by the AnimNet in `model` or by skinning.
+fn neural_vertices(model: &Path, neural: bool) -> Vec<Vec<glam::Vec3>> {
+    use deepcloth_systems::crowd::{CrowdAssets, crowd_app_with, plan_crowd, spawn_crowd};
+    use deepcloth_systems::neural_deform::NeuralDeformer;
+    use deepcloth_systems::*;
+    let body_model = deepcloth::body::BodyModel::load_default().unwrap();
+    let plan = plan_crowd(2, 4).unwrap();
+    let res = deepcloth::uv::MapResolution::R64;
+    let assets = CrowdAssets::load(&body_model, &plan, res).unwrap();
+    let config = RuntimeConfig {
+        map_resolution: res,
+        ..RuntimeConfig::default()
+    };
+    let deformer: Box<dyn GarmentDeformer> = if neural {
+        let m = deepcloth_nets::animnet_eval::AnimModel::load(model, &burn::tensor::Device::flex())
+            .unwrap();
+        Box::new(NeuralDeformer::new(m).unwrap())
+    } else {
+        Box::new(SkinnedDeformer)
+    };
+    let mut app = crowd_app_with(&body_model, config, ActiveDeformer(deformer));
+    let entities = spawn_crowd(app.world_mut(), &plan, &assets);
+    deepcloth_systems::crowd_run::run_crowd(&mut app, &entities, 0, 3, None, &[], |_| {});
+    let w = app.world();
+    entities
+        .characters
+        .iter()
+        .flat_map(|(_, gs)| gs.iter())
+        .map(|&g| {
+            let fault = &w.get::<GarmentFault>(g).unwrap().0;
+            assert!(fault.is_none(), "{fault:?}");
+            w.get::<GarmentVertices>(g).unwrap().0.clone()
+        })
+        .collect()
+}
+
 #[test]
 fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
     let root = std::env::temp_dir().join(format!("dc-animnet-cli-{}", std::process::id()));
@@ -103,6 +140,22 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
         );
         assert!(
             l["penetration_after"].as_f64().unwrap() <= l["penetration_before"].as_f64().unwrap()
+        );
+    }
+    // In the runtime: the untrained neural deformer animates a crowd as skinning does (real
+    // outfits; the skirt-free crowd is all body-UV garments).
+    let neural = neural_vertices(&untrained, true);
+    let skinned = neural_vertices(&untrained, false);
+    assert_eq!(neural.len(), skinned.len());
+    for (a, b) in neural.iter().zip(&skinned) {
+        let gap = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| x.distance(*y))
+            .fold(0.0f32, f32::max);
+        assert!(
+            gap < 1e-4,
+            "the untrained neural deformer is {gap} m from skinning"
         );
     }
     // Forty steps: the training loss comes down.

@@ -8,9 +8,7 @@ use bevy_ecs::schedule::{LogLevel, ScheduleBuildSettings};
 use deepcloth::body::{BodyModel, MeshId};
 use deepcloth::sim::MeshCollider;
 use deepcloth::uv::MapResolution;
-use deepcloth_systems::crowd::{
-    CrowdAssets, CrowdPlan, DeformKind, crowd_app, plan_crowd, spawn_crowd,
-};
+use deepcloth_systems::crowd::{CrowdAssets, CrowdPlan, crowd_app, plan_crowd, spawn_crowd};
 use deepcloth_systems::crowd_run::run_crowd;
 use deepcloth_systems::*;
 use std::sync::OnceLock;
@@ -41,7 +39,7 @@ struct Order(Vec<&'static str>);
 #[test]
 fn stages_run_in_the_cards_order_with_no_ambiguities() {
     let (model, _, _) = crowd(1);
-    let mut app = crowd_app(model, config(), DeformKind::Skin);
+    let mut app = crowd_app(model, config(), ActiveDeformer::skinned());
     app.init_resource::<Order>();
     use DeepClothSystems as S;
     let names = [
@@ -79,7 +77,7 @@ fn stages_run_in_the_cards_order_with_no_ambiguities() {
 #[test]
 fn a_crowd_steps_resolves_its_layers_and_hides_skin_under_clothes() {
     let (model, plan, assets) = crowd(3);
-    let mut app = crowd_app(model, config(), DeformKind::Skin);
+    let mut app = crowd_app(model, config(), ActiveDeformer::skinned());
     let entities = spawn_crowd(app.world_mut(), plan, assets);
     let stats = run_crowd(&mut app, &entities, 0, 4, None, &[], |_| {});
     assert_eq!(stats.frames, 4);
@@ -136,7 +134,7 @@ fn the_simulated_deformer_drives_garments_and_forgets_removed_ones() {
     let (model, plan, assets) = crowd(1);
     let mut plan = plan.clone();
     plan.characters.truncate(1);
-    let mut app = crowd_app(model, config(), DeformKind::Sim);
+    let mut app = crowd_app(model, config(), ActiveDeformer::simulated());
     let entities = spawn_crowd(app.world_mut(), &plan, assets);
     for _ in 0..2 {
         app.update();
@@ -176,7 +174,7 @@ fn the_simulated_deformer_drives_garments_and_forgets_removed_ones() {
 #[test]
 fn characters_join_and_leave_a_running_crowd() {
     let (model, plan, assets) = crowd(3);
-    let mut app: App = crowd_app(model, config(), DeformKind::Skin);
+    let mut app: App = crowd_app(model, config(), ActiveDeformer::skinned());
     let mut first = plan.clone();
     first.characters.truncate(2);
     let entities = spawn_crowd(app.world_mut(), &first, assets);
@@ -221,7 +219,7 @@ fn regenerate_mode_rebuilds_each_garment_from_its_posed_map() {
         mesh_rebuild: MeshRebuildMode::Regenerated,
         ..config()
     };
-    let mut app = crowd_app(model, config, DeformKind::Skin);
+    let mut app = crowd_app(model, config, ActiveDeformer::skinned());
     let entities = spawn_crowd(app.world_mut(), &plan, assets);
     for _ in 0..2 {
         app.update();
@@ -263,7 +261,7 @@ const GOLDEN_CROWD_CHECKSUM: &str = "437269538da1f9af";
 #[test]
 fn golden_hash_of_the_crowds_vertex_buffers() {
     let (model, plan, assets) = crowd(3);
-    let mut app = crowd_app(model, config(), DeformKind::Skin);
+    let mut app = crowd_app(model, config(), ActiveDeformer::skinned());
     let entities = spawn_crowd(app.world_mut(), plan, assets);
     let stats = run_crowd(&mut app, &entities, 0, 3, None, &[], |_| {});
     println!("crowd checksum: {}", stats.output_checksum);

@@ -155,7 +155,8 @@ fn ci_package(name: &str) -> Option<PathBuf> {
 /// garment vertices of each garment), world frame.
 fn crowd_scene_and_runtime(dir: &Path) -> (Vec<glam::Vec3>, Vec<Vec<glam::Vec3>>) {
     use deepcloth::uv::MapResolution;
-    use deepcloth_systems::crowd::{CrowdAssets, DeformKind, crowd_app, plan_crowd, spawn_crowd};
+    use deepcloth_systems::ActiveDeformer;
+    use deepcloth_systems::crowd::{CrowdAssets, crowd_app, plan_crowd, spawn_crowd};
     deepcloth_systems::cli::run(<deepcloth_systems::cli::Cli as clap::Parser>::parse_from([
         "deepcloth",
         "crowd",
@@ -178,7 +179,7 @@ fn crowd_scene_and_runtime(dir: &Path) -> (Vec<glam::Vec3>, Vec<Vec<glam::Vec3>>
         map_resolution: MapResolution::R64,
         ..Default::default()
     };
-    let mut app = crowd_app(&model, config, DeformKind::Skin);
+    let mut app = crowd_app(&model, config, ActiveDeformer::skinned());
     let crowd = spawn_crowd(app.world_mut(), &plan, &assets);
     for _ in 0..3 {
         app.update();

@@ -5,8 +5,8 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use deepcloth::body::BodyModel;
 use deepcloth::uv::MapResolution;
-use deepcloth_systems::RuntimeConfig;
-use deepcloth_systems::crowd::{CrowdAssets, DeformKind, crowd_app, plan_crowd, spawn_crowd};
+use deepcloth_systems::crowd::{CrowdAssets, crowd_app, plan_crowd, spawn_crowd};
+use deepcloth_systems::{ActiveDeformer, RuntimeConfig};
 
 fn crowd_frame(c: &mut Criterion) {
     let model = BodyModel::load_default().unwrap();
@@ -14,7 +14,7 @@ fn crowd_frame(c: &mut Criterion) {
     for n in [16, 64] {
         let plan = plan_crowd(n, 1).unwrap();
         let assets = CrowdAssets::load(&model, &plan, MapResolution::R128).unwrap();
-        let mut app = crowd_app(&model, RuntimeConfig::default(), DeformKind::Skin);
+        let mut app = crowd_app(&model, RuntimeConfig::default(), ActiveDeformer::skinned());
         let crowd = spawn_crowd(app.world_mut(), &plan, &assets);
         app.update();
         let garments: usize = crowd.characters.iter().map(|(_, g)| g.len()).sum();

@@ -31,6 +31,61 @@ pub enum DeformKind {
     Skin,
     /// The XPBD simulator.
     Sim,
+    /// AnimNet (its model folder given apart).
+    Neural,
+}
+
+/// The body map resolution of a run: `asked`, or 128; with the neural deformer the model's own
+/// (another is refused: the network reads maps of its training resolution only).
+pub fn map_resolution(
+    deform: DeformKind,
+    asked: Option<usize>,
+    anim_model: &std::path::Path,
+) -> Result<usize> {
+    if deform != DeformKind::Neural {
+        return Ok(asked.unwrap_or(128));
+    }
+    let run_path = anim_model.join("run.json");
+    let bytes = std::fs::read(&run_path).map_err(|e| Error::io(&run_path, e))?;
+    let run: deepcloth_nets::animnet_train::AnimNetRun = serde_json::from_slice(&bytes)
+        .map_err(|e| Error::parse(&run_path, deepcloth::error::Place::Whole, e.to_string()))?;
+    match asked {
+        Some(r) if r != run.net.res => Err(Error::InvalidArgument(format!(
+            "--res {r}: {} reads {}² maps only",
+            anim_model.display(),
+            run.net.res
+        ))),
+        _ => Ok(run.net.res),
+    }
+}
+
+/// Where `--deform neural` finds AnimNet by default.
+pub const DEFAULT_ANIM_MODEL: &str = "assets/models/animnet";
+
+impl DeformKind {
+    /// The deformer of this kind; the neural one loads its model from `anim_model` (flex).
+    pub fn deformer(self, anim_model: &std::path::Path) -> Result<ActiveDeformer> {
+        Ok(match self {
+            DeformKind::Skin => ActiveDeformer(Box::new(SkinnedDeformer)),
+            DeformKind::Sim => ActiveDeformer(Box::new(SimulatedDeformer::new())),
+            DeformKind::Neural => {
+                let model = deepcloth_nets::animnet_eval::AnimModel::load(
+                    anim_model,
+                    &burn::tensor::Device::flex(),
+                )?;
+                ActiveDeformer(Box::new(crate::neural_deform::NeuralDeformer::new(model)?))
+            }
+        })
+    }
+
+    /// The name `--deform` takes.
+    pub fn name(self) -> &'static str {
+        match self {
+            DeformKind::Skin => "skin",
+            DeformKind::Sim => "sim",
+            DeformKind::Neural => "neural",
+        }
+    }
 }
 
 impl std::str::FromStr for DeformKind {
@@ -39,8 +94,9 @@ impl std::str::FromStr for DeformKind {
         match s {
             "skin" => Ok(DeformKind::Skin),
             "sim" => Ok(DeformKind::Sim),
+            "neural" => Ok(DeformKind::Neural),
             _ => Err(Error::InvalidArgument(format!(
-                "--deform {s}: use skin or sim"
+                "--deform {s}: use skin, sim or neural"
             ))),
         }
     }
@@ -296,19 +352,7 @@ pub fn spawn_crowd(world: &mut World, plan: &CrowdPlan, assets: &CrowdAssets) ->
 }
 
 /// An app with the plugin (two compute threads, as on a 2-core machine) and the deformer.
-pub fn crowd_app(model: &BodyModel, config: RuntimeConfig, deform: DeformKind) -> App {
-    crowd_app_with(
-        model,
-        config,
-        match deform {
-            DeformKind::Skin => ActiveDeformer(Box::new(SkinnedDeformer)),
-            DeformKind::Sim => ActiveDeformer(Box::new(SimulatedDeformer::new())),
-        },
-    )
-}
-
-/// [`crowd_app`] with a deformer of the caller's (the neural one, which needs its model).
-pub fn crowd_app_with(model: &BodyModel, config: RuntimeConfig, deformer: ActiveDeformer) -> App {
+pub fn crowd_app(model: &BodyModel, config: RuntimeConfig, deformer: ActiveDeformer) -> App {
     let mut app = App::new();
     app.add_plugins(crate::plugin::two_core_task_pools());
     app.add_plugins(DeepClothPlugin {

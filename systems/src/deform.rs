@@ -351,7 +351,19 @@ pub struct ActiveDeformer(pub Box<dyn GarmentDeformer>);
 
 impl Default for ActiveDeformer {
     fn default() -> Self {
+        ActiveDeformer::skinned()
+    }
+}
+
+impl ActiveDeformer {
+    /// Skinning through the binding.
+    pub fn skinned() -> Self {
         ActiveDeformer(Box::new(SkinnedDeformer))
+    }
+
+    /// The XPBD simulator with the dataset's settings.
+    pub fn simulated() -> Self {
+        ActiveDeformer(Box::new(SimulatedDeformer::new()))
     }
 }
 

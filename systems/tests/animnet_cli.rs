@@ -29,7 +29,7 @@ fn eval_lines(data: &str, model: &str) -> Vec<serde_json::Value> {
 /// Every garment's deformed vertices after three frames of a two-character crowd at 64²,
 /// deformed by the AnimNet in `model` or by skinning.
 fn neural_vertices(model: &Path, neural: bool) -> Vec<Vec<glam::Vec3>> {
-    use deepcloth_systems::crowd::{CrowdAssets, crowd_app_with, plan_crowd, spawn_crowd};
+    use deepcloth_systems::crowd::{CrowdAssets, crowd_app, plan_crowd, spawn_crowd};
     use deepcloth_systems::neural_deform::NeuralDeformer;
     use deepcloth_systems::*;
     let body_model = deepcloth::body::BodyModel::load_default().unwrap();
@@ -47,7 +47,7 @@ fn neural_vertices(model: &Path, neural: bool) -> Vec<Vec<glam::Vec3>> {
     } else {
         Box::new(SkinnedDeformer)
     };
-    let mut app = crowd_app_with(&body_model, config, ActiveDeformer(deformer));
+    let mut app = crowd_app(&body_model, config, ActiveDeformer(deformer));
     let entities = spawn_crowd(app.world_mut(), &plan, &assets);
     deepcloth_systems::crowd_run::run_crowd(&mut app, &entities, 0, 3, None, &[], |_| {});
     let w = app.world();

@@ -7,7 +7,7 @@ use deepcloth::body::BodyModel;
 use deepcloth::garment::GarmentKind;
 use deepcloth::uv::MapResolution;
 use deepcloth_nets::StyleModel;
-use deepcloth_systems::crowd::{CrowdAssets, DeformKind, crowd_app, plan_crowd, spawn_crowd};
+use deepcloth_systems::crowd::{CrowdAssets, crowd_app, plan_crowd, spawn_crowd};
 use deepcloth_systems::*;
 use std::path::Path;
 
@@ -20,7 +20,7 @@ fn a_styled_garment_decodes_animates_and_redecodes_when_its_style_changes() {
         map_resolution: MapResolution::R64,
         ..RuntimeConfig::default()
     };
-    let mut app = crowd_app(&model, config, DeformKind::Skin);
+    let mut app = crowd_app(&model, config, ActiveDeformer::skinned());
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models/paramnet_upper");
     let net = StyleModel::load(&dir, &burn::tensor::Device::flex()).unwrap();
     let mut models = StyleModels::default();

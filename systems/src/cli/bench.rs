@@ -25,12 +25,15 @@ pub struct BenchArgs {
     /// Untimed frames first (the simulated deformer drapes its garments on the first one).
     #[arg(long, default_value_t = 1)]
     pub warmup: usize,
-    /// Garment deformation: skin or sim (a comma-separated list runs each).
+    /// Garment deformation: skin, sim or neural (a comma-separated list runs each).
     #[arg(long, default_value = "skin")]
     pub deform: String,
-    /// Body map resolution (64, 128, 256).
-    #[arg(long, default_value_t = 128)]
-    pub res: usize,
+    /// AnimNet's model folder, for `neural`.
+    #[arg(long, default_value = crate::crowd::DEFAULT_ANIM_MODEL)]
+    pub anim_model: PathBuf,
+    /// Body map resolution (64, 128, 256; default 128, or the model's for `neural`).
+    #[arg(long)]
+    pub res: Option<usize>,
     /// Seed of the crowd's plan.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -47,7 +50,9 @@ pub struct BenchArgs {
 }
 
 fn one(n: usize, deform: DeformKind, a: &BenchArgs) -> Result<Value> {
-    let res = MapResolution::from_texels(a.res)?;
+    let deformer = deform.deformer(&a.anim_model)?;
+    let res_texels = crate::crowd::map_resolution(deform, a.res, &a.anim_model)?;
+    let res = MapResolution::from_texels(res_texels)?;
     let t0 = Instant::now();
     let model = BodyModel::load_default()?;
     let plan = plan_crowd(n, a.seed)?;
@@ -57,7 +62,7 @@ fn one(n: usize, deform: DeformKind, a: &BenchArgs) -> Result<Value> {
         map_resolution: res,
         ..RuntimeConfig::default()
     };
-    let mut app = crowd_app(&model, config, deform);
+    let mut app = crowd_app(&model, config, deformer);
     let crowd = spawn_crowd(app.world_mut(), &plan, &assets);
     let t1 = Instant::now();
     let stats = run_crowd(&mut app, &crowd, a.warmup, a.frames, None, &[], |_| {});
@@ -68,7 +73,7 @@ fn one(n: usize, deform: DeformKind, a: &BenchArgs) -> Result<Value> {
         "garments": stats.garments,
         "frames": a.frames,
         "deform": deform,
-        "res": a.res,
+        "res": res_texels,
         "stage_ms": {"pose_update": ms[0], "normal_map": ms[1], "decode": ms[2], "collision": ms[3], "mesh_rebuild": ms[4]},
         "garment_frames_per_s": stats.garment_frames_per_s,
         "us_per_garment_frame": 1e6 / stats.garment_frames_per_s.max(1e-12),
@@ -117,8 +122,12 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 if d == DeformKind::Sim && n > a.sim_up_to {
                     continue;
                 }
-                let d_name = if d == DeformKind::Skin { "skin" } else { "sim" };
-                let out = std::process::Command::new(&exe)
+                let d_name = d.name();
+                let mut child = std::process::Command::new(&exe);
+                if let Some(r) = a.res {
+                    child.args(["--res", &r.to_string()]);
+                }
+                let out = child
                     .args(["bench", "--json", "--characters", &n.to_string()])
                     .args([
                         "--frames",
@@ -126,7 +135,9 @@ pub fn run(a: BenchArgs) -> Result<()> {
                         "--warmup",
                         &a.warmup.to_string(),
                     ])
-                    .args(["--deform", d_name, "--res", &a.res.to_string()])
+                    .args(["--deform", d_name])
+                    .arg("--anim-model")
+                    .arg(&a.anim_model)
                     .args(["--seed", &a.seed.to_string()])
                     .output()
                     .map_err(|e| Error::io(&exe, e))?;

@@ -25,12 +25,16 @@ pub struct CrowdArgs {
     /// Output folder.
     #[arg(long, default_value = "out/crowd")]
     pub out: PathBuf,
-    /// Garment deformation: skin or sim.
+    /// Garment deformation: skin, sim or neural (AnimNet).
     #[arg(long, default_value = "skin")]
     pub deform: DeformKind,
-    /// Body map resolution (64, 128, 256).
-    #[arg(long, default_value_t = 128)]
-    pub res: usize,
+    /// AnimNet's model folder, for `--deform neural`.
+    #[arg(long, default_value = crate::crowd::DEFAULT_ANIM_MODEL)]
+    pub anim_model: PathBuf,
+    /// Body map resolution (64, 128, 256; default 128, or the model's with `--deform neural`,
+    /// which refuses another).
+    #[arg(long)]
+    pub res: Option<usize>,
     /// Seed of the crowd's plan.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -47,7 +51,12 @@ pub fn run(a: CrowdArgs) -> Result<()> {
     if a.frames == 0 {
         return Err(Error::InvalidArgument("--frames must be at least 1".into()));
     }
-    let res = MapResolution::from_texels(a.res)?;
+    let deformer = a.deform.deformer(&a.anim_model)?;
+    let res = MapResolution::from_texels(crate::crowd::map_resolution(
+        a.deform,
+        a.res,
+        &a.anim_model,
+    )?)?;
     let t0 = Instant::now();
     let model = BodyModel::load_default()?;
     let plan = plan_crowd(a.characters, a.seed)?;
@@ -72,7 +81,7 @@ pub fn run(a: CrowdArgs) -> Result<()> {
         map_resolution: res,
         ..RuntimeConfig::default()
     };
-    let mut app = crowd_app(&model, config, a.deform);
+    let mut app = crowd_app(&model, config, deformer);
     let crowd = spawn_crowd(app.world_mut(), &plan, &assets);
     let tiles = a.tiles.clamp(1, a.frames);
     let body_frames: Vec<usize> = (0..tiles)

@@ -164,6 +164,7 @@ pub fn scaling_plot(
         let colour = match d {
             DeformKind::Skin => [30, 90, 200],
             DeformKind::Sim => [230, 130, 20],
+            DeformKind::Neural => [40, 170, 80],
         };
         let mut pts = pts.clone();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));

@@ -292,6 +292,7 @@ fn a_bodys_garments_simulated_together_match_each_simulated_alone() {
     together.share_bodies = Some(true);
     let mut alone = SimulatedDeformer::new();
     alone.share_bodies = Some(false);
+    let no_maps = deepcloth::uv::BodyMaps::default();
     for frame in [10usize, 14, 18] {
         let posed = body
             .pose(&clip.poses[frame], deepcloth::body::SkinningMethod::Linear)
@@ -308,6 +309,8 @@ fn a_bodys_garments_simulated_together_match_each_simulated_alone() {
                     body,
                     posed: &posed,
                     model,
+                    maps: &no_maps,
+                    plan: None,
                     dt: 1.0 / 30.0,
                 })
                 .collect()

@@ -232,9 +232,9 @@ pub fn run_steps<T: TrainTask>(
         state.samples += samples as u64;
         part_samples += samples as u64;
         state.wall_s = wall_before + part_start.elapsed().as_secs_f64();
-        let validate = state.step % task.val_every() == 0 || state.step == schedule.steps;
+        let validate = state.step.is_multiple_of(task.val_every()) || state.step == schedule.steps;
         let mut val = None;
-        if validate || state.step % METRICS_EVERY == 0 {
+        if validate || state.step.is_multiple_of(METRICS_EVERY) {
             let acc = std::mem::take(&mut state.pending);
             let n = acc.1.max(1) as f64;
             let means: Vec<f64> = acc.0.iter().map(|s| s / n).collect();

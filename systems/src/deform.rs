@@ -367,6 +367,16 @@ impl ActiveDeformer {
     }
 }
 
+/// What [`deform_garments`] reads and writes of a garment.
+type DeformedGarment = (
+    Entity,
+    &'static GarmentOf,
+    &'static GarmentModel,
+    Option<&'static GarmentLayer>,
+    &'static mut GarmentVertices,
+    &'static mut GarmentFault,
+);
+
 /// Gathers every garment of the frame whose body is posed and not faulted, calls the deformer
 /// once, writes the vertices back (a garment the deformer fails keeps its last vertices and
 /// carries a [`GarmentFault`]).
@@ -376,14 +386,7 @@ pub fn deform_garments(
     config: Res<RuntimeConfig>,
     mut removed: RemovedComponents<GarmentModel>,
     bodies: Query<(&BodyShape, &PosedBodyState, &CurrentPose, &BodyMapsState)>,
-    mut garments: Query<(
-        Entity,
-        &GarmentOf,
-        &GarmentModel,
-        Option<&GarmentLayer>,
-        &mut GarmentVertices,
-        &mut GarmentFault,
-    )>,
+    mut garments: Query<DeformedGarment>,
 ) {
     for e in removed.read() {
         deformer.0.forget(e);

@@ -144,3 +144,34 @@ fn a_tiny_dataset_writes_reads_back_and_resumes() {
     assert_eq!((third.simulated, third.reused), (1, 3));
     std::fs::remove_dir_all(out).ok();
 }
+
+#[test]
+fn a_run_past_its_deadline_leaves_pending_sequences_that_the_next_run_makes() {
+    use deepcloth::dataset::{PENDING, generate_until};
+    let model = BodyModel::load_default().unwrap();
+    let out = std::env::temp_dir().join(format!("dc-dataset-deadline-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let recipe = DatasetRecipe {
+        garments: "procedural/pants_000".into(),
+        motions: vec![MotionSource::Random(0), MotionSource::Random(1)],
+        frames: 2,
+        shapes: 1,
+        seed: 4,
+        command: "test".into(),
+        sampling: None,
+    };
+    // A deadline already past: nothing is simulated, and the manifest says so.
+    let past = std::time::Instant::now();
+    let (manifest, stats) =
+        generate_until(&recipe, &model, &out, &mut |_, _, _| {}, Some(past)).unwrap();
+    assert_eq!((stats.simulated, stats.pending), (0, 2));
+    assert!(
+        manifest
+            .sequences
+            .iter()
+            .all(|s| s.file.is_none() && s.skipped.as_deref() == Some(PENDING))
+    );
+    let (_, again) = generate(&recipe, &model, &out, &mut |_, _, _| {}).unwrap();
+    assert_eq!((again.simulated, again.reused, again.pending), (2, 0, 0));
+    std::fs::remove_dir_all(out).ok();
+}

@@ -100,7 +100,20 @@ pub struct GenerateStats {
     pub reused: usize,
     /// Sequences skipped (with a record of why).
     pub skipped: usize,
+    /// Sequences left for a later run (the deadline passed before they started).
+    pub pending: usize,
 }
+
+/// What became of a sequence this run.
+enum Outcome {
+    Simulated,
+    Skipped,
+    Pending,
+}
+
+/// The `skipped` text of a sequence left for a later run.
+pub const PENDING: &str =
+    "pending: the run stopped at its deadline; run the same command again to go on";
 
 pub(crate) fn sha256_hex(bytes: &[u8]) -> String {
     use sha2::Digest;
@@ -160,6 +173,18 @@ pub fn generate(
     model: &BodyModel,
     out: &Path,
     progress: &mut dyn FnMut(usize, usize, &str),
+) -> Result<(DatasetManifest, GenerateStats)> {
+    generate_until(recipe, model, out, progress, None)
+}
+
+/// [`generate`], starting no simulation after `deadline`: the manifest then lists the
+/// sequences not made as skipped with [`PENDING`] (no file), and a later run makes them.
+pub fn generate_until(
+    recipe: &DatasetRecipe,
+    model: &BodyModel,
+    out: &Path,
+    progress: &mut dyn FnMut(usize, usize, &str),
+    deadline: Option<std::time::Instant>,
 ) -> Result<(DatasetManifest, GenerateStats)> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(recipe.seed);
     let shapes: Vec<MacroParams> = match &recipe.sampling {
@@ -403,20 +428,43 @@ pub fn generate(
         done += stats.reused - reused_before;
         reused_before = stats.reused;
         progress(done, total, "resumed");
-        let (tx, rx) = std::sync::mpsc::channel::<Result<Vec<(usize, SequenceRecord, bool)>>>();
+        let (tx, rx) = std::sync::mpsc::channel::<Result<Vec<(usize, SequenceRecord, Outcome)>>>();
         let results = std::thread::scope(|scope| -> Result<()> {
             let worker = scope.spawn(|| {
                 use rayon::prelude::*;
                 pending.into_par_iter().for_each_with(tx, |tx, job| {
-                    let _ = tx.send(shared.run(job));
+                    // Past the deadline, a job is left for the next run: no file, no record.
+                    if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+                        let _ = tx.send(Ok(job
+                            .into_iter()
+                            .map(|s| {
+                                let mut rec = s.record;
+                                rec.skipped = Some(PENDING.into());
+                                (s.slot, rec, Outcome::Pending)
+                            })
+                            .collect()));
+                        return;
+                    }
+                    let _ = tx.send(shared.run(job).map(|v| {
+                        v.into_iter()
+                            .map(|(slot, rec, simulated)| {
+                                let o = if simulated {
+                                    Outcome::Simulated
+                                } else {
+                                    Outcome::Skipped
+                                };
+                                (slot, rec, o)
+                            })
+                            .collect()
+                    }));
                 });
             });
             for finished in rx {
-                for (slot, rec, simulated) in finished? {
-                    if simulated {
-                        stats.simulated += 1;
-                    } else {
-                        stats.skipped += 1;
+                for (slot, rec, outcome) in finished? {
+                    match outcome {
+                        Outcome::Simulated => stats.simulated += 1,
+                        Outcome::Skipped => stats.skipped += 1,
+                        Outcome::Pending => stats.pending += 1,
                     }
                     done += 1;
                     progress(done, total, &rec.motion);

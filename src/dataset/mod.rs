@@ -16,5 +16,6 @@ pub use format::{
     read_sequence,
 };
 pub use generate::{
-    DatasetRecipe, GenerateStats, MotionSource, clip_windows, generate, random_pose_clip,
+    DatasetRecipe, GenerateStats, MotionSource, PENDING, clip_windows, generate, generate_until,
+    random_pose_clip,
 };

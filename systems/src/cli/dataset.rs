@@ -4,7 +4,7 @@ use clap::Args;
 use deepcloth::Result;
 use deepcloth::body::BodyModel;
 use deepcloth::dataset::sampling::{ClipSource, Sampling};
-use deepcloth::dataset::{DatasetRecipe, MotionSource, clip_windows, generate};
+use deepcloth::dataset::{DatasetRecipe, MotionSource, clip_windows, generate_until};
 use std::path::PathBuf;
 
 /// Arguments of `dataset`.
@@ -53,6 +53,10 @@ pub struct DatasetArgs {
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Start no new simulation after this many minutes: the manifest lists what is done, and
+    /// the same command goes on from there.
+    #[arg(long)]
+    pub minutes: Option<f64>,
 }
 
 /// The .bvh files a comma-separated list names: clip names in assets/poses, paths, and folders
@@ -161,21 +165,42 @@ pub fn run(a: DatasetArgs) -> Result<()> {
         )
         .expect("static template"),
     );
-    let (manifest, stats) = generate(&recipe, &model, &a.out, &mut |done, total, msg| {
-        bar.set_length(total as u64);
-        bar.set_position(done as u64);
-        bar.set_message(msg.to_string());
-    })?;
+    if a.minutes.is_some_and(|m| !(m > 0.0 && m.is_finite())) {
+        return Err(deepcloth::Error::InvalidArgument(
+            "--minutes must be positive".into(),
+        ));
+    }
+    let deadline = a
+        .minutes
+        .map(|m| std::time::Instant::now() + std::time::Duration::from_secs_f64(m * 60.0));
+    let (manifest, stats) = generate_until(
+        &recipe,
+        &model,
+        &a.out,
+        &mut |done, total, msg| {
+            bar.set_length(total as u64);
+            bar.set_position(done as u64);
+            bar.set_message(msg.to_string());
+        },
+        deadline,
+    )?;
     bar.finish_and_clear();
     say!(
-        "wrote {} ({} garments, {} sequences: {} simulated, {} resumed, {} skipped)",
+        "wrote {} ({} garments, {} sequences: {} simulated, {} resumed, {} skipped, {} pending)",
         a.out.join("manifest.json").display(),
         manifest.garments.len(),
         manifest.sequences.len(),
         stats.simulated,
         stats.reused,
-        stats.skipped
+        stats.skipped,
+        stats.pending
     );
+    if stats.pending > 0 {
+        say!(
+            "--minutes passed: run the same command again to make the {} pending sequences",
+            stats.pending
+        );
+    }
     let worst = |f: fn(&deepcloth::dataset::SequenceRecord) -> Option<f32>| {
         manifest
             .sequences

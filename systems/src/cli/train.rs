@@ -57,6 +57,9 @@ pub struct ParamNetArgs {
     /// Mask encoding: bidistance, truncated, cosine or binary.
     #[arg(long, default_value = "bidistance")]
     pub encoding: String,
+    /// Weight of the mask term against the map term.
+    #[arg(long, default_value_t = 1.0)]
+    pub mask_weight: f32,
     /// Saturation of the truncated and cosine encodings, texels.
     #[arg(long, default_value_t = 8.0)]
     pub tau: f32,
@@ -118,6 +121,11 @@ pub fn run(c: TrainCommand) -> Result<()> {
 fn paramnet(a: ParamNetArgs) -> Result<()> {
     let kind = GarmentKind::parse(&a.kind)?;
     check_schedule(a.batch, a.steps, a.lr, a.minutes, a.checkpoint_minutes)?;
+    if !(a.mask_weight >= 0.0 && a.mask_weight.is_finite()) {
+        return Err(deepcloth::Error::InvalidArgument(
+            "--mask-weight must be finite and not negative".into(),
+        ));
+    }
     let device = device(&a.device)?;
     let data = StyleMapRecipe {
         kind: kind.name().into(),
@@ -138,6 +146,7 @@ fn paramnet(a: ParamNetArgs) -> Result<()> {
             batch: a.batch,
             lr: a.lr,
             encoding: a.encoding.clone(),
+            mask_weight: a.mask_weight,
             tau: a.tau,
             seed: a.seed,
             checkpoint_minutes: a.checkpoint_minutes,

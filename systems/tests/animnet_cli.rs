@@ -174,3 +174,23 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
     assert!(trained.join("loss.png").exists() && trained.join("model.bpk").exists());
     std::fs::remove_dir_all(root).ok();
 }
+
+#[test]
+fn the_shipped_animnet_animates_a_crowd_without_faults() {
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models/animnet");
+    let neural = neural_vertices(&shipped, true);
+    let skinned = neural_vertices(&shipped, false);
+    assert_eq!(neural.len(), skinned.len());
+    for (a, b) in neural.iter().zip(&skinned) {
+        assert_eq!(a.len(), b.len());
+        assert!(a.iter().all(|p| p.is_finite()));
+        // A trained correction, but a garment still on its body: the simulated garments of the
+        // data lie up to a few decimetres from their skinned selves, never half a metre.
+        let far = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| x.distance(*y))
+            .fold(0.0f32, f32::max);
+        assert!(far < 0.5, "a vertex {far} m from its skinned place");
+    }
+}

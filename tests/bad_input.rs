@@ -106,7 +106,17 @@ fn crowd_and_bench_refuse_bad_arguments() {
     assert!(err(&["crowd", "--characters", "0", "--out", o]).contains("a crowd needs a character"));
     assert!(err(&["crowd", "--frames", "0", "--out", o]).contains("--frames"));
     assert!(err(&["crowd", "--res", "100", "--out", o]).contains("map resolution 100"));
-    assert!(err(&["crowd", "--deform", "cloth", "--out", o]).contains("use skin or sim"));
+    assert!(err(&["crowd", "--deform", "cloth", "--out", o]).contains("use skin, sim or neural"));
+    let missing = err(&[
+        "crowd",
+        "--deform",
+        "neural",
+        "--anim-model",
+        "/nonexistent",
+        "--out",
+        o,
+    ]);
+    assert!(missing.contains("/nonexistent/model.bpk"), "{missing}");
     let big = err(&[
         "crowd",
         "--characters",

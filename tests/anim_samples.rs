@@ -3,11 +3,15 @@
 //! target and skinned shift maps read back at the vertices' UVs give the stored and skinned
 //! garments.
 
-use deepcloth::body::{BodyModel, MeshId, SkinningMethod};
-use deepcloth::dataset::anim_samples::{AnimDataset, read_shifts, skinned_shifts};
+use deepcloth::body::{BodyModel, MeshId};
+use deepcloth::dataset::anim_samples::{AnimDataset, read_shifts};
 use deepcloth::dataset::sampling::{ClipSource, Sampling};
 use deepcloth::dataset::{DatasetRecipe, generate};
-use deepcloth::uv::{MapResolution, MaskEncoding};
+use deepcloth::uv::{
+    BodyHistory, BodyUvRaster, MOTION_CHANNELS, MOTION_LAGS_S, MapResolution, MaskEncoding,
+    VELOCITY_SCALE_MPS,
+};
+use glam::{Quat, Vec3};
 use std::path::Path;
 
 #[test]
@@ -61,7 +65,8 @@ fn a_sampled_dataset_gives_animnet_samples_that_read_back_to_its_frames() {
     for &i in &all {
         let seq = data.read(i).unwrap();
         data.garment(seq.garment, &seq.shape).unwrap();
-        let sample = data.sample(&seq, 2).unwrap();
+        let frame = data.render_frame(&seq, 2).unwrap();
+        let sample = frame.sample.clone();
         assert_eq!(sample.body.len(), 3 * r * r);
         assert_eq!(sample.target.len(), 3 * r * r);
         assert_eq!(sample.rest.len(), 2 * r * r);
@@ -88,7 +93,7 @@ fn a_sampled_dataset_gives_animnet_samples_that_read_back_to_its_frames() {
         };
         let target = read_shifts(prep, &sample.target, r);
         let stored = mean_gap(&target, &seq.offsets[2]);
-        let skinned = skinned_shifts(&model, body, prep, &seq.poses[2]).unwrap();
+        let skinned = frame.skinned.clone();
         let read_skinned = mean_gap(&read_shifts(prep, &sample.skinned, r), &skinned);
         let name = &data.manifest.garments[seq.garment].name;
         // Every garment's bulk reads back within millimetres. Mean figures hold for the
@@ -113,7 +118,7 @@ fn a_sampled_dataset_gives_animnet_samples_that_read_back_to_its_frames() {
             );
         }
         // Skinned offsets rebuilt in the world are the garment skinned through its binding.
-        let posed = body.pose(&seq.poses[2], SkinningMethod::Linear).unwrap();
+        let posed = &frame.posed;
         let rf = posed.root.unwrap();
         let pb = posed.mesh_positions(&model, MeshId::Body);
         let tris = &model.mesh(MeshId::Body).triangles;
@@ -129,5 +134,71 @@ fn a_sampled_dataset_gives_animnet_samples_that_read_back_to_its_frames() {
         let direct = prep.skinned(body, posed.skeleton.as_ref().unwrap());
         assert!(mean_gap(&world, &direct) < 1e-5, "{name}");
     }
+
+    // With motion, the body input carries the motion maps after the same normals: zero at
+    // the first frame (nothing before it), what the poses before give later.
+    let seq = data.read(all[0]).unwrap();
+    let plain = data.sample(&seq, 2).unwrap();
+    let data = data.with_motion(true);
+    let first = data.sample(&seq, 0).unwrap();
+    assert_eq!(first.body.len(), (3 + MOTION_CHANNELS) * r * r);
+    assert!(first.body[3 * r * r..].iter().all(|v| *v == 0.0));
+    let moving = data.sample(&seq, 2).unwrap();
+    assert_eq!(moving.body[..3 * r * r], plain.body[..]);
+    assert!(moving.body[3 * r * r..].iter().any(|v| v.abs() > 1e-3));
     std::fs::remove_dir_all(out).ok();
+}
+
+#[test]
+fn motion_maps_are_the_root_frame_velocity_of_the_body_surface() {
+    let model = BodyModel::load_default().unwrap();
+    let res = MapResolution::from_texels(64).unwrap();
+    let raster = BodyUvRaster::new(&model, res);
+    let rest = model.shape(&Default::default()).unwrap();
+    let now: Vec<Vec3> = rest.mesh_rest(MeshId::Body).to_vec();
+    // The body moved 0.1 m along +X over the last lag and 0.2 m over the second; the root
+    // frame faces along world +X (a quarter turn about +Y takes +Z to +X), so in it the body
+    // moves forward, along +Z.
+    let before: Vec<Vec3> = now.iter().map(|p| *p - Vec3::X * 0.1).collect();
+    let older: Vec<Vec3> = now.iter().map(|p| *p - Vec3::X * 0.2).collect();
+    let heading = Quat::from_rotation_y(std::f32::consts::FRAC_PI_2);
+    let maps = raster.render_motion(&now, &[&before, &older], heading);
+    let n = 64 * 64;
+    assert_eq!(maps.len(), MOTION_CHANNELS * n);
+    let expect = [0.1 / MOTION_LAGS_S[0], 0.2 / MOTION_LAGS_S[1]].map(|v| v / VELOCITY_SCALE_MPS);
+    for t in 0..n {
+        if raster.plan.coverage[t] == 0 {
+            assert!((0..MOTION_CHANNELS).all(|c| maps[c * n + t] == 0.0));
+            continue;
+        }
+        for (lag, e) in expect.iter().enumerate() {
+            let v = Vec3::new(
+                maps[(3 * lag) * n + t],
+                maps[(3 * lag + 1) * n + t],
+                maps[(3 * lag + 2) * n + t],
+            );
+            assert!(
+                (v - Vec3::new(0.0, 0.0, *e)).length() < 1e-3 * e,
+                "texel {t} lag {lag}: {v}"
+            );
+        }
+    }
+    // The runtime's history gives the same maps from frames pushed at 30 fps.
+    let mut history = BodyHistory::default();
+    for k in 0..=4 {
+        let d = 0.2 - 0.05 * k as f32; // 0.2 m behind four frames ago, where it is now
+        let p: Vec<Vec3> = now.iter().map(|p| *p - Vec3::X * d).collect();
+        history.push(k as f64 / 30.0, &p);
+    }
+    let from_history = history.motion(&raster, heading);
+    let linear = [0.05 / MOTION_LAGS_S[0], 0.2 / MOTION_LAGS_S[1]].map(|v| v / VELOCITY_SCALE_MPS);
+    for t in (0..n).filter(|&t| raster.plan.coverage[t] == 1) {
+        for (lag, e) in linear.iter().enumerate() {
+            let z = from_history[(3 * lag + 2) * n + t];
+            assert!(
+                (z - e).abs() < 1e-3 * e.max(1.0),
+                "texel {t} lag {lag}: {z} against {e}"
+            );
+        }
+    }
 }

@@ -35,17 +35,29 @@ pub struct AnimNetConfig {
     /// Group norms after the convolutions.
     #[config(default = true)]
     pub norm: bool,
+    /// The body input carries its motion maps after its normals
+    /// (`deepcloth::uv::MOTION_CHANNELS` more channels), for dynamics.
+    #[config(default = false)]
+    pub motion: bool,
 }
 
 /// Channels of the body's normal map.
 pub const BODY_CHANNELS: usize = 3;
+pub use deepcloth::uv::MOTION_CHANNELS;
 /// Channels of a shift map.
 pub const SHIFT_CHANNELS: usize = 3;
 
 impl AnimNetConfig {
-    /// Input channels: the rest map, the body normals, and the skinned shifts when residual.
+    /// Channels of the body input: its normals, and its motion maps when `motion`.
+    pub fn body_channels(&self) -> usize {
+        BODY_CHANNELS + if self.motion { MOTION_CHANNELS } else { 0 }
+    }
+
+    /// Input channels: the rest map, the body input, and the skinned shifts when residual.
     pub fn input_channels(&self) -> usize {
-        self.garment_channels + BODY_CHANNELS + if self.residual { SHIFT_CHANNELS } else { 0 }
+        self.garment_channels
+            + self.body_channels()
+            + if self.residual { SHIFT_CHANNELS } else { 0 }
     }
 
     /// Checks that the configuration describes a network that can be built.
@@ -171,7 +183,8 @@ impl AnimNet {
     ///
     /// # Shapes
     /// - garment: `[batch, garment_channels, R, R]` (the rest map tensor)
-    /// - body: `[batch, 3, R, R]` (root-frame normals)
+    /// - body: `[batch, body_channels, R, R]` (root-frame normals, then the motion maps when
+    ///   the config has `motion`)
     /// - skinned: `[batch, 3, R, R]` (the skinned shift map; used only when residual)
     /// - output: `[batch, 3, R, R]`
     pub fn forward(&self, garment: Tensor<4>, body: Tensor<4>, skinned: Tensor<4>) -> Tensor<4> {
@@ -228,7 +241,24 @@ mod tests {
             "zero head: the residual net starts as the skinned baseline"
         );
         let plain = cfg.clone().with_residual(false).init(&device);
-        assert_eq!(plain.forward(g, b, s).dims(), [2, 3, 16, 16]);
+        assert_eq!(
+            plain.forward(g.clone(), b, s.clone()).dims(),
+            [2, 3, 16, 16]
+        );
+        let moving = cfg.clone().with_motion(true);
+        assert_eq!(
+            moving.input_channels(),
+            cfg.input_channels() + MOTION_CHANNELS
+        );
+        let bm = Tensor::<4>::random(
+            [2, moving.body_channels(), 16, 16],
+            burn::tensor::Distribution::Default,
+            &device,
+        );
+        assert_eq!(
+            moving.init(&device).forward(g, bm, s).dims(),
+            [2, 3, 16, 16]
+        );
         // The shipped size stays within the CPU budget (0.1 GFLOP a sample at 64²).
         let shipped = AnimNetConfig::new(2);
         assert!(shipped.flops() < 0.1e9, "{} GFLOP", shipped.flops() / 1e9);

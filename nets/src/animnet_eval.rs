@@ -11,10 +11,10 @@ use crate::animnet::AnimNet;
 use crate::animnet_train::{AnimNetRun, stack_inputs};
 use crate::error::{NetError, Result};
 use burn::prelude::*;
-use deepcloth::body::{MeshId, SkinningMethod};
+use deepcloth::body::MeshId;
 use deepcloth::dataset::Sequence;
 use deepcloth::dataset::anim_samples::{
-    AnimDataset, AnimSample, FrameInputs, body_offsets, predicted_offsets, read_shifts,
+    AnimDataset, AnimInput, FrameInputs, RenderedFrame, predicted_offsets, read_shifts,
     world_positions,
 };
 use deepcloth::sim::MeshCollider;
@@ -61,11 +61,19 @@ impl AnimModel {
         })
     }
 
-    /// The network's shift maps for `samples` (`[3, R, R]` each).
-    pub fn predict(&self, samples: &[AnimSample]) -> Result<Vec<Vec<f32>>> {
+    /// The network's shift maps for `inputs` (`[3, R, R]` each).
+    pub fn predict(&self, inputs: &[AnimInput<'_>]) -> Result<Vec<Vec<f32>>> {
         let res = self.run.net.res;
-        let mut out = Vec::with_capacity(samples.len());
-        for chunk in samples.chunks(32) {
+        let body = self.run.net.body_channels() * res * res;
+        if let Some(bad) = inputs.iter().find(|i| i.body.len() != body) {
+            return Err(NetError::Input(format!(
+                "AnimNet reads {} body channels at {res}², not {} values",
+                self.run.net.body_channels(),
+                bad.body.len()
+            )));
+        }
+        let mut out = Vec::with_capacity(inputs.len());
+        for chunk in inputs.chunks(32) {
             let (rest, body, skinned) = stack_inputs(chunk, res, &self.device)?;
             let pred = self.net.forward(rest, body, skinned);
             let data: Vec<f32> = pred
@@ -150,39 +158,47 @@ pub fn evaluate_sequence(
     data: &mut AnimDataset<'_>,
     seq: &Sequence,
 ) -> Result<SequenceFigures> {
+    if data.motion() != model.run.net.motion {
+        return Err(NetError::Input(format!(
+            "{}: opened with motion maps {}, the network reads them {}",
+            data.dir.display(),
+            data.motion(),
+            model.run.net.motion
+        )));
+    }
     data.garment(seq.garment, &seq.shape)?;
     let frames = seq.poses.len();
-    let samples = {
+    let rendered = {
         use rayon::prelude::*;
         let d = &*data;
         (0..frames)
             .into_par_iter()
-            .map(|f| d.sample(seq, f).map_err(NetError::from))
+            .map(|f| d.render_frame(seq, f).map_err(NetError::from))
             .collect::<Result<Vec<_>>>()?
     };
-    let pred = model.predict(&samples)?;
+    let inputs: Vec<AnimInput<'_>> = rendered.iter().map(|r| r.sample.input()).collect();
+    let pred = model.predict(&inputs)?;
     let garment = data.prepared(seq.garment).expect("prepared above");
-    let (_, body, _) = &data.bodies[garment.body];
     let prep = &garment.prep;
     let res = model.run.net.res;
     let body_model = data.body_model();
     let tris = &body_model.mesh(MeshId::Body).triangles;
     let mut fig = SequenceFigures::default();
     let (mut net_world, mut skin_world, mut sim_world) = (Vec::new(), Vec::new(), Vec::new());
-    for f in 0..frames {
-        let posed = body.pose(&seq.poses[f], SkinningMethod::Linear)?;
-        let skeleton = posed
-            .skeleton
-            .as_ref()
-            .expect("a posed body has its skeleton");
+    for (f, frame) in rendered.into_iter().enumerate() {
+        let RenderedFrame {
+            sample,
+            posed,
+            skinned,
+        } = frame;
         let inputs = FrameInputs {
             body: Vec::new(),
-            skinned_map: samples[f].skinned.clone(),
-            skinned: body_offsets(body_model, &posed, prep, &prep.skinned(body, skeleton)),
+            skinned_map: sample.skinned,
+            skinned,
         };
         let offsets = predicted_offsets(prep, &pred[f], &inputs, res, model.run.net.residual);
         let truth = &seq.offsets[f];
-        let ceiling = read_shifts(prep, &samples[f].target, res);
+        let ceiling = read_shifts(prep, &sample.target, res);
         for v in 0..truth.len() {
             fig.errors.push(offsets[v].distance(truth[v]));
             fig.skinned_sum += inputs.skinned[v].distance(truth[v]) as f64;

@@ -12,7 +12,7 @@ use crate::error::{NetError, Result};
 use crate::train_loop::{CosineSchedule, StepReport, TrainState, TrainTask, open_run, run_steps};
 use burn::prelude::*;
 use deepcloth::dataset::Sequence;
-use deepcloth::dataset::anim_samples::{AnimDataset, AnimSample, SHIFT_SCALE_M};
+use deepcloth::dataset::anim_samples::{AnimDataset, AnimInput, AnimSample, SHIFT_SCALE_M};
 use deepcloth::garment::GarmentKind;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -62,10 +62,13 @@ impl Default for AnimNetTrainConfig {
 /// The data a run trains on.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct AnimDataRecipe {
-    /// The dataset folder.
-    pub dir: PathBuf,
-    /// sha256 of its `manifest.json`: a resume on other data is refused.
-    pub manifest_sha256: String,
+    /// The dataset folders (parts generated with different seeds train together). Runs
+    /// written before there could be several name one, as `dir`.
+    #[serde(alias = "dir", deserialize_with = "one_or_many")]
+    pub dirs: Vec<PathBuf>,
+    /// sha256 of each one's `manifest.json`: a resume on other data is refused.
+    #[serde(alias = "manifest_sha256", deserialize_with = "one_or_many")]
+    pub manifest_sha256s: Vec<String>,
     /// Garment kind (`upper`, `lower`, `jumpsuit`), or `all` body-UV kinds.
     pub kind: String,
     /// Mask encoding of the rest maps and its saturation.
@@ -91,6 +94,26 @@ impl AnimDataRecipe {
             }
         }
     }
+}
+
+/// A value or a list of them, as a list.
+fn one_or_many<'de, D, T>(d: D) -> std::result::Result<Vec<T>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: serde::Deserialize<'de>,
+{
+    #[derive(serde::Deserialize)]
+    #[serde(untagged)]
+    enum OneOrMany<T> {
+        One(T),
+        Many(Vec<T>),
+    }
+    Ok(
+        match <OneOrMany<T> as serde::Deserialize>::deserialize(d)? {
+            OneOrMany::One(x) => vec![x],
+            OneOrMany::Many(v) => v,
+        },
+    )
 }
 
 /// Everything that defines a run (`run.json`).
@@ -128,12 +151,13 @@ pub struct AnimMetricsLine {
     pub val_skinned_mm: Option<f32>,
 }
 
-/// A batch of samples as tensors: (rest maps, body normals, skinned shifts, targets, regions).
+/// A batch of samples as tensors: (rest maps, body inputs, skinned shifts, targets, regions).
 pub type AnimBatch = (Tensor<4>, Tensor<4>, Tensor<4>, Tensor<4>, Tensor<4>);
 
 /// Stacks samples into a batch on `device`.
 pub fn stack_samples(samples: &[AnimSample], res: usize, device: &Device) -> Result<AnimBatch> {
-    let (rest, body, skinned) = stack_inputs(samples, res, device)?;
+    let inputs: Vec<AnimInput<'_>> = samples.iter().map(AnimSample::input).collect();
+    let (rest, body, skinned) = stack_inputs(&inputs, res, device)?;
     let target: Vec<&[f32]> = samples.iter().map(|s| s.target.as_slice()).collect();
     let region: Vec<&[f32]> = samples.iter().map(|s| s.region.as_slice()).collect();
     Ok((
@@ -145,60 +169,66 @@ pub fn stack_samples(samples: &[AnimSample], res: usize, device: &Device) -> Res
     ))
 }
 
-/// Stacks the network's inputs of samples (rest maps, body normals, skinned shifts), which is
-/// all the runtime has (no target).
-pub fn stack_inputs(
-    samples: &[AnimSample],
+/// Stacks the network's inputs (rest maps, body inputs, skinned shifts), which is all the
+/// runtime has (no target). Channel counts are read from the first input's sizes.
+pub fn stack_inputs<'a>(
+    inputs: &[AnimInput<'a>],
     res: usize,
     device: &Device,
 ) -> Result<(Tensor<4>, Tensor<4>, Tensor<4>)> {
-    let pick = |f: fn(&AnimSample) -> &[f32], channels: usize| {
-        let images: Vec<&[f32]> = samples.iter().map(f).collect();
+    let pick = |f: fn(AnimInput<'a>) -> &'a [f32]| {
+        let images: Vec<&[f32]> = inputs.iter().map(|i| f(*i)).collect();
+        let channels = images.first().map_or(1, |i| (i.len() / (res * res)).max(1));
         stack_channels(&images, channels, res, device)
     };
-    let garment_channels = samples.first().map_or(2, |s| s.rest.len() / (res * res));
-    Ok((
-        pick(|s| &s.rest, garment_channels)?,
-        pick(|s| &s.body, 3)?,
-        pick(|s| &s.skinned, 3)?,
-    ))
+    Ok((pick(|s| s.rest)?, pick(|s| s.body)?, pick(|s| s.skinned)?))
 }
 
-/// Training and validation entries of a dataset, and the sequences read so far.
+/// A training frame: (dataset, sequence, frame).
+pub type Entry = (usize, usize, usize);
+
+/// Training and validation entries of one or more datasets, and the sequences read so far.
 pub struct AnimEntries<'d, 'm> {
-    /// The dataset.
-    pub data: &'d mut AnimDataset<'m>,
-    /// (sequence, frame) of every training frame.
-    pub train: Vec<(usize, usize)>,
+    /// The datasets.
+    pub data: &'d mut [AnimDataset<'m>],
+    /// Every training frame.
+    pub train: Vec<Entry>,
     /// The validation subset.
-    pub val: Vec<(usize, usize)>,
-    cache: HashMap<usize, Arc<Sequence>>,
+    pub val: Vec<Entry>,
+    cache: HashMap<(usize, usize), Arc<Sequence>>,
 }
 
 impl<'d, 'm> AnimEntries<'d, 'm> {
-    /// The entries of `kind` in `data`, with `val_samples` seeded validation frames.
+    /// The entries of `kind` in `data`, with `val_samples` seeded validation frames drawn
+    /// over all of them.
     pub fn new(
-        data: &'d mut AnimDataset<'m>,
+        data: &'d mut [AnimDataset<'m>],
         kind: Option<GarmentKind>,
         val_samples: usize,
         seed: u64,
     ) -> Result<Self> {
-        let frames = data.frames();
-        let expand = |seqs: Vec<usize>| -> Vec<(usize, usize)> {
-            seqs.into_iter()
-                .flat_map(|s| (0..frames).map(move |f| (s, f)))
+        let expand = |split: &str| -> Vec<Entry> {
+            data.iter()
+                .enumerate()
+                .flat_map(|(d, set)| {
+                    let frames = set.frames();
+                    set.sequences(split, kind)
+                        .into_iter()
+                        .flat_map(move |s| (0..frames).map(move |f| (d, s, f)))
+                })
                 .collect()
         };
-        let train = expand(data.sequences("train", kind));
-        let mut val = expand(data.sequences("val", kind));
+        let train = expand("train");
+        let mut val = expand("val");
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x7A1D_5EED);
         val.shuffle(&mut rng);
         val.truncate(val_samples);
         val.sort_unstable();
         if train.is_empty() {
+            let dirs: Vec<String> = data.iter().map(|d| d.dir.display().to_string()).collect();
             return Err(NetError::Input(format!(
                 "{}: no training sequence of kind {kind:?}",
-                data.dir.display()
+                dirs.join(", ")
             )));
         }
         Ok(AnimEntries {
@@ -210,39 +240,35 @@ impl<'d, 'm> AnimEntries<'d, 'm> {
     }
 
     /// The samples of `entries`, rendered in parallel.
-    pub fn samples(&mut self, entries: &[(usize, usize)]) -> Result<Vec<AnimSample>> {
+    pub fn samples(&mut self, entries: &[Entry]) -> Result<Vec<AnimSample>> {
         // Sequences are a few hundred kB each; keep a bounded number read.
         if self.cache.len() > 512 {
             self.cache.clear();
         }
         let mut seqs = Vec::with_capacity(entries.len());
-        for &(s, _) in entries {
-            let seq = match self.cache.get(&s) {
+        for &(d, s, _) in entries {
+            let seq = match self.cache.get(&(d, s)) {
                 Some(q) => q.clone(),
                 None => {
-                    let q = Arc::new(self.data.read(s)?);
-                    self.cache.insert(s, q.clone());
+                    let q = Arc::new(self.data[d].read(s)?);
+                    self.cache.insert((d, s), q.clone());
                     q
                 }
             };
-            self.data.garment(seq.garment, &seq.shape)?;
+            self.data[d].garment(seq.garment, &seq.shape)?;
             seqs.push(seq);
         }
         use rayon::prelude::*;
         let data = &*self.data;
         seqs.par_iter()
             .zip(entries)
-            .map(|(q, &(_, f))| data.sample(q, f).map_err(NetError::from))
+            .map(|(q, &(d, _, f))| data[d].sample(q, f).map_err(NetError::from))
             .collect()
     }
 }
 
 /// The entries of batch `step`: epoch `step / per_epoch` shuffled by the seed.
-fn batch_entries(
-    train: &[(usize, usize)],
-    cfg: &AnimNetTrainConfig,
-    step: u64,
-) -> Vec<(usize, usize)> {
+fn batch_entries<T: Copy>(train: &[T], cfg: &AnimNetTrainConfig, step: u64) -> Vec<T> {
     let per_epoch = (train.len() / cfg.batch).max(1) as u64;
     let (epoch, pos) = (step / per_epoch, (step % per_epoch) as usize);
     let mut order: Vec<usize> = (0..train.len()).collect();
@@ -368,24 +394,52 @@ pub fn manifest_sha256(dir: &Path) -> Result<String> {
         .collect())
 }
 
-/// Trains (or resumes, with `resume`) the run in `dir` on `data` (opened at the run's
-/// resolution and encoding). `device` is the plain device. Returns the final state and the
+/// Trains (or resumes, with `resume`) the run in `dir` on `data` (the run's datasets, opened at
+/// its resolution and encoding, with motion maps when its network reads them). `device` is the
+/// plain device. Returns the final state and the
 /// model file, or `None` when `stop` turned true (after a checkpoint).
 pub fn train(
     dir: &Path,
     run: &AnimNetRun,
-    data: &mut AnimDataset<'_>,
+    data: &mut [AnimDataset<'_>],
     device: &Device,
     resume: bool,
     on_step: &mut dyn FnMut(&StepReport),
     stop: &dyn Fn() -> bool,
 ) -> Result<Option<(TrainState, PathBuf)>> {
     run.net.validate().map_err(|e| NetError::run(dir, e))?;
-    if manifest_sha256(&data.dir)? != run.data.manifest_sha256 {
-        return Err(NetError::run(
-            dir,
-            "the dataset is not the run's (its manifest changed)",
-        ));
+    let dirs: Vec<&Path> = data.iter().map(|d| d.dir.as_path()).collect();
+    if dirs
+        != run
+            .data
+            .dirs
+            .iter()
+            .map(PathBuf::as_path)
+            .collect::<Vec<_>>()
+    {
+        return Err(NetError::run(dir, "the datasets given are not the run's"));
+    }
+    for (set, sha) in data.iter().zip(&run.data.manifest_sha256s) {
+        if manifest_sha256(&set.dir)? != *sha {
+            return Err(NetError::run(
+                dir,
+                format!(
+                    "{} is not the run's dataset (its manifest changed)",
+                    set.dir.display()
+                ),
+            ));
+        }
+        if set.motion() != run.net.motion {
+            return Err(NetError::run(
+                dir,
+                format!(
+                    "{}: opened with motion maps {}, the network reads them {}",
+                    set.dir.display(),
+                    set.motion(),
+                    run.net.motion
+                ),
+            ));
+        }
     }
     let kind = run.data.garment_kind()?;
     let entries = AnimEntries::new(data, kind, run.train.val_samples, run.train.seed)?;
@@ -411,26 +465,13 @@ pub fn train(
     Ok(Some((state, model)))
 }
 
-/// The metrics of an AnimNet run folder.
-pub fn read_metrics(run: &Path) -> Result<Vec<AnimMetricsLine>> {
-    let path = run.join("metrics.jsonl");
-    let text = std::fs::read_to_string(&path).map_err(|e| deepcloth::Error::io(&path, e))?;
-    text.lines()
-        .enumerate()
-        .map(|(i, l)| {
-            serde_json::from_str(l)
-                .map_err(|e| NetError::run(&path, format!("line {}: {e}", i + 1)))
-        })
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn batches_are_seeded_cover_an_epoch_and_wrap() {
-        let train: Vec<(usize, usize)> = (0..10).map(|i| (i, 0)).collect();
+        let train: Vec<Entry> = (0..10).map(|i| (0, i, 0)).collect();
         let cfg = AnimNetTrainConfig {
             batch: 4,
             ..Default::default()

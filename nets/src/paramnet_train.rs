@@ -231,19 +231,6 @@ pub fn latents(
     Ok(out)
 }
 
-/// The metrics of a run folder.
-pub fn read_metrics(run: &Path) -> Result<Vec<MetricsLine>> {
-    let path = run.join("metrics.jsonl");
-    let text = std::fs::read_to_string(&path).map_err(|e| deepcloth::Error::io(&path, e))?;
-    text.lines()
-        .enumerate()
-        .map(|(i, l)| {
-            serde_json::from_str(l)
-                .map_err(|e| NetError::run(&path, format!("line {}: {e}", i + 1)))
-        })
-        .collect()
-}
-
 /// The files a finished run leaves.
 #[derive(Debug, Clone)]
 pub struct TrainOutcome {

@@ -274,6 +274,19 @@ pub fn run_steps<T: TrainTask>(
     Ok(Some((net.valid(), state)))
 }
 
+/// The lines of a run folder's `metrics.jsonl`, as `T` (each task's own line type).
+pub fn read_metrics<T: DeserializeOwned>(run: &Path) -> Result<Vec<T>> {
+    let path = run.join("metrics.jsonl");
+    let text = std::fs::read_to_string(&path).map_err(|e| deepcloth::Error::io(&path, e))?;
+    text.lines()
+        .enumerate()
+        .map(|(i, l)| {
+            serde_json::from_str(l)
+                .map_err(|e| NetError::run(&path, format!("line {}: {e}", i + 1)))
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

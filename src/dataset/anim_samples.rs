@@ -5,18 +5,20 @@
 //! (the target) and the region the loss counts. Body-UV garments only (upper, lower,
 //! jumpsuit); skirts live on their cylinder and are not covered yet.
 //!
+//! With motion on ([`AnimDataset::with_motion`]) the body input also carries its motion maps
+//! (`crate::uv::MOTION_LAGS_S`), from the stored poses before the frame.
+//!
 //! Each garment is prepared again from its name on its body (the generator's own path) and
 //! checked against the stored rest positions, so a changed garment pipeline cannot silently
 //! pair new maps with old frames.
 
-use crate::body::{BodyModel, MacroParams, MeshId, ShapedBody, SkinningMethod};
+use crate::body::{BodyModel, MacroParams, MeshId, PosedBody, ShapedBody, SkinningMethod};
 use crate::dataset::format::{DatasetManifest, Sequence, read_garment, read_sequence};
 use crate::error::Place;
 use crate::garment::library::{GarmentMapping, PreparedGarment, prepare};
 use crate::garment::uv_map::GarmentMapPlan;
 use crate::garment::{BodySurface, GarmentKind, MapTensor};
-use crate::motion::Pose;
-use crate::uv::{BodyUvRaster, MapResolution, MaskEncoding, sample_bilinear};
+use crate::uv::{BodyUvRaster, MOTION_LAGS_S, MapResolution, MaskEncoding, sample_bilinear};
 use crate::{Error, Result};
 use glam::Vec3;
 use std::collections::HashMap;
@@ -30,7 +32,8 @@ pub const SHIFT_SCALE_M: f32 = 0.05;
 pub struct AnimSample {
     /// The garment's rest map tensor `[C, R, R]`.
     pub rest: Vec<f32>,
-    /// Root-frame body normals `[3, R, R]`.
+    /// Root-frame body normals `[3, R, R]`, then, with motion, the body's motion maps
+    /// `[MOTION_CHANNELS, R, R]`.
     pub body: Vec<f32>,
     /// The garment skinned through its binding, as a shift map `[3, R, R]`.
     pub skinned: Vec<f32>,
@@ -38,6 +41,29 @@ pub struct AnimSample {
     pub target: Vec<f32>,
     /// 1 where the loss counts (the mask and its dilation ring), else 0 `[R, R]`.
     pub region: Vec<f32>,
+}
+
+/// What the network reads of a sample (borrowed, so the runtime need not copy its cached rest
+/// maps into each frame's batch).
+#[derive(Debug, Clone, Copy)]
+pub struct AnimInput<'a> {
+    /// The garment's rest map tensor `[C, R, R]`.
+    pub rest: &'a [f32],
+    /// The body input `[3 (+ MOTION_CHANNELS), R, R]`.
+    pub body: &'a [f32],
+    /// The skinned shift map `[3, R, R]`.
+    pub skinned: &'a [f32],
+}
+
+impl AnimSample {
+    /// The network's inputs of this sample.
+    pub fn input(&self) -> AnimInput<'_> {
+        AnimInput {
+            rest: &self.rest,
+            body: &self.body,
+            skinned: &self.skinned,
+        }
+    }
 }
 
 /// A dataset garment ready to make samples.
@@ -68,6 +94,18 @@ pub struct AnimDataset<'m> {
     /// Shaped bodies met so far, with their surfaces.
     pub bodies: Vec<(MacroParams, ShapedBody, BodySurface)>,
     garments: HashMap<usize, AnimGarment>,
+    motion: bool,
+}
+
+/// A rendered frame: the sample, and what evaluation needs beside it.
+#[derive(Debug, Clone)]
+pub struct RenderedFrame {
+    /// The sample.
+    pub sample: AnimSample,
+    /// The posed body.
+    pub posed: PosedBody,
+    /// The garment skinned through its binding: root-frame offsets per vertex, metres.
+    pub skinned: Vec<Vec3>,
 }
 
 /// The garment's unit name (what `prepare` takes) from its manifest name `NAME@shapeK`.
@@ -101,7 +139,19 @@ impl<'m> AnimDataset<'m> {
             raster: BodyUvRaster::new(model, res),
             bodies: Vec::new(),
             garments: HashMap::new(),
+            motion: false,
         })
+    }
+
+    /// The same dataset with the body's motion maps in each sample's body input, or not.
+    pub fn with_motion(mut self, motion: bool) -> Self {
+        self.motion = motion;
+        self
+    }
+
+    /// Whether samples carry the body's motion maps.
+    pub fn motion(&self) -> bool {
+        self.motion
     }
 
     /// The kind of garment `g` of the manifest.
@@ -254,6 +304,11 @@ impl<'m> AnimDataset<'m> {
     /// The sample of frame `frame` of `seq`, whose garment must be prepared
     /// ([`garment`](Self::garment)); `&self`, so a batch renders in parallel.
     pub fn sample(&self, seq: &Sequence, frame: usize) -> Result<AnimSample> {
+        Ok(self.render_frame(seq, frame)?.sample)
+    }
+
+    /// [`sample`](Self::sample) with the posed body and the skinned offsets it was made from.
+    pub fn render_frame(&self, seq: &Sequence, frame: usize) -> Result<RenderedFrame> {
         let pose = seq.poses.get(frame).ok_or_else(|| {
             Error::InvalidArgument(format!(
                 "the sequence has {} frames, not {}",
@@ -275,16 +330,51 @@ impl<'m> AnimDataset<'m> {
             &garment.plan,
             &maps.normals,
         );
-        Ok(AnimSample {
-            rest: garment.rest.data.clone(),
-            body: inputs.body,
-            skinned: inputs.skinned_map,
-            target: planar(
-                &garment.plan.posed_map(&seq.offsets[frame]).shift,
-                SHIFT_SCALE_M,
-            ),
-            region: garment.region.clone(),
+        let mut body_input = inputs.body;
+        if self.motion {
+            body_input.extend(self.motion_maps(body, seq, frame, &posed)?);
+        }
+        Ok(RenderedFrame {
+            sample: AnimSample {
+                rest: garment.rest.data.clone(),
+                body: body_input,
+                skinned: inputs.skinned_map,
+                target: planar(
+                    &garment.plan.posed_map(&seq.offsets[frame]).shift,
+                    SHIFT_SCALE_M,
+                ),
+                region: garment.region.clone(),
+            },
+            posed,
+            skinned: inputs.skinned,
         })
+    }
+
+    /// The body's motion maps at `frame`, from the stored poses `MOTION_LAGS_S` before it
+    /// (clamped to the sequence's first frame, as the runtime's history is to its oldest).
+    fn motion_maps(
+        &self,
+        body: &ShapedBody,
+        seq: &Sequence,
+        frame: usize,
+        posed: &PosedBody,
+    ) -> Result<Vec<f32>> {
+        let mut earlier = Vec::with_capacity(MOTION_LAGS_S.len());
+        for lag in MOTION_LAGS_S {
+            let back = ((lag * seq.fps).round() as usize).max(1);
+            let then = body.pose(
+                &seq.poses[frame.saturating_sub(back)],
+                SkinningMethod::Linear,
+            )?;
+            earlier.push(then.mesh_positions(self.model, MeshId::Body).to_vec());
+        }
+        let refs: Vec<&[Vec3]> = earlier.iter().map(Vec::as_slice).collect();
+        let heading = posed.root.expect("a posed body has its root frame").heading;
+        Ok(self.raster.render_motion(
+            posed.mesh_positions(self.model, MeshId::Body),
+            &refs,
+            heading,
+        ))
     }
 
     /// The body model samples are made on.
@@ -310,23 +400,6 @@ fn planar(v: &[Vec3], scale: f32) -> Vec<f32> {
     out
 }
 
-/// The garment skinned through its binding on `pose`, as the dataset stores frames: each
-/// vertex minus its posed body sub-vertex, in the root frame.
-pub fn skinned_shifts(
-    model: &BodyModel,
-    body: &ShapedBody,
-    prep: &PreparedGarment,
-    pose: &Pose,
-) -> Result<Vec<Vec3>> {
-    let posed = body.pose(pose, SkinningMethod::Linear)?;
-    let skeleton = posed
-        .skeleton
-        .as_ref()
-        .expect("a posed body has its skeleton");
-    let skinned = prep.skinned(body, skeleton);
-    Ok(body_offsets(model, &posed, prep, &skinned))
-}
-
 /// What AnimNet reads of one garment on one posed body, beside its rest map: the body's
 /// normal map and the garment skinned through its binding, as a shift map and per vertex.
 #[derive(Debug, Clone)]
@@ -343,7 +416,7 @@ pub struct FrameInputs {
 pub fn frame_inputs(
     model: &BodyModel,
     body: &ShapedBody,
-    posed: &crate::body::PosedBody,
+    posed: &PosedBody,
     prep: &PreparedGarment,
     plan: &GarmentMapPlan,
     normals: &[Vec3],
@@ -387,7 +460,7 @@ pub fn predicted_offsets(
 /// turned back from the root frame.
 pub fn world_positions(
     model: &BodyModel,
-    posed: &crate::body::PosedBody,
+    posed: &PosedBody,
     prep: &PreparedGarment,
     offsets: &[Vec3],
 ) -> Vec<Vec3> {
@@ -408,7 +481,7 @@ pub fn world_positions(
 /// sub-vertices (the dataset's convention).
 pub fn body_offsets(
     model: &BodyModel,
-    posed: &crate::body::PosedBody,
+    posed: &PosedBody,
     prep: &PreparedGarment,
     world: &[Vec3],
 ) -> Vec<Vec3> {

@@ -1,12 +1,15 @@
 //! The body's UV layout as image space: the main chart (torso, arms, legs) fitted into the unit
-//! square, the triangle rasterizer over it, and the body normal and position maps.
+//! square, the triangle rasterizer over it, the body normal and position maps, and its motion
+//! maps.
 
 mod body_maps;
+mod body_motion;
 mod chart;
 mod distance_transform;
 mod raster;
 
 pub use body_maps::{BodyMaps, BodyUvRaster, MapResolution, normal_map_rgb, sample_bilinear};
+pub use body_motion::{BodyHistory, MOTION_CHANNELS, MOTION_LAGS_S, VELOCITY_SCALE_MPS};
 pub use chart::UvChart;
 pub use distance_transform::{
     MaskEncoding, bi_distance_transform, decode_mask, distance_transform, squared_distance_to,

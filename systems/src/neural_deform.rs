@@ -4,15 +4,20 @@
 //! binding as a shift map), runs one forward pass, and writes vertices. A garment whose output
 //! is not finite is faulted alone. Garments the model cannot take (skirts, which live on their
 //! cylinder, or a garment without a map plan at the model's resolution) are skinned.
+//!
+//! A model that reads the body's motion gets it from a short history of each body kept here
+//! (its surface over the last few frames, by the frames' `dt`), as training gets it from the
+//! stored poses before a frame.
 
 use crate::deform::{DeformInput, DeformResult, GarmentDeformer, par_garments};
 use bevy_ecs::entity::Entity;
+use deepcloth::body::MeshId;
 use deepcloth::dataset::anim_samples::{
-    AnimSample, FrameInputs, frame_inputs, predicted_offsets, world_positions,
+    AnimInput, FrameInputs, frame_inputs, predicted_offsets, world_positions,
 };
 use deepcloth::garment::MapTensor;
 use deepcloth::garment::library::GarmentMapping;
-use deepcloth::uv::MaskEncoding;
+use deepcloth::uv::{BodyHistory, BodyUvRaster, MapResolution, MaskEncoding};
 use deepcloth_nets::animnet_eval::AnimModel;
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -22,6 +27,9 @@ pub struct NeuralDeformer {
     model: AnimModel,
     encoding: MaskEncoding,
     rest: HashMap<Entity, Arc<Vec<f32>>>,
+    /// Each body's clock and recent surface, when the model reads motion.
+    history: HashMap<Entity, (f64, BodyHistory)>,
+    raster: Option<BodyUvRaster>,
 }
 
 impl std::fmt::Debug for NeuralDeformer {
@@ -41,12 +49,41 @@ impl NeuralDeformer {
             model,
             encoding,
             rest: HashMap::new(),
+            history: HashMap::new(),
+            raster: None,
         })
     }
 
     /// Texels per side of the maps the model reads: the runtime must render body maps at it.
     pub fn res(&self) -> usize {
         self.model.run.net.res
+    }
+
+    /// Each body's motion maps this frame, after recording it in its history. Bodies not in
+    /// this frame are forgotten.
+    fn body_motion(&mut self, picked: &[DeformInput<'_>]) -> HashMap<Entity, Vec<f32>> {
+        let Some(first) = picked.first() else {
+            return HashMap::new();
+        };
+        let res = self.res();
+        if self.raster.is_none() {
+            let r = MapResolution::from_texels(res).expect("the model's resolution was checked");
+            self.raster = Some(BodyUvRaster::new(first.model, r));
+        }
+        let raster = self.raster.as_ref().expect("made above");
+        let mut seen: HashMap<Entity, Vec<f32>> = HashMap::new();
+        for f in picked {
+            if seen.contains_key(&f.body_entity) {
+                continue;
+            }
+            let (clock, history) = self.history.entry(f.body_entity).or_default();
+            *clock += f.dt as f64;
+            history.push(*clock, f.posed.mesh_positions(f.model, MeshId::Body));
+            let heading = f.posed.root.map_or(glam::Quat::IDENTITY, |r| r.heading);
+            seen.insert(f.body_entity, history.motion(raster, heading));
+        }
+        self.history.retain(|b, _| seen.contains_key(b));
+        seen
     }
 
     /// Whether the model takes this garment this frame.
@@ -74,32 +111,39 @@ impl GarmentDeformer for NeuralDeformer {
             });
         }
         let picked: Vec<DeformInput<'_>> = taken.iter().map(|&i| frame[i]).collect();
+        let motion = if self.model.run.net.motion {
+            self.body_motion(&picked)
+        } else {
+            HashMap::new()
+        };
         let inputs: Vec<FrameInputs> = par_garments(&picked, |f| {
-            frame_inputs(
+            let mut x = frame_inputs(
                 f.model,
                 f.body,
                 f.posed,
                 f.garment,
                 f.plan.expect("taken garments have a plan"),
                 &f.maps.normals,
-            )
+            );
+            if let Some(m) = motion.get(&f.body_entity) {
+                x.body.extend_from_slice(m);
+            }
+            x
         });
-        let samples: Vec<AnimSample> = picked
+        let batch: Vec<AnimInput<'_>> = picked
             .iter()
             .zip(&inputs)
-            .map(|(f, x)| AnimSample {
-                rest: self.rest[&f.entity].to_vec(),
-                body: x.body.clone(),
-                skinned: x.skinned_map.clone(),
-                target: Vec::new(),
-                region: Vec::new(),
+            .map(|(f, x)| AnimInput {
+                rest: &self.rest[&f.entity],
+                body: &x.body,
+                skinned: &x.skinned_map,
             })
             .collect();
         let mut out: Vec<Option<DeformResult>> = (0..frame.len()).map(|_| None).collect();
-        let preds = if samples.is_empty() {
+        let preds = if batch.is_empty() {
             Ok(Vec::new())
         } else {
-            self.model.predict(&samples)
+            self.model.predict(&batch)
         };
         match preds {
             Ok(preds) => {

@@ -71,31 +71,39 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
     let fixture =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/cc_base_002_01_first16.bvh");
     let d = data.to_str().unwrap();
-    run(&[
-        "dataset",
-        "--out",
-        d,
-        "--garments",
-        "style/upper_train_0000,style/lower_train_0000",
-        "--clips",
-        fixture.to_str().unwrap(),
-        "--sample",
-        "10",
-        "--random-share",
-        "0.3",
-        "--frames",
-        "3",
-        "--shapes",
-        "2",
-        "--seed",
-        "3",
-    ]);
-    let train = |out: &Path, steps: &str, lr: &str| {
+    let dataset = |out: &str, samples: &str, seed: &str| {
         run(&[
+            "dataset",
+            "--out",
+            out,
+            "--garments",
+            "style/upper_train_0000,style/lower_train_0000",
+            "--clips",
+            fixture.to_str().unwrap(),
+            "--sample",
+            samples,
+            "--random-share",
+            "0.3",
+            "--frames",
+            "3",
+            "--shapes",
+            "2",
+            "--seed",
+            seed,
+        ])
+    };
+    dataset(d, "10", "3");
+    // A second part, drawn with another seed, trains beside the first.
+    let more = root.join("more");
+    let m = more.to_str().unwrap();
+    dataset(m, "4", "4");
+
+    let train = |data: &str, out: &Path, steps: &str, lr: &str, extra: &[&str]| {
+        let mut args = vec![
             "train",
             "animnet",
             "--data",
-            d,
+            data,
             "--out",
             out.to_str().unwrap(),
             "--steps",
@@ -106,11 +114,18 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
             lr,
             "--val-samples",
             "3",
-        ])
+        ];
+        args.extend_from_slice(extra);
+        run(&args)
     };
-    // One step at a negligible rate: the network is still its zero-headed start.
+    // One step at a negligible rate: the network is still its zero-headed start. It reads the
+    // body's motion maps, so their path through training, eval and the runtime is covered.
     let untrained = root.join("untrained");
-    train(&untrained, "1", "1e-12");
+    train(d, &untrained, "1", "1e-12", &["--motion"]);
+    let run_json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(untrained.join("run.json")).unwrap())
+            .unwrap();
+    assert_eq!(run_json["net"]["motion"], true);
     let lines = eval_lines(d, untrained.to_str().unwrap());
     assert!(!lines.is_empty());
     for l in &lines {
@@ -158,9 +173,11 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
             "the untrained neural deformer is {gap} m from skinning"
         );
     }
-    // Forty steps: the training loss comes down.
+    // Forty steps on both parts: the training loss comes down.
     let trained = root.join("trained");
-    train(&trained, "40", "1e-3");
+    let both = format!("{d},{m}");
+    let out = train(&both, &trained, "40", "1e-3", &[]);
+    assert!(out.contains(m), "{out}");
     let metrics: Vec<serde_json::Value> = std::fs::read_to_string(trained.join("metrics.jsonl"))
         .unwrap()
         .lines()

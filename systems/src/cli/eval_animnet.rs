@@ -13,9 +13,9 @@ use std::path::PathBuf;
 /// Arguments of `eval animnet`.
 #[derive(Debug, Args)]
 pub struct EvalAnimNetArgs {
-    /// The dataset folder.
-    #[arg(long)]
-    pub data: PathBuf,
+    /// The dataset folders, comma-separated (their sequences are pooled).
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub data: Vec<PathBuf>,
     /// Split: test, val, train, or all (every sequence, e.g. of motions never seen).
     #[arg(long, default_value = "test")]
     pub split: String,
@@ -51,26 +51,42 @@ pub fn run(a: EvalAnimNetArgs) -> Result<()> {
     let res = MapResolution::from_texels(model.run.net.res)?;
     let encoding = MaskEncoding::parse(&model.run.data.encoding, model.run.data.tau)?;
     let (body_model, _) = crate::cli::common::shaped_body("")?;
-    let mut data = AnimDataset::open(&a.data, &body_model, res, encoding)?;
-    let mut seqs = data.sequences(&a.split, model.run.data.garment_kind()?);
+    let mut sets = Vec::with_capacity(a.data.len());
+    for dir in &a.data {
+        sets.push(
+            AnimDataset::open(dir, &body_model, res, encoding)?.with_motion(model.run.net.motion),
+        );
+    }
+    let kind = model.run.data.garment_kind()?;
+    let mut seqs: Vec<(usize, usize)> = sets
+        .iter()
+        .enumerate()
+        .flat_map(|(d, set)| {
+            set.sequences(&a.split, kind)
+                .into_iter()
+                .map(move |i| (d, i))
+        })
+        .collect();
     if let Some(m) = a.max_sequences.filter(|&m| m > 0 && m < seqs.len()) {
         let step = seqs.len() as f64 / m as f64;
         seqs = (0..m).map(|k| seqs[(k as f64 * step) as usize]).collect();
     }
     if seqs.is_empty() {
+        let dirs: Vec<String> = a.data.iter().map(|d| d.display().to_string()).collect();
         return Err(deepcloth::Error::InvalidArgument(format!(
             "{}: no {} sequence of a kind the model knows",
-            a.data.display(),
+            dirs.join(", "),
             a.split
         )));
     }
     let bar = indicatif::ProgressBar::new(seqs.len() as u64);
     let mut groups: BTreeMap<(String, String), (usize, SequenceFigures)> = BTreeMap::new();
-    for &i in &seqs {
+    for &(d, i) in &seqs {
+        let data = &mut sets[d];
         let rec = data.manifest.sequences[i].clone();
         let kind = data.manifest.garments[rec.garment].kind.clone();
         let seq = data.read(i)?;
-        let fig = evaluate_sequence(&model, &mut data, &seq)?;
+        let fig = evaluate_sequence(&model, data, &seq)?;
         for key in [
             (kind.clone(), motion_of(&rec.motion).to_string()),
             (kind, "all".to_string()),

@@ -10,7 +10,8 @@ use deepcloth::Result;
 use deepcloth::dataset::style_maps::{MapSplit, StyleMapRecipe, StyleMapSet};
 use deepcloth::garment::GarmentKind;
 use deepcloth_nets::ParamNetConfig;
-use deepcloth_nets::paramnet_train::{ParamNetRun, ParamNetTrainConfig, read_metrics, train};
+use deepcloth_nets::paramnet_train::{MetricsLine, ParamNetRun, ParamNetTrainConfig, train};
+use deepcloth_nets::train_loop::read_metrics;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -294,7 +295,7 @@ pub fn check_schedule(
 
 /// `loss.png` of a ParamNet run: training loss (blue) and validation loss (orange).
 fn write_loss_plot(run: &Path) -> Result<()> {
-    let m = read_metrics(run)?;
+    let m: Vec<MetricsLine> = read_metrics(run)?;
     let train: Vec<(f64, f64)> = m
         .iter()
         .map(|l| (l.step as f64, l.train_loss as f64))

@@ -10,16 +10,18 @@ use deepcloth::dataset::anim_samples::AnimDataset;
 use deepcloth::uv::{MapResolution, MaskEncoding};
 use deepcloth_nets::AnimNetConfig;
 use deepcloth_nets::animnet_train::{
-    AnimDataRecipe, AnimNetRun, AnimNetTrainConfig, manifest_sha256, read_metrics, train,
+    AnimDataRecipe, AnimMetricsLine, AnimNetRun, AnimNetTrainConfig, manifest_sha256, train,
 };
+use deepcloth_nets::train_loop::read_metrics;
 use std::path::PathBuf;
 
 /// Arguments of `train animnet`.
 #[derive(Debug, Args)]
 pub struct AnimNetArgs {
-    /// The dataset folder (made by `deepcloth dataset`).
-    #[arg(long)]
-    pub data: PathBuf,
+    /// The dataset folders (made by `deepcloth dataset`), comma-separated: parts generated with
+    /// different seeds train together.
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub data: Vec<PathBuf>,
     /// Garment kind: upper, lower, jumpsuit, or all (one model for every body-UV kind).
     #[arg(long, default_value = "all")]
     pub kind: String,
@@ -50,6 +52,10 @@ pub struct AnimNetArgs {
     /// Predict the shift map itself, as the paper does, not the residual over skinning.
     #[arg(long)]
     pub plain: bool,
+    /// Give the network the body's motion maps (its surface velocity over the last 1/30 s and
+    /// 4/30 s) beside its normals, for dynamics.
+    #[arg(long)]
+    pub motion: bool,
     /// Mask encoding of the rest maps: bidistance, truncated, cosine or binary.
     #[arg(long, default_value = "bidistance")]
     pub encoding: String,
@@ -74,8 +80,12 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
     let res = MapResolution::from_texels(a.res)?;
     let encoding = MaskEncoding::parse(&a.encoding, a.tau)?;
     let data = AnimDataRecipe {
-        dir: a.data.clone(),
-        manifest_sha256: manifest_sha256(&a.data)?,
+        dirs: a.data.clone(),
+        manifest_sha256s: a
+            .data
+            .iter()
+            .map(|d| manifest_sha256(d))
+            .collect::<std::result::Result<_, _>>()?,
         kind: a.kind.clone(),
         encoding: a.encoding.clone(),
         tau: a.tau,
@@ -84,7 +94,8 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
     let run = AnimNetRun {
         net: AnimNetConfig::new(2)
             .with_res(a.res)
-            .with_residual(!a.plain),
+            .with_residual(!a.plain)
+            .with_motion(a.motion),
         train: AnimNetTrainConfig {
             steps: a.steps,
             batch: a.batch,
@@ -99,20 +110,27 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
         .validate()
         .map_err(deepcloth::Error::InvalidArgument)?;
     let (model, _) = shaped_body("")?;
-    let mut set = AnimDataset::open(&a.data, &model, res, encoding)?;
-    say!(
-        "data: {} ({} training and {} validation sequences of {} frames)",
-        a.data.display(),
-        set.sequences("train", run.data.garment_kind()?).len(),
-        set.sequences("val", run.data.garment_kind()?).len(),
-        set.frames()
-    );
+    let mut sets = Vec::with_capacity(a.data.len());
+    for dir in &a.data {
+        sets.push(AnimDataset::open(dir, &model, res, encoding)?.with_motion(a.motion));
+    }
+    let kind = run.data.garment_kind()?;
+    for set in &sets {
+        say!(
+            "data: {} ({} training and {} validation sequences of {} frames)",
+            set.dir.display(),
+            set.sequences("train", kind).len(),
+            set.sequences("val", kind).len(),
+            set.frames()
+        );
+    }
     say!(
         "AnimNet ({}): {:.3} GFLOP a forward pass, {} steps of {}",
-        if a.plain {
-            "plain"
-        } else {
-            "residual over skinning"
+        match (a.plain, a.motion) {
+            (true, false) => "plain",
+            (true, true) => "plain, with motion maps",
+            (false, false) => "residual over skinning",
+            (false, true) => "residual over skinning, with motion maps",
         },
         run.net.flops() / 1e9,
         a.steps,
@@ -122,14 +140,14 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
     let outcome = train(
         &a.out,
         &run,
-        &mut set,
+        &mut sets,
         &device,
         a.resume,
         &mut |r| progress.step(r),
         &|| progress.past_deadline(),
     )?;
     progress.finish();
-    let m = read_metrics(&a.out)?;
+    let m: Vec<AnimMetricsLine> = read_metrics(&a.out)?;
     write_curves(
         &a.out,
         m.iter()

@@ -1,0 +1,140 @@
+//! The body's motion as maps, for a network that should see dynamics (cloth lags behind a
+//! moving body and swings after it stops): per texel, the body surface's mean velocity over
+//! each of [`MOTION_LAGS_S`], in the current root frame (so walking forward shows as wind
+//! from the front). Two lags give velocity and, by their difference, acceleration.
+//!
+//! Training reads earlier stored frames; the runtime keeps a short [`BodyHistory`]. Both clamp
+//! at the start of the motion to the oldest frame they have while dividing by the full lag, so
+//! a body that has just appeared reads as slower than it is, in the same way in both.
+
+use crate::uv::BodyUvRaster;
+use glam::{Quat, Vec3};
+use std::collections::VecDeque;
+
+/// How far back the earlier body positions are taken, seconds (one and four frames at 30 fps).
+pub const MOTION_LAGS_S: [f32; 2] = [1.0 / 30.0, 4.0 / 30.0];
+/// Metres a second a unit of a velocity channel.
+pub const VELOCITY_SCALE_MPS: f32 = 2.0;
+/// Channels of the motion maps: a root-frame velocity a lag.
+pub const MOTION_CHANNELS: usize = 3 * MOTION_LAGS_S.len();
+
+impl BodyUvRaster {
+    /// Planar `[MOTION_CHANNELS, R, R]` motion maps: for each lag `i`, the root-frame velocity
+    /// `(now - earlier[i]) / MOTION_LAGS_S[i]` of the body surface per texel, in
+    /// [`VELOCITY_SCALE_MPS`] units. `now` and `earlier` are world positions of the body mesh's
+    /// vertices; `heading` is the current root frame's. Empty texels hold zero.
+    pub fn render_motion(&self, now: &[Vec3], earlier: &[&[Vec3]], heading: Quat) -> Vec<f32> {
+        let n = self.plan.res * self.plan.res;
+        let mut out = vec![0.0; 3 * n * earlier.len()];
+        let inv = heading.inverse();
+        for (i, before) in earlier.iter().enumerate() {
+            let lag = MOTION_LAGS_S.get(i).copied().unwrap_or(MOTION_LAGS_S[0]);
+            let k = 1.0 / (lag * VELOCITY_SCALE_MPS);
+            let base = 3 * n * i;
+            for s in &self.plan.samples {
+                let [a, b, c] = self.corners[s.triangle as usize].map(|v| v as usize);
+                let w = s.bary;
+                let d = (now[a] - before[a]) * w.x
+                    + (now[b] - before[b]) * w.y
+                    + (now[c] - before[c]) * w.z;
+                let v = inv * d * k;
+                let t = s.texel as usize;
+                out[base + t] = v.x;
+                out[base + n + t] = v.y;
+                out[base + 2 * n + t] = v.z;
+            }
+        }
+        out
+    }
+}
+
+/// A body's recent surface positions (world frame, body mesh vertices) with their times, as the
+/// runtime sees them frame by frame.
+#[derive(Debug, Clone, Default)]
+pub struct BodyHistory {
+    frames: VecDeque<(f64, Vec<Vec3>)>,
+}
+
+impl BodyHistory {
+    /// Records the body at time `t` (seconds, increasing). Frames older than the longest lag
+    /// are dropped, keeping one beyond it to interpolate from.
+    pub fn push(&mut self, t: f64, positions: &[Vec3]) {
+        if self.frames.back().is_some_and(|(last, _)| t <= *last) {
+            // Time went back (a clip restarted): the history no longer applies.
+            self.frames.clear();
+        }
+        self.frames.push_back((t, positions.to_vec()));
+        let horizon = t - MOTION_LAGS_S[MOTION_LAGS_S.len() - 1] as f64;
+        while self.frames.len() > 2 && self.frames[1].0 <= horizon {
+            self.frames.pop_front();
+        }
+    }
+
+    /// Frames held.
+    pub fn len(&self) -> usize {
+        self.frames.len()
+    }
+
+    /// Whether nothing is held.
+    pub fn is_empty(&self) -> bool {
+        self.frames.is_empty()
+    }
+
+    /// The body at time `t`: interpolated between the frames around it, the oldest frame before
+    /// the history starts, the newest after it. `None` when empty.
+    pub fn at(&self, t: f64) -> Option<Vec<Vec3>> {
+        let (first, last) = (self.frames.front()?, self.frames.back()?);
+        if t <= first.0 {
+            return Some(first.1.clone());
+        }
+        if t >= last.0 {
+            return Some(last.1.clone());
+        }
+        let j = self.frames.iter().position(|(ft, _)| *ft >= t)?;
+        let (t0, a) = &self.frames[j - 1];
+        let (t1, b) = &self.frames[j];
+        let w = ((t - t0) / (t1 - t0)) as f32;
+        Some(a.iter().zip(b).map(|(p, q)| p.lerp(*q, w)).collect())
+    }
+
+    /// The motion maps of the newest frame (see [`BodyUvRaster::render_motion`]), zero when
+    /// the history is empty.
+    pub fn motion(&self, raster: &BodyUvRaster, heading: Quat) -> Vec<f32> {
+        let n = raster.plan.res * raster.plan.res;
+        let Some((now_t, now)) = self.frames.back() else {
+            return vec![0.0; MOTION_CHANNELS * n];
+        };
+        let earlier: Vec<Vec<Vec3>> = MOTION_LAGS_S
+            .iter()
+            .map(|&lag| self.at(now_t - lag as f64).expect("not empty"))
+            .collect();
+        let refs: Vec<&[Vec3]> = earlier.iter().map(Vec::as_slice).collect();
+        raster.render_motion(now, &refs, heading)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn history_interpolates_clamps_and_forgets() {
+        let mut h = BodyHistory::default();
+        assert!(h.at(0.0).is_none());
+        for f in 0..10 {
+            h.push(f as f64 * 0.1, &[Vec3::splat(f as f32)]);
+        }
+        // 0.9 s now: 0.9 - 4/30 needs the frame at 0.7 and the one before it.
+        assert!(h.len() <= 4, "{} frames kept", h.len());
+        let p = h.at(0.85).unwrap()[0];
+        assert!((p.x - 8.5).abs() < 1e-5, "{p}");
+        assert_eq!(h.at(5.0).unwrap()[0], Vec3::splat(9.0));
+        h.push(0.0, &[Vec3::ONE]);
+        assert_eq!(h.len(), 1, "time going back restarts the history");
+        assert_eq!(
+            h.at(-1.0).unwrap()[0],
+            Vec3::ONE,
+            "clamped to the oldest frame"
+        );
+    }
+}

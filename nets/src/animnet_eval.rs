@@ -10,6 +10,7 @@
 use crate::animnet::AnimNet;
 use crate::animnet_train::{AnimNetRun, stack_inputs};
 use crate::error::{NetError, Result};
+use crate::pointnet_train::PointModel;
 use burn::prelude::*;
 use deepcloth::body::MeshId;
 use deepcloth::dataset::Sequence;
@@ -17,6 +18,7 @@ use deepcloth::dataset::anim_samples::{
     AnimDataset, AnimInput, FrameInputs, RenderedFrame, predicted_offsets, read_shifts,
     world_positions,
 };
+use deepcloth::dataset::point_samples::{PointSample, point_features, point_offsets};
 use deepcloth::sim::MeshCollider;
 use deepcloth::sim::resolve::{DEFAULT_EPSILON_M, resolve_body_collisions};
 use glam::Vec3;
@@ -87,6 +89,29 @@ impl AnimModel {
     }
 }
 
+/// GFLOP/s of burn on `device` for one large convolution (3×3, 64 to 64 channels, 64², a
+/// batch of 32: about 4.8 GFLOP), the best of a few runs after a warm-up: the ceiling
+/// AnimNet's forward pass is measured against.
+pub fn conv_reference_gflops(device: &Device) -> f64 {
+    let conv = burn::nn::conv::Conv2dConfig::new([64, 64], [3, 3])
+        .with_padding(burn::nn::PaddingConfig2d::Explicit(1, 1, 1, 1))
+        .init(device);
+    let x = Tensor::<4>::random(
+        [32, 64, 64, 64],
+        burn::tensor::Distribution::Default,
+        device,
+    );
+    let flops = 2.0 * 32.0 * 64.0 * 64.0 * 64.0 * 64.0 * 9.0;
+    let mut best = f64::MAX;
+    for _ in 0..4 {
+        let t = std::time::Instant::now();
+        let y = conv.forward(x.clone());
+        let _ = y.into_data().try_into_vec::<f32>();
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    flops / best / 1e9
+}
+
 /// Figures of one sequence (sums over its vertices and frames, to be pooled).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SequenceFigures {
@@ -102,6 +127,9 @@ pub struct SequenceFigures {
     pub noise_count: usize,
     /// Vertices inside the body before and after the resolve (counts).
     pub inside: (usize, usize),
+    /// Sum of the PointNet baseline's per-vertex errors, metres, and the vertices it counts
+    /// (none when no baseline was given).
+    pub pointnet: (f64, usize),
 }
 
 impl SequenceFigures {
@@ -115,6 +143,8 @@ impl SequenceFigures {
         self.noise_count += other.noise_count;
         self.inside.0 += other.inside.0;
         self.inside.1 += other.inside.1;
+        self.pointnet.0 += other.pointnet.0;
+        self.pointnet.1 += other.pointnet.1;
     }
 
     /// The pooled figures as the eval command prints them.
@@ -134,6 +164,8 @@ impl SequenceFigures {
             "skinned_temporal_noise_mm": self.noise_sum.1 / nc * 1e3,
             "penetration_before": self.inside.0 as f64 / n,
             "penetration_after": self.inside.1 as f64 / n,
+            "pointnet_mean_mm": (self.pointnet.1 > 0)
+                .then(|| self.pointnet.0 / self.pointnet.1 as f64 * 1e3),
         })
     }
 }
@@ -152,9 +184,11 @@ fn acceleration_gap(a: &[Vec<Vec3>], sim: &[Vec<Vec3>]) -> (f64, usize) {
     (sum, n)
 }
 
-/// Evaluates `model` on sequence `seq` of `data` (its garment prepared on first use).
+/// Evaluates `model` on sequence `seq` of `data` (its garment prepared on first use), and the
+/// PointNet baseline `pointnet` beside it when given.
 pub fn evaluate_sequence(
     model: &AnimModel,
+    pointnet: Option<&PointModel>,
     data: &mut AnimDataset<'_>,
     seq: &Sequence,
 ) -> Result<SequenceFigures> {
@@ -184,6 +218,20 @@ pub fn evaluate_sequence(
     let body_model = data.body_model();
     let tris = &body_model.mesh(MeshId::Body).triangles;
     let mut fig = SequenceFigures::default();
+    if let Some(pn) = pointnet {
+        let all: Vec<u32> = (0..prep.rest.len() as u32).collect();
+        let points: Vec<PointSample> = rendered
+            .iter()
+            .map(|r| point_features(body_model, &r.posed, prep, &r.skinned, &all))
+            .collect();
+        for (f, corr) in pn.predict(&points)?.iter().enumerate() {
+            let offsets = point_offsets(&rendered[f].skinned, corr);
+            for (o, t) in offsets.iter().zip(&seq.offsets[f]) {
+                fig.pointnet.0 += o.distance(*t) as f64;
+                fig.pointnet.1 += 1;
+            }
+        }
+    }
     let (mut net_world, mut skin_world, mut sim_world) = (Vec::new(), Vec::new(), Vec::new());
     for (f, frame) in rendered.into_iter().enumerate() {
         let RenderedFrame {

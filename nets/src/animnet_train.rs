@@ -241,6 +241,16 @@ impl<'d, 'm> AnimEntries<'d, 'm> {
 
     /// The samples of `entries`, rendered in parallel.
     pub fn samples(&mut self, entries: &[Entry]) -> Result<Vec<AnimSample>> {
+        self.frames(entries, |d, q, f, _| d.sample(q, f))
+    }
+
+    /// What `make` renders of each of `entries` (its dataset, sequence, frame and place in
+    /// `entries`), in parallel, the sequences read (and their garments prepared) first.
+    pub fn frames<T: Send>(
+        &mut self,
+        entries: &[Entry],
+        make: impl Fn(&AnimDataset<'m>, &Sequence, usize, usize) -> deepcloth::Result<T> + Sync,
+    ) -> Result<Vec<T>> {
         // Sequences are a few hundred kB each; keep a bounded number read.
         if self.cache.len() > 512 {
             self.cache.clear();
@@ -262,13 +272,14 @@ impl<'d, 'm> AnimEntries<'d, 'm> {
         let data = &*self.data;
         seqs.par_iter()
             .zip(entries)
-            .map(|(q, &(d, _, f))| data[d].sample(q, f).map_err(NetError::from))
+            .enumerate()
+            .map(|(i, (q, &(d, _, f)))| make(&data[d], q, f, i).map_err(NetError::from))
             .collect()
     }
 }
 
 /// The entries of batch `step`: epoch `step / per_epoch` shuffled by the seed.
-fn batch_entries<T: Copy>(train: &[T], cfg: &AnimNetTrainConfig, step: u64) -> Vec<T> {
+pub(crate) fn batch_entries<T: Copy>(train: &[T], cfg: &AnimNetTrainConfig, step: u64) -> Vec<T> {
     let per_epoch = (train.len() / cfg.batch).max(1) as u64;
     let (epoch, pos) = (step / per_epoch, (step % per_epoch) as usize);
     let mut order: Vec<usize> = (0..train.len()).collect();
@@ -394,6 +405,43 @@ pub fn manifest_sha256(dir: &Path) -> Result<String> {
         .collect())
 }
 
+/// Refuses datasets that are not the run's `recipe` (other folders, changed manifests), or
+/// opened with motion maps when the network does not read them (`motion`), or the reverse.
+pub(crate) fn check_data(
+    dir: &Path,
+    recipe: &AnimDataRecipe,
+    motion: bool,
+    data: &[AnimDataset<'_>],
+) -> Result<()> {
+    let dirs: Vec<&Path> = data.iter().map(|d| d.dir.as_path()).collect();
+    if dirs != recipe.dirs.iter().map(PathBuf::as_path).collect::<Vec<_>>() {
+        return Err(NetError::run(dir, "the datasets given are not the run's"));
+    }
+    for (set, sha) in data.iter().zip(&recipe.manifest_sha256s) {
+        if manifest_sha256(&set.dir)? != *sha {
+            return Err(NetError::run(
+                dir,
+                format!(
+                    "{} is not the run's dataset (its manifest changed)",
+                    set.dir.display()
+                ),
+            ));
+        }
+        if set.motion() != motion {
+            return Err(NetError::run(
+                dir,
+                format!(
+                    "{}: opened with motion maps {}, the network reads them {}",
+                    set.dir.display(),
+                    set.motion(),
+                    motion
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Trains (or resumes, with `resume`) the run in `dir` on `data` (the run's datasets, opened at
 /// its resolution and encoding, with motion maps when its network reads them). `device` is the
 /// plain device. Returns the final state and the
@@ -408,39 +456,7 @@ pub fn train(
     stop: &dyn Fn() -> bool,
 ) -> Result<Option<(TrainState, PathBuf)>> {
     run.net.validate().map_err(|e| NetError::run(dir, e))?;
-    let dirs: Vec<&Path> = data.iter().map(|d| d.dir.as_path()).collect();
-    if dirs
-        != run
-            .data
-            .dirs
-            .iter()
-            .map(PathBuf::as_path)
-            .collect::<Vec<_>>()
-    {
-        return Err(NetError::run(dir, "the datasets given are not the run's"));
-    }
-    for (set, sha) in data.iter().zip(&run.data.manifest_sha256s) {
-        if manifest_sha256(&set.dir)? != *sha {
-            return Err(NetError::run(
-                dir,
-                format!(
-                    "{} is not the run's dataset (its manifest changed)",
-                    set.dir.display()
-                ),
-            ));
-        }
-        if set.motion() != run.net.motion {
-            return Err(NetError::run(
-                dir,
-                format!(
-                    "{}: opened with motion maps {}, the network reads them {}",
-                    set.dir.display(),
-                    set.motion(),
-                    run.net.motion
-                ),
-            ));
-        }
-    }
+    check_data(dir, &run.data, run.net.motion, data)?;
     let kind = run.data.garment_kind()?;
     let entries = AnimEntries::new(data, kind, run.train.val_samples, run.train.seed)?;
     let ad = device.clone().autodiff();

@@ -13,6 +13,8 @@ pub mod error;
 pub mod paramnet;
 pub mod paramnet_train;
 pub mod pca;
+pub mod pointnet;
+pub mod pointnet_train;
 pub mod style_model;
 pub mod train_loop;
 

@@ -7,6 +7,7 @@ mod baseline;
 mod format;
 mod generate;
 mod jobs;
+pub mod point_samples;
 pub mod sampling;
 pub mod style_maps;
 

@@ -69,6 +69,12 @@ pub trait GarmentDeformer: Send + Sync {
     fn states(&self) -> usize {
         0
     }
+
+    /// Seconds each frame spent in each of its phases, by phase name, for benchmarks (none
+    /// for a deformer without phases).
+    fn phases(&self) -> Vec<(&'static str, Vec<f64>)> {
+        Vec::new()
+    }
 }
 
 /// Maps `f` over the frame's garments on bevy's compute pool (one task a chunk of garments).

@@ -30,6 +30,8 @@ pub struct NeuralDeformer {
     /// Each body's clock and recent surface, when the model reads motion.
     history: HashMap<Entity, (f64, BodyHistory)>,
     raster: Option<BodyUvRaster>,
+    /// Seconds a frame: building the inputs, the forward pass, reading vertices back.
+    phases: [Vec<f64>; 3],
 }
 
 impl std::fmt::Debug for NeuralDeformer {
@@ -51,6 +53,7 @@ impl NeuralDeformer {
             rest: HashMap::new(),
             history: HashMap::new(),
             raster: None,
+            phases: Default::default(),
         })
     }
 
@@ -111,6 +114,7 @@ impl GarmentDeformer for NeuralDeformer {
             });
         }
         let picked: Vec<DeformInput<'_>> = taken.iter().map(|&i| frame[i]).collect();
+        let t0 = std::time::Instant::now();
         let motion = if self.model.run.net.motion {
             self.body_motion(&picked)
         } else {
@@ -140,11 +144,13 @@ impl GarmentDeformer for NeuralDeformer {
             })
             .collect();
         let mut out: Vec<Option<DeformResult>> = (0..frame.len()).map(|_| None).collect();
+        let t1 = std::time::Instant::now();
         let preds = if batch.is_empty() {
             Ok(Vec::new())
         } else {
             self.model.predict(&batch)
         };
+        let t2 = std::time::Instant::now();
         match preds {
             Ok(preds) => {
                 let (res, residual) = (self.res(), self.model.run.net.residual);
@@ -164,6 +170,9 @@ impl GarmentDeformer for NeuralDeformer {
                 }
             }
         }
+        self.phases[0].push((t1 - t0).as_secs_f64());
+        self.phases[1].push((t2 - t1).as_secs_f64());
+        self.phases[2].push(t2.elapsed().as_secs_f64());
         // The rest are skinned, as the skinned deformer does.
         let rest: Vec<usize> = (0..frame.len()).filter(|i| out[*i].is_none()).collect();
         let skinned = par_garments(&rest.iter().map(|&i| frame[i]).collect::<Vec<_>>(), |f| {
@@ -187,5 +196,14 @@ impl GarmentDeformer for NeuralDeformer {
 
     fn states(&self) -> usize {
         self.rest.len()
+    }
+
+    fn phases(&self) -> Vec<(&'static str, Vec<f64>)> {
+        let [inputs, forward, read_back] = self.phases.clone();
+        vec![
+            ("inputs", inputs),
+            ("forward", forward),
+            ("read_back", read_back),
+        ]
     }
 }

@@ -17,13 +17,15 @@ fn run(args: &[&str]) -> String {
     String::from_utf8(out.stdout).unwrap()
 }
 
-fn eval_lines(data: &str, model: &str) -> Vec<serde_json::Value> {
-    run(&[
+fn eval_lines(data: &str, model: &str, extra: &[&str]) -> Vec<serde_json::Value> {
+    let mut args = vec![
         "eval", "animnet", "--data", data, "--model", model, "--split", "all", "--json",
-    ])
-    .lines()
-    .map(|l| serde_json::from_str(l).unwrap())
-    .collect()
+    ];
+    args.extend_from_slice(extra);
+    run(&args)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
 }
 
 /// Every garment's deformed vertices after three frames of a two-character crowd at 64²,
@@ -126,7 +128,31 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
         serde_json::from_str(&std::fs::read_to_string(untrained.join("run.json")).unwrap())
             .unwrap();
     assert_eq!(run_json["net"]["motion"], true);
-    let lines = eval_lines(d, untrained.to_str().unwrap());
+    // The PointNet baseline, untrained likewise, is the skinned garment too.
+    let pointnet = root.join("pointnet");
+    run(&[
+        "train",
+        "pointnet",
+        "--data",
+        d,
+        "--out",
+        pointnet.to_str().unwrap(),
+        "--steps",
+        "1",
+        "--batch",
+        "4",
+        "--lr",
+        "1e-12",
+        "--points",
+        "64",
+        "--val-samples",
+        "3",
+    ]);
+    let lines = eval_lines(
+        d,
+        untrained.to_str().unwrap(),
+        &["--pointnet", pointnet.to_str().unwrap()],
+    );
     assert!(!lines.is_empty());
     for l in &lines {
         for key in [
@@ -152,6 +178,11 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
         assert!(
             (a - s).abs() < 0.01,
             "untrained {a} mm against skinned {s} mm: {l}"
+        );
+        let p = l["pointnet_mean_mm"].as_f64().unwrap();
+        assert!(
+            (p - s).abs() < 0.01,
+            "untrained PointNet {p} mm against skinned {s} mm: {l}"
         );
         assert!(
             l["penetration_after"].as_f64().unwrap() <= l["penetration_before"].as_f64().unwrap()

@@ -68,6 +68,7 @@ fn one(n: usize, deform: DeformKind, a: &BenchArgs) -> Result<Value> {
     let stats = run_crowd(&mut app, &crowd, a.warmup, a.frames, None, &[], |_| {});
     let run_s = t1.elapsed().as_secs_f64();
     let ms = stats.stage_ms;
+    let decode = decode_phases(&app, &crowd, deform, a)?;
     Ok(json!({
         "characters": n,
         "garments": stats.garments,
@@ -75,6 +76,7 @@ fn one(n: usize, deform: DeformKind, a: &BenchArgs) -> Result<Value> {
         "deform": deform,
         "res": res_texels,
         "stage_ms": {"pose_update": ms[0], "normal_map": ms[1], "decode": ms[2], "collision": ms[3], "mesh_rebuild": ms[4]},
+        "decode_phases": decode,
         "garment_frames_per_s": stats.garment_frames_per_s,
         "us_per_garment_frame": 1e6 / stats.garment_frames_per_s.max(1e-12),
         "peak_rss_mb": peak_rss_mb(),
@@ -89,6 +91,50 @@ fn one(n: usize, deform: DeformKind, a: &BenchArgs) -> Result<Value> {
         "run_s": run_s,
         "threads": bevy_tasks::ComputeTaskPool::get().thread_num(),
     }))
+}
+
+/// The decode stage's phases over the timed frames (ms a frame), and for AnimNet the forward
+/// pass's GFLOP/s beside burn's best on one large convolution, measured here and now.
+fn decode_phases(
+    app: &bevy_app::App,
+    crowd: &crate::crowd::CrowdEntities,
+    deform: DeformKind,
+    a: &BenchArgs,
+) -> Result<Value> {
+    let deformer = &app.world().resource::<crate::deform::ActiveDeformer>().0;
+    let mut out = serde_json::Map::new();
+    let mut forward_s = None;
+    for (name, per_frame) in deformer.phases() {
+        let timed = &per_frame[per_frame.len().saturating_sub(a.frames)..];
+        let mean = timed.iter().sum::<f64>() / timed.len().max(1) as f64;
+        if name == "forward" {
+            forward_s = Some(mean);
+        }
+        out.insert(format!("{name}_ms"), json!(mean * 1e3));
+    }
+    if let (DeformKind::Neural, Some(forward_s)) = (deform, forward_s) {
+        let flex = burn::tensor::Device::flex();
+        let model = deepcloth_nets::animnet_eval::AnimModel::load(&a.anim_model, &flex)?;
+        let w = app.world();
+        let batch = crowd
+            .characters
+            .iter()
+            .flat_map(|(_, gs)| gs.iter())
+            .filter(|&&g| {
+                w.get::<crate::GarmentModel>(g).is_some_and(|m| {
+                    m.0.mapping == deepcloth::garment::library::GarmentMapping::Body
+                })
+            })
+            .count();
+        let achieved = model.run.net.flops() * batch as f64 / forward_s.max(1e-12) / 1e9;
+        out.insert("batch".into(), json!(batch));
+        out.insert("forward_gflops_per_s".into(), json!(achieved));
+        out.insert(
+            "conv_reference_gflops_per_s".into(),
+            json!(deepcloth_nets::animnet_eval::conv_reference_gflops(&flex)),
+        );
+    }
+    Ok(Value::Object(out))
 }
 
 fn parse_list<T: std::str::FromStr>(s: &str, what: &str) -> Result<Vec<T>> {

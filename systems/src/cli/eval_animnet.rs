@@ -7,6 +7,7 @@ use deepcloth::Result;
 use deepcloth::dataset::anim_samples::AnimDataset;
 use deepcloth::uv::{MapResolution, MaskEncoding};
 use deepcloth_nets::animnet_eval::{AnimModel, SequenceFigures, evaluate_sequence};
+use deepcloth_nets::pointnet_train::PointModel;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -22,6 +23,10 @@ pub struct EvalAnimNetArgs {
     /// The model folder (run.json, model.bpk).
     #[arg(long)]
     pub model: PathBuf,
+    /// The PointNet baseline's model folder (`train pointnet`): its mean error is reported
+    /// beside AnimNet's on the same sequences.
+    #[arg(long)]
+    pub pointnet: Option<PathBuf>,
     /// Backend: flex or wgpu.
     #[arg(long, default_value = "flex")]
     pub device: String,
@@ -48,6 +53,10 @@ pub fn run(a: EvalAnimNetArgs) -> Result<()> {
     }
     let device = crate::cli::train::device(&a.device)?;
     let model = AnimModel::load(&a.model, &device)?;
+    let pointnet = match &a.pointnet {
+        Some(dir) => Some(PointModel::load(dir, &device)?),
+        None => None,
+    };
     let res = MapResolution::from_texels(model.run.net.res)?;
     let encoding = MaskEncoding::parse(&model.run.data.encoding, model.run.data.tau)?;
     let (body_model, _) = crate::cli::common::shaped_body("")?;
@@ -86,7 +95,7 @@ pub fn run(a: EvalAnimNetArgs) -> Result<()> {
         let rec = data.manifest.sequences[i].clone();
         let kind = data.manifest.garments[rec.garment].kind.clone();
         let seq = data.read(i)?;
-        let fig = evaluate_sequence(&model, data, &seq)?;
+        let fig = evaluate_sequence(&model, pointnet.as_ref(), data, &seq)?;
         for key in [
             (kind.clone(), motion_of(&rec.motion).to_string()),
             (kind, "all".to_string()),
@@ -103,8 +112,6 @@ pub fn run(a: EvalAnimNetArgs) -> Result<()> {
         line["kind"] = kind.clone().into();
         line["motion"] = motion.clone().into();
         line["sequences"] = (*n).into();
-        // The PointNet baseline of the paper's comparison is not trained yet.
-        line["pointnet_mean_mm"] = serde_json::Value::Null;
         say!("{line}");
     }
     Ok(())

@@ -26,6 +26,7 @@ mod sim;
 mod style;
 mod train;
 mod train_animnet;
+mod train_pointnet;
 mod uvmap;
 
 use clap::{Parser, Subcommand};

@@ -23,6 +23,9 @@ pub enum TrainCommand {
     /// AnimNet: a garment's rest map and the posed body's normal map to its posed shift map,
     /// on a generated dataset.
     Animnet(crate::cli::train_animnet::AnimNetArgs),
+    /// The PointNet baseline of AnimNet's comparison: per-vertex offsets from the garment's
+    /// and the posed body's points, on AnimNet's data.
+    Pointnet(crate::cli::train_pointnet::PointNetArgs),
 }
 
 /// Arguments of `train paramnet`.
@@ -116,6 +119,7 @@ pub fn run(c: TrainCommand) -> Result<()> {
     match c {
         TrainCommand::Paramnet(a) => paramnet(a),
         TrainCommand::Animnet(a) => crate::cli::train_animnet::run(a),
+        TrainCommand::Pointnet(a) => crate::cli::train_pointnet::run(a),
     }
 }
 

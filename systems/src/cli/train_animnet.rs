@@ -101,6 +101,7 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
             batch: a.batch,
             lr: a.lr,
             seed: a.seed,
+            val_samples: a.val_samples,
             checkpoint_minutes: a.checkpoint_minutes,
             ..Default::default()
         },

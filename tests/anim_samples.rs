@@ -4,7 +4,7 @@
 //! garments.
 
 use deepcloth::body::{BodyModel, MeshId};
-use deepcloth::dataset::anim_samples::{AnimDataset, read_shifts};
+use deepcloth::dataset::anim_samples::AnimDataset;
 use deepcloth::dataset::sampling::{ClipSource, Sampling};
 use deepcloth::dataset::{DatasetRecipe, generate};
 use deepcloth::uv::{
@@ -76,8 +76,11 @@ fn a_sampled_dataset_gives_animnet_samples_that_read_back_to_its_frames() {
         // Normals are unit length under the garment (its dilation ring may reach past the
         // body's own).
         for t in 0..r * r {
-            assert_eq!(sample.region[t] > 0.0, garment.plan.plan.coverage[t] > 0);
-            if garment.plan.plan.coverage[t] == 1 {
+            assert_eq!(
+                sample.region[t] > 0.0,
+                garment.maps.layout().coverage()[t] > 0
+            );
+            if garment.maps.layout().coverage()[t] == 1 {
                 let n = glam::Vec3::new(
                     sample.body[t],
                     sample.body[r * r + t],
@@ -91,10 +94,11 @@ fn a_sampled_dataset_gives_animnet_samples_that_read_back_to_its_frames() {
         let mean_gap = |a: &[glam::Vec3], b: &[glam::Vec3]| {
             a.iter().zip(b).map(|(x, y)| x.distance(*y)).sum::<f32>() / a.len() as f32
         };
-        let target = read_shifts(prep, &sample.target, r);
+        let layout = garment.maps.layout();
+        let target = layout.read(prep, &sample.target);
         let stored = mean_gap(&target, &seq.offsets[2]);
         let skinned = frame.skinned.clone();
-        let read_skinned = mean_gap(&read_shifts(prep, &sample.skinned, r), &skinned);
+        let read_skinned = mean_gap(&layout.read(prep, &sample.skinned), &skinned);
         let name = &data.manifest.garments[seq.garment].name;
         // Every garment's bulk reads back within millimetres. Mean figures hold for the
         // one-piece style garments only: a real outfit's separate pieces (the shorts' belt)

@@ -15,8 +15,7 @@ use burn::prelude::*;
 use deepcloth::body::MeshId;
 use deepcloth::dataset::Sequence;
 use deepcloth::dataset::anim_samples::{
-    AnimDataset, AnimInput, FrameInputs, RenderedFrame, predicted_offsets, read_shifts,
-    world_positions,
+    AnimDataset, AnimInput, AnimLayout, FrameInputs, RenderedFrame, predicted_offsets,
 };
 use deepcloth::dataset::point_samples::{PointSample, point_features, point_offsets};
 use deepcloth::sim::MeshCollider;
@@ -214,11 +213,11 @@ pub fn evaluate_sequence(
     let pred = model.predict(&inputs)?;
     let garment = data.prepared(seq.garment).expect("prepared above");
     let prep = &garment.prep;
-    let res = model.run.net.res;
+    let layout = garment.maps.layout();
     let body_model = data.body_model();
     let tris = &body_model.mesh(MeshId::Body).triangles;
     let mut fig = SequenceFigures::default();
-    if let Some(pn) = pointnet {
+    if let Some(pn) = pointnet.filter(|_| matches!(layout, AnimLayout::Body(_))) {
         let all: Vec<u32> = (0..prep.rest.len() as u32).collect();
         let points: Vec<PointSample> = rendered
             .iter()
@@ -244,23 +243,23 @@ pub fn evaluate_sequence(
             skinned_map: sample.skinned,
             skinned,
         };
-        let offsets = predicted_offsets(prep, &pred[f], &inputs, res, model.run.net.residual);
+        let offsets = predicted_offsets(prep, layout, &pred[f], &inputs, model.run.net.residual);
         let truth = &seq.offsets[f];
-        let ceiling = read_shifts(prep, &sample.target, res);
+        let ceiling = layout.read(prep, &sample.target);
         for v in 0..truth.len() {
             fig.errors.push(offsets[v].distance(truth[v]));
             fig.skinned_sum += inputs.skinned[v].distance(truth[v]) as f64;
             fig.ceiling_sum += ceiling[v].distance(truth[v]) as f64;
         }
-        let mut mine = world_positions(body_model, &posed, prep, &offsets);
+        let mut mine = layout.world(body_model, &posed, prep, &offsets);
         let collider = MeshCollider::new(posed.mesh_positions(body_model, MeshId::Body), tris);
         let report = resolve_body_collisions(&mut mine, &collider, DEFAULT_EPSILON_M);
         let n = mine.len() as f32;
         fig.inside.0 += (report.inside_before * n).round() as usize;
         fig.inside.1 += (report.inside_after * n).round() as usize;
         net_world.push(mine);
-        skin_world.push(world_positions(body_model, &posed, prep, &inputs.skinned));
-        sim_world.push(world_positions(body_model, &posed, prep, truth));
+        skin_world.push(layout.world(body_model, &posed, prep, &inputs.skinned));
+        sim_world.push(layout.world(body_model, &posed, prep, truth));
     }
     let (a, n) = acceleration_gap(&net_world, &sim_world);
     let (b, _) = acceleration_gap(&skin_world, &sim_world);

@@ -69,7 +69,7 @@ pub struct AnimDataRecipe {
     /// sha256 of each one's `manifest.json`: a resume on other data is refused.
     #[serde(alias = "manifest_sha256", deserialize_with = "one_or_many")]
     pub manifest_sha256s: Vec<String>,
-    /// Garment kind (`upper`, `lower`, `jumpsuit`), or `all` body-UV kinds.
+    /// Garment kind (`upper`, `lower`, `jumpsuit`, `skirt`), or `all` body-UV kinds.
     pub kind: String,
     /// Mask encoding of the rest maps and its saturation.
     pub encoding: String,
@@ -78,21 +78,20 @@ pub struct AnimDataRecipe {
 }
 
 impl AnimDataRecipe {
-    /// The kind it selects (`None`: all body-UV kinds).
+    /// The kind it selects (`None`: all body-UV kinds, `all`).
     pub fn garment_kind(&self) -> Result<Option<GarmentKind>> {
         match self.kind.as_str() {
             "all" => Ok(None),
-            k => {
-                let kind = GarmentKind::parse(k)?;
-                if kind == GarmentKind::Skirt {
-                    return Err(NetError::Input(
-                        "skirts have no AnimNet samples yet: use upper, lower, jumpsuit or all"
-                            .into(),
-                    ));
-                }
-                Ok(Some(kind))
-            }
+            k => Ok(Some(GarmentKind::parse(k)?)),
         }
+    }
+
+    /// Rest-map channels of its garments: 4 for skirts (on the cylinder), else 2.
+    pub fn garment_channels(&self) -> Result<usize> {
+        Ok(match self.garment_kind()? {
+            Some(GarmentKind::Skirt) => 4,
+            _ => 2,
+        })
     }
 }
 

@@ -2,8 +2,8 @@
 //! 128² map for every stored frame would be gigabytes): for a (sequence, frame), the garment's
 //! rest map, the posed body's root-frame normal map, the garment skinned through its binding
 //! as a shift map (the baseline, and the residual network's input), the simulated shift map
-//! (the target) and the region the loss counts. Body-UV garments only (upper, lower,
-//! jumpsuit); skirts live on their cylinder and are not covered yet.
+//! (the target) and the region the loss counts. Body-UV garments (upper, lower, jumpsuit) have
+//! their maps on the body chart, skirts on their cylinder ([`AnimLayout`]).
 //!
 //! With motion on ([`AnimDataset::with_motion`]) the body input also carries its motion maps
 //! (`crate::uv::MOTION_LAGS_S`), from the stored poses before the frame.
@@ -15,22 +15,21 @@
 use crate::body::{BodyModel, MacroParams, MeshId, PosedBody, ShapedBody, SkinningMethod};
 use crate::dataset::format::{DatasetManifest, Sequence, read_garment, read_sequence};
 use crate::error::Place;
-use crate::garment::library::{GarmentMapping, PreparedGarment, prepare};
-use crate::garment::uv_map::GarmentMapPlan;
+use crate::garment::library::{PreparedGarment, prepare};
 use crate::garment::{BodySurface, GarmentKind, MapTensor};
-use crate::uv::{BodyUvRaster, MOTION_LAGS_S, MapResolution, MaskEncoding, sample_bilinear};
+use crate::uv::{BodyUvRaster, MOTION_LAGS_S, MapResolution, MaskEncoding};
 use crate::{Error, Result};
 use glam::Vec3;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-/// Metres a unit of a shift map tensor: offsets from the body are centimetres to a decimetre.
-pub const SHIFT_SCALE_M: f32 = 0.05;
+use crate::dataset::anim_layout::planar;
+pub use crate::dataset::anim_layout::{AnimLayout, GarmentMaps, SHIFT_SCALE_M};
 
 /// One training sample, planar f32 at the dataset's resolution R.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AnimSample {
-    /// The garment's rest map tensor `[C, R, R]`.
+    /// The garment's rest map tensor `[C, R, R]` (C = 2 on the body chart, 4 on the cylinder).
     pub rest: Vec<f32>,
     /// Root-frame body normals `[3, R, R]`, then, with motion, the body's motion maps
     /// `[MOTION_CHANNELS, R, R]`.
@@ -71,8 +70,8 @@ impl AnimSample {
 pub struct AnimGarment {
     /// The garment, prepared again on its body.
     pub prep: PreparedGarment,
-    /// Its rasterization at the dataset's resolution.
-    pub plan: GarmentMapPlan,
+    /// Its maps' layout at the dataset's resolution.
+    pub maps: GarmentMaps,
     /// Its rest map tensor.
     pub rest: MapTensor,
     /// Loss region, `[R, R]`.
@@ -104,7 +103,8 @@ pub struct RenderedFrame {
     pub sample: AnimSample,
     /// The posed body.
     pub posed: PosedBody,
-    /// The garment skinned through its binding: root-frame offsets per vertex, metres.
+    /// The garment skinned through its binding: values per vertex (the dataset's convention,
+    /// see [`AnimLayout`]), metres.
     pub skinned: Vec<Vec3>,
 }
 
@@ -163,7 +163,8 @@ impl<'m> AnimDataset<'m> {
     }
 
     /// Indices into the manifest's sequences of those written, in `split` (any split for
-    /// `all`), of a body-UV garment of `kind` (any for `None`).
+    /// `all`), of a garment of `kind` (`None`: every body-UV kind, the kinds one model takes
+    /// on the body chart; skirts only when asked for).
     pub fn sequences(&self, split: &str, kind: Option<GarmentKind>) -> Vec<usize> {
         self.manifest
             .sequences
@@ -172,7 +173,10 @@ impl<'m> AnimDataset<'m> {
             .filter(|(_, s)| s.file.is_some() && (split == "all" || s.split == split))
             .filter(|(_, s)| {
                 let k = self.kind(s.garment);
-                k.is_some_and(|k| k != GarmentKind::Skirt) && (kind.is_none() || k == kind)
+                match kind {
+                    None => k.is_some_and(|k| k != GarmentKind::Skirt),
+                    Some(_) => k == kind,
+                }
             })
             .map(|(i, _)| i)
             .collect()
@@ -272,29 +276,17 @@ impl<'m> AnimDataset<'m> {
                 ),
             ));
         }
-        let name = unit;
-        if prep.mapping != GarmentMapping::Body {
-            return Err(Error::InvalidArgument(format!(
-                "{name}: cylindrical garments (skirts) have no AnimNet samples yet"
-            )));
-        }
-        let plan = GarmentMapPlan::new(
-            surface,
-            &prep.rest,
-            &prep.garment.triangles,
-            &prep.correspondences,
-            self.res,
-        );
-        let rest = MapTensor::from_rest_map(&plan.rest_map(&prep.correspondences), self.encoding);
-        let region = plan
-            .plan
-            .coverage
+        let maps = GarmentMaps::new(&prep, surface, self.res);
+        let rest = maps.layout().rest_tensor(&prep, self.encoding);
+        let region = maps
+            .layout()
+            .coverage()
             .iter()
             .map(|&c| (c > 0) as u8 as f32)
             .collect();
         Ok(AnimGarment {
             prep,
-            plan,
+            maps,
             rest,
             region,
             body: b,
@@ -322,12 +314,13 @@ impl<'m> AnimDataset<'m> {
         let (_, body, _) = &self.bodies[garment.body];
         let posed = body.pose(pose, SkinningMethod::Linear)?;
         let maps = self.raster.render_new(self.model, &posed);
+        let layout = garment.maps.layout();
         let inputs = frame_inputs(
             self.model,
             body,
             &posed,
             &garment.prep,
-            &garment.plan,
+            layout,
             &maps.normals,
         );
         let mut body_input = inputs.body;
@@ -339,10 +332,7 @@ impl<'m> AnimDataset<'m> {
                 rest: garment.rest.data.clone(),
                 body: body_input,
                 skinned: inputs.skinned_map,
-                target: planar(
-                    &garment.plan.posed_map(&seq.offsets[frame]).shift,
-                    SHIFT_SCALE_M,
-                ),
+                target: layout.map(&garment.prep, &seq.offsets[frame]),
                 region: garment.region.clone(),
             },
             posed,
@@ -388,126 +378,60 @@ impl<'m> AnimDataset<'m> {
     }
 }
 
-/// Planar `[3, R, R]` of a texel grid of vectors, divided by `scale`.
-fn planar(v: &[Vec3], scale: f32) -> Vec<f32> {
-    let n = v.len();
-    let mut out = vec![0.0; 3 * n];
-    for (t, p) in v.iter().enumerate() {
-        out[t] = p.x / scale;
-        out[n + t] = p.y / scale;
-        out[2 * n + t] = p.z / scale;
-    }
-    out
-}
-
 /// What AnimNet reads of one garment on one posed body, beside its rest map: the body's
 /// normal map and the garment skinned through its binding, as a shift map and per vertex.
 #[derive(Debug, Clone)]
 pub struct FrameInputs {
     /// Root-frame body normals, planar `[3, R, R]`.
     pub body: Vec<f32>,
-    /// The skinned garment's shift map, planar `[3, R, R]`, [`SHIFT_SCALE_M`] units.
+    /// The skinned garment's map, planar `[3, R, R]`, [`SHIFT_SCALE_M`] units.
     pub skinned_map: Vec<f32>,
-    /// The skinned garment's root-frame offsets, per vertex, metres.
+    /// The skinned garment's values per vertex (the dataset's convention), metres.
     pub skinned: Vec<Vec3>,
 }
 
-/// [`FrameInputs`] of `prep` (rasterized by `plan`) on `posed`, whose normal map is `normals`.
+/// [`FrameInputs`] of `prep` (its maps laid out by `layout`) on `posed`, whose normal map is
+/// `normals`.
 pub fn frame_inputs(
     model: &BodyModel,
     body: &ShapedBody,
     posed: &PosedBody,
     prep: &PreparedGarment,
-    plan: &GarmentMapPlan,
+    layout: AnimLayout<'_>,
     normals: &[Vec3],
 ) -> FrameInputs {
     let skeleton = posed
         .skeleton
         .as_ref()
         .expect("a posed body has its skeleton");
-    let skinned = body_offsets(model, posed, prep, &prep.skinned(body, skeleton));
+    let skinned = layout.values(model, posed, prep, &prep.skinned(body, skeleton));
     FrameInputs {
         body: planar(normals, 1.0),
-        skinned_map: planar(&plan.posed_map(&skinned).shift, SHIFT_SCALE_M),
+        skinned_map: layout.map(prep, &skinned),
         skinned,
     }
 }
 
-/// Per-vertex root-frame offsets from a network's shift map `pred` (`[3, R, R]`). A residual
-/// network's vertices are their own skinned offsets plus its correction read at their UVs
-/// (vertices under another layer keep their own geometry); a plain network's are its map read
-/// at their UVs.
+/// Per-vertex values (the dataset's convention, see [`AnimLayout`]) from a network's map
+/// `pred` (`[3, R, R]`). A residual network's vertices are their own skinned values plus its
+/// correction read at their UVs (vertices under another layer keep their own geometry); a
+/// plain network's are its map read at their UVs.
 pub fn predicted_offsets(
     prep: &PreparedGarment,
+    layout: AnimLayout<'_>,
     pred: &[f32],
     inputs: &FrameInputs,
-    res: usize,
     residual: bool,
 ) -> Vec<Vec3> {
-    let read = read_shifts(prep, pred, res);
+    let read = layout.read(prep, pred);
     if !residual {
         return read;
     }
-    let skinned_read = read_shifts(prep, &inputs.skinned_map, res);
+    let skinned_read = layout.read(prep, &inputs.skinned_map);
     read.iter()
         .zip(&skinned_read)
         .zip(&inputs.skinned)
         .map(|((p, m), o)| *p - *m + *o)
-        .collect()
-}
-
-/// World positions from root-frame offsets: each vertex's posed body sub-vertex plus its offset
-/// turned back from the root frame.
-pub fn world_positions(
-    model: &BodyModel,
-    posed: &PosedBody,
-    prep: &PreparedGarment,
-    offsets: &[Vec3],
-) -> Vec<Vec3> {
-    let tris = &model.mesh(MeshId::Body).triangles;
-    let rf = posed.root.expect("a posed body has its root frame");
-    let pb = posed.mesh_positions(model, MeshId::Body);
-    prep.correspondences
-        .iter()
-        .zip(offsets)
-        .map(|(c, o)| {
-            let [a, b, d] = tris[c.triangle as usize].map(|i| pb[i as usize]);
-            a * c.bary.x + b * c.bary.y + d * c.bary.z + rf.heading * *o
-        })
-        .collect()
-}
-
-/// World positions of a body-UV garment's vertices as root-frame offsets from their posed body
-/// sub-vertices (the dataset's convention).
-pub fn body_offsets(
-    model: &BodyModel,
-    posed: &PosedBody,
-    prep: &PreparedGarment,
-    world: &[Vec3],
-) -> Vec<Vec3> {
-    let tris = &model.mesh(MeshId::Body).triangles;
-    let rf = posed.root.expect("a posed body has its root frame");
-    let pb = posed.mesh_positions(model, MeshId::Body);
-    world
-        .iter()
-        .zip(&prep.correspondences)
-        .map(|(g, c)| {
-            let [a, b, d] = tris[c.triangle as usize].map(|i| pb[i as usize]);
-            rf.dir_to_root(*g - (a * c.bary.x + b * c.bary.y + d * c.bary.z))
-        })
-        .collect()
-}
-
-/// Per-vertex root-frame offsets read back from a shift map tensor `[3, R, R]` (in
-/// [`SHIFT_SCALE_M`] units) at each vertex's UV.
-pub fn read_shifts(prep: &PreparedGarment, shift: &[f32], res: usize) -> Vec<Vec3> {
-    let n = res * res;
-    let grid: Vec<Vec3> = (0..n)
-        .map(|t| Vec3::new(shift[t], shift[n + t], shift[2 * n + t]) * SHIFT_SCALE_M)
-        .collect();
-    prep.correspondences
-        .iter()
-        .map(|c| sample_bilinear(&grid, res, c.uv))
         .collect()
 }
 
@@ -526,11 +450,5 @@ mod tests {
             "female_casualsuit01/upper"
         );
         assert_eq!(unit_name("plain"), "plain");
-    }
-
-    #[test]
-    fn planar_splits_channels() {
-        let v = [Vec3::new(1.0, 2.0, 3.0), Vec3::new(4.0, 5.0, 6.0)];
-        assert_eq!(planar(&v, 0.5), vec![2.0, 8.0, 4.0, 10.0, 6.0, 12.0]);
     }
 }

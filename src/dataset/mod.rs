@@ -2,6 +2,7 @@
 //! shapes × motions, simulated, stored per frame as the body shape and pose plus each garment
 //! vertex's offset from its body sub-vertex (root frame, f16).
 
+pub mod anim_layout;
 pub mod anim_samples;
 mod baseline;
 mod format;

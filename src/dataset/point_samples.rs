@@ -6,7 +6,7 @@
 
 use crate::body::{MeshId, SkinningMethod};
 use crate::dataset::Sequence;
-use crate::dataset::anim_samples::{AnimDataset, SHIFT_SCALE_M, body_offsets};
+use crate::dataset::anim_samples::{AnimDataset, AnimLayout, SHIFT_SCALE_M};
 use crate::{Error, Result};
 use glam::Vec3;
 
@@ -72,7 +72,14 @@ impl AnimDataset<'_> {
             .skeleton
             .as_ref()
             .expect("a posed body has its skeleton");
-        let skinned = body_offsets(
+        let layout = garment.maps.layout();
+        if !matches!(layout, AnimLayout::Body(_)) {
+            return Err(Error::InvalidArgument(format!(
+                "garment {}: point samples are of body-UV garments",
+                seq.garment
+            )));
+        }
+        let skinned = layout.values(
             self.body_model(),
             &posed,
             prep,

@@ -40,11 +40,14 @@ pub enum DeformKind {
 pub fn map_resolution(
     deform: DeformKind,
     asked: Option<usize>,
-    anim_model: &std::path::Path,
+    anim_models: &[std::path::PathBuf],
 ) -> Result<usize> {
     if deform != DeformKind::Neural {
         return Ok(asked.unwrap_or(128));
     }
+    let anim_model = anim_models.first().ok_or_else(|| {
+        Error::InvalidArgument("--deform neural needs an --anim-model folder".into())
+    })?;
     let run_path = anim_model.join("run.json");
     let bytes = std::fs::read(&run_path).map_err(|e| Error::io(&run_path, e))?;
     let run: deepcloth_nets::animnet_train::AnimNetRun = serde_json::from_slice(&bytes)
@@ -63,17 +66,20 @@ pub fn map_resolution(
 pub const DEFAULT_ANIM_MODEL: &str = "assets/models/animnet";
 
 impl DeformKind {
-    /// The deformer of this kind; the neural one loads its model from `anim_model` (flex).
-    pub fn deformer(self, anim_model: &std::path::Path) -> Result<ActiveDeformer> {
+    /// The deformer of this kind; the neural one loads its models from `anim_models` (flex).
+    pub fn deformer(self, anim_models: &[std::path::PathBuf]) -> Result<ActiveDeformer> {
         Ok(match self {
             DeformKind::Skin => ActiveDeformer(Box::new(SkinnedDeformer)),
             DeformKind::Sim => ActiveDeformer(Box::new(SimulatedDeformer::new())),
             DeformKind::Neural => {
-                let model = deepcloth_nets::animnet_eval::AnimModel::load(
-                    anim_model,
-                    &burn::tensor::Device::flex(),
-                )?;
-                ActiveDeformer(Box::new(crate::neural_deform::NeuralDeformer::new(model)?))
+                let flex = burn::tensor::Device::flex();
+                let models = anim_models
+                    .iter()
+                    .map(|p| deepcloth_nets::animnet_eval::AnimModel::load(p, &flex))
+                    .collect::<std::result::Result<Vec<_>, _>>()?;
+                ActiveDeformer(Box::new(crate::neural_deform::NeuralDeformer::with_models(
+                    models,
+                )?))
             }
         })
     }

@@ -1,9 +1,10 @@
-//! The neural deformer: AnimNet in the AnimNetDecode stage. Each frame it gathers every
-//! body-UV garment the model takes, builds one batch (the garment's rest map, cached per
-//! garment; its body's normal map from NormalMapRender; the garment skinned through its
-//! binding as a shift map), runs one forward pass, and writes vertices. A garment whose output
-//! is not finite is faulted alone. Garments the model cannot take (skirts, which live on their
-//! cylinder, or a garment without a map plan at the model's resolution) are skinned.
+//! The neural deformer: AnimNet in the AnimNetDecode stage. It holds one model or several (one
+//! for the body-UV kinds and one for skirts, say); each frame it gathers every garment a model
+//! takes, builds one batch per model (the garment's rest map, cached per garment; its body's
+//! normal map from NormalMapRender; the garment skinned through its binding as a map), runs one
+//! forward pass per model, and writes vertices. A garment whose output is not finite is faulted
+//! alone. Garments no model takes (or without a map plan at the models' resolution) are
+//! skinned.
 //!
 //! A model that reads the body's motion gets it from a short history of each body kept here
 //! (its surface over the last few frames, by the frames' `dt`), as training gets it from the
@@ -13,32 +14,39 @@ use crate::deform::{DeformInput, DeformResult, GarmentDeformer, par_garments};
 use bevy_ecs::entity::Entity;
 use deepcloth::body::MeshId;
 use deepcloth::dataset::anim_samples::{
-    AnimInput, FrameInputs, frame_inputs, predicted_offsets, world_positions,
+    AnimInput, AnimLayout, FrameInputs, frame_inputs, predicted_offsets,
 };
-use deepcloth::garment::MapTensor;
+use deepcloth::garment::GarmentKind;
+use deepcloth::garment::cylindrical::{CylinderFrame, CylinderMapPlan};
 use deepcloth::garment::library::GarmentMapping;
 use deepcloth::uv::{BodyHistory, BodyUvRaster, MapResolution, MaskEncoding};
 use deepcloth_nets::animnet_eval::AnimModel;
 use std::collections::HashMap;
 use std::sync::Arc;
 
+/// What the deformer keeps of a garment: its rest map tensor and, for a skirt, its cylinder.
+struct GarmentCache {
+    rest: Arc<Vec<f32>>,
+    cylinder: Option<(CylinderFrame, CylinderMapPlan)>,
+}
+
 /// AnimNet behind the [`GarmentDeformer`] interface.
 pub struct NeuralDeformer {
-    model: AnimModel,
-    encoding: MaskEncoding,
-    rest: HashMap<Entity, Arc<Vec<f32>>>,
-    /// Each body's clock and recent surface, when the model reads motion.
+    models: Vec<(AnimModel, MaskEncoding, Option<GarmentKind>)>,
+    garments: HashMap<Entity, GarmentCache>,
+    /// Each body's clock and recent surface, when a model reads motion.
     history: HashMap<Entity, (f64, BodyHistory)>,
     raster: Option<BodyUvRaster>,
-    /// Seconds a frame: building the inputs, the forward pass, reading vertices back.
+    /// Seconds a frame: building the inputs, the forward passes, reading vertices back.
     phases: [Vec<f64>; 3],
 }
 
 impl std::fmt::Debug for NeuralDeformer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("NeuralDeformer")
-            .field("res", &self.model.run.net.res)
-            .field("garments", &self.rest.len())
+            .field("res", &self.res())
+            .field("models", &self.models.len())
+            .field("garments", &self.garments.len())
             .finish()
     }
 }
@@ -46,20 +54,85 @@ impl std::fmt::Debug for NeuralDeformer {
 impl NeuralDeformer {
     /// A deformer running `model`.
     pub fn new(model: AnimModel) -> deepcloth::Result<Self> {
-        let encoding = MaskEncoding::parse(&model.run.data.encoding, model.run.data.tau)?;
+        Self::with_models(vec![model])
+    }
+
+    /// A deformer running several models of one resolution; a garment goes to the first whose
+    /// kind (`all`: every body-UV kind) it is.
+    pub fn with_models(models: Vec<AnimModel>) -> deepcloth::Result<Self> {
+        let Some(first) = models.first() else {
+            return Err(deepcloth::Error::InvalidArgument(
+                "the neural deformer needs at least one AnimNet".into(),
+            ));
+        };
+        let res = first.run.net.res;
+        let mut out = Vec::with_capacity(models.len());
+        for m in models {
+            if m.run.net.res != res {
+                return Err(deepcloth::Error::InvalidArgument(format!(
+                    "AnimNet models of {}² and {res}² maps: the runtime renders one resolution",
+                    m.run.net.res
+                )));
+            }
+            let encoding = MaskEncoding::parse(&m.run.data.encoding, m.run.data.tau)?;
+            let kind = m.run.data.garment_kind()?;
+            out.push((m, encoding, kind));
+        }
         Ok(NeuralDeformer {
-            model,
-            encoding,
-            rest: HashMap::new(),
+            models: out,
+            garments: HashMap::new(),
             history: HashMap::new(),
             raster: None,
             phases: Default::default(),
         })
     }
 
-    /// Texels per side of the maps the model reads: the runtime must render body maps at it.
+    /// Texels per side of the maps the models read: the runtime must render body maps at it.
     pub fn res(&self) -> usize {
-        self.model.run.net.res
+        self.models[0].0.run.net.res
+    }
+
+    /// The model that takes this garment this frame, if one does.
+    fn model_for(&self, f: &DeformInput<'_>) -> Option<usize> {
+        let res = self.res();
+        if f.maps.res != res || f.maps.normals.len() != res * res {
+            return None;
+        }
+        let skirt = matches!(f.garment.mapping, GarmentMapping::Cylinder(_));
+        if !skirt && f.plan.is_none_or(|p| p.res != res) {
+            return None;
+        }
+        let kind = f.garment.garment.kind;
+        self.models.iter().position(|(_, _, k)| match k {
+            None => !skirt,
+            Some(k) => *k == kind && (*k == GarmentKind::Skirt) == skirt,
+        })
+    }
+
+    /// Caches what a garment's batches need, on first sight.
+    fn cache(&mut self, f: &DeformInput<'_>, model: usize) {
+        let res = self.res();
+        let encoding = self.models[model].1;
+        self.garments.entry(f.entity).or_insert_with(|| {
+            let cylinder = match f.garment.mapping {
+                GarmentMapping::Cylinder(frame) => {
+                    let r = MapResolution::from_texels(res).expect("the model's resolution");
+                    let plan = CylinderMapPlan::new(
+                        &frame,
+                        &f.garment.rest,
+                        &f.garment.garment.triangles,
+                        r,
+                    );
+                    Some((frame, plan))
+                }
+                GarmentMapping::Body => None,
+            };
+            let layout = layout_of(f, &cylinder);
+            GarmentCache {
+                rest: Arc::new(layout.rest_tensor(f.garment, encoding).data),
+                cylinder,
+            }
+        });
     }
 
     /// Each body's motion maps this frame, after recording it in its history. Bodies not in
@@ -89,90 +162,120 @@ impl NeuralDeformer {
         seen
     }
 
-    /// Whether the model takes this garment this frame.
-    fn takes(&self, f: &DeformInput<'_>) -> bool {
-        let res = self.res();
-        f.garment.mapping == GarmentMapping::Body
-            && f.plan.is_some_and(|p| p.res == res)
-            && f.maps.res == res
-            && f.maps.normals.len() == res * res
-    }
-}
-
-impl GarmentDeformer for NeuralDeformer {
-    fn deform(&mut self, frame: &[DeformInput<'_>]) -> Vec<DeformResult> {
-        let taken: Vec<usize> = (0..frame.len())
-            .filter(|&i| self.takes(&frame[i]))
-            .collect();
-        for &i in &taken {
-            let f = &frame[i];
-            let plan = f.plan.expect("taken garments have a plan");
-            let encoding = self.encoding;
-            self.rest.entry(f.entity).or_insert_with(|| {
-                let map = plan.rest_map(&f.garment.correspondences);
-                Arc::new(MapTensor::from_rest_map(&map, encoding).data)
-            });
-        }
-        let picked: Vec<DeformInput<'_>> = taken.iter().map(|&i| frame[i]).collect();
+    /// Runs model `m` on the garments `picked` (all of its kind), writing `out`.
+    fn run_model(
+        &self,
+        m: usize,
+        picked: &[(usize, DeformInput<'_>)],
+        motion: &HashMap<Entity, Vec<f32>>,
+        out: &mut [Option<DeformResult>],
+        timing: &mut [f64; 3],
+    ) {
+        let (model, _, _) = &self.models[m];
         let t0 = std::time::Instant::now();
-        let motion = if self.model.run.net.motion {
-            self.body_motion(&picked)
-        } else {
-            HashMap::new()
-        };
-        let inputs: Vec<FrameInputs> = par_garments(&picked, |f| {
+        let frames: Vec<DeformInput<'_>> = picked.iter().map(|(_, f)| *f).collect();
+        let inputs: Vec<FrameInputs> = par_garments(&frames, |f| {
+            let cache = &self.garments[&f.entity];
             let mut x = frame_inputs(
                 f.model,
                 f.body,
                 f.posed,
                 f.garment,
-                f.plan.expect("taken garments have a plan"),
+                layout_of(f, &cache.cylinder),
                 &f.maps.normals,
             );
-            if let Some(m) = motion.get(&f.body_entity) {
-                x.body.extend_from_slice(m);
+            if model.run.net.motion
+                && let Some(mo) = motion.get(&f.body_entity)
+            {
+                x.body.extend_from_slice(mo);
             }
             x
         });
-        let batch: Vec<AnimInput<'_>> = picked
+        let batch: Vec<AnimInput<'_>> = frames
             .iter()
             .zip(&inputs)
             .map(|(f, x)| AnimInput {
-                rest: &self.rest[&f.entity],
+                rest: &self.garments[&f.entity].rest,
                 body: &x.body,
                 skinned: &x.skinned_map,
             })
             .collect();
-        let mut out: Vec<Option<DeformResult>> = (0..frame.len()).map(|_| None).collect();
         let t1 = std::time::Instant::now();
-        let preds = if batch.is_empty() {
-            Ok(Vec::new())
-        } else {
-            self.model.predict(&batch)
-        };
+        let preds = model.predict(&batch);
         let t2 = std::time::Instant::now();
         match preds {
             Ok(preds) => {
-                let (res, residual) = (self.res(), self.model.run.net.residual);
-                for ((&i, x), pred) in taken.iter().zip(&inputs).zip(&preds) {
-                    let f = &frame[i];
-                    out[i] = Some(if pred.iter().all(|v| v.is_finite()) {
-                        let offsets = predicted_offsets(f.garment, pred, x, res, residual);
-                        Ok(world_positions(f.model, f.posed, f.garment, &offsets))
+                let residual = model.run.net.residual;
+                for (((i, f), x), pred) in picked.iter().zip(&inputs).zip(&preds) {
+                    let layout = layout_of(f, &self.garments[&f.entity].cylinder);
+                    out[*i] = Some(if pred.iter().all(|v| v.is_finite()) {
+                        let values = predicted_offsets(f.garment, layout, pred, x, residual);
+                        Ok(layout.world(f.model, f.posed, f.garment, &values))
                     } else {
                         Err("AnimNet's output is not finite".into())
                     });
                 }
             }
             Err(e) => {
-                for &i in &taken {
-                    out[i] = Some(Err(format!("AnimNet: {e}")));
+                for (i, _) in picked {
+                    out[*i] = Some(Err(format!("AnimNet: {e}")));
                 }
             }
         }
-        self.phases[0].push((t1 - t0).as_secs_f64());
-        self.phases[1].push((t2 - t1).as_secs_f64());
-        self.phases[2].push(t2.elapsed().as_secs_f64());
+        timing[0] += (t1 - t0).as_secs_f64();
+        timing[1] += (t2 - t1).as_secs_f64();
+        timing[2] += t2.elapsed().as_secs_f64();
+    }
+}
+
+/// The map layout of a garment: its cylinder when it has one, else its body-chart plan.
+fn layout_of<'a>(
+    f: &DeformInput<'a>,
+    cylinder: &'a Option<(CylinderFrame, CylinderMapPlan)>,
+) -> AnimLayout<'a> {
+    match cylinder {
+        Some((frame, plan)) => AnimLayout::Cylinder(frame, plan),
+        None => AnimLayout::Body(
+            f.plan
+                .expect("body-UV garments the models take have a plan"),
+        ),
+    }
+}
+
+impl GarmentDeformer for NeuralDeformer {
+    fn deform(&mut self, frame: &[DeformInput<'_>]) -> Vec<DeformResult> {
+        let owner: Vec<Option<usize>> = frame.iter().map(|f| self.model_for(f)).collect();
+        for (f, m) in frame.iter().zip(&owner) {
+            if let Some(m) = m {
+                self.cache(f, *m);
+            }
+        }
+        let t0 = std::time::Instant::now();
+        let taken: Vec<DeformInput<'_>> = frame
+            .iter()
+            .zip(&owner)
+            .filter(|(_, m)| m.is_some())
+            .map(|(f, _)| *f)
+            .collect();
+        let motion = if self.models.iter().any(|(m, _, _)| m.run.net.motion) {
+            self.body_motion(&taken)
+        } else {
+            HashMap::new()
+        };
+        let mut timing = [t0.elapsed().as_secs_f64(), 0.0, 0.0];
+        let mut out: Vec<Option<DeformResult>> = (0..frame.len()).map(|_| None).collect();
+        for m in 0..self.models.len() {
+            let picked: Vec<(usize, DeformInput<'_>)> = (0..frame.len())
+                .filter(|&i| owner[i] == Some(m))
+                .map(|i| (i, frame[i]))
+                .collect();
+            if !picked.is_empty() {
+                self.run_model(m, &picked, &motion, &mut out, &mut timing);
+            }
+        }
+        for (log, t) in self.phases.iter_mut().zip(timing) {
+            log.push(t);
+        }
         // The rest are skinned, as the skinned deformer does.
         let rest: Vec<usize> = (0..frame.len()).filter(|i| out[*i].is_none()).collect();
         let skinned = par_garments(&rest.iter().map(|&i| frame[i]).collect::<Vec<_>>(), |f| {
@@ -187,7 +290,7 @@ impl GarmentDeformer for NeuralDeformer {
     }
 
     fn forget(&mut self, garment: Entity) {
-        self.rest.remove(&garment);
+        self.garments.remove(&garment);
     }
 
     fn name(&self) -> &'static str {
@@ -195,7 +298,7 @@ impl GarmentDeformer for NeuralDeformer {
     }
 
     fn states(&self) -> usize {
-        self.rest.len()
+        self.garments.len()
     }
 
     fn phases(&self) -> Vec<(&'static str, Vec<f64>)> {

@@ -242,3 +242,132 @@ fn the_shipped_animnet_animates_a_crowd_without_faults() {
         assert!(far < 0.5, "a vertex {far} m from its skinned place");
     }
 }
+
+#[test]
+fn an_untrained_skirt_model_is_skinning_in_eval_and_in_the_deformer() {
+    use deepcloth_systems::GarmentDeformer;
+    use deepcloth_systems::neural_deform::NeuralDeformer;
+    let root = std::env::temp_dir().join(format!("dc-animnet-skirt-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let data = root.join("data");
+    let d = data.to_str().unwrap();
+    let fixture =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures/cc_base_002_01_first16.bvh");
+    run(&[
+        "dataset",
+        "--out",
+        d,
+        "--garments",
+        "style/skirt_train_0000",
+        "--clips",
+        fixture.to_str().unwrap(),
+        "--sample",
+        "3",
+        "--random-share",
+        "0.3",
+        "--frames",
+        "3",
+        "--shapes",
+        "1",
+        "--seed",
+        "3",
+    ]);
+    let model = root.join("skirt");
+    run(&[
+        "train",
+        "animnet",
+        "--data",
+        d,
+        "--kind",
+        "skirt",
+        "--out",
+        model.to_str().unwrap(),
+        "--steps",
+        "1",
+        "--batch",
+        "2",
+        "--lr",
+        "1e-12",
+        "--val-samples",
+        "2",
+    ]);
+    let run_json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(model.join("run.json")).unwrap()).unwrap();
+    assert_eq!(
+        run_json["net"]["garment_channels"], 4,
+        "skirts read their cylinder's position map"
+    );
+    let lines = eval_lines(d, model.to_str().unwrap(), &[]);
+    assert!(!lines.is_empty());
+    for l in &lines {
+        assert_eq!(l["kind"], "skirt");
+        let (a, s) = (
+            l["animnet_mean_mm"].as_f64().unwrap(),
+            l["skinned_mean_mm"].as_f64().unwrap(),
+        );
+        assert!(s > 1.0, "{l}");
+        assert!(
+            (a - s).abs() < 0.01,
+            "untrained {a} mm against skinned {s} mm: {l}"
+        );
+        assert!(l["map_ceiling_mm"].as_f64().unwrap() < s, "{l}");
+    }
+
+    // The deformer takes the skirt on its cylinder and, untrained, gives the skinned skirt.
+    let body_model = deepcloth::body::BodyModel::load_default().unwrap();
+    let body = body_model.shape(&Default::default()).unwrap();
+    let surface = deepcloth::garment::BodySurface::new(&body_model, &body);
+    let prep = deepcloth::garment::library::prepare(
+        "style/skirt_train_0000",
+        &body_model,
+        &body,
+        &surface,
+    )
+    .unwrap()
+    .remove(0);
+    let bvh = deepcloth::motion::Bvh::read(&fixture).unwrap();
+    let retarget = deepcloth::motion::Retargeter::new(
+        &bvh,
+        deepcloth::motion::JointMap::detect(&bvh),
+        &body.skeleton,
+    )
+    .unwrap();
+    let pose = retarget.pose(&bvh, 8).unwrap();
+    let posed = body
+        .pose(&pose, deepcloth::body::SkinningMethod::Linear)
+        .unwrap();
+    let raster = deepcloth::uv::BodyUvRaster::new(&body_model, deepcloth::uv::MapResolution::R64);
+    let maps = raster.render_new(&body_model, &posed);
+    let anim = deepcloth_nets::animnet_eval::AnimModel::load(&model, &burn::tensor::Device::flex())
+        .unwrap();
+    let mut deformer = NeuralDeformer::new(anim).unwrap();
+    let mut world = deepcloth_systems::bevy_ecs::world::World::new();
+    let input = deepcloth_systems::DeformInput {
+        entity: world.spawn_empty().id(),
+        body_entity: world.spawn_empty().id(),
+        garment: &prep,
+        body: &body,
+        posed: &posed,
+        model: &body_model,
+        maps: &maps,
+        plan: None,
+        dt: 1.0 / 30.0,
+    };
+    let out = deformer.deform(&[input]).remove(0).unwrap();
+    let skinned = prep.skinned(&body, posed.skeleton.as_ref().unwrap());
+    let gap = out
+        .iter()
+        .zip(&skinned)
+        .map(|(a, b)| a.distance(*b))
+        .fold(0.0f32, f32::max);
+    assert!(
+        gap < 1e-4,
+        "the untrained skirt model is {gap} m from skinning"
+    );
+    assert_eq!(
+        deformer.states(),
+        1,
+        "the skirt's cylinder and rest map are cached"
+    );
+    std::fs::remove_dir_all(root).ok();
+}

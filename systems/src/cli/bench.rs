@@ -28,9 +28,10 @@ pub struct BenchArgs {
     /// Garment deformation: skin, sim or neural (a comma-separated list runs each).
     #[arg(long, default_value = "skin")]
     pub deform: String,
-    /// AnimNet's model folder, for `neural`.
-    #[arg(long, default_value = crate::crowd::DEFAULT_ANIM_MODEL)]
-    pub anim_model: PathBuf,
+    /// AnimNet's model folders, comma-separated (one for the body-UV kinds, one for skirts,
+    /// say), for `--deform neural`.
+    #[arg(long, value_delimiter = ',', default_value = crate::crowd::DEFAULT_ANIM_MODEL)]
+    pub anim_model: Vec<PathBuf>,
     /// Body map resolution (64, 128, 256; default 128, or the model's for `neural`).
     #[arg(long)]
     pub res: Option<usize>,
@@ -114,7 +115,7 @@ fn decode_phases(
     }
     if let (DeformKind::Neural, Some(forward_s)) = (deform, forward_s) {
         let flex = burn::tensor::Device::flex();
-        let model = deepcloth_nets::animnet_eval::AnimModel::load(&a.anim_model, &flex)?;
+        let model = deepcloth_nets::animnet_eval::AnimModel::load(&a.anim_model[0], &flex)?;
         let w = app.world();
         let batch = crowd
             .characters
@@ -183,7 +184,13 @@ pub fn run(a: BenchArgs) -> Result<()> {
                     ])
                     .args(["--deform", d_name])
                     .arg("--anim-model")
-                    .arg(&a.anim_model)
+                    .arg(
+                        a.anim_model
+                            .iter()
+                            .map(|p| p.display().to_string())
+                            .collect::<Vec<_>>()
+                            .join(","),
+                    )
                     .args(["--seed", &a.seed.to_string()])
                     .output()
                     .map_err(|e| Error::io(&exe, e))?;

@@ -28,9 +28,10 @@ pub struct CrowdArgs {
     /// Garment deformation: skin, sim or neural (AnimNet).
     #[arg(long, default_value = "skin")]
     pub deform: DeformKind,
-    /// AnimNet's model folder, for `--deform neural`.
-    #[arg(long, default_value = crate::crowd::DEFAULT_ANIM_MODEL)]
-    pub anim_model: PathBuf,
+    /// AnimNet's model folders, comma-separated (one for the body-UV kinds, one for skirts,
+    /// say), for `--deform neural`.
+    #[arg(long, value_delimiter = ',', default_value = crate::crowd::DEFAULT_ANIM_MODEL)]
+    pub anim_model: Vec<PathBuf>,
     /// Body map resolution (64, 128, 256; default 128, or the model's with `--deform neural`,
     /// which refuses another).
     #[arg(long)]

@@ -107,7 +107,7 @@ fn default_job() -> Result<()> {
         frames: 60,
         out: "out/crowd".into(),
         deform: crate::crowd::DeformKind::Skin,
-        anim_model: crate::crowd::DEFAULT_ANIM_MODEL.into(),
+        anim_model: vec![crate::crowd::DEFAULT_ANIM_MODEL.into()],
         res: Some(128),
         seed: 1,
         max_mb: 100.0,

@@ -22,7 +22,8 @@ pub struct AnimNetArgs {
     /// different seeds train together.
     #[arg(long, value_delimiter = ',', required = true)]
     pub data: Vec<PathBuf>,
-    /// Garment kind: upper, lower, jumpsuit, or all (one model for every body-UV kind).
+    /// Garment kind: upper, lower, jumpsuit, skirt (maps on the cylinder), or all (one model
+    /// for every body-UV kind).
     #[arg(long, default_value = "all")]
     pub kind: String,
     /// Map resolution: 64 or 128.
@@ -92,7 +93,7 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
     };
     data.garment_kind()?;
     let run = AnimNetRun {
-        net: AnimNetConfig::new(2)
+        net: AnimNetConfig::new(data.garment_channels()?)
             .with_res(a.res)
             .with_residual(!a.plain)
             .with_motion(a.motion),

@@ -81,6 +81,13 @@ pub fn run(a: PointNetArgs) -> Result<()> {
         tau: 8.0,
     };
     let kind = data.garment_kind()?;
+    if kind == Some(deepcloth::garment::GarmentKind::Skirt) {
+        return Err(deepcloth::Error::InvalidArgument(
+            "--kind skirt: the PointNet baseline takes the body-UV kinds (upper, lower, \
+             jumpsuit, all)"
+                .into(),
+        ));
+    }
     let run = PointNetRun {
         net: PointNetConfig::new(),
         train: AnimNetTrainConfig {

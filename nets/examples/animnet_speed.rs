@@ -24,6 +24,18 @@ fn main() {
         ("shipped", AnimNetConfig::new(2)),
         ("no norm", AnimNetConfig::new(2).with_norm(false)),
         ("motion", AnimNetConfig::new(2).with_motion(true)),
+        ("stem stride 2", AnimNetConfig::new(2).with_stem_stride(2)),
+        (
+            "stem stride 2, stem 16",
+            AnimNetConfig::new(2).with_stem_stride(2).with_stem(16),
+        ),
+        (
+            "stem stride 2, wide",
+            AnimNetConfig::new(2)
+                .with_stem_stride(2)
+                .with_stem(16)
+                .with_widths(vec![32, 64, 128, 192]),
+        ),
         ("stem 16", AnimNetConfig::new(2).with_stem(16)),
         (
             "3 levels",

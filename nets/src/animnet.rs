@@ -35,6 +35,12 @@ pub struct AnimNetConfig {
     /// Group norms after the convolutions.
     #[config(default = true)]
     pub norm: bool,
+    /// Stride of the stem: 1 runs it at the map's resolution, 2 at half of it (the decoder
+    /// then ends at half resolution and its output is up-sampled, bilinearly, before it is
+    /// added to the skinned map). On flex, convolutions with few channels at 64² cost far
+    /// more than their FLOPs (BENCHMARKS.md), so 2 is about twice as fast.
+    #[config(default = 1)]
+    pub stem_stride: usize,
     /// The body input carries its motion maps after its normals
     /// (`deepcloth::uv::MOTION_CHANNELS` more channels), for dynamics.
     #[config(default = false)]
@@ -62,12 +68,18 @@ impl AnimNetConfig {
 
     /// Checks that the configuration describes a network that can be built.
     pub fn validate(&self) -> Result<(), String> {
-        if self.widths.is_empty() || self.garment_channels < 2 || self.stem == 0 {
+        if self.widths.is_empty()
+            || self.garment_channels < 2
+            || self.stem == 0
+            || !(self.stem_stride == 1 || self.stem_stride == 2)
+        {
             return Err(format!(
-                "AnimNet config {self:?}: empty widths or zero sizes"
+                "AnimNet config {self:?}: empty widths, zero sizes or a stem stride not 1 or 2"
             ));
         }
-        if !self.res.is_power_of_two() || (self.res >> self.widths.len()) < 2 {
+        if !self.res.is_power_of_two()
+            || ((self.res / self.stem_stride.max(1)) >> self.widths.len()) < 2
+        {
             return Err(format!(
                 "AnimNet at {}² with {} levels: the resolution must be a power of two that \
                  halves to at least 2",
@@ -105,11 +117,17 @@ impl AnimNetConfig {
                 .init(device);
         }
         AnimNet {
-            stem: conv3x3(self.input_channels(), self.stem, 1, device),
+            stem: conv3x3(self.input_channels(), self.stem, self.stem_stride, device),
             stem_norm: norm(self.stem, self.norm, device),
             down,
             up,
             head,
+            up_out: (self.stem_stride == 2).then(|| {
+                Interpolate2dConfig::new()
+                    .with_scale_factor(Some([2.0, 2.0]))
+                    .with_mode(InterpolateMode::Linear)
+                    .init()
+            }),
             residual: self.residual,
         }
     }
@@ -119,8 +137,9 @@ impl AnimNetConfig {
         let conv = |side: usize, ci: usize, co: usize, k: usize| {
             2.0 * (side * side * ci * co * k * k) as f64
         };
-        let mut f = conv(self.res, self.input_channels(), self.stem, 3);
-        let (mut side, mut prev) = (self.res, self.stem);
+        let top = self.res / self.stem_stride.max(1);
+        let mut f = conv(top, self.input_channels(), self.stem, 3);
+        let (mut side, mut prev) = (top, self.stem);
         for &w in &self.widths {
             side /= 2;
             f += conv(side, prev, w, 3) + conv(side, w, w, 3) + conv(side, prev, w, 1);
@@ -132,7 +151,7 @@ impl AnimNetConfig {
             f += conv(side, prev + skip, skip, 3);
             prev = skip;
         }
-        f + conv(self.res, self.stem, SHIFT_CHANNELS, 3)
+        f + conv(top, self.stem, SHIFT_CHANNELS, 3)
     }
 }
 
@@ -174,6 +193,7 @@ pub struct AnimNet {
     down: Vec<ResDown>,
     up: Vec<SkipUp>,
     head: Conv2d,
+    up_out: Option<Interpolate2d>,
     residual: bool,
 }
 
@@ -203,7 +223,10 @@ impl AnimNet {
         for u in &self.up {
             x = u.forward(x, skips.pop().expect("one skip a level"));
         }
-        let out = self.head.forward(x);
+        let mut out = self.head.forward(x);
+        if let Some(up) = &self.up_out {
+            out = up.forward(out);
+        }
         if self.residual { skinned + out } else { out }
     }
 }

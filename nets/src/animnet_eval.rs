@@ -23,6 +23,23 @@ use deepcloth::sim::resolve::{DEFAULT_EPSILON_M, resolve_body_collisions};
 use glam::Vec3;
 use std::path::Path;
 
+/// A `run.json`, with the network fields added since it was written at their defaults (burn's
+/// configs do not default missing fields themselves).
+pub fn read_run(bytes: &[u8]) -> std::result::Result<AnimNetRun, String> {
+    let mut v: serde_json::Value = serde_json::from_slice(bytes).map_err(|e| e.to_string())?;
+    let channels = v["net"]["garment_channels"]
+        .as_u64()
+        .ok_or("no net.garment_channels")? as usize;
+    let defaults =
+        serde_json::to_value(crate::AnimNetConfig::new(channels)).map_err(|e| e.to_string())?;
+    if let (Some(net), Some(defaults)) = (v["net"].as_object_mut(), defaults.as_object()) {
+        for (k, d) in defaults {
+            net.entry(k.clone()).or_insert_with(|| d.clone());
+        }
+    }
+    serde_json::from_value(v).map_err(|e| e.to_string())
+}
+
 /// AnimNet with the run that made it.
 #[derive(Debug)]
 pub struct AnimModel {
@@ -47,8 +64,7 @@ impl AnimModel {
         }
         let run_path = dir.join("run.json");
         let bytes = std::fs::read(&run_path).map_err(|e| deepcloth::Error::io(&run_path, e))?;
-        let run: AnimNetRun =
-            serde_json::from_slice(&bytes).map_err(|e| NetError::run(&run_path, e.to_string()))?;
+        let run = read_run(&bytes).map_err(|e| NetError::run(&run_path, e))?;
         run.net.validate().map_err(|e| NetError::run(dir, e))?;
         let net = run
             .net
@@ -271,6 +287,22 @@ pub fn evaluate_sequence(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_run_json_from_before_the_newer_fields_reads_with_their_defaults() {
+        let old = br#"{"net": {"garment_channels": 2, "res": 64, "stem": 8,
+            "widths": [16, 32, 64, 96], "residual": true, "norm": true},
+            "train": {"steps": 2000, "batch": 16, "lr": 0.001, "lr_min": 1e-05, "warmup": 100,
+                "seed": 1, "val_every": 250, "val_samples": 256, "checkpoint_minutes": 5.0},
+            "data": {"dir": "runs/anim_a", "manifest_sha256": "ab", "kind": "all",
+                "encoding": "bidistance", "tau": 8.0}}"#;
+        let run = read_run(old).unwrap();
+        assert!(!run.net.motion);
+        assert_eq!(run.net.stem_stride, 1);
+        assert_eq!(run.data.dirs, vec![std::path::PathBuf::from("runs/anim_a")]);
+        assert_eq!(run.data.manifest_sha256s, vec!["ab".to_string()]);
+        assert!(read_run(br#"{"net": {}}"#).is_err());
+    }
 
     #[test]
     fn acceleration_gap_is_zero_for_a_copy_and_counts_inner_frames() {

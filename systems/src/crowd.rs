@@ -50,8 +50,8 @@ pub fn map_resolution(
     })?;
     let run_path = anim_model.join("run.json");
     let bytes = std::fs::read(&run_path).map_err(|e| Error::io(&run_path, e))?;
-    let run: deepcloth_nets::animnet_train::AnimNetRun = serde_json::from_slice(&bytes)
-        .map_err(|e| Error::parse(&run_path, deepcloth::error::Place::Whole, e.to_string()))?;
+    let run = deepcloth_nets::animnet_eval::read_run(&bytes)
+        .map_err(|e| Error::parse(&run_path, deepcloth::error::Place::Whole, e))?;
     match asked {
         Some(r) if r != run.net.res => Err(Error::InvalidArgument(format!(
             "--res {r}: {} reads {}² maps only",

@@ -57,6 +57,10 @@ pub struct AnimNetArgs {
     /// 4/30 s) beside its normals, for dynamics.
     #[arg(long)]
     pub motion: bool,
+    /// Stride of the network's stem: 2 runs it, and the decoder's last stage, at half the
+    /// map's resolution (about twice as fast on a CPU).
+    #[arg(long, default_value_t = 1)]
+    pub stem_stride: usize,
     /// Mask encoding of the rest maps: bidistance, truncated, cosine or binary.
     #[arg(long, default_value = "bidistance")]
     pub encoding: String,
@@ -96,7 +100,8 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
         net: AnimNetConfig::new(data.garment_channels()?)
             .with_res(a.res)
             .with_residual(!a.plain)
-            .with_motion(a.motion),
+            .with_motion(a.motion)
+            .with_stem_stride(a.stem_stride),
         train: AnimNetTrainConfig {
             steps: a.steps,
             batch: a.batch,

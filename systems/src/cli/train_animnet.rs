@@ -57,6 +57,12 @@ pub struct AnimNetArgs {
     /// 4/30 s) beside its normals, for dynamics.
     #[arg(long)]
     pub motion: bool,
+    /// Width of the network's stem.
+    #[arg(long, default_value_t = 8)]
+    pub stem: usize,
+    /// Encoder widths, one a level, comma-separated (the decoder mirrors them).
+    #[arg(long, value_delimiter = ',', default_value = "16,32,64,96")]
+    pub widths: Vec<usize>,
     /// Stride of the network's stem: 2 runs it, and the decoder's last stage, at half the
     /// map's resolution (about twice as fast on a CPU).
     #[arg(long, default_value_t = 1)]
@@ -101,7 +107,9 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
             .with_res(a.res)
             .with_residual(!a.plain)
             .with_motion(a.motion)
-            .with_stem_stride(a.stem_stride),
+            .with_stem_stride(a.stem_stride)
+            .with_stem(a.stem)
+            .with_widths(a.widths.clone()),
         train: AnimNetTrainConfig {
             steps: a.steps,
             batch: a.batch,

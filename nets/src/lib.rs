@@ -10,6 +10,8 @@ pub mod batch;
 pub mod blocks;
 pub mod checkpoint;
 pub mod error;
+pub mod infernet;
+pub mod infernet_train;
 pub mod paramnet;
 pub mod paramnet_train;
 pub mod pca;

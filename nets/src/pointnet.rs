@@ -30,7 +30,7 @@ pub struct PointNetConfig {
     pub head: usize,
 }
 
-fn mlp(input: usize, widths: &[usize], device: &Device) -> Vec<Linear> {
+pub(crate) fn mlp(input: usize, widths: &[usize], device: &Device) -> Vec<Linear> {
     let mut prev = input;
     widths
         .iter()
@@ -42,7 +42,7 @@ fn mlp(input: usize, widths: &[usize], device: &Device) -> Vec<Linear> {
         .collect()
 }
 
-fn apply_mlp(layers: &[Linear], mut x: Tensor<3>) -> Tensor<3> {
+pub(crate) fn apply_mlp(layers: &[Linear], mut x: Tensor<3>) -> Tensor<3> {
     for l in layers {
         x = relu(l.forward(x));
     }

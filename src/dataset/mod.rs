@@ -10,6 +10,7 @@ mod generate;
 mod jobs;
 pub mod point_samples;
 pub mod sampling;
+pub mod scans;
 pub mod style_maps;
 
 pub use baseline::SkinnedBaseline;

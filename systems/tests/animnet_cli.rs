@@ -204,6 +204,54 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
             "the untrained neural deformer is {gap} m from skinning"
         );
     }
+    // InferNet on scans of the same frames, against the shipped lower ParamNet's latents: a
+    // few steps run, and its evaluation reports each occlusion beside ParamNet's own.
+    let infer = root.join("infernet");
+    run(&[
+        "train",
+        "infernet",
+        "--data",
+        d,
+        "--kind",
+        "lower",
+        "--style-model",
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../assets/models/paramnet_lower")
+            .to_str()
+            .unwrap(),
+        "--out",
+        infer.to_str().unwrap(),
+        "--steps",
+        "3",
+        "--batch",
+        "2",
+        "--points",
+        "256",
+        "--val-samples",
+        "2",
+    ]);
+    let lines: Vec<serde_json::Value> = run(&[
+        "eval",
+        "infernet",
+        "--data",
+        d,
+        "--split",
+        "all",
+        "--model",
+        infer.to_str().unwrap(),
+        "--frames",
+        "1",
+        "--max-sequences",
+        "1",
+    ])
+    .lines()
+    .map(|l| serde_json::from_str(l).unwrap())
+    .collect();
+    assert_eq!(lines.len(), 4, "{lines:?}");
+    assert!(lines.iter().any(|l| l["source"] == "paramnet_own"));
+    for l in &lines {
+        assert!(l["chamfer_mm"].as_f64().is_some_and(f64::is_finite), "{l}");
+    }
     // Forty steps on both parts: the training loss comes down.
     let trained = root.join("trained");
     let both = format!("{d},{m}");

@@ -19,6 +19,8 @@ pub enum EvalCommand {
     Paramnet(EvalParamNetArgs),
     /// AnimNet against the simulation on a dataset.
     Animnet(crate::cli::eval_animnet::EvalAnimNetArgs),
+    /// InferNet's rest-pose garments from scans against the true ones, beside ParamNet's own.
+    Infernet(crate::cli::infernet::EvalInferNetArgs),
 }
 
 /// Arguments of `eval paramnet`.
@@ -46,6 +48,7 @@ pub fn run(c: EvalCommand) -> Result<()> {
     match c {
         EvalCommand::Paramnet(a) => paramnet(a),
         EvalCommand::Animnet(a) => crate::cli::eval_animnet::run(a),
+        EvalCommand::Infernet(a) => crate::cli::infernet::run_eval(a),
     }
 }
 

@@ -18,6 +18,7 @@ mod dataset;
 mod eval;
 mod eval_animnet;
 mod garments;
+mod infernet;
 mod normal_map;
 mod plot;
 mod retarget_check;

@@ -26,6 +26,9 @@ pub enum TrainCommand {
     /// The PointNet baseline of AnimNet's comparison: per-vertex offsets from the garment's
     /// and the posed body's points, on AnimNet's data.
     Pointnet(crate::cli::train_pointnet::PointNetArgs),
+    /// InferNet: a garment's ParamNet latent from a posed, partial scan and its body, on
+    /// synthetic scans of a dataset's simulated frames.
+    Infernet(crate::cli::infernet::TrainInferNetArgs),
 }
 
 /// Arguments of `train paramnet`.
@@ -120,6 +123,7 @@ pub fn run(c: TrainCommand) -> Result<()> {
         TrainCommand::Paramnet(a) => paramnet(a),
         TrainCommand::Animnet(a) => crate::cli::train_animnet::run(a),
         TrainCommand::Pointnet(a) => crate::cli::train_pointnet::run(a),
+        TrainCommand::Infernet(a) => crate::cli::infernet::run_train(a),
     }
 }
 

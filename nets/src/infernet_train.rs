@@ -1,0 +1,401 @@
+//! Training InferNet on synthetic scans of a dataset's simulated frames: each entry (dataset,
+//! sequence, frame) of a garment kind is scanned afresh at every use (points, holes and noise
+//! drawn from the step's seed, so a resume repeats them), its target the latent ParamNet gives
+//! the garment's own rest map (computed once a garment). The validation scans are fixed. The
+//! loop is [`train_loop`](crate::train_loop)'s; a run folder holds `run.json`,
+//! `metrics.jsonl`, `checkpoints/` and at the end `model.bpk`.
+
+use crate::animnet_train::{AnimDataRecipe, AnimEntries, AnimNetTrainConfig, Entry, batch_entries};
+use crate::error::{NetError, Result};
+use crate::infernet::{InferNet, InferNetConfig, POINT_FEATURES, infernet_loss};
+use crate::style_model::StyleModel;
+use crate::train_loop::{CosineSchedule, StepReport, TrainState, TrainTask, open_run, run_steps};
+use burn::prelude::*;
+use deepcloth::dataset::anim_samples::AnimDataset;
+use deepcloth::dataset::scans::{ScanSample, ScanSpec};
+use rand::{Rng, SeedableRng};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// How training scans are drawn.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ScanRecipe {
+    /// Points drawn on the surface before holes are cut.
+    pub points: usize,
+    /// Occlusion drawn uniformly in [0, this].
+    pub max_occlusion: f32,
+    /// Noise deviation drawn uniformly in [0, this], metres.
+    pub max_noise_m: f32,
+}
+
+impl Default for ScanRecipe {
+    fn default() -> Self {
+        ScanRecipe {
+            points: 2048,
+            max_occlusion: 0.3,
+            max_noise_m: 0.003,
+        }
+    }
+}
+
+impl ScanRecipe {
+    /// The scan spec of draw `seed`.
+    pub fn spec(&self, seed: u64) -> ScanSpec {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        ScanSpec {
+            points: self.points,
+            occlusion: rng.random::<f32>() * self.max_occlusion,
+            noise_m: rng.random::<f32>() * self.max_noise_m,
+            seed: rng.random(),
+        }
+    }
+}
+
+/// Everything that defines an InferNet run (`run.json`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct InferNetRun {
+    /// The network.
+    pub net: InferNetConfig,
+    /// The training (AnimNet's fields).
+    pub train: AnimNetTrainConfig,
+    /// The scans.
+    pub scans: ScanRecipe,
+    /// The data (one garment kind, the style model's).
+    pub data: AnimDataRecipe,
+    /// The ParamNet model folder whose latents are the targets.
+    pub style_model: PathBuf,
+    /// sha256 of its `model.bpk`: a resume against other latents is refused.
+    pub style_model_sha256: String,
+}
+
+/// Stacks scans into `[batch, N, 3]` and `[batch, M, 3]`, padding each to the batch's largest by
+/// repeating its points (max pooling ignores repeats).
+pub fn stack_scans(samples: &[ScanSample], device: &Device) -> Result<(Tensor<3>, Tensor<3>)> {
+    let pack = |sets: Vec<&[glam::Vec3]>| -> Result<Tensor<3>> {
+        let n = sets.iter().map(|s| s.len()).max().unwrap_or(0);
+        if n == 0 || sets.iter().any(|s| s.is_empty()) {
+            return Err(NetError::Input("a scan or body without points".into()));
+        }
+        let mut data = Vec::with_capacity(sets.len() * n * POINT_FEATURES);
+        for s in &sets {
+            if let Some(i) = s.iter().position(|p| !p.is_finite()) {
+                return Err(NetError::Input(format!("point {i} is not finite")));
+            }
+            for i in 0..n {
+                let p = s[i % s.len()];
+                data.extend([p.x, p.y, p.z]);
+            }
+        }
+        Ok(Tensor::from_data(
+            TensorData::new(data, [sets.len(), n, POINT_FEATURES]),
+            device,
+        ))
+    };
+    Ok((
+        pack(samples.iter().map(|s| s.scan.as_slice()).collect())?,
+        pack(samples.iter().map(|s| s.body.as_slice()).collect())?,
+    ))
+}
+
+/// A trained InferNet with the run that made it.
+#[derive(Debug)]
+pub struct InferModel {
+    /// The run's configuration.
+    pub run: InferNetRun,
+    /// The network (no autodiff).
+    pub net: InferNet,
+    /// The device it runs on.
+    pub device: Device,
+}
+
+impl InferModel {
+    /// Loads the model in `dir` (`run.json`, `model.bpk`) onto `device`.
+    pub fn load(dir: &Path, device: &Device) -> Result<Self> {
+        let path = dir.join("model.bpk");
+        if !path.exists() {
+            return Err(deepcloth::Error::MissingAsset {
+                path,
+                hint: "train one with `deepcloth train infernet --data DIR --kind K --out RUN`"
+                    .into(),
+            }
+            .into());
+        }
+        let run_path = dir.join("run.json");
+        let bytes = std::fs::read(&run_path).map_err(|e| deepcloth::Error::io(&run_path, e))?;
+        let run: InferNetRun =
+            serde_json::from_slice(&bytes).map_err(|e| NetError::run(&run_path, e.to_string()))?;
+        run.net.validate().map_err(|e| NetError::run(dir, e))?;
+        let net = run
+            .net
+            .init(device)
+            .try_load_file(&path)
+            .map_err(|e| NetError::record(&path, format!("{e:?}")))?;
+        Ok(InferModel {
+            run,
+            net,
+            device: device.clone(),
+        })
+    }
+
+    /// The latent of each scan.
+    pub fn infer(&self, scans: &[ScanSample]) -> Result<Vec<Vec<f32>>> {
+        let mut out = Vec::with_capacity(scans.len());
+        for chunk in scans.chunks(16) {
+            let (s, b) = stack_scans(chunk, &self.device)?;
+            let z: Vec<f32> = self
+                .net
+                .forward(s, b)
+                .into_data()
+                .try_into_vec()
+                .map_err(|e| NetError::Input(format!("{e:?}")))?;
+            out.extend(z.chunks(self.run.net.latent).map(<[f32]>::to_vec));
+        }
+        Ok(out)
+    }
+}
+
+/// sha256 of a file, hex.
+pub fn file_sha256(path: &Path) -> Result<String> {
+    use sha2::Digest;
+    let bytes = std::fs::read(path).map_err(|e| deepcloth::Error::io(path, e))?;
+    Ok(sha2::Sha256::digest(&bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect())
+}
+
+/// The latent of every garment the entries use, keyed by (dataset, garment).
+pub fn garment_latents(
+    entries: &mut AnimEntries<'_, '_>,
+    style: &StyleModel,
+) -> Result<HashMap<(usize, usize), Vec<f32>>> {
+    let mut out = HashMap::new();
+    let all: Vec<Entry> = entries.train.iter().chain(&entries.val).copied().collect();
+    for &(d, s, _) in &all {
+        let g = entries.data[d].manifest.sequences[s].garment;
+        if out.contains_key(&(d, g)) {
+            continue;
+        }
+        let seq = entries.data[d].read(s)?;
+        let garment = entries.data[d].garment(g, &seq.shape)?;
+        let z = style.encode(&[&garment.rest])?.remove(0);
+        out.insert((d, g), z);
+    }
+    Ok(out)
+}
+
+struct InferNetTask<'a, 'd, 'm> {
+    run: &'a InferNetRun,
+    entries: AnimEntries<'d, 'm>,
+    latents: HashMap<(usize, usize), Vec<f32>>,
+    val: (Vec<ScanSample>, Vec<Vec<f32>>),
+    device: Device,
+}
+
+impl InferNetTask<'_, '_, '_> {
+    fn scans(&mut self, idx: &[Entry], seed: u64) -> Result<(Vec<ScanSample>, Vec<Vec<f32>>)> {
+        let recipe = self.run.scans;
+        let scans = self.entries.frames(idx, |d, q, f, i| {
+            let spec = recipe.spec(seed ^ (i as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+            d.scan_sample(q, f, &spec)
+        })?;
+        let targets = idx
+            .iter()
+            .map(|&(d, s, _)| {
+                let g = self.entries.data[d].manifest.sequences[s].garment;
+                self.latents[&(d, g)].clone()
+            })
+            .collect();
+        Ok((scans, targets))
+    }
+}
+
+fn stack_latents(z: &[Vec<f32>], device: &Device) -> Tensor<2> {
+    let dim = z.first().map_or(0, Vec::len);
+    Tensor::from_data(TensorData::new(z.concat(), [z.len(), dim]), device)
+}
+
+impl TrainTask for InferNetTask<'_, '_, '_> {
+    type Net = InferNet;
+
+    fn schedule(&self) -> CosineSchedule {
+        let t = &self.run.train;
+        CosineSchedule {
+            steps: t.steps,
+            lr: t.lr,
+            lr_min: t.lr_min,
+            warmup: t.warmup,
+        }
+    }
+
+    fn val_every(&self) -> u64 {
+        self.run.train.val_every
+    }
+
+    fn checkpoint_minutes(&self) -> f64 {
+        self.run.train.checkpoint_minutes
+    }
+
+    fn batch_loss(
+        &mut self,
+        net: &InferNet,
+        step: u64,
+        device: &Device,
+    ) -> Result<(Tensor<1>, Vec<f64>, usize)> {
+        let idx = batch_entries(&self.entries.train, &self.run.train, step);
+        let seed = self.run.train.seed ^ step.wrapping_mul(0xD1B5_4A32_D192_ED03);
+        let (scans, z) = self.scans(&idx, seed)?;
+        let (s, b) = stack_scans(&scans, device)?;
+        let loss = infernet_loss(net.forward(s, b), stack_latents(&z, device));
+        let total = loss.clone().into_scalar::<f32>() as f64;
+        Ok((loss, vec![total], idx.len()))
+    }
+
+    fn validate(&mut self, net: &InferNet) -> Result<Option<Vec<f64>>> {
+        let (scans, z) = &self.val;
+        if scans.is_empty() {
+            return Ok(None);
+        }
+        let (mut sum, mut n) = (0f64, 0usize);
+        for (chunk, zc) in scans.chunks(32).zip(z.chunks(32)) {
+            let (s, b) = stack_scans(chunk, &self.device)?;
+            let l: f32 =
+                infernet_loss(net.forward(s, b), stack_latents(zc, &self.device)).into_scalar();
+            sum += l as f64 * chunk.len() as f64;
+            n += chunk.len();
+        }
+        Ok(Some(vec![sum / n.max(1) as f64]))
+    }
+
+    fn metrics_line(
+        &self,
+        step: u64,
+        wall_s: f64,
+        lr: f64,
+        train: &[f64],
+        val: Option<&[f64]>,
+    ) -> Result<String> {
+        let line = InferMetricsLine {
+            step,
+            wall_s,
+            lr,
+            train_loss: train[0] as f32,
+            val_loss: val.map(|v| v[0] as f32),
+        };
+        serde_json::to_string(&line).map_err(|e| NetError::Input(e.to_string()))
+    }
+}
+
+/// One `metrics.jsonl` line of an InferNet run.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct InferMetricsLine {
+    /// Steps done.
+    pub step: u64,
+    /// Training wall time so far, seconds.
+    pub wall_s: f64,
+    /// Learning rate of the last step.
+    pub lr: f64,
+    /// Mean training loss since the last line (L1 in latent units).
+    pub train_loss: f32,
+    /// Validation loss.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub val_loss: Option<f32>,
+}
+
+/// Trains (or resumes) the InferNet run in `dir` on `data` (opened at the style model's
+/// resolution and mask encoding, without motion maps) against `style`'s latents.
+#[allow(clippy::too_many_arguments)]
+pub fn train(
+    dir: &Path,
+    run: &InferNetRun,
+    style: &StyleModel,
+    data: &mut [AnimDataset<'_>],
+    device: &Device,
+    resume: bool,
+    on_step: &mut dyn FnMut(&StepReport),
+    stop: &dyn Fn() -> bool,
+) -> Result<Option<(TrainState, PathBuf)>> {
+    run.net.validate().map_err(|e| NetError::run(dir, e))?;
+    crate::animnet_train::check_data(dir, &run.data, false, data)?;
+    if file_sha256(&run.style_model.join("model.bpk"))? != run.style_model_sha256 {
+        return Err(NetError::run(
+            dir,
+            "the style model is not the run's (its weights changed)",
+        ));
+    }
+    let kind = run.data.garment_kind()?;
+    if kind.is_none() || kind != Some(style.kind()?) {
+        return Err(NetError::run(
+            dir,
+            format!(
+                "the data's kind `{}` is not the style model's",
+                run.data.kind
+            ),
+        ));
+    }
+    let mut entries = AnimEntries::new(data, kind, run.train.val_samples, run.train.seed)?;
+    let latents = garment_latents(&mut entries, style)?;
+    let ad = device.clone().autodiff();
+    ad.seed(run.train.seed);
+    let (net, optim, state) = open_run(dir, run, run.net.init(&ad), resume)?;
+    let mut task = InferNetTask {
+        run,
+        entries,
+        latents,
+        val: (Vec::new(), Vec::new()),
+        device: device.clone(),
+    };
+    let val_idx = task.entries.val.clone();
+    task.val = task.scans(&val_idx, run.train.seed ^ 0x5CA1_AB1E)?;
+    let Some((valid, state)) = run_steps(dir, &mut task, net, optim, state, &ad, on_step, stop)?
+    else {
+        return Ok(None);
+    };
+    let model = dir.join("model.bpk");
+    valid
+        .save_file(&model)
+        .map_err(|e| NetError::record(&model, format!("{e:?}")))?;
+    Ok(Some((state, model)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+
+    #[test]
+    fn scans_stack_padded_by_repetition_and_bad_points_are_refused() {
+        let device = Device::flex();
+        let a = ScanSample {
+            scan: vec![Vec3::ONE; 2],
+            body: vec![Vec3::ZERO; 3],
+        };
+        let b = ScanSample {
+            scan: vec![Vec3::X; 5],
+            body: vec![Vec3::Y; 3],
+        };
+        let (s, body) = stack_scans(&[a.clone(), b], &device).unwrap();
+        assert_eq!(s.dims(), [2, 5, 3]);
+        assert_eq!(body.dims(), [2, 3, 3]);
+        let mut bad = a.clone();
+        bad.scan[0].x = f32::NAN;
+        assert!(stack_scans(&[bad], &device).is_err());
+        let empty = ScanSample {
+            scan: Vec::new(),
+            body: a.body,
+        };
+        assert!(stack_scans(&[empty], &device).is_err());
+    }
+
+    #[test]
+    fn scan_specs_are_seeded_and_within_the_recipe() {
+        let r = ScanRecipe::default();
+        assert_eq!(r.spec(3), r.spec(3));
+        assert_ne!(r.spec(3), r.spec(4));
+        for s in 0..50 {
+            let spec = r.spec(s);
+            assert!(spec.occlusion >= 0.0 && spec.occlusion <= 0.3);
+            assert!(spec.noise_m >= 0.0 && spec.noise_m <= 0.003);
+        }
+    }
+}

@@ -1,0 +1,315 @@
+//! `deepcloth train infernet` and `deepcloth eval infernet`: InferNet on synthetic scans of a
+//! dataset's simulated frames, against ParamNet's latents of the true garments, with the same
+//! bar, metrics, loss curve, checkpoints and resume as the other networks; and its figures:
+//! the rest-pose garment rebuilt from the inferred latent against the true one (v2v at the true
+//! UVs, chamfer of the regenerated mesh) at fixed occlusions, beside ParamNet's own
+//! reconstruction of the same garments.
+
+use crate::cli::common::shaped_body;
+use crate::cli::train::{Progress, check_schedule, device, write_curves};
+use clap::Args;
+use deepcloth::Result;
+use deepcloth::dataset::anim_samples::AnimDataset;
+use deepcloth::dataset::scans::ScanSpec;
+use deepcloth::garment::rest_maps::RestMapper;
+use deepcloth::uv::MapResolution;
+use deepcloth_nets::StyleModel;
+use deepcloth_nets::animnet_train::{AnimDataRecipe, AnimNetTrainConfig, manifest_sha256};
+use deepcloth_nets::infernet::InferNetConfig;
+use deepcloth_nets::infernet_train::{
+    InferMetricsLine, InferModel, InferNetRun, ScanRecipe, file_sha256, train,
+};
+use deepcloth_nets::train_loop::read_metrics;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+/// Arguments of `train infernet`.
+#[derive(Debug, Args)]
+pub struct TrainInferNetArgs {
+    /// The dataset folders (made by `deepcloth dataset`), comma-separated.
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub data: Vec<PathBuf>,
+    /// Garment kind (ParamNet's model of that kind gives the targets).
+    #[arg(long)]
+    pub kind: String,
+    /// ParamNet's model folder (default: `assets/models/paramnet_KIND`).
+    #[arg(long)]
+    pub style_model: Option<PathBuf>,
+    /// Run folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Go on from the run's last checkpoint (the other arguments must be the run's own).
+    #[arg(long)]
+    pub resume: bool,
+    /// Backend: flex (CPU) or wgpu (GPU; needs the `wgpu` feature).
+    #[arg(long, default_value = "flex")]
+    pub device: String,
+    /// Optimiser steps in all.
+    #[arg(long, default_value_t = 4000)]
+    pub steps: u64,
+    /// Scans a step.
+    #[arg(long, default_value_t = 16)]
+    pub batch: usize,
+    /// Points drawn on a scanned garment before its holes are cut.
+    #[arg(long, default_value_t = 2048)]
+    pub points: usize,
+    /// Peak learning rate.
+    #[arg(long, default_value_t = 1e-3)]
+    pub lr: f64,
+    /// Seed of the initialisation, the batch order, the scans and the validation subset.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Validation scans (a seeded subset of the validation split's frames).
+    #[arg(long, default_value_t = 256)]
+    pub val_samples: usize,
+    /// Minutes between checkpoints.
+    #[arg(long, default_value_t = 5.0)]
+    pub checkpoint_minutes: f64,
+    /// End this part of the run after this many minutes (with a checkpoint).
+    #[arg(long)]
+    pub minutes: Option<f64>,
+}
+
+fn style_dir(kind: &str, given: &Option<PathBuf>) -> PathBuf {
+    given
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("assets/models/paramnet_{kind}")))
+}
+
+fn open_sets<'m>(
+    dirs: &[PathBuf],
+    model: &'m deepcloth::body::BodyModel,
+    style: &StyleModel,
+) -> Result<Vec<AnimDataset<'m>>> {
+    let res = MapResolution::from_texels(style.res())?;
+    dirs.iter()
+        .map(|d| AnimDataset::open(d, model, res, style.encoding))
+        .collect()
+}
+
+/// Runs `train infernet`.
+pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
+    check_schedule(a.batch, a.steps, a.lr, a.minutes, a.checkpoint_minutes)?;
+    let device = device(&a.device)?;
+    let style_model = style_dir(&a.kind, &a.style_model);
+    let style = StyleModel::load(&style_model, &device)?;
+    let data = AnimDataRecipe {
+        dirs: a.data.clone(),
+        manifest_sha256s: a
+            .data
+            .iter()
+            .map(|d| manifest_sha256(d))
+            .collect::<std::result::Result<_, _>>()?,
+        kind: a.kind.clone(),
+        encoding: style.run.train.encoding.clone(),
+        tau: style.run.train.tau,
+    };
+    let kind = data.garment_kind()?;
+    let latent = style.run.net.latent;
+    let run = InferNetRun {
+        net: InferNetConfig::new(latent),
+        train: AnimNetTrainConfig {
+            steps: a.steps,
+            batch: a.batch,
+            lr: a.lr,
+            seed: a.seed,
+            val_samples: a.val_samples,
+            checkpoint_minutes: a.checkpoint_minutes,
+            ..Default::default()
+        },
+        scans: ScanRecipe {
+            points: a.points,
+            ..Default::default()
+        },
+        data,
+        style_model_sha256: file_sha256(&style_model.join("model.bpk"))?,
+        style_model,
+    };
+    run.net
+        .validate()
+        .map_err(deepcloth::Error::InvalidArgument)?;
+    let (model, _) = shaped_body("")?;
+    let mut sets = open_sets(&a.data, &model, &style)?;
+    for set in &sets {
+        say!(
+            "data: {} ({} training and {} validation sequences of {} frames)",
+            set.dir.display(),
+            set.sequences("train", kind).len(),
+            set.sequences("val", kind).len(),
+            set.frames()
+        );
+    }
+    say!(
+        "InferNet: {:.3} GFLOP a scan of {} points, latent {latent}, {} steps of {}",
+        run.net
+            .flops(a.points, deepcloth::dataset::point_samples::BODY_POINTS)
+            / 1e9,
+        a.points,
+        a.steps,
+        a.batch
+    );
+    let progress = Progress::new(a.steps, a.minutes);
+    let outcome = train(
+        &a.out,
+        &run,
+        &style,
+        &mut sets,
+        &device,
+        a.resume,
+        &mut |r| progress.step(r),
+        &|| progress.past_deadline(),
+    )?;
+    progress.finish();
+    let m: Vec<InferMetricsLine> = read_metrics(&a.out)?;
+    write_curves(
+        &a.out,
+        m.iter()
+            .map(|l| (l.step as f64, l.train_loss as f64))
+            .collect(),
+        m.iter()
+            .filter_map(|l| l.val_loss.map(|v| (l.step as f64, v as f64)))
+            .collect(),
+    )?;
+    match outcome {
+        None => say!(
+            "stopped after --minutes with a checkpoint in {}; go on with the same command and --resume",
+            a.out.display()
+        ),
+        Some((state, path)) => say!(
+            "{}: {} steps, {} scans, {:.1} min; validation L1 {}; wrote {}, loss.png",
+            a.out.display(),
+            state.step,
+            state.samples,
+            state.wall_s / 60.0,
+            m.iter()
+                .rev()
+                .find_map(|l| l.val_loss)
+                .map_or("-".into(), |v| format!("{v:.4}")),
+            path.display()
+        ),
+    }
+    Ok(())
+}
+
+/// Arguments of `eval infernet`.
+#[derive(Debug, Args)]
+pub struct EvalInferNetArgs {
+    /// The dataset folders, comma-separated.
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub data: Vec<PathBuf>,
+    /// Split: test, val, train or all.
+    #[arg(long, default_value = "test")]
+    pub split: String,
+    /// The InferNet run folder.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// Occlusions to scan at, comma-separated shares.
+    #[arg(long, value_delimiter = ',', default_value = "0,0.15,0.3")]
+    pub occlusion: Vec<f32>,
+    /// Noise of the scans, metres.
+    #[arg(long, default_value_t = 0.001)]
+    pub noise: f32,
+    /// Frames scanned a sequence (spread over it).
+    #[arg(long, default_value_t = 2)]
+    pub frames: usize,
+    /// At most this many sequences (spread over the split).
+    #[arg(long)]
+    pub max_sequences: Option<usize>,
+    /// Backend: flex or wgpu.
+    #[arg(long, default_value = "flex")]
+    pub device: String,
+}
+
+/// Runs `eval infernet`: one JSON line an occlusion, then ParamNet's own line.
+pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
+    let device = device(&a.device)?;
+    let infer = InferModel::load(&a.model, &device)?;
+    let run = &infer.run;
+    let style = StyleModel::load(&run.style_model, &device)?;
+    let (model, _) = shaped_body("")?;
+    let mut sets = open_sets(&a.data, &model, &style)?;
+    let kind = run.data.garment_kind()?;
+    let mut seqs: Vec<(usize, usize)> = sets
+        .iter()
+        .enumerate()
+        .flat_map(|(d, s)| s.sequences(&a.split, kind).into_iter().map(move |i| (d, i)))
+        .collect();
+    if let Some(m) = a.max_sequences.filter(|&m| m > 0 && m < seqs.len()) {
+        let step = seqs.len() as f64 / m as f64;
+        seqs = (0..m).map(|k| seqs[(k as f64 * step) as usize]).collect();
+    }
+    if seqs.is_empty() {
+        return Err(deepcloth::Error::InvalidArgument(format!(
+            "no {} sequence of kind {} in the data",
+            a.split, run.data.kind
+        )));
+    }
+    // Sums of (v2v mean, v2v p95, chamfer) and counts, by occlusion (and ParamNet's own).
+    let mut sums: BTreeMap<String, ([f64; 3], usize)> = BTreeMap::new();
+    let bar = indicatif::ProgressBar::new(seqs.len() as u64);
+    for (k, &(d, i)) in seqs.iter().enumerate() {
+        let seq = sets[d].read(i)?;
+        let garment = sets[d].garment(seq.garment, &seq.shape)?.clone();
+        let body = sets[d].bodies[garment.body].1.clone();
+        let mapper = RestMapper::new(&model, &body, MapResolution::from_texels(style.res())?)?;
+        let mut add = |key: String, tensor: &deepcloth::garment::MapTensor| -> Result<()> {
+            let r = mapper.reconstruction(&garment.prep, tensor, style.encoding)?;
+            let e = sums.entry(key).or_default();
+            e.0[0] += r.v2v_mean_mm as f64;
+            e.0[1] += r.v2v_p95_mm as f64;
+            e.0[2] += r.chamfer_mm as f64;
+            e.1 += 1;
+            Ok(())
+        };
+        let own = style.encode(&[&garment.rest])?;
+        add("paramnet".into(), &style.decode(&own)?[0])?;
+        let frames = seq.poses.len();
+        for j in 0..a.frames.max(1) {
+            let f = (j * frames / a.frames.max(1)).min(frames - 1);
+            for &occ in &a.occlusion {
+                let spec = ScanSpec {
+                    points: run.scans.points,
+                    occlusion: occ,
+                    noise_m: a.noise,
+                    seed: (k * 1000 + j) as u64,
+                };
+                let scan = sets[d].scan_sample(&seq, f, &spec)?;
+                let z = infer.infer(&[scan])?;
+                add(format!("{occ}"), &style.decode(&z)?[0])?;
+            }
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    for (key, (s, n)) in &sums {
+        let m = |i: usize| s[i] / (*n).max(1) as f64;
+        let mut line = serde_json::json!({
+            "kind": run.data.kind,
+            "split": a.split,
+            "scans": n,
+            "v2v_mean_mm": m(0),
+            "v2v_p95_mm": m(1),
+            "chamfer_mm": m(2),
+        });
+        if key == "paramnet" {
+            line["source"] = "paramnet_own".into();
+        } else {
+            line["source"] = "infernet".into();
+            line["occlusion"] = key.parse::<f64>().unwrap_or(0.0).into();
+            line["noise_m"] = (a.noise as f64).into();
+        }
+        say!("{line}");
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_style_model_defaults_to_the_kinds_shipped_one() {
+        assert_eq!(
+            super::style_dir("lower", &None),
+            std::path::PathBuf::from("assets/models/paramnet_lower")
+        );
+    }
+}

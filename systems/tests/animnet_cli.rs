@@ -65,6 +65,39 @@ fn neural_vertices(model: &Path, neural: bool) -> Vec<Vec<glam::Vec3>> {
         .collect()
 }
 
+/// Writes garment `name` skinned onto frame `frame` of 01_01 (default body) as an OBJ scan.
+fn write_scan(path: &Path, name: &str, frame: usize) {
+    use std::fmt::Write;
+    let model = deepcloth::body::BodyModel::load_default().unwrap();
+    let body = model.shape(&Default::default()).unwrap();
+    let surface = deepcloth::garment::BodySurface::new(&model, &body);
+    let prep = deepcloth::garment::library::prepare(name, &model, &body, &surface)
+        .unwrap()
+        .remove(0);
+    let bvh = deepcloth::motion::Bvh::read(&deepcloth::assets::pose_clip_path("01_01")).unwrap();
+    let rt = deepcloth::motion::Retargeter::new(
+        &bvh,
+        deepcloth::motion::JointMap::detect(&bvh),
+        &body.skeleton,
+    )
+    .unwrap();
+    let posed = body
+        .pose(
+            &rt.pose(&bvh, frame).unwrap(),
+            deepcloth::body::SkinningMethod::Linear,
+        )
+        .unwrap();
+    let verts = prep.skinned(&body, posed.skeleton.as_ref().unwrap());
+    let mut text = String::new();
+    for v in &verts {
+        writeln!(text, "v {} {} {}", v.x, v.y, v.z).unwrap();
+    }
+    for t in &prep.garment.triangles {
+        writeln!(text, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1).unwrap();
+    }
+    std::fs::write(path, text).unwrap();
+}
+
 #[test]
 fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
     let root = std::env::temp_dir().join(format!("dc-animnet-cli-{}", std::process::id()));
@@ -252,6 +285,58 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
     for l in &lines {
         assert!(l["chamfer_mm"].as_f64().is_some_and(f64::is_finite), "{l}");
     }
+    // `infer`: a scan (the lower style skinned onto 01_01's frame 10, as an OBJ) gives a kind,
+    // style parameters and a rebuilt rest garment; an edit moves the style; a scan of nothing
+    // is refused naming the file.
+    let scan = root.join("scan.obj");
+    write_scan(&scan, "style/lower_train_0000", 10);
+    let infer_args = |extra: &[&str]| -> serde_json::Value {
+        let out = root.join("inferred.obj");
+        let mut args = vec![
+            "infer",
+            "--scan",
+            scan.to_str().unwrap(),
+            "--bvh",
+            "01_01",
+            "--frame",
+            "10",
+            "--model",
+            infer.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        let line: serde_json::Value = serde_json::from_str(run(&args).trim()).unwrap();
+        assert!(out.exists());
+        line
+    };
+    let plain = infer_args(&[]);
+    assert_eq!(
+        plain["kind"], "lower",
+        "the kind is inferred from the scan: {plain}"
+    );
+    assert!(plain["vertices"].as_u64().unwrap() > 100, "{plain}");
+    let edited = infer_args(&["--kind", "lower", "--edit", "component=0,sigma=2"]);
+    let (a, b) = (
+        plain["style"][0].as_f64().unwrap(),
+        edited["style"][0].as_f64().unwrap(),
+    );
+    assert!((b - a - 2.0).abs() < 1e-3, "{a} -> {b}");
+    let empty = root.join("empty.obj");
+    std::fs::write(&empty, "# nothing\n").unwrap();
+    let out = Command::new(BIN)
+        .args(["infer", "--scan", empty.to_str().unwrap(), "--bvh", "01_01"])
+        .args(["--model", infer.to_str().unwrap(), "--out"])
+        .arg(root.join("never.obj"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("empty.obj") && err.contains("no points"),
+        "{err}"
+    );
     // Forty steps on both parts: the training loss comes down.
     let trained = root.join("trained");
     let both = format!("{d},{m}");

@@ -18,6 +18,7 @@ mod dataset;
 mod eval;
 mod eval_animnet;
 mod garments;
+mod infer;
 mod infernet;
 mod normal_map;
 mod plot;
@@ -77,6 +78,9 @@ pub enum Command {
     /// Garment styles in ParamNet's PCA space: encode, edit, interpolate.
     #[command(subcommand)]
     Style(style::StyleCommand),
+    /// A garment's style from a posed, partial scan (InferNet), optionally edited, rebuilt at
+    /// rest on a body shape.
+    Infer(infer::InferArgs),
 }
 
 /// Runs a parsed command line.
@@ -97,6 +101,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Some(Command::Train(c)) => train::run(c),
         Some(Command::Eval(c)) => eval::run(c),
         Some(Command::Style(c)) => style::run(c),
+        Some(Command::Infer(a)) => infer::run(a),
     }
 }
 

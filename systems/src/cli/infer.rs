@@ -1,0 +1,326 @@
+//! `deepcloth infer`: a garment's style from a posed, partial scan. The scan (OBJ through
+//! `tobj`, glTF/GLB through `gltf`; only its points are used) and the body inside it (a shape
+//! posed by a clip's frame) go to InferNet, which gives the latent in ParamNet's space; the
+//! style parameters are printed, optionally edited along one component, and the rest-pose
+//! garment decoded from them is regenerated on the body shape asked for and written as OBJ.
+
+use crate::cli::common::{clip_pose, read_clip, shaped_body};
+use crate::cli::train::device;
+use clap::Args;
+use deepcloth::body::{BodyModel, MeshId, PosedBody, SkinningMethod};
+use deepcloth::dataset::scans::scan_sample;
+use deepcloth::error::Place;
+use deepcloth::garment::GarmentKind;
+use deepcloth::garment::rest_maps::RestMapper;
+use deepcloth::io::{ObjMesh, write_obj};
+use deepcloth::uv::MapResolution;
+use deepcloth::{Error, Result};
+use deepcloth_nets::StyleModel;
+use deepcloth_nets::infernet_train::InferModel;
+use glam::Vec3;
+use std::path::{Path, PathBuf};
+
+/// Arguments of `infer`.
+#[derive(Debug, Args)]
+pub struct InferArgs {
+    /// The scan: an `.obj`, `.gltf` or `.glb` file (its points are used, in metres, Y up).
+    #[arg(long)]
+    pub scan: PathBuf,
+    /// The clip the body inside the scan is posed by: a name in assets/poses or a BVH path.
+    #[arg(long)]
+    pub bvh: String,
+    /// Its frame, 0-based.
+    #[arg(long, default_value_t = 0)]
+    pub frame: usize,
+    /// The body's shape in the scan (MakeHuman macro parameters, e.g. `gender=0.2`).
+    #[arg(long, default_value = "")]
+    pub scan_shape: String,
+    /// The shape to rebuild the garment on (default: the default shape).
+    #[arg(long, default_value = "")]
+    pub shape: String,
+    /// Garment kind; inferred from where the scan lies on the body when absent.
+    #[arg(long)]
+    pub kind: Option<String>,
+    /// InferNet's run folder (default: `assets/models/infernet_KIND`).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Edit the inferred style before rebuilding: `component=K,sigma=S`.
+    #[arg(long)]
+    pub edit: Option<String>,
+    /// The rebuilt rest-pose garment, OBJ.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Print one JSON line.
+    #[arg(long)]
+    pub json: bool,
+    /// Backend: flex or wgpu.
+    #[arg(long, default_value = "flex")]
+    pub device: String,
+}
+
+/// Reads a scan's points, refusing an empty file or a point that is not finite.
+pub fn read_scan(path: &Path) -> Result<Vec<Vec3>> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .unwrap_or_default();
+    let points = match ext.as_str() {
+        "obj" => {
+            let (models, _) = tobj::load_obj(path, &tobj::LoadOptions::default()).map_err(|e| {
+                Error::parse(path, Place::Whole, format!("not a readable OBJ: {e}"))
+            })?;
+            models
+                .iter()
+                .flat_map(|m| m.mesh.positions.chunks_exact(3))
+                .map(|p| Vec3::new(p[0], p[1], p[2]))
+                .collect::<Vec<_>>()
+        }
+        "glb" | "gltf" => read_gltf_points(path)?,
+        _ => {
+            return Err(Error::parse(
+                path,
+                Place::Whole,
+                "a scan is an .obj, .gltf or .glb file",
+            ));
+        }
+    };
+    if points.is_empty() {
+        return Err(Error::parse(path, Place::Whole, "the scan has no points"));
+    }
+    if let Some(i) = points.iter().position(|p| !p.is_finite()) {
+        return Err(Error::parse(
+            path,
+            Place::Entry(format!("point {i}")),
+            "a scan point is not finite",
+        ));
+    }
+    Ok(points)
+}
+
+/// Every mesh primitive's positions of a glTF/GLB file, through its nodes' transforms.
+fn read_gltf_points(path: &Path) -> Result<Vec<Vec3>> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let gltf = gltf::Gltf::from_slice(&bytes)
+        .map_err(|e| Error::parse(path, Place::Whole, format!("not a readable glTF: {e}")))?;
+    let blob = gltf.blob.clone();
+    let mut out = Vec::new();
+    for scene in gltf.scenes() {
+        let mut stack: Vec<(gltf::Node, glam::Mat4)> =
+            scene.nodes().map(|n| (n, glam::Mat4::IDENTITY)).collect();
+        while let Some((node, parent)) = stack.pop() {
+            let world = parent * glam::Mat4::from_cols_array_2d(&node.transform().matrix());
+            if let Some(mesh) = node.mesh() {
+                for prim in mesh.primitives() {
+                    let reader = prim.reader(|b| match b.source() {
+                        gltf::buffer::Source::Bin => blob.as_deref(),
+                        gltf::buffer::Source::Uri(_) => None,
+                    });
+                    let Some(positions) = reader.read_positions() else {
+                        return Err(Error::parse(
+                            path,
+                            Place::Whole,
+                            "a primitive's positions are not in the file's binary chunk \
+                             (use a .glb, or a .gltf with an embedded buffer)",
+                        ));
+                    };
+                    out.extend(positions.map(|p| world.transform_point3(Vec3::from(p))));
+                }
+            }
+            stack.extend(node.children().map(|c| (c, world)));
+        }
+    }
+    Ok(out)
+}
+
+/// The kind a scan is, from where its points lie about the body's root (root frame): a top
+/// sits above the hips, trousers and skirts below them, a jumpsuit both; a skirt is told from
+/// trousers by its points at mid-thigh height standing off the body (it spans the gap between
+/// the legs, trousers hug each leg).
+pub fn infer_kind(scan: &[Vec3], body: &[Vec3]) -> GarmentKind {
+    let n = scan.len().max(1) as f32;
+    let above = scan.iter().filter(|p| p.y > 0.05).count() as f32 / n;
+    let below = scan.iter().filter(|p| p.y < -0.15).count() as f32 / n;
+    if above > 0.25 && below > 0.25 {
+        return GarmentKind::Jumpsuit;
+    }
+    if above >= below {
+        return GarmentKind::Upper;
+    }
+    let thigh: Vec<&Vec3> = scan.iter().filter(|p| p.y < -0.3 && p.y > -0.5).collect();
+    let off = thigh
+        .iter()
+        .filter(|p| {
+            body.iter()
+                .map(|b| b.distance_squared(***p))
+                .fold(f32::MAX, f32::min)
+                > 0.06 * 0.06
+        })
+        .count();
+    if !thigh.is_empty() && off as f32 > 0.3 * thigh.len() as f32 {
+        GarmentKind::Skirt
+    } else {
+        GarmentKind::Lower
+    }
+}
+
+/// `component=K,sigma=S`.
+fn parse_edit(s: &str) -> Result<(usize, f32)> {
+    let mut component = None;
+    let mut sigma = None;
+    for part in s.split(',') {
+        match part.split_once('=') {
+            Some(("component", v)) => component = v.trim().parse().ok(),
+            Some(("sigma", v)) => sigma = v.trim().parse::<f32>().ok().filter(|x| x.is_finite()),
+            _ => {}
+        }
+    }
+    component
+        .zip(sigma)
+        .ok_or_else(|| Error::InvalidArgument(format!("--edit {s}: give component=K,sigma=S")))
+}
+
+/// The body of `shape` posed by `frame` of clip `bvh`, and the model it is of.
+fn posed_body(shape: &str, bvh: &str, frame: usize) -> Result<(BodyModel, PosedBody)> {
+    let (model, body) = shaped_body(shape)?;
+    let clip = read_clip(bvh)?;
+    let (_, pose) = clip_pose(&clip, &body, frame)?;
+    let posed = body.pose(&pose, SkinningMethod::Linear)?;
+    Ok((model, posed))
+}
+
+/// Runs `infer`.
+pub fn run(a: InferArgs) -> Result<()> {
+    let device = device(&a.device)?;
+    let scan_world = read_scan(&a.scan)?;
+    let (model, posed) = posed_body(&a.scan_shape, &a.bvh, a.frame)?;
+    let sample = scan_sample(&model, &posed, &scan_world);
+    // A scan far from the body is not of a garment on it (wrong units, axes or clip frame).
+    let body_pts = posed.mesh_positions(&model, MeshId::Body);
+    let far = sample.scan.iter().filter(|p| p.length() > 1.5).count();
+    if far * 2 > sample.scan.len() || body_pts.is_empty() {
+        return Err(Error::parse(
+            &a.scan,
+            Place::Whole,
+            format!(
+                "{far} of {} scan points are over 1.5 m from the body's root: is the scan in \
+                 metres, Y up, and is the body posed by the scan's clip frame?",
+                sample.scan.len()
+            ),
+        ));
+    }
+    let kind = match &a.kind {
+        Some(k) => GarmentKind::parse(k)?,
+        None => infer_kind(&sample.scan, &sample.body),
+    };
+    let dir = a
+        .model
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("assets/models/infernet_{}", kind.name())));
+    let infer = InferModel::load(&dir, &device)?;
+    if infer.run.data.kind != kind.name() {
+        return Err(Error::InvalidArgument(format!(
+            "{} infers {} garments, not {}",
+            dir.display(),
+            infer.run.data.kind,
+            kind.name()
+        )));
+    }
+    let style = StyleModel::load(&infer.run.style_model, &device)?;
+    let z = infer.infer(&[sample])?.remove(0);
+    let mut s = style.style(&z);
+    let edit = a.edit.as_deref().map(parse_edit).transpose()?;
+    if let Some((k, sigma)) = edit {
+        if k >= s.len() {
+            return Err(Error::InvalidArgument(format!(
+                "--edit component={k}: the style model keeps {} components",
+                s.len()
+            )));
+        }
+        s[k] += sigma;
+    }
+    let latent = style.latent(&s)?;
+    let tensor = style.decode(&[latent])?.remove(0);
+    let (model_b, target) = shaped_body(&a.shape)?;
+    let mapper = RestMapper::new(&model_b, &target, MapResolution::from_texels(style.res())?)?;
+    let mesh = mapper.regenerate(&tensor, style.encoding)?;
+    if mesh.triangles.is_empty() {
+        return Err(Error::InvalidArgument(
+            "the decoded map covers no texel: nothing to rebuild".into(),
+        ));
+    }
+    write_obj(
+        &a.out,
+        &[ObjMesh {
+            name: kind.name(),
+            positions: &mesh.positions,
+            normals: Some(&mesh.normals),
+            triangles: &mesh.triangles,
+            uvs: None,
+        }],
+    )?;
+    let line = serde_json::json!({
+        "kind": kind.name(),
+        "style": s,
+        "edit": edit.map(|(k, sigma)| serde_json::json!({"component": k, "sigma": sigma})),
+        "scan_points": scan_world.len(),
+        "vertices": mesh.positions.len(),
+        "triangles": mesh.triangles.len(),
+        "out": a.out.display().to_string(),
+    });
+    if a.json {
+        say!("{line}");
+    } else {
+        say!(
+            "{}: a {} garment, style {:?}; wrote {} ({} vertices)",
+            a.scan.display(),
+            kind.name(),
+            &s[..s.len().min(5)],
+            a.out.display(),
+            mesh.positions.len()
+        );
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn edits_parse_and_bad_ones_are_refused() {
+        assert_eq!(parse_edit("component=2,sigma=-1.5").unwrap(), (2, -1.5));
+        assert!(parse_edit("component=2").is_err());
+        assert!(parse_edit("sigma=nan,component=1").is_err());
+    }
+
+    #[test]
+    fn kinds_follow_where_the_points_lie() {
+        // Two legs as columns of body points at x = ±0.1, from the hips down.
+        let body: Vec<Vec3> = (0..60)
+            .flat_map(|i| {
+                let y = -0.1 - i as f32 * 0.012;
+                [Vec3::new(0.1, y, 0.0), Vec3::new(-0.1, y, 0.0)]
+            })
+            .collect();
+        let top: Vec<Vec3> = (0..100)
+            .map(|i| Vec3::new(0.1, 0.1 + i as f32 * 0.004, 0.0))
+            .collect();
+        assert_eq!(infer_kind(&top, &body), GarmentKind::Upper);
+        let legs: Vec<Vec3> = body.iter().map(|p| *p + Vec3::Z * 0.02).collect();
+        assert_eq!(infer_kind(&legs, &body), GarmentKind::Lower);
+        let skirt: Vec<Vec3> = (0..120)
+            .map(|i| {
+                Vec3::new(
+                    -0.2 + (i % 40) as f32 * 0.01,
+                    -0.2 - (i / 40) as f32 * 0.12,
+                    0.1,
+                )
+            })
+            .collect();
+        assert_eq!(infer_kind(&skirt, &body), GarmentKind::Skirt);
+        let mut suit = top.clone();
+        suit.extend(legs);
+        assert_eq!(infer_kind(&suit, &body), GarmentKind::Jumpsuit);
+    }
+}

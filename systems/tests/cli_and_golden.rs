@@ -142,6 +142,6 @@ fn golden_hash_of_a_posed_body_and_its_maps() {
     assert_eq!(
         h, GOLDEN,
         "posed body or maps changed (hash {h:#018x}). If the change is intended (new bundle, \
-         new retargeting, new rasterization), set GOLDEN in tests/cli_and_golden.rs to the new value."
+         new retargeting, new rasterization), set GOLDEN in systems/tests/cli_and_golden.rs to the new value."
     );
 }

@@ -108,7 +108,8 @@ fn write_samples(dir: &Path) -> Vec<PathBuf> {
 fn written_glb_files_pass_the_khronos_validator() {
     let dir = std::env::temp_dir().join(format!("dc-glb-{}", std::process::id()));
     let files = write_samples(&dir);
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let root = root.as_path();
     let installed = root.join(".ci/node_modules/gltf-validator").exists();
     if !installed {
         assert!(
@@ -138,7 +139,8 @@ fn written_glb_files_pass_the_khronos_validator() {
 
 /// Whether a node package is installed under `.ci/`; outside CI a missing one skips the test.
 fn ci_package(name: &str) -> Option<PathBuf> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let root = root.as_path();
     if root.join(".ci/node_modules").join(name).exists() {
         return Some(root.to_path_buf());
     }

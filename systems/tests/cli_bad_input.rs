@@ -1,0 +1,51 @@
+//! The command line refuses bad arguments with a message before doing any work, never a panic.
+
+/// The crowd and bench commands refuse bad arguments with a message before doing any work,
+/// and a crowd too big for its size budget before it runs (nothing is written).
+#[test]
+fn crowd_and_bench_refuse_bad_arguments() {
+    use clap::Parser;
+    use deepcloth_systems::cli::{Cli, run};
+    let out = std::env::temp_dir().join(format!("dc-bad-crowd-{}", std::process::id()));
+    let o = out.to_str().unwrap();
+    let err = |args: &[&str]| -> String {
+        let mut v = vec!["deepcloth"];
+        v.extend_from_slice(args);
+        match Cli::try_parse_from(&v) {
+            Err(e) => e.to_string(),
+            Ok(cli) => run(cli).expect_err("refused").to_string(),
+        }
+    };
+    assert!(err(&["crowd", "--characters", "0", "--out", o]).contains("a crowd needs a character"));
+    assert!(err(&["crowd", "--frames", "0", "--out", o]).contains("--frames"));
+    assert!(err(&["crowd", "--res", "100", "--out", o]).contains("map resolution 100"));
+    assert!(err(&["crowd", "--deform", "cloth", "--out", o]).contains("use skin, sim or neural"));
+    let missing = err(&[
+        "crowd",
+        "--deform",
+        "neural",
+        "--anim-model",
+        "/nonexistent",
+        "--out",
+        o,
+    ]);
+    assert!(missing.contains("/nonexistent/model.bpk"), "{missing}");
+    let big = err(&[
+        "crowd",
+        "--characters",
+        "2",
+        "--frames",
+        "400",
+        "--max-mb",
+        "1",
+        "--out",
+        o,
+    ]);
+    assert!(big.contains("over --max-mb 1"), "{big}");
+    assert!(
+        !out.join("scene.glb").exists(),
+        "nothing written for a refused crowd"
+    );
+    assert!(err(&["bench", "--characters", "4,x"]).contains("cannot read `x`"));
+    assert!(err(&["bench", "--characters", "0"]).contains("--characters"));
+}

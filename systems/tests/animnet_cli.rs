@@ -290,16 +290,12 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
     // is refused naming the file.
     let scan = root.join("scan.obj");
     write_scan(&scan, "style/lower_train_0000", 10);
-    let infer_args = |extra: &[&str]| -> serde_json::Value {
+    let infer_args_with = |extra: &[&str]| -> serde_json::Value {
         let out = root.join("inferred.obj");
         let mut args = vec![
             "infer",
             "--scan",
             scan.to_str().unwrap(),
-            "--bvh",
-            "01_01",
-            "--frame",
-            "10",
             "--model",
             infer.to_str().unwrap(),
             "--out",
@@ -310,6 +306,11 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
         let line: serde_json::Value = serde_json::from_str(run(&args).trim()).unwrap();
         assert!(out.exists());
         line
+    };
+    let infer_args = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec!["--bvh", "01_01", "--frame", "10"];
+        args.extend_from_slice(extra);
+        infer_args_with(&args)
     };
     let plain = infer_args(&[]);
     assert_eq!(
@@ -323,6 +324,28 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
         edited["style"][0].as_f64().unwrap(),
     );
     assert!((b - a - 2.0).abs() < 1e-3, "{a} -> {b}");
+    // The body as a posed mesh (`deepcloth body` on the same frame) stands in for the clip.
+    let body_obj = root.join("body.obj");
+    run(&[
+        "body",
+        "--bvh",
+        "01_01",
+        "--frame",
+        "10",
+        "--out",
+        body_obj.to_str().unwrap(),
+    ]);
+    let from_mesh = infer_args_with(&["--body", body_obj.to_str().unwrap()]);
+    assert_eq!(from_mesh["kind"], "lower", "{from_mesh}");
+    let gap: f64 = (0..from_mesh["style"].as_array().unwrap().len())
+        .map(|k| {
+            (from_mesh["style"][k].as_f64().unwrap() - plain["style"][k].as_f64().unwrap()).abs()
+        })
+        .fold(0.0, f64::max);
+    assert!(
+        gap < 0.05,
+        "the fitted root frame gives the clip's style: {gap}"
+    );
     let empty = root.join("empty.obj");
     std::fs::write(&empty, "# nothing\n").unwrap();
     let out = Command::new(BIN)

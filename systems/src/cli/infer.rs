@@ -27,8 +27,12 @@ pub struct InferArgs {
     #[arg(long)]
     pub scan: PathBuf,
     /// The clip the body inside the scan is posed by: a name in assets/poses or a BVH path.
+    #[arg(long, conflicts_with = "body")]
+    pub bvh: Option<String>,
+    /// Or the posed body itself: an hm08 body mesh as `deepcloth body` writes it (its root frame
+    /// is fitted to the torso).
     #[arg(long)]
-    pub bvh: String,
+    pub body: Option<PathBuf>,
     /// Its frame, 0-based.
     #[arg(long, default_value_t = 0)]
     pub frame: usize,
@@ -189,11 +193,81 @@ fn posed_body(shape: &str, bvh: &str, frame: usize) -> Result<(BodyModel, PosedB
     Ok((model, posed))
 }
 
+/// A posed hm08 body mesh read from `path` (its first object, `deepcloth body`'s layout), its
+/// root frame fitted to the torso of the body of `shape` at rest: the heading by a least-squares
+/// rotation about +Y of the torso's vertices, the root moved with their centroid.
+pub fn body_from_obj(path: &Path, shape: &str) -> Result<(BodyModel, PosedBody)> {
+    let (model, body) = shaped_body(shape)?;
+    let obj = deepcloth::io::read_obj(path)?;
+    let rest = body.mesh_rest(MeshId::Body);
+    if obj.positions.len() < rest.len() {
+        return Err(Error::parse(
+            path,
+            Place::Whole,
+            format!(
+                "{} vertices: not an hm08 body mesh ({} vertices, as `deepcloth body` writes)",
+                obj.positions.len(),
+                rest.len()
+            ),
+        ));
+    }
+    let posed = &obj.positions[..rest.len()];
+    if let Some(i) = posed.iter().position(|p| !p.is_finite()) {
+        return Err(Error::parse(
+            path,
+            Place::Line(0),
+            format!("vertex {} is not finite", i + 1),
+        ));
+    }
+    let root = body.skeleton.heads[body.skeleton.root()];
+    let torso: Vec<usize> = (0..rest.len())
+        .filter(|&i| {
+            let d = rest[i] - root;
+            d.y > -0.1 && d.y < 0.35 && d.x.abs() < 0.18
+        })
+        .collect();
+    let centroid = |pts: &[Vec3]| torso.iter().map(|&i| pts[i]).sum::<Vec3>() / torso.len() as f32;
+    let (ca, cb) = (centroid(rest), centroid(posed));
+    let (mut sin, mut cos) = (0.0f32, 0.0f32);
+    for &i in &torso {
+        let (a, b) = (rest[i] - ca, posed[i] - cb);
+        sin += b.x * a.z - b.z * a.x;
+        cos += b.x * a.x + b.z * a.z;
+    }
+    let heading = glam::Quat::from_rotation_y(sin.atan2(cos));
+    let mesh = model.mesh(MeshId::Body);
+    let start = mesh.row_start as usize;
+    let mut positions = body.rest.clone();
+    positions[start..start + rest.len()].copy_from_slice(posed);
+    let body_normals = deepcloth::mesh::vertex_normals(posed, &mesh.triangles);
+    Ok((
+        model,
+        PosedBody {
+            positions,
+            body_normals,
+            skeleton: None,
+            root: Some(deepcloth::body::RootFrame {
+                rest_root: root,
+                posed_root: cb + heading * (root - ca),
+                heading,
+            }),
+        },
+    ))
+}
+
 /// Runs `infer`.
 pub fn run(a: InferArgs) -> Result<()> {
     let device = device(&a.device)?;
     let scan_world = read_scan(&a.scan)?;
-    let (model, posed) = posed_body(&a.scan_shape, &a.bvh, a.frame)?;
+    let (model, posed) = match (&a.bvh, &a.body) {
+        (Some(bvh), None) => posed_body(&a.scan_shape, bvh, a.frame)?,
+        (None, Some(obj)) => body_from_obj(obj, &a.scan_shape)?,
+        _ => {
+            return Err(Error::InvalidArgument(
+                "give the body inside the scan: --bvh CLIP [--frame N] or --body body.obj".into(),
+            ));
+        }
+    };
     let sample = scan_sample(&model, &posed, &scan_world);
     // A scan far from the body is not of a garment on it (wrong units, axes or clip frame).
     let body_pts = posed.mesh_positions(&model, MeshId::Body);
@@ -286,6 +360,41 @@ pub fn run(a: InferArgs) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_posed_body_mesh_gives_back_its_root_frame() {
+        let (model, posed) = posed_body("", "01_01", 40).unwrap();
+        let dir = std::env::temp_dir().join(format!("dc-infer-body-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("body.obj");
+        write_obj(
+            &path,
+            &[ObjMesh {
+                name: "body",
+                positions: posed.mesh_positions(&model, MeshId::Body),
+                normals: None,
+                triangles: &model.mesh(MeshId::Body).triangles,
+                uvs: None,
+            }],
+        )
+        .unwrap();
+        let (_, fitted) = body_from_obj(&path, "").unwrap();
+        let (a, b) = (posed.root.unwrap(), fitted.root.unwrap());
+        assert!(a.heading.angle_between(b.heading).to_degrees() < 3.0);
+        assert!(
+            a.posed_root.distance(b.posed_root) < 0.03,
+            "{} {}",
+            a.posed_root,
+            b.posed_root
+        );
+        std::fs::write(&path, "v 0 0 0\n").unwrap();
+        let err = body_from_obj(&path, "").unwrap_err().to_string();
+        assert!(
+            err.contains("body.obj") && err.contains("not an hm08 body"),
+            "{err}"
+        );
+        std::fs::remove_dir_all(dir).ok();
+    }
 
     #[test]
     fn edits_parse_and_bad_ones_are_refused() {

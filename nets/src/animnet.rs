@@ -38,7 +38,7 @@ pub struct AnimNetConfig {
     /// Stride of the stem: 1 runs it at the map's resolution, 2 at half of it (the decoder
     /// then ends at half resolution and its output is up-sampled, bilinearly, before it is
     /// added to the skinned map). On flex, convolutions with few channels at 64² cost far
-    /// more than their FLOPs (BENCHMARKS.md), so 2 is about twice as fast.
+    /// more than their FLOPs, so 2 is about 3.5 times as fast at the same widths (BENCHMARKS.md).
     #[config(default = 1)]
     pub stem_stride: usize,
     /// The body input carries its motion maps after its normals

@@ -86,7 +86,8 @@ pub enum GarmentMapping {
 /// [`style_space`](crate::garment::style_space)) is rebuilt from its name.
 ///
 /// Also `real` (every outfit), `procedural` (the whole family), `procedural:N` (its first N
-/// members of each kind), `styles:N` (the first N training styles of each kind), `all`, and
+/// members of each kind), `styles:N` (the first N training styles of each kind),
+/// `test-styles:N` (the first N held-out test styles of each kind), `all`, and
 /// comma-separated lists of any of these (see [`expand_spec`]).
 pub fn prepare(
     spec: &str,
@@ -103,7 +104,7 @@ pub fn prepare(
 
 /// The units a garment spec names, in order: each a procedural or style name, an outfit
 /// (whose garments are simulated together), a garment of one, or a path. `real`, `all`,
-/// `procedural[:N]`, `styles:N` and comma-separated lists are expanded.
+/// `procedural[:N]`, `styles:N`, `test-styles:N` and comma-separated lists are expanded.
 pub fn expand_spec(spec: &str) -> Result<Vec<String>> {
     let mut out = Vec::new();
     for s in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
@@ -128,13 +129,17 @@ pub fn expand_spec(spec: &str) -> Result<Vec<String>> {
                     }
                 }
             }
-            _ if s.starts_with("styles:") => {
-                let n: usize = s["styles:".len()..]
-                    .parse()
-                    .map_err(|_| Error::InvalidArgument(format!("`{s}`: expected styles:N")))?;
+            _ if s.starts_with("styles:") || s.starts_with("test-styles:") => {
                 use crate::garment::style_space::{StyleSplit, style_name};
+                let (split, n) = match s.strip_prefix("test-styles:") {
+                    Some(n) => (StyleSplit::Test, n),
+                    None => (StyleSplit::Train, &s["styles:".len()..]),
+                };
+                let n: usize = n.parse().map_err(|_| {
+                    Error::InvalidArgument(format!("`{s}`: expected styles:N or test-styles:N"))
+                })?;
                 for kind in GarmentKind::ALL {
-                    out.extend((0..n).map(|i| style_name(kind, StyleSplit::Train, i)));
+                    out.extend((0..n).map(|i| style_name(kind, split, i)));
                 }
             }
             _ => out.push(s.to_string()),
@@ -414,4 +419,19 @@ pub fn prepare_outfit(
         });
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn style_specs_expand_to_each_kinds_train_or_test_styles() {
+        let train = expand_spec("styles:2").unwrap();
+        assert_eq!(train.len(), 2 * GarmentKind::ALL.len());
+        assert!(train.iter().all(|n| n.contains("_train_")), "{train:?}");
+        let test = expand_spec("test-styles:1,real").unwrap();
+        assert!(test.iter().filter(|n| n.contains("_test_")).count() == GarmentKind::ALL.len());
+        assert!(expand_spec("test-styles:x").is_err());
+    }
 }

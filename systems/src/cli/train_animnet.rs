@@ -64,7 +64,7 @@ pub struct AnimNetArgs {
     #[arg(long, value_delimiter = ',', default_value = "16,32,64,96")]
     pub widths: Vec<usize>,
     /// Stride of the network's stem: 2 runs it, and the decoder's last stage, at half the
-    /// map's resolution (about twice as fast on a CPU).
+    /// map's resolution (about 3.5 times as fast on a CPU at the same widths).
     #[arg(long, default_value_t = 1)]
     pub stem_stride: usize,
     /// Mask encoding of the rest maps: bidistance, truncated, cosine or binary.

@@ -66,11 +66,7 @@ impl AnimModel {
         let bytes = std::fs::read(&run_path).map_err(|e| deepcloth::Error::io(&run_path, e))?;
         let run = read_run(&bytes).map_err(|e| NetError::run(&run_path, e))?;
         run.net.validate().map_err(|e| NetError::run(dir, e))?;
-        let net = run
-            .net
-            .init(device)
-            .try_load_file(&path)
-            .map_err(|e| NetError::record(&path, format!("{e:?}")))?;
+        let net = crate::train_loop::load_weights(run.net.init(device), &path)?;
         Ok(AnimModel {
             run,
             net,

@@ -43,6 +43,18 @@ pub struct AnimNetTrainConfig {
     pub checkpoint_minutes: f64,
 }
 
+impl AnimNetTrainConfig {
+    /// The learning-rate schedule these fields describe.
+    pub fn schedule(&self) -> CosineSchedule {
+        CosineSchedule {
+            steps: self.steps,
+            lr: self.lr,
+            lr_min: self.lr_min,
+            warmup: self.warmup,
+        }
+    }
+}
+
 impl Default for AnimNetTrainConfig {
     fn default() -> Self {
         AnimNetTrainConfig {
@@ -331,13 +343,7 @@ impl TrainTask for AnimNetTask<'_, '_, '_> {
     type Net = AnimNet;
 
     fn schedule(&self) -> CosineSchedule {
-        let t = &self.run.train;
-        CosineSchedule {
-            steps: t.steps,
-            lr: t.lr,
-            lr_min: t.lr_min,
-            warmup: t.warmup,
-        }
+        self.run.train.schedule()
     }
 
     fn val_every(&self) -> u64 {

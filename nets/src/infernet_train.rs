@@ -9,7 +9,9 @@ use crate::animnet_train::{AnimDataRecipe, AnimEntries, AnimNetTrainConfig, Entr
 use crate::error::{NetError, Result};
 use crate::infernet::{InferNet, InferNetConfig, POINT_FEATURES, infernet_loss};
 use crate::style_model::StyleModel;
-use crate::train_loop::{CosineSchedule, StepReport, TrainState, TrainTask, open_run, run_steps};
+use crate::train_loop::{
+    CosineSchedule, StepReport, TrainState, TrainTask, load_run, load_weights, open_run, run_steps,
+};
 use burn::prelude::*;
 use deepcloth::dataset::anim_samples::AnimDataset;
 use deepcloth::dataset::scans::{ScanSample, ScanSpec};
@@ -111,25 +113,12 @@ pub struct InferModel {
 impl InferModel {
     /// Loads the model in `dir` (`run.json`, `model.bpk`) onto `device`.
     pub fn load(dir: &Path, device: &Device) -> Result<Self> {
-        let path = dir.join("model.bpk");
-        if !path.exists() {
-            return Err(deepcloth::Error::MissingAsset {
-                path,
-                hint: "train one with `deepcloth train infernet --data DIR --kind K --out RUN`"
-                    .into(),
-            }
-            .into());
-        }
-        let run_path = dir.join("run.json");
-        let bytes = std::fs::read(&run_path).map_err(|e| deepcloth::Error::io(&run_path, e))?;
-        let run: InferNetRun =
-            serde_json::from_slice(&bytes).map_err(|e| NetError::run(&run_path, e.to_string()))?;
+        let (run, path): (InferNetRun, _) = load_run(
+            dir,
+            "train one with `deepcloth train infernet --data DIR --kind K --out RUN`",
+        )?;
         run.net.validate().map_err(|e| NetError::run(dir, e))?;
-        let net = run
-            .net
-            .init(device)
-            .try_load_file(&path)
-            .map_err(|e| NetError::record(&path, format!("{e:?}")))?;
+        let net = load_weights(run.net.init(device), &path)?;
         Ok(InferModel {
             run,
             net,
@@ -219,13 +208,7 @@ impl TrainTask for InferNetTask<'_, '_, '_> {
     type Net = InferNet;
 
     fn schedule(&self) -> CosineSchedule {
-        let t = &self.run.train;
-        CosineSchedule {
-            steps: t.steps,
-            lr: t.lr,
-            lr_min: t.lr_min,
-            warmup: t.warmup,
-        }
+        self.run.train.schedule()
     }
 
     fn val_every(&self) -> u64 {

@@ -287,6 +287,30 @@ pub fn read_metrics<T: DeserializeOwned>(run: &Path) -> Result<Vec<T>> {
         .collect()
 }
 
+/// A trained model's `run.json` (as `R`) and the path of its `model.bpk`, which must exist
+/// (`hint` says how to make one).
+pub fn load_run<R: DeserializeOwned>(dir: &Path, hint: &str) -> Result<(R, std::path::PathBuf)> {
+    let path = dir.join("model.bpk");
+    if !path.exists() {
+        return Err(deepcloth::Error::MissingAsset {
+            path,
+            hint: hint.into(),
+        }
+        .into());
+    }
+    let run_path = dir.join("run.json");
+    let bytes = std::fs::read(&run_path).map_err(|e| deepcloth::Error::io(&run_path, e))?;
+    let run =
+        serde_json::from_slice(&bytes).map_err(|e| NetError::run(&run_path, e.to_string()))?;
+    Ok((run, path))
+}
+
+/// `net` with the weights of the record at `path`.
+pub fn load_weights<M: Module>(net: M, path: &Path) -> Result<M> {
+    net.try_load_file(path)
+        .map_err(|e| NetError::record(path, format!("{e:?}")))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

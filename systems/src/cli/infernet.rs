@@ -6,7 +6,7 @@
 //! reconstruction of the same garments.
 
 use crate::cli::common::shaped_body;
-use crate::cli::train::{Progress, check_schedule, device, write_curves};
+use crate::cli::train::{Progress, check_schedule, device, say_outcome, write_curves};
 use clap::Args;
 use deepcloth::Result;
 use deepcloth::dataset::anim_samples::AnimDataset;
@@ -170,24 +170,12 @@ pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
             .filter_map(|l| l.val_loss.map(|v| (l.step as f64, v as f64)))
             .collect(),
     )?;
-    match outcome {
-        None => say!(
-            "stopped after --minutes with a checkpoint in {}; go on with the same command and --resume",
-            a.out.display()
-        ),
-        Some((state, path)) => say!(
-            "{}: {} steps, {} scans, {:.1} min; validation L1 {}; wrote {}, loss.png",
-            a.out.display(),
-            state.step,
-            state.samples,
-            state.wall_s / 60.0,
-            m.iter()
-                .rev()
-                .find_map(|l| l.val_loss)
-                .map_or("-".into(), |v| format!("{v:.4}")),
-            path.display()
-        ),
-    }
+    let validation = m
+        .iter()
+        .rev()
+        .find_map(|l| l.val_loss)
+        .map_or("-".into(), |v| format!("L1 {v:.4} (latent units)"));
+    say_outcome(&a.out, &outcome, &validation);
     Ok(())
 }
 

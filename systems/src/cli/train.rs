@@ -315,6 +315,53 @@ fn write_loss_plot(run: &Path) -> Result<()> {
     write_curves(run, train, val)
 }
 
+/// What a run ended with, said: where its checkpoint is when `--minutes` stopped it, or its
+/// steps, samples, time and `validation` (a phrase) when it finished.
+pub fn say_outcome(
+    out: &Path,
+    outcome: &Option<(deepcloth_nets::train_loop::TrainState, PathBuf)>,
+    validation: &str,
+) {
+    match outcome {
+        None => say!(
+            "stopped after --minutes with a checkpoint in {}; go on with the same command and --resume",
+            out.display()
+        ),
+        Some((state, path)) => say!(
+            "{}: {} steps, {} samples, {:.1} min; validation {validation}; wrote {}, loss.png",
+            out.display(),
+            state.step,
+            state.samples,
+            state.wall_s / 60.0,
+            path.display()
+        ),
+    }
+}
+
+/// The loss curve (mm) and outcome of a run whose metrics are AnimNet's lines (AnimNet's and
+/// the PointNet baseline's).
+pub fn finish_anim_run(
+    out: &Path,
+    outcome: &Option<(deepcloth_nets::train_loop::TrainState, PathBuf)>,
+) -> Result<()> {
+    let m: Vec<deepcloth_nets::animnet_train::AnimMetricsLine> = read_metrics(out)?;
+    write_curves(
+        out,
+        m.iter()
+            .map(|l| (l.step as f64, l.train_mm as f64))
+            .collect(),
+        m.iter()
+            .filter_map(|l| l.val_mm.map(|v| (l.step as f64, v as f64)))
+            .collect(),
+    )?;
+    let last = m.iter().rev().find_map(|l| l.val_mm.zip(l.val_skinned_mm));
+    let validation = last.map_or("-".into(), |(v, s)| {
+        format!("L1 {v:.2} mm (skinned {s:.2} mm)")
+    });
+    say_outcome(out, outcome, &validation);
+    Ok(())
+}
+
 /// `loss.png` of a run from its training and validation curves.
 pub fn write_curves(run: &Path, train: Vec<(f64, f64)>, val: Vec<(f64, f64)>) -> Result<()> {
     loss_plot(

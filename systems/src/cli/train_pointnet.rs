@@ -3,17 +3,14 @@
 //! time for a comparison at equal budget).
 
 use crate::cli::common::shaped_body;
-use crate::cli::train::{Progress, check_schedule, device, write_curves};
+use crate::cli::train::{Progress, check_schedule, device, finish_anim_run};
 use clap::Args;
 use deepcloth::Result;
 use deepcloth::dataset::anim_samples::AnimDataset;
 use deepcloth::uv::{MapResolution, MaskEncoding};
-use deepcloth_nets::animnet_train::{
-    AnimDataRecipe, AnimMetricsLine, AnimNetTrainConfig, manifest_sha256,
-};
+use deepcloth_nets::animnet_train::{AnimDataRecipe, AnimNetTrainConfig, manifest_sha256};
 use deepcloth_nets::pointnet::PointNetConfig;
 use deepcloth_nets::pointnet_train::{PointNetRun, train};
-use deepcloth_nets::train_loop::read_metrics;
 use std::path::PathBuf;
 
 /// Arguments of `train pointnet`.
@@ -146,32 +143,6 @@ pub fn run(a: PointNetArgs) -> Result<()> {
         &|| progress.past_deadline(),
     )?;
     progress.finish();
-    let m: Vec<AnimMetricsLine> = read_metrics(&a.out)?;
-    write_curves(
-        &a.out,
-        m.iter()
-            .map(|l| (l.step as f64, l.train_mm as f64))
-            .collect(),
-        m.iter()
-            .filter_map(|l| l.val_mm.map(|v| (l.step as f64, v as f64)))
-            .collect(),
-    )?;
-    let last_val = m.iter().rev().find_map(|l| l.val_mm.zip(l.val_skinned_mm));
-    match outcome {
-        None => say!(
-            "stopped after --minutes with a checkpoint in {}; go on with the same command and --resume",
-            a.out.display()
-        ),
-        Some((state, path)) => say!(
-            "{}: {} steps, {} samples, {:.1} min; validation L1 {} (skinned {}); wrote {}, loss.png",
-            a.out.display(),
-            state.step,
-            state.samples,
-            state.wall_s / 60.0,
-            last_val.map_or("-".into(), |(v, _)| format!("{v:.2} mm")),
-            last_val.map_or("-".into(), |(_, s)| format!("{s:.2} mm")),
-            path.display()
-        ),
-    }
+    finish_anim_run(&a.out, &outcome)?;
     Ok(())
 }

@@ -334,11 +334,7 @@ pub fn train(
     else {
         return Ok(None);
     };
-    let model = dir.join("model.bpk");
-    valid
-        .save_file(&model)
-        .map_err(|e| NetError::record(&model, format!("{e:?}")))?;
-    Ok(Some((state, model)))
+    Ok(Some((state, crate::train_loop::save_model(valid, dir)?)))
 }
 
 #[cfg(test)]

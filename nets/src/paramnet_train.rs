@@ -348,11 +348,7 @@ pub fn train(
     else {
         return Ok(None);
     };
-    let model = dir.join("model.bpk");
-    valid
-        .clone()
-        .save_file(&model)
-        .map_err(|e| NetError::record(&model, format!("{e:?}")))?;
+    let model = crate::train_loop::save_model(valid.clone(), dir)?;
     let z = latents(&valid, set, &set.indices(MapSplit::Train), encoding, device)?;
     let pca = Pca::fit(&z, run.train.pca_share, device)?;
     let pca_json =

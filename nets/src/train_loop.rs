@@ -305,6 +305,14 @@ pub fn load_run<R: DeserializeOwned>(dir: &Path, hint: &str) -> Result<(R, std::
     Ok((run, path))
 }
 
+/// Saves a trained network as the run's `model.bpk`; returns its path.
+pub fn save_model<M: Module>(net: M, dir: &Path) -> Result<std::path::PathBuf> {
+    let model = dir.join("model.bpk");
+    net.save_file(&model)
+        .map_err(|e| NetError::record(&model, format!("{e:?}")))?;
+    Ok(model)
+}
+
 /// `net` with the weights of the record at `path`.
 pub fn load_weights<M: Module>(net: M, path: &Path) -> Result<M> {
     net.try_load_file(path)

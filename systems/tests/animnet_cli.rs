@@ -65,7 +65,8 @@ fn neural_vertices(model: &Path, neural: bool) -> Vec<Vec<glam::Vec3>> {
         .collect()
 }
 
-/// Writes garment `name` skinned onto frame `frame` of 01_01 (default body) as an OBJ scan.
+/// Writes garment `name` skinned onto frame `frame` of 01_01 (default body) as an OBJ scan, and
+/// the same as a GLB beside it.
 fn write_scan(path: &Path, name: &str, frame: usize) {
     use std::fmt::Write;
     let model = deepcloth::body::BodyModel::load_default().unwrap();
@@ -96,6 +97,18 @@ fn write_scan(path: &Path, name: &str, frame: usize) {
         writeln!(text, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1).unwrap();
     }
     std::fs::write(path, text).unwrap();
+    deepcloth::io::write_glb(
+        &path.with_extension("glb"),
+        &[deepcloth::io::GlbMesh {
+            name: "scan",
+            positions: &verts,
+            normals: None,
+            uvs: None,
+            triangles: &prep.garment.triangles,
+            colour: [0.5; 3],
+        }],
+    )
+    .unwrap();
 }
 
 #[test]
@@ -324,6 +337,28 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
         edited["style"][0].as_f64().unwrap(),
     );
     assert!((b - a - 2.0).abs() < 1e-3, "{a} -> {b}");
+    // The same scan as a GLB reads to the same points, so to the same style.
+    let glb = scan.with_extension("glb");
+    let out = root.join("from_glb.obj");
+    let from_glb: serde_json::Value = serde_json::from_str(
+        run(&[
+            "infer",
+            "--scan",
+            glb.to_str().unwrap(),
+            "--bvh",
+            "01_01",
+            "--frame",
+            "10",
+            "--model",
+            infer.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ])
+        .trim(),
+    )
+    .unwrap();
+    assert_eq!(from_glb["style"], plain["style"], "{from_glb}");
     // The body as a posed mesh (`deepcloth body` on the same frame) stands in for the clip.
     let body_obj = root.join("body.obj");
     run(&[

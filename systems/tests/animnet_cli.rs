@@ -293,8 +293,9 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
     .lines()
     .map(|l| serde_json::from_str(l).unwrap())
     .collect();
-    assert_eq!(lines.len(), 4, "{lines:?}");
+    assert_eq!(lines.len(), 5, "{lines:?}");
     assert!(lines.iter().any(|l| l["source"] == "paramnet_own"));
+    assert!(lines.iter().any(|l| l["source"] == "mean_latent"));
     for l in &lines {
         assert!(l["chamfer_mm"].as_f64().is_some_and(f64::is_finite), "{l}");
     }

@@ -208,7 +208,8 @@ pub struct EvalInferNetArgs {
     pub device: String,
 }
 
-/// Runs `eval infernet`: one JSON line an occlusion, then ParamNet's own line.
+/// Runs `eval infernet`: one JSON line an occlusion, then the mean-latent baseline's and
+/// ParamNet's own.
 pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
     let device = device(&a.device)?;
     let infer = InferModel::load(&a.model, &device)?;
@@ -232,7 +233,19 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
             a.split, run.data.kind
         )));
     }
-    // Sums of (v2v mean, v2v p95, chamfer) and counts, by occlusion (and ParamNet's own).
+    // The baseline a scan must beat: one latent for every scan, the mean of the evaluated
+    // garments' own (which favours the baseline: it has seen them).
+    let mut mean = vec![0f32; style.run.net.latent];
+    for &(d, i) in &seqs {
+        let seq = sets[d].read(i)?;
+        let garment = sets[d].garment(seq.garment, &seq.shape)?;
+        let z = style.encode(&[&garment.rest])?.remove(0);
+        for (m, v) in mean.iter_mut().zip(z) {
+            *m += v / seqs.len() as f32;
+        }
+    }
+    let mean_tensor = style.decode(&[mean])?.remove(0);
+    // Sums of (v2v mean, v2v p95, chamfer) and counts, by occlusion (and the two references).
     let mut sums: BTreeMap<String, ([f64; 3], usize)> = BTreeMap::new();
     let bar = indicatif::ProgressBar::new(seqs.len() as u64);
     for (k, &(d, i)) in seqs.iter().enumerate() {
@@ -251,6 +264,7 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
         };
         let own = style.encode(&[&garment.rest])?;
         add("paramnet".into(), &style.decode(&own)?[0])?;
+        add("mean_latent".into(), &mean_tensor)?;
         let frames = seq.poses.len();
         for j in 0..a.frames.max(1) {
             let f = (j * frames / a.frames.max(1)).min(frames - 1);
@@ -281,6 +295,8 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
         });
         if key == "paramnet" {
             line["source"] = "paramnet_own".into();
+        } else if key == "mean_latent" {
+            line["source"] = "mean_latent".into();
         } else {
             line["source"] = "infernet".into();
             line["occlusion"] = key.parse::<f64>().unwrap_or(0.0).into();

@@ -8,7 +8,7 @@ use deepcloth::body::{BodyModel, MacroParams};
 use deepcloth::dataset::random_pose_clip;
 use deepcloth::garment::BodySurface;
 use deepcloth::garment::library::prepare;
-use deepcloth::sim::drive::{DriveParams, simulate_clip};
+use deepcloth::sim::{DriveParams, simulate_clip};
 use glam::Vec3;
 
 #[derive(Parser)]

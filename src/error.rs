@@ -81,6 +81,39 @@ pub enum Error {
     /// Arguments that do not fit together (a resolution that is not supported, an empty range).
     #[error("invalid argument: {0}")]
     InvalidArgument(String),
+    /// A cloth simulation blew up; a smaller step or a smoother motion keeps it stable.
+    #[error("simulation of {garment}{} {reason}", .frame.map(|f| format!(" at frame {f}")).unwrap_or_default())]
+    Diverged {
+        /// The garment simulated.
+        garment: String,
+        /// The source frame of the step, when the motion came from a clip.
+        frame: Option<usize>,
+        /// How it blew up.
+        reason: Divergence,
+    },
+}
+
+/// How a cloth simulation blew up.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Divergence {
+    /// A position or velocity is not finite.
+    NotFinite,
+    /// A particle moves faster than any garment on a body does.
+    TooFast {
+        /// Its speed, m/s.
+        speed_m_s: f32,
+    },
+}
+
+impl std::fmt::Display for Divergence {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Divergence::NotFinite => write!(f, "diverged (NaN)"),
+            Divergence::TooFast { speed_m_s } => {
+                write!(f, "is unstable: a particle moves at {speed_m_s:.0} m/s")
+            }
+        }
+    }
 }
 
 impl Error {
@@ -90,6 +123,30 @@ impl Error {
             path: path.into(),
             place,
             message: message.into(),
+        }
+    }
+
+    /// The error with the source frame it names (if any) moved `by` frames later: a clip
+    /// simulated from a later start counts frames from the clip's start, as its user does.
+    pub fn offset_frames(self, by: usize) -> Self {
+        match self {
+            Error::InvalidPose {
+                frame: Some(f),
+                message,
+            } => Error::InvalidPose {
+                frame: Some(f + by),
+                message,
+            },
+            Error::Diverged {
+                garment,
+                frame: Some(f),
+                reason,
+            } => Error::Diverged {
+                garment,
+                frame: Some(f + by),
+                reason,
+            },
+            other => other,
         }
     }
 

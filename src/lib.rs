@@ -17,12 +17,12 @@ pub mod render;
 pub mod sim;
 pub mod uv;
 
-pub use error::{Error, Result};
+pub use error::{Divergence, Error, Result};
 
 /// Commonly used types.
 pub mod prelude {
     pub use crate::body::{BodyModel, MacroParams, PosedBody, ShapedBody};
-    pub use crate::error::{Error, Result};
+    pub use crate::error::{Divergence, Error, Result};
     pub use crate::motion::{Bvh, Pose, Retargeter};
     pub use crate::uv::{BodyMaps, BodyUvRaster, MapResolution};
 }

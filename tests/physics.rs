@@ -226,7 +226,7 @@ fn garments_on_clip(
 
 #[test]
 fn a_real_tshirt_follows_a_cmu_clip_without_blowing_up() {
-    use deepcloth::sim::drive::{DriveParams, simulate_clip};
+    use deepcloth::sim::{DriveParams, simulate_clip};
     let (m, body, mut preps, clip) = garments_on_clip("male_casualsuit04/upper", "01_01", 600);
     let prep = preps.remove(0);
     let params = DriveParams {
@@ -298,20 +298,35 @@ fn results_do_not_depend_on_the_thread_count() {
 
 #[test]
 fn a_pose_jump_and_a_divergence_are_reported_with_their_frame() {
-    use deepcloth::sim::drive::{DriveParams, simulate_clip};
+    use deepcloth::sim::{DriveParams, simulate_clip};
     // Frame 0 of the cgspeed files is a T-pose reference (itself a jump).
     let (m, body, mut preps, mut clip) = garments_on_clip("procedural/skirt_000", "01_01", 1);
     let prep = preps.remove(0);
     clip.poses.truncate(40);
     let mut slow = clip.clone();
-    for p in &mut clip.poses[20..] {
-        p.root_translation.x += 1.0; // a metre's jump at frame 20
-    }
     let params = DriveParams {
         drape_s: 0.05,
         blend_s: 0.05,
         ..Default::default()
     };
+    // A jump of the root alone (a clip starting over, a character moved) does not reach the
+    // cloth, simulated in the root frame: accepted.
+    let mut moved = clip.clone();
+    for p in &mut moved.poses[20..] {
+        p.root_translation.x += 1.0;
+        p.rotations[body.skeleton.root()] *= glam::Quat::from_rotation_y(2.0);
+    }
+    assert_eq!(
+        simulate_clip(&prep, &m, &body, &moved, 10, &params)
+            .unwrap()
+            .len(),
+        10
+    );
+    // A leg swung by 90 degrees between two frames is a broken stream.
+    let thigh = body.skeleton.bone("LeftUpLeg").expect("a left thigh");
+    for p in &mut clip.poses[20..] {
+        p.rotations[thigh] *= glam::Quat::from_rotation_x(std::f32::consts::FRAC_PI_2);
+    }
     match simulate_clip(&prep, &m, &body, &clip, 10, &params) {
         Err(deepcloth::Error::InvalidPose {
             frame: Some(20),
@@ -346,7 +361,7 @@ fn a_pose_jump_and_a_divergence_are_reported_with_their_frame() {
 fn sleeves_do_not_tunnel_through_the_body_in_fast_punches() {
     use deepcloth::body::{MeshId, SkinningMethod};
     use deepcloth::sim::MeshCollider;
-    use deepcloth::sim::drive::{DriveParams, simulate_clip};
+    use deepcloth::sim::{DriveParams, simulate_clip};
     let (m, body, mut preps, clip) = garments_on_clip("male_casualsuit04/upper", "Boxing_Toes", 0);
     let prep = preps.remove(0);
     // The clip is fast: the fastest wrist speed over the simulated second.
@@ -391,9 +406,9 @@ fn sleeves_do_not_tunnel_through_the_body_in_fast_punches() {
 fn a_layered_outfit_keeps_the_overalls_over_the_tshirt() {
     use deepcloth::body::MeshId;
     use deepcloth::sim::MeshCollider;
-    use deepcloth::sim::drive::{DriveParams, simulate_clip};
-    use deepcloth::sim::garment_collider::{GarmentSurfaceCollider, outward_winding};
-    use deepcloth::sim::outfit_sim::simulate_outfit;
+    use deepcloth::sim::simulate_outfit;
+    use deepcloth::sim::{DriveParams, simulate_clip};
+    use deepcloth::sim::{GarmentSurfaceCollider, outward_winding};
     let (m, body, preps, clip) = garments_on_clip("male_worksuit01", "01_01", 600);
     let params = DriveParams {
         drape_s: 0.2,

@@ -19,7 +19,7 @@ use deepcloth::dataset::anim_samples::{
 };
 use deepcloth::dataset::point_samples::{PointSample, point_features, point_offsets};
 use deepcloth::sim::MeshCollider;
-use deepcloth::sim::resolve::{DEFAULT_EPSILON_M, resolve_body_collisions};
+use deepcloth::sim::{DEFAULT_EPSILON_M, resolve_body_collisions};
 use glam::Vec3;
 use std::path::Path;
 

@@ -127,6 +127,24 @@ impl Skeleton {
             tails,
         }
     }
+
+    /// The pose (root translation and parent-relative rotations) a posed skeleton is in: the
+    /// inverse of [`Skeleton::forward`], up to rounding.
+    pub fn pose_of(&self, posed: &PosedSkeleton) -> Pose {
+        let root = self.root();
+        Pose {
+            root_translation: posed.heads[root] - self.heads[root],
+            rotations: self
+                .parents
+                .iter()
+                .enumerate()
+                .map(|(b, parent)| match parent {
+                    Some(p) => (posed.rotations[*p].inverse() * posed.rotations[b]).normalize(),
+                    None => posed.rotations[b],
+                })
+                .collect(),
+        }
+    }
 }
 
 impl PosedSkeleton {
@@ -217,6 +235,21 @@ mod tests {
         assert!(p.heads[1].distance(Vec3::new(1.0, 1.0, 0.0)) < 1e-6);
         assert!(p.tails[1].distance(Vec3::new(0.0, 1.0, 0.0)) < 1e-6);
         assert!(p.tails[2].distance(Vec3::new(-1.0, 1.0, 0.0)) < 1e-6);
+    }
+
+    #[test]
+    fn pose_of_inverts_forward_kinematics() {
+        let s = chain();
+        let mut pose = Pose::rest(3);
+        pose.rotations[0] = Quat::from_rotation_y(0.7);
+        pose.rotations[1] = Quat::from_rotation_z(-0.4) * Quat::from_rotation_x(0.3);
+        pose.rotations[2] = Quat::from_rotation_x(1.1);
+        pose.root_translation = Vec3::new(0.2, -0.1, 0.5);
+        let back = s.pose_of(&s.forward(&pose));
+        assert!(back.root_translation.distance(pose.root_translation) < 1e-6);
+        for (a, b) in back.rotations.iter().zip(&pose.rotations) {
+            assert!(a.dot(*b).abs() > 1.0 - 1e-6, "{a:?} {b:?}");
+        }
     }
 
     #[test]

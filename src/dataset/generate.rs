@@ -12,7 +12,7 @@ use crate::garment::BodySurface;
 use crate::garment::library::{GarmentMapping, expand_spec, prepare};
 use crate::io::write_atomic;
 use crate::motion::{Bvh, JointMap, PoseSampler, RetargetedClip, Retargeter};
-use crate::sim::drive::DriveParams;
+use crate::sim::DriveParams;
 use crate::{Error, Result};
 use rand::{Rng, SeedableRng};
 use std::path::Path;
@@ -406,8 +406,8 @@ pub fn generate_until(
                 });
             }
         }
-        // The jobs run in parallel on rayon's pool (each simulation serial inside); progress is
-        // reported from this thread as they finish.
+        // The jobs run in parallel on rayon's pool (each simulation serial inside, the default);
+        // progress is reported from this thread as they finish.
         let shared = ShapeJobs {
             model,
             body: &body,
@@ -416,13 +416,7 @@ pub fn generate_until(
             group_of: &group_of,
             clips: &clips,
             frames: recipe.frames,
-            params: DriveParams {
-                cloth: crate::sim::ClothParams {
-                    parallel: false,
-                    ..params.cloth
-                },
-                ..params
-            },
+            params,
             out,
         };
         done += stats.reused - reused_before;

@@ -9,9 +9,9 @@ use crate::dataset::generate::sha256_hex;
 use crate::garment::library::{GarmentMapping, PreparedGarment};
 use crate::io::write_atomic;
 use crate::motion::{Pose, RetargetedClip};
-use crate::sim::drive::{DriveParams, simulate_clip};
-use crate::sim::garment_sim::{ClothMeasure, edge_stretch};
-use crate::sim::outfit_sim::simulate_outfit;
+use crate::sim::simulate_outfit;
+use crate::sim::{ClothMeasure, edge_stretch};
+use crate::sim::{DriveParams, simulate_clip};
 use glam::Vec3;
 use std::path::Path;
 

@@ -1,7 +1,7 @@
 //! The cloth: particles, constraints, and the XPBD substep loop.
 
 use crate::sim::collider::Collider;
-use crate::sim::coloring::color_constraints;
+use crate::sim::color_constraints;
 use crate::sim::constraints::{
     Attachment, Dihedral, Distance, LongRange, dihedral_angle, dihedral_step, distance_step,
     solve_attachment,
@@ -26,7 +26,9 @@ pub struct ClothParams {
     /// Coulomb friction coefficient against colliders. Default: `0.3`.
     pub friction: f32,
     /// Solve each constraint colour on rayon's pool. The result is identical either way.
-    /// Default: `true`.
+    /// Default: `false`, since most callers already run many simulations at once on a pool (the
+    /// dataset's jobs, the runtime's bodies) and must not start rayon work inside it; a single
+    /// simulation (`deepcloth sim`) turns it on.
     pub parallel: bool,
 }
 
@@ -53,7 +55,7 @@ impl Default for ClothParams {
             damping: 0.5,
             thickness: 0.003,
             friction: 0.3,
-            parallel: true,
+            parallel: false,
         }
     }
 }

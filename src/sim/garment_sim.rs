@@ -1,18 +1,70 @@
-//! One garment's simulation state, stepped a frame at a time: the part of the driver shared by
-//! the offline clip simulation (`drive.rs`, the dataset) and the runtime's simulated deformer.
-//! The cloth lives in the character's root frame (root translation and heading removed), so
-//! locomotion does not fling it: only the body's motion relative to its root drives it.
+//! One garment's cloth with its attachments, and the settings of a garment simulation. The
+//! cloth lives in the character's root frame (root translation and heading removed), so
+//! locomotion does not fling it: only the body's motion relative to its root drives it. The
+//! loop that drives it with a body in motion is [`GarmentStepper`](crate::sim::GarmentStepper).
 
-use crate::body::{
-    BodyModel, MeshId, PosedBody, PosedSkeleton, RootFrame, ShapedBody, SkinningMethod,
-};
 use crate::garment::GarmentKind;
 use crate::garment::library::PreparedGarment;
-use crate::motion::Pose;
-use crate::sim::drive::{DriveParams, MAX_SPEED_M_S};
-use crate::sim::{Attachment, Cloth, Collider, LongRange, MeshCollider};
-use crate::{Error, Result};
+use crate::sim::{Attachment, Cloth, ClothParams, Collider, LongRange, MeshCollider};
+use crate::{Divergence, Error, Result};
 use glam::Vec3;
+
+/// Settings of a garment simulation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriveParams {
+    /// Cloth settings. Default: 6 substeps a source frame, 4 constraint iterations a substep,
+    /// damping 1/s, 2 mm thickness, friction 0.2 (cloth on skin).
+    pub cloth: ClothParams,
+    /// Area density, kg/m². Default: `0.15`.
+    pub density: f32,
+    /// Stretch compliance. Default: `1e-7`.
+    pub stretch_compliance: f32,
+    /// Bending stiffness of the fabric, N·m. Default: `1e-5` (cotton jersey; KES bending
+    /// rigidities of shirting and knits are 1e-6 to 1e-5 N·m).
+    pub bend_stiffness: f32,
+    /// Seconds of draping in the rest pose. Default: `0.5`.
+    pub drape_s: f32,
+    /// Seconds of blending from the rest pose to the first frame. Default: `0.5`.
+    pub blend_s: f32,
+    /// Output frames per second. Default: `30.0`.
+    pub output_fps: f32,
+    /// Longest step when the motion comes at another rate than its source's (the runtime's
+    /// frames), seconds: poses are interpolated between frames in steps of about this. Default:
+    /// `1/120`, the CMU clips' frame, which the dataset steps at.
+    pub max_step_s: f32,
+}
+
+impl Default for DriveParams {
+    fn default() -> Self {
+        DriveParams {
+            cloth: ClothParams {
+                substeps: 6,
+                iterations: 4,
+                damping: 1.0,
+                thickness: 0.002,
+                friction: 0.2,
+                ..Default::default()
+            },
+            density: 0.15,
+            stretch_compliance: 1e-7,
+            bend_stiffness: 1e-5,
+            drape_s: 0.5,
+            blend_s: 0.5,
+            output_fps: 30.0,
+            max_step_s: 1.0 / 120.0,
+        }
+    }
+}
+
+impl DriveParams {
+    /// Source frames of length `source_dt` seconds an output frame spans (at least one).
+    pub fn source_frames_per_output(&self, source_dt: f32) -> usize {
+        ((1.0 / self.output_fps) / source_dt).round().max(1.0) as usize
+    }
+}
+
+/// A particle faster than this means the simulation has become unstable.
+pub const MAX_SPEED_M_S: f32 = 50.0;
 
 /// Depth of the attached top band of a lower garment or skirt (the waistband), metres.
 pub const WAISTBAND_DEPTH_M: f32 = 0.012;
@@ -75,65 +127,6 @@ pub struct GarmentSim {
     name: String,
 }
 
-/// The inputs of one step in the root frame: the body collider, the skinned garment (the
-/// attachments' targets) and the root frame itself.
-pub fn root_frame_inputs(
-    prep: &PreparedGarment,
-    model: &BodyModel,
-    body: &ShapedBody,
-    pose: &Pose,
-) -> Result<(MeshCollider, Vec<Vec3>, RootFrame)> {
-    let posed = body.pose(pose, SkinningMethod::Linear)?;
-    Ok(root_frame_inputs_posed(prep, model, body, &posed))
-}
-
-/// The posed body as a collider in its root frame `rf`.
-pub fn root_frame_body_collider(
-    model: &BodyModel,
-    posed: &PosedBody,
-    rf: &RootFrame,
-) -> MeshCollider {
-    let local: Vec<Vec3> = posed
-        .mesh_positions(model, MeshId::Body)
-        .iter()
-        .map(|p| rf.point_to_root(*p))
-        .collect();
-    MeshCollider::new(&local, &model.mesh(MeshId::Body).triangles)
-}
-
-/// [`root_frame_inputs`] from a body already posed (the runtime's pose update did it).
-pub fn root_frame_inputs_posed(
-    prep: &PreparedGarment,
-    model: &BodyModel,
-    body: &ShapedBody,
-    posed: &PosedBody,
-) -> (MeshCollider, Vec<Vec3>, RootFrame) {
-    let (rf, skeleton) = match (&posed.root, &posed.skeleton) {
-        (Some(rf), Some(s)) => (*rf, s.clone()),
-        _ => {
-            let s = body.skeleton.forward(&Pose::rest(body.skeleton.len()));
-            (RootFrame::of(&body.skeleton, &s), s)
-        }
-    };
-    let collider = root_frame_body_collider(model, posed, &rf);
-    let targets = root_frame_targets(prep, body, &skeleton, &rf);
-    (collider, targets, rf)
-}
-
-/// The attachments' targets of `prep` on a posed skeleton: the skinned garment in the root
-/// frame `rf`.
-pub fn root_frame_targets(
-    prep: &PreparedGarment,
-    body: &ShapedBody,
-    skeleton: &PosedSkeleton,
-    rf: &RootFrame,
-) -> Vec<Vec3> {
-    prep.skinned(body, skeleton)
-        .into_iter()
-        .map(|p| rf.point_to_root(p))
-        .collect()
-}
-
 impl GarmentSim {
     /// The cloth of `prep` in its rest shape: top band attached, every other vertex hanging from
     /// its nearest attachment by a long-range limit 10 % past its rest distance.
@@ -189,7 +182,8 @@ impl GarmentSim {
 
     /// One step of `dt` seconds (the settings' substeps) against the root-frame body collider,
     /// attachments moved to `targets` (the skinned garment, root frame). A step that diverges
-    /// (NaN, or a particle faster than [`MAX_SPEED_M_S`]) is an error.
+    /// (NaN, or a particle faster than [`MAX_SPEED_M_S`]) is [`Error::Diverged`], without a frame
+    /// (the caller knows it).
     pub fn step(&mut self, dt: f32, body: &MeshCollider, targets: &[Vec3]) -> Result<()> {
         self.step_with(dt, self.params.cloth.substeps, body, targets)
     }
@@ -226,7 +220,7 @@ impl GarmentSim {
         for a in self.cloth.attachments.iter_mut() {
             a.target = targets[a.v as usize];
         }
-        let params = crate::sim::ClothParams {
+        let params = ClothParams {
             substeps,
             ..self.params.cloth
         };
@@ -237,43 +231,18 @@ impl GarmentSim {
             .iter()
             .map(|v| v.length())
             .fold(0.0f32, f32::max);
-        if !fastest.is_finite() || self.cloth.x.iter().any(|p| !p.is_finite()) {
-            return Err(Error::InvalidArgument(format!(
-                "simulation of {} diverged (NaN)",
-                self.name
-            )));
-        }
-        if fastest > MAX_SPEED_M_S {
-            return Err(Error::InvalidArgument(format!(
-                "simulation of {} is unstable: a particle moves at {fastest:.0} m/s",
-                self.name
-            )));
-        }
-        Ok(())
-    }
-
-    /// Drapes in the rest pose for the settings' `drape_s`, then blends from the rest pose to
-    /// `first` over `blend_s`, in steps of `dt`.
-    pub fn settle(
-        &mut self,
-        prep: &PreparedGarment,
-        model: &BodyModel,
-        body: &ShapedBody,
-        first: &Pose,
-        dt: f32,
-    ) -> Result<()> {
-        let rest_pose = Pose::rest(body.skeleton.len());
-        let (collider, targets, _) = root_frame_inputs(prep, model, body, &rest_pose)?;
-        for _ in 0..(self.params.drape_s / dt).ceil() as usize {
-            self.step(dt, &collider, &targets)?;
-        }
-        let blend = (self.params.blend_s / dt).ceil() as usize;
-        for k in 0..blend {
-            let pose = rest_pose.interpolate(first, (k + 1) as f32 / blend as f32);
-            let (collider, targets, _) = root_frame_inputs(prep, model, body, &pose)?;
-            self.step(dt, &collider, &targets)?;
-        }
-        Ok(())
+        let reason = if !fastest.is_finite() || self.cloth.x.iter().any(|p| !p.is_finite()) {
+            Divergence::NotFinite
+        } else if fastest > MAX_SPEED_M_S {
+            Divergence::TooFast { speed_m_s: fastest }
+        } else {
+            return Ok(());
+        };
+        Err(Error::Diverged {
+            garment: self.name.clone(),
+            frame: None,
+            reason,
+        })
     }
 
     /// Penetration and stretch of the current state against `body` (root frame).

@@ -6,8 +6,8 @@
 
 use crate::garment::Correspondence;
 use crate::garment::uv_map::GarmentMapPlan;
+use crate::sim::BodyContact;
 use crate::sim::MeshCollider;
-use crate::sim::resolve::BodyContact;
 use crate::uv::uv_to_texel;
 use glam::Vec3;
 

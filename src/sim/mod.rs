@@ -4,15 +4,30 @@
 
 mod cloth;
 mod collider;
-pub mod coloring;
+mod coloring;
 mod constraints;
-pub mod drive;
-pub mod garment_collider;
-pub mod garment_sim;
-pub mod layering;
-pub mod outfit_sim;
-pub mod resolve;
+mod drive;
+mod garment_collider;
+mod garment_sim;
+mod layering;
+mod outfit_sim;
+mod resolve;
+mod stepper;
 
 pub use cloth::{Cloth, ClothParams, energy};
 pub use collider::{Collider, MeshCollider, SphereCollider};
+pub use coloring::color_constraints;
 pub use constraints::{Attachment, Dihedral, Distance, LongRange};
+pub use drive::{SimFrame, simulate_clip};
+pub use garment_collider::{GarmentSurfaceCollider, MAX_LAYER_DEPTH_M, outward_winding};
+pub use garment_sim::{
+    COLLAR_DEPTH_M, ClothMeasure, DriveParams, GarmentSim, MAX_SPEED_M_S, WAISTBAND_DEPTH_M,
+    edge_stretch,
+};
+pub use layering::{DEFAULT_LAYER_GAP_M, LayerReport, LayeredGarment, resolve_layers};
+pub use outfit_sim::{OutfitFrame, simulate_outfit};
+pub use resolve::{
+    BodyContact, DEFAULT_EPSILON_M, ResolveReport, resolve_body_collisions,
+    resolve_body_collisions_into,
+};
+pub use stepper::{BodyStep, Collisions, GarmentStepper, MAX_JOINT_JUMP_M, MAX_PENETRATION};

@@ -5,7 +5,6 @@ use deepcloth::garment::BodySurface;
 use deepcloth::garment::library::{GarmentMapping, prepare};
 use deepcloth::garment::uv_map::GarmentMapPlan;
 use deepcloth::motion::{Bvh, JointMap, Retargeter};
-use deepcloth::uv::MapResolution;
 use deepcloth_systems::bevy_app::App;
 use deepcloth_systems::*;
 use std::sync::Arc;
@@ -15,10 +14,8 @@ fn main() -> deepcloth::Result<()> {
     let config = RuntimeConfig::default();
     let mut app = App::new();
     app.add_plugins(two_core_task_pools());
-    app.add_plugins(DeepClothPlugin {
-        model: model.clone(),
-        config,
-    });
+    // `.in_schedule(FixedUpdate)` would step the crowd at a fixed rate inside a game's loop.
+    app.add_plugins(DeepClothPlugin::new(model.clone(), config));
     app.finish();
     app.cleanup();
 
@@ -37,14 +34,12 @@ fn main() -> deepcloth::Result<()> {
         let e = app
             .world_mut()
             .spawn((
-                CharacterBundle::new(
-                    body.clone(),
-                    PoseSource::Clip {
-                        clip: Arc::new(clip.in_place()),
-                        offset: k as f64 * 0.7,
-                        looping: true,
-                    },
-                ),
+                BodyShape(body.clone()),
+                PoseSource::Clip {
+                    clip: Arc::new(clip.in_place()),
+                    offset: k as f64 * 0.7,
+                    looping: true,
+                },
                 Placement(glam::Vec3::new(k as f32 * 1.6 - 0.8, 0.0, 0.0)),
             ))
             .id();
@@ -57,10 +52,12 @@ fn main() -> deepcloth::Result<()> {
                     &g.rest,
                     &g.garment.triangles,
                     &g.correspondences,
-                    MapResolution::R128,
+                    config.map_resolution,
                 )),
             });
-            let mut garment = app.world_mut().spawn(GarmentBundle::new(e, Arc::new(g)));
+            let mut garment = app
+                .world_mut()
+                .spawn((GarmentOf(e), GarmentModel(Arc::new(g))));
             if let Some(layer) = layer {
                 garment.insert(layer);
             }

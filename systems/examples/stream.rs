@@ -3,7 +3,6 @@
 use deepcloth::body::{BodyModel, MacroParams};
 use deepcloth::motion::stream::{Pacing, pose_channel, spawn_clip_producer};
 use deepcloth::motion::{Bvh, JointMap, Retargeter};
-use deepcloth_systems::bevy_app::App;
 use deepcloth_systems::*;
 use std::sync::Arc;
 
@@ -15,14 +14,7 @@ fn main() -> deepcloth::Result<()> {
     let mut clip = rt.clip(&bvh)?;
     clip.poses.truncate(240);
 
-    let mut app = App::new();
-    app.add_plugins(two_core_task_pools());
-    app.add_plugins(DeepClothPlugin {
-        model,
-        config: RuntimeConfig::default(),
-    });
-    app.finish();
-    app.cleanup();
+    let mut app = headless_app(&model, RuntimeConfig::default());
 
     // The producer streams the clip at its own 120 fps on the wall clock; the runtime samples
     // it at 30 fps on its fixed clock.
@@ -30,7 +22,7 @@ fn main() -> deepcloth::Result<()> {
     let producer = spawn_clip_producer(Arc::new(clip), tx, Pacing::RealTime { speed: 4.0 }, 1);
     let e = app
         .world_mut()
-        .spawn(CharacterBundle::new(body.clone(), PoseSource::Stream(rx)))
+        .spawn((BodyShape(body.clone()), PoseSource::Stream(rx)))
         .id();
     for frame in 0..90 {
         app.update();

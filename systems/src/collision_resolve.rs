@@ -2,9 +2,9 @@
 //! pushed out of the body (or to ε above it), then each outfit's layers put in order texel by
 //! texel (`sim::layering`).
 
-use crate::components::PosedBodyState;
-use crate::garment_stages::{BodyCollider, GarmentLayer, GarmentMesh, GarmentOf, GarmentVertices};
-use crate::plugin::{BodyModelResource, RuntimeConfig};
+use crate::PosedBodyState;
+use crate::resources::{BodyModelResource, RuntimeConfig};
+use crate::{BodyCollider, GarmentLayer, GarmentMesh, GarmentOf, GarmentVertices};
 use bevy_ecs::batching::BatchingStrategy;
 use bevy_ecs::prelude::*;
 use bevy_tasks::{ComputeTaskPool, ParallelSliceMut};
@@ -12,8 +12,8 @@ use deepcloth::body::MeshId;
 use deepcloth::garment::Correspondence;
 use deepcloth::garment::uv_map::GarmentMapPlan;
 use deepcloth::sim::MeshCollider;
-use deepcloth::sim::layering::{LayerReport, LayeredGarment, resolve_layers};
-use deepcloth::sim::resolve::{BodyContact, resolve_body_collisions_into};
+use deepcloth::sim::{BodyContact, resolve_body_collisions_into};
+use deepcloth::sim::{LayerReport, LayeredGarment, resolve_layers};
 use glam::Vec3;
 use std::sync::Arc;
 
@@ -51,7 +51,7 @@ pub fn resolve_collisions(
     bodies: Query<&BodyCollider>,
     mut garments: Query<(
         &GarmentOf,
-        &crate::garment_stages::GarmentModel,
+        &crate::GarmentModel,
         &GarmentVertices,
         &mut GarmentMesh,
     )>,
@@ -107,7 +107,7 @@ pub fn resolve_garment_layers(
     mut garments: Query<(
         Entity,
         &GarmentOf,
-        &crate::garment_stages::GarmentModel,
+        &crate::GarmentModel,
         &GarmentLayer,
         &mut GarmentMesh,
     )>,

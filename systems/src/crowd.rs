@@ -3,10 +3,11 @@
 //! assets it needs (shaped bodies, prepared garments, retargeted clips, shared between
 //! characters that use the same ones), spawning into an `App`, and the checksum of its output.
 
-use crate::components::{CharacterBundle, Placement, PoseSource};
 use crate::deform::{ActiveDeformer, SimulatedDeformer, SkinnedDeformer};
-use crate::garment_stages::{GarmentBundle, GarmentLayer, GarmentMesh, GarmentModel};
-use crate::plugin::{DeepClothPlugin, RuntimeConfig};
+use crate::plugin::headless_app;
+use crate::resources::RuntimeConfig;
+use crate::{BodyShape, Placement, PoseSource};
+use crate::{GarmentLayer, GarmentMesh, GarmentModel, GarmentOf};
 use bevy_app::App;
 use bevy_ecs::prelude::*;
 use deepcloth::body::{BodyModel, MacroParams, ShapedBody};
@@ -331,21 +332,19 @@ pub fn spawn_crowd(world: &mut World, plan: &CrowdPlan, assets: &CrowdAssets) ->
         let offset = c.offset_s * clip.duration();
         let body = world
             .spawn((
-                CharacterBundle::new(
-                    assets.bodies[c.shape].clone(),
-                    PoseSource::Clip {
-                        clip,
-                        offset,
-                        looping: true,
-                    },
-                ),
+                BodyShape(assets.bodies[c.shape].clone()),
+                PoseSource::Clip {
+                    clip,
+                    offset,
+                    looping: true,
+                },
                 Placement(Vec3::from_array(c.placement)),
             ))
             .id();
         let garments = assets.garments[&(c.shape, c.outfit.clone())]
             .iter()
             .map(|g| {
-                let mut e = world.spawn(GarmentBundle::new(body, g.prepared.clone()));
+                let mut e = world.spawn((GarmentOf(body), GarmentModel(g.prepared.clone())));
                 if let Some(layer) = &g.layer {
                     e.insert(layer.clone());
                 }
@@ -359,15 +358,8 @@ pub fn spawn_crowd(world: &mut World, plan: &CrowdPlan, assets: &CrowdAssets) ->
 
 /// An app with the plugin (two compute threads, as on a 2-core machine) and the deformer.
 pub fn crowd_app(model: &BodyModel, config: RuntimeConfig, deformer: ActiveDeformer) -> App {
-    let mut app = App::new();
-    app.add_plugins(crate::plugin::two_core_task_pools());
-    app.add_plugins(DeepClothPlugin {
-        model: model.clone(),
-        config,
-    });
+    let mut app = headless_app(model, config);
     app.insert_resource(deformer);
-    app.finish();
-    app.cleanup();
     app
 }
 

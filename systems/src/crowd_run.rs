@@ -1,10 +1,10 @@
 //! Stepping a spawned crowd: frames, stage timings, penetration statistics, the output
 //! checksum, and (for export) a record of every character's poses and garment meshes.
 
-use crate::components::{CurrentPose, PosedBodyState};
 use crate::crowd::{CrowdEntities, checksum_hex, hash_frame};
-use crate::garment_stages::{BodyMesh, GarmentFault, GarmentMesh};
 use crate::stage_timing::StageTimings;
+use crate::{BodyMesh, GarmentFault, GarmentMesh};
+use crate::{CurrentPose, PosedBodyState};
 use bevy_app::App;
 use deepcloth::body::MeshId;
 use deepcloth::motion::Pose;
@@ -20,7 +20,7 @@ pub struct CrowdRunStats {
     /// Garments in the crowd.
     pub garments: usize,
     /// Mean milliseconds a frame: pose update, normal map, decode, collision, mesh rebuild.
-    pub stage_ms: [f64; 5],
+    pub stage_ms: [f64; crate::stage_timing::STAGE_COUNT],
     /// Garment-frames a second over the timed frames (all five stages).
     pub garment_frames_per_s: f64,
     /// Mean fraction of garment vertices inside the body before collision resolve.
@@ -107,7 +107,7 @@ pub fn run_crowd(
                 if let Some(why) = world.get::<GarmentFault>(g).and_then(|x| x.0.as_ref()) {
                     faults += 1;
                     let name = world
-                        .get::<crate::garment_stages::GarmentModel>(g)
+                        .get::<crate::GarmentModel>(g)
                         .map(|m| m.0.garment.name.clone())
                         .unwrap_or_default();
                     let reason = format!("character {ci} {name}: {why}");
@@ -148,7 +148,9 @@ pub fn run_crowd(
                     .collect();
             }
             if body_frames.contains(&f) {
-                let model = &world.resource::<crate::plugin::BodyModelResource>().model;
+                let model = &world
+                    .resource::<crate::resources::BodyModelResource>()
+                    .model;
                 r.body_positions.push(
                     crowd
                         .characters

@@ -3,17 +3,16 @@
 //! writes the vertices back. Two deformers: skinned (the game-engine default and fidelity
 //! baseline) and simulated (XPBD, the physics baseline).
 
-use crate::components::{BodyMapsState, BodyShape, CurrentPose, PosedBodyState};
-use crate::garment_stages::{GarmentFault, GarmentLayer, GarmentModel, GarmentOf, GarmentVertices};
-use crate::plugin::{BodyModelResource, RuntimeConfig};
+use crate::resources::{BodyModelResource, RuntimeConfig};
+use crate::{BodyMapsState, BodyShape, CurrentPose, PosedBodyState};
+use crate::{GarmentFault, GarmentLayer, GarmentModel, GarmentOf, GarmentVertices};
 use bevy_ecs::prelude::*;
 use bevy_tasks::{ComputeTaskPool, ParallelSlice};
-use deepcloth::body::{BodyModel, PosedBody, ShapedBody, SkinningMethod};
+use deepcloth::body::{BodyModel, PosedBody, ShapedBody};
 use deepcloth::garment::library::PreparedGarment;
 use deepcloth::garment::uv_map::GarmentMapPlan;
 use deepcloth::motion::Pose;
-use deepcloth::sim::drive::DriveParams;
-use deepcloth::sim::garment_sim::{GarmentSim, root_frame_body_collider, root_frame_targets};
+use deepcloth::sim::{Collisions, DriveParams, GarmentSim, GarmentStepper};
 use deepcloth::uv::BodyMaps;
 use glam::Vec3;
 use std::collections::HashMap;
@@ -121,9 +120,6 @@ pub struct SimulatedDeformer {
     sims: HashMap<Entity, SimState>,
 }
 
-/// The dataset's source frame length (CMU at 120 fps), which fixes the substep length.
-const SOURCE_FRAME_S: f32 = 1.0 / 120.0;
-
 impl Default for SimulatedDeformer {
     fn default() -> Self {
         Self::new()
@@ -132,13 +128,10 @@ impl Default for SimulatedDeformer {
 
 impl SimulatedDeformer {
     /// A simulated deformer with the dataset's settings, each garment's solve serial (the
-    /// deformer runs garments in parallel on bevy's pool; the solver must not start rayon work
-    /// of its own inside a system).
+    /// default: the deformer runs garments in parallel on bevy's pool).
     pub fn new() -> Self {
-        let mut params = DriveParams::default();
-        params.cloth.parallel = false;
         SimulatedDeformer {
-            params,
+            params: DriveParams::default(),
             share_bodies: None,
             sims: HashMap::new(),
         }
@@ -162,125 +155,79 @@ struct SimState {
     previous: Pose,
 }
 
-/// A garment of a body's frame: its simulation state, or why it failed this frame.
-type Slot = Result<SimState, String>;
-
 /// A simulated garment after a frame: its state (none once it failed) and its vertices.
 type SimOutcome = (Option<SimState>, DeformResult);
 
 /// One runtime frame of one body's simulated garments (every input of `garments` belongs to
-/// that body): the body's motion since the previous frame is replayed in source-rate steps
-/// (1/120 s, poses interpolated), as the dataset simulates, so a fast limb does not jump a
-/// whole runtime frame at once through the cloth. The body is posed and its collider built
-/// once a step for all the garments that step with it (an outfit's garments did it once each).
+/// that body), through the core's [`GarmentStepper`]: a new garment settles at the body's
+/// current pose; then the body's motion since the previous frame is replayed in source-rate
+/// steps. Garments at the same pose last frame (all but one that just settled) step together,
+/// sharing each step's posed body and collider; a garment that diverges is faulted alone.
 fn sim_body_frame(
     garments: &[&DeformInput<'_>],
     states: Vec<Option<SimState>>,
     params: &DriveParams,
 ) -> Vec<SimOutcome> {
     let first = garments[0];
-    let current = body_pose(first.body, first.skeleton());
-    let mut slots: Vec<Slot> = garments
-        .iter()
-        .zip(states)
-        .map(|(f, state)| match state {
+    let (model, body) = (first.model, first.body);
+    let current = body.skeleton.pose_of(first.skeleton());
+    let mut out: Vec<Option<SimOutcome>> = (0..garments.len()).map(|_| None).collect();
+    // (pose the garments are at, their indices and simulations)
+    let mut groups: Vec<(Pose, Vec<usize>, Vec<GarmentSim>)> = Vec::new();
+    for (i, (f, state)) in garments.iter().zip(states).enumerate() {
+        let state = match state {
             Some(s) => Ok(s),
             None => {
-                let mut sim = GarmentSim::new(f.garment, params);
-                sim.settle(f.garment, f.model, f.body, &current, SOURCE_FRAME_S)
-                    .map(|()| SimState {
+                let mut new =
+                    GarmentStepper::new(vec![f.garment], params, Collisions::Body, model, body);
+                new.settle(model, body, &current, params.max_step_s)
+                    .and_then(|()| new.into_sims().remove(0))
+                    .map(|sim| SimState {
                         sim,
                         previous: current.clone(),
                     })
-                    .map_err(|e| e.to_string())
             }
-        })
-        .collect();
-    let steps = (first.dt / SOURCE_FRAME_S).round().max(1.0) as usize;
-    let h = first.dt / steps as f32;
-    // Garments that were at the same pose last frame (all but a garment that just settled)
-    // take the same steps, so they share each step's posed body and collider.
-    let mut pending: Vec<usize> = (0..slots.len()).filter(|&i| slots[i].is_ok()).collect();
-    while let Some(&lead) = pending.first() {
-        let previous = match &slots[lead] {
-            Ok(s) => s.previous.clone(),
-            Err(_) => unreachable!("pending garments have a state"),
         };
-        let (together, rest): (Vec<usize>, Vec<usize>) = pending
-            .iter()
-            .partition(|&&i| matches!(&slots[i], Ok(s) if s.previous == previous));
-        for k in 1..=steps {
-            let interpolated;
-            let posed = if k == steps {
-                first.posed
-            } else {
-                let pose = previous.interpolate(&current, k as f32 / steps as f32);
-                match first.body.pose(&pose, SkinningMethod::Linear) {
-                    Ok(p) => {
-                        interpolated = p;
-                        &interpolated
-                    }
-                    Err(e) => {
-                        for &i in &together {
-                            slots[i] = Err(e.to_string());
-                        }
-                        break;
-                    }
+        match state {
+            Err(e) => out[i] = Some((None, Err(e.to_string()))),
+            Ok(s) => match groups.iter_mut().find(|(p, _, _)| *p == s.previous) {
+                Some((_, idx, sims)) => {
+                    idx.push(i);
+                    sims.push(s.sim);
                 }
-            };
-            let rf = posed.root.expect("a posed body has its root frame");
-            let skeleton = posed
-                .skeleton
-                .as_ref()
-                .expect("a posed body has a skeleton");
-            let collider = root_frame_body_collider(first.model, posed, &rf);
-            for &i in &together {
-                if let Ok(state) = &mut slots[i] {
-                    let targets =
-                        root_frame_targets(garments[i].garment, first.body, skeleton, &rf);
-                    if let Err(e) = state.sim.step(h, &collider, &targets) {
-                        slots[i] = Err(e.to_string());
-                    }
+                None => groups.push((s.previous, vec![i], vec![s.sim])),
+            },
+        }
+    }
+    for (previous, idx, sims) in groups {
+        let preps = idx.iter().map(|&i| garments[i].garment).collect();
+        let mut stepper = GarmentStepper::resume(preps, sims, previous);
+        match stepper.replay_to(model, body, &current, first.posed, first.dt) {
+            Ok(step) => {
+                for (&i, sim) in idx.iter().zip(stepper.into_sims()) {
+                    out[i] = Some(match sim {
+                        Ok(sim) => {
+                            let verts = step.to_world(sim.positions());
+                            let state = SimState {
+                                sim,
+                                previous: current.clone(),
+                            };
+                            (Some(state), Ok(verts))
+                        }
+                        Err(e) => (None, Err(e.to_string())),
+                    });
+                }
+            }
+            Err(e) => {
+                for &i in &idx {
+                    out[i] = Some((None, Err(e.to_string())));
                 }
             }
         }
-        pending = rest;
     }
-    let rf = first.posed.root.expect("a posed body has its root frame");
-    slots
-        .into_iter()
-        .map(|slot| match slot {
-            Ok(mut state) => {
-                state.previous = current.clone();
-                let out = state
-                    .sim
-                    .positions()
-                    .iter()
-                    .map(|p| rf.point_to_world(*p))
-                    .collect();
-                (Some(state), Ok(out))
-            }
-            Err(why) => (None, Err(why)),
-        })
+    out.into_iter()
+        .map(|o| o.expect("every garment has an outcome"))
         .collect()
-}
-
-/// The pose (root translation and parent-relative rotations) of a posed skeleton.
-fn body_pose(body: &ShapedBody, posed: &deepcloth::body::PosedSkeleton) -> Pose {
-    let root = body.skeleton.root();
-    Pose {
-        root_translation: posed.heads[root] - body.skeleton.heads[root],
-        rotations: body
-            .skeleton
-            .parents
-            .iter()
-            .enumerate()
-            .map(|(b, parent)| match parent {
-                Some(p) => (posed.rotations[*p].inverse() * posed.rotations[b]).normalize(),
-                None => posed.rotations[b],
-            })
-            .collect(),
-    }
 }
 
 impl GarmentDeformer for SimulatedDeformer {

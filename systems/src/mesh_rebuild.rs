@@ -2,11 +2,9 @@
 //! resolved positions, and in regenerate mode a mesh regenerated from the posed map) and each
 //! body's visible skin (triangles its garments do not hide).
 
-use crate::components::{BodyMapsState, PosedBodyState};
-use crate::garment_stages::{
-    BodyMesh, GarmentLayer, GarmentMesh, GarmentModel, GarmentOf, MeshRebuildMode,
-};
-use crate::plugin::{BodyModelResource, RuntimeConfig};
+use crate::resources::{BodyModelResource, RuntimeConfig};
+use crate::{BodyMapsState, PosedBodyState};
+use crate::{BodyMesh, GarmentLayer, GarmentMesh, GarmentModel, GarmentOf, MeshRebuildMode};
 use bevy_ecs::prelude::*;
 use deepcloth::body::MeshId;
 use deepcloth::garment::regenerate::regenerate_posed;

@@ -1,7 +1,7 @@
 //! Stage NormalMapRender: the root-frame body normal and position maps of each character.
 
-use crate::components::{BodyMapsState, CurrentPose, PosedBodyState};
-use crate::plugin::BodyModelResource;
+use crate::resources::BodyModelResource;
+use crate::{BodyMapsState, CurrentPose, PosedBodyState};
 use bevy_ecs::prelude::*;
 
 /// Renders the maps of every character whose pose is usable this frame, in parallel.
@@ -37,14 +37,7 @@ mod tests {
         let rt = Retargeter::new(&bvh, JointMap::detect(&bvh), &body.skeleton).unwrap();
         let mut clip = rt.clip(&bvh).unwrap();
         clip.poses.truncate(360);
-        let mut app = App::new();
-        app.add_plugins(two_core_task_pools());
-        app.add_plugins(DeepClothPlugin {
-            model,
-            config: RuntimeConfig::default(),
-        });
-        app.finish();
-        app.cleanup();
+        let app = headless_app(&model, RuntimeConfig::default());
         (app, body, Arc::new(clip))
     }
 
@@ -54,7 +47,7 @@ mod tests {
         source: PoseSource,
     ) -> bevy_ecs::entity::Entity {
         app.world_mut()
-            .spawn(CharacterBundle::new(body.clone(), source))
+            .spawn((BodyShape(body.clone()), source))
             .id()
     }
 

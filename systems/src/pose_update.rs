@@ -1,7 +1,7 @@
 //! Stage PoseUpdate: advance the clock, sample each character's pose source, skin its body.
 
-use crate::components::{BodyShape, CurrentPose, Placement, PoseSource, PosedBodyState};
-use crate::plugin::{FrameClock, RuntimeConfig};
+use crate::resources::{FrameClock, RuntimeConfig};
+use crate::{BodyShape, CurrentPose, Placement, PoseSource, PosedBodyState};
 use bevy_ecs::prelude::*;
 use deepcloth::motion::stream::StreamState;
 

@@ -1,25 +1,21 @@
 //! Wall-clock time of each stage: a marker system runs between every two chained stages (and
 //! before the first and after the last) and charges the time since the previous marker to the
-//! stage that just ended.
+//! stage that just ended. The markers are made from [`DeepClothSystems::ALL`].
 
 use crate::plugin::DeepClothSystems;
+use bevy_app::App;
 use bevy_ecs::prelude::*;
+use bevy_ecs::schedule::InternedScheduleLabel;
 use std::time::Instant;
 
-/// The stages in order, as they are timed.
-pub const STAGES: [DeepClothSystems; 5] = [
-    DeepClothSystems::PoseUpdate,
-    DeepClothSystems::NormalMapRender,
-    DeepClothSystems::AnimNetDecode,
-    DeepClothSystems::CollisionResolve,
-    DeepClothSystems::MeshRebuild,
-];
+/// Stages timed, as many as [`DeepClothSystems::ALL`] lists.
+pub const STAGE_COUNT: usize = DeepClothSystems::ALL.len();
 
 /// Accumulated stage times since the last [`StageTimings::reset`].
 #[derive(Resource, Debug, Clone, Default)]
 pub struct StageTimings {
-    /// Seconds spent in each stage of [`STAGES`].
-    pub seconds: [f64; 5],
+    /// Seconds spent in each stage of [`DeepClothSystems::ALL`].
+    pub seconds: [f64; STAGE_COUNT],
     /// Frames timed.
     pub frames: u64,
     last: Option<Instant>,
@@ -27,7 +23,7 @@ pub struct StageTimings {
 
 impl StageTimings {
     /// Mean milliseconds a frame of each stage.
-    pub fn mean_ms(&self) -> [f64; 5] {
+    pub fn mean_ms(&self) -> [f64; STAGE_COUNT] {
         let f = self.frames.max(1) as f64;
         self.seconds.map(|s| s * 1e3 / f)
     }
@@ -36,21 +32,33 @@ impl StageTimings {
     pub fn reset(&mut self) {
         *self = StageTimings::default();
     }
-}
 
-/// Marker before the first stage.
-pub fn mark_frame_start(mut t: ResMut<StageTimings>) {
-    t.last = Some(Instant::now());
-}
-
-/// Marker after stage `K` (the index in [`STAGES`]).
-pub fn mark_stage_end<const K: usize>(mut t: ResMut<StageTimings>) {
-    let now = Instant::now();
-    if let Some(last) = t.last {
-        t.seconds[K] += (now - last).as_secs_f64();
+    /// Charges the time since the last marker to stage `k`.
+    fn end_stage(&mut self, k: usize) {
+        let now = Instant::now();
+        if let Some(last) = self.last {
+            self.seconds[k] += (now - last).as_secs_f64();
+        }
+        self.last = Some(now);
+        if k == STAGE_COUNT - 1 {
+            self.frames += 1;
+        }
     }
-    t.last = Some(now);
-    if K == STAGES.len() - 1 {
-        t.frames += 1;
+}
+
+/// Adds a marker before the first stage and one after each stage (before the next) to
+/// `schedule`.
+pub(crate) fn add_stage_timing(app: &mut App, schedule: InternedScheduleLabel) {
+    let stages = DeepClothSystems::ALL;
+    app.add_systems(
+        schedule,
+        (|mut t: ResMut<StageTimings>| t.last = Some(Instant::now())).before(stages[0]),
+    );
+    for (k, stage) in stages.into_iter().enumerate() {
+        let marker = (move |mut t: ResMut<StageTimings>| t.end_stage(k)).after(stage);
+        match stages.get(k + 1) {
+            Some(next) => app.add_systems(schedule, marker.before(*next)),
+            None => app.add_systems(schedule, marker),
+        };
     }
 }

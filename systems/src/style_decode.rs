@@ -4,11 +4,9 @@
 //! and from then on animates like any other garment. The system gathers the changed styles,
 //! decodes them in one batch a kind, calls the core to rebuild, and writes the garment back.
 
-use crate::components::BodyShape;
-use crate::garment_stages::{
-    GarmentFault, GarmentLayer, GarmentMesh, GarmentModel, GarmentOf, GarmentVertices,
-};
-use crate::plugin::{BodyModelResource, RuntimeConfig};
+use crate::BodyShape;
+use crate::resources::{BodyModelResource, RuntimeConfig};
+use crate::{GarmentFault, GarmentLayer, GarmentMesh, GarmentModel, GarmentOf, GarmentVertices};
 use bevy_ecs::prelude::*;
 use deepcloth::body::ShapedBody;
 use deepcloth::garment::library::{GarmentMapping, prepare_regenerated};

@@ -4,7 +4,7 @@
 use crate::cli::crowd_export::{crowd_glb, crowd_sheet, estimated_glb_bytes};
 use crate::crowd::{CrowdAssets, DeformKind, crowd_app, plan_crowd, spawn_crowd};
 use crate::crowd_run::{CrowdRecord, peak_rss_mb, run_crowd};
-use crate::plugin::RuntimeConfig;
+use crate::resources::RuntimeConfig;
 use clap::Args;
 use deepcloth::body::BodyModel;
 use deepcloth::uv::MapResolution;

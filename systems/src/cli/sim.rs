@@ -9,8 +9,8 @@ use deepcloth::garment::library::prepare;
 use deepcloth::io::write_png_rgb;
 use deepcloth::motion::{JointMap, Retargeter};
 use deepcloth::render::{Canvas, OrthoView};
-use deepcloth::sim::drive::{DriveParams, simulate_clip};
-use deepcloth::sim::garment_sim::ClothMeasure;
+use deepcloth::sim::ClothMeasure;
+use deepcloth::sim::{DriveParams, simulate_clip};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -56,7 +56,9 @@ pub fn run(a: SimArgs) -> Result<()> {
     let mut clip = rt.clip(&bvh)?;
     clip.poses
         .drain(..a.start.min(clip.poses.len().saturating_sub(1)));
-    let params = DriveParams::default();
+    // One simulation at a time here: its constraint colours may use rayon's pool.
+    let mut params = DriveParams::default();
+    params.cloth.parallel = true;
     let prepared = prepare(&a.garment, &model, &body, &surface)?;
     if a.layered {
         return run_layered(&a, &model, &body, &clip, &prepared, &params);
@@ -66,17 +68,8 @@ pub fn run(a: SimArgs) -> Result<()> {
         let t0 = Instant::now();
         // Frames in errors count from the clip's start, as the user does.
         let start = a.start.min(bvh.frames().saturating_sub(1));
-        let frames =
-            simulate_clip(prep, &model, &body, &clip, a.frames, &params).map_err(|e| match e {
-                deepcloth::Error::InvalidPose {
-                    frame: Some(f),
-                    message,
-                } => deepcloth::Error::InvalidPose {
-                    frame: Some(f + start),
-                    message,
-                },
-                other => other,
-            })?;
+        let frames = simulate_clip(prep, &model, &body, &clip, a.frames, &params)
+            .map_err(|e| e.offset_frames(start))?;
         let secs = t0.elapsed().as_secs_f64();
         let seq = ClothMeasure::over_frames(frames.iter().map(|f| f.measure));
         let lbs = frames.iter().map(|f| f.skinned_error).sum::<f32>() / frames.len().max(1) as f32;
@@ -139,8 +132,7 @@ fn run_layered(
 ) -> Result<()> {
     let preps: Vec<_> = prepared.iter().collect();
     let t0 = Instant::now();
-    let frames =
-        deepcloth::sim::outfit_sim::simulate_outfit(&preps, model, body, clip, a.frames, params)?;
+    let frames = deepcloth::sim::simulate_outfit(&preps, model, body, clip, a.frames, params)?;
     let secs = t0.elapsed().as_secs_f64();
     for (k, p) in prepared.iter().enumerate() {
         let seq = ClothMeasure::over_frames(frames.iter().map(|f| f.measures[k]));

@@ -1,14 +1,18 @@
-//! Components of a character's body entity.
+//! Components of a character's body entity. Spawning [`BodyShape`] and a [`PoseSource`] is
+//! enough: the rest are required components, filled in by the stages.
 
-use bevy_ecs::prelude::{Bundle, Component};
+use bevy_ecs::prelude::Component;
 use deepcloth::body::{PosedBody, ShapedBody};
 use deepcloth::motion::stream::{PoseReceiver, StreamState};
 use deepcloth::motion::{Pose, RetargetedClip};
+use deepcloth::sim::MeshCollider;
 use deepcloth::uv::BodyMaps;
 use std::sync::Arc;
 
-/// The body's shape: its shaped rest mesh and skeleton (shared, immutable).
+/// The body's shape: its shaped rest mesh and skeleton (shared, immutable). A character is
+/// `world.spawn((BodyShape(body), source))`.
 #[derive(Component, Debug, Clone)]
+#[require(CurrentPose, PosedBodyState, BodyMapsState, BodyCollider, BodyMesh)]
 pub struct BodyShape(pub Arc<ShapedBody>);
 
 /// Where a character's poses come from.
@@ -30,12 +34,23 @@ pub enum PoseSource {
 /// The pose of this frame, the stream's state, and a fault if the pose was unusable.
 #[derive(Component, Debug, Clone)]
 pub struct CurrentPose {
-    /// The pose used this frame (the last good one when the input is faulty).
+    /// The pose used this frame (the last good one when the input is faulty; no rotations
+    /// before the first good one).
     pub pose: Pose,
     /// State of the source.
     pub state: StreamState,
     /// Why this character was skipped this frame, if it was (NaN input, for example).
     pub fault: Option<String>,
+}
+
+impl Default for CurrentPose {
+    fn default() -> Self {
+        CurrentPose {
+            pose: Pose::rest(0),
+            state: StreamState::Waiting,
+            fault: None,
+        }
+    }
 }
 
 /// Where a character stands: added to its pose's root translation before skinning (the
@@ -51,41 +66,16 @@ pub struct PosedBodyState(pub PosedBody);
 #[derive(Component, Debug, Clone, Default)]
 pub struct BodyMapsState(pub BodyMaps);
 
-/// Everything a character's body entity needs: `world.spawn(CharacterBundle::new(body, source))`.
-#[derive(Bundle)]
-pub struct CharacterBundle {
-    /// Shape.
-    pub shape: BodyShape,
-    /// Pose source.
-    pub source: PoseSource,
-    /// This frame's pose (the rest pose until the first update).
-    pub current: CurrentPose,
-    /// Skinned body.
-    pub posed: PosedBodyState,
-    /// Body maps.
-    pub maps: BodyMapsState,
-    /// Collider for the garments' collision resolve.
-    pub collider: crate::garment_stages::BodyCollider,
-    /// Visible skin.
-    pub mesh: crate::garment_stages::BodyMesh,
+/// The body's mesh for rendering and export: its triangles without the skin its garments hide
+/// (their outfits' `delete_verts`), refreshed when garments come or go.
+#[derive(Component, Debug, Clone, Default)]
+pub struct BodyMesh {
+    /// Visible body triangles (indices into the body mesh).
+    pub visible_triangles: Arc<Vec<[u32; 3]>>,
+    /// Body-mesh vertices hidden.
+    pub hidden_vertices: usize,
 }
 
-impl CharacterBundle {
-    /// A character of `body` driven by `source`.
-    pub fn new(body: Arc<ShapedBody>, source: PoseSource) -> Self {
-        let n = body.skeleton.len();
-        CharacterBundle {
-            shape: BodyShape(body),
-            source,
-            current: CurrentPose {
-                pose: Pose::rest(n),
-                state: StreamState::Waiting,
-                fault: None,
-            },
-            posed: PosedBodyState::default(),
-            maps: BodyMapsState::default(),
-            collider: Default::default(),
-            mesh: Default::default(),
-        }
-    }
-}
+/// The posed body as a collider, rebuilt every frame (none before the first posed frame).
+#[derive(Component, Debug, Clone, Default)]
+pub struct BodyCollider(pub Option<Arc<MeshCollider>>);

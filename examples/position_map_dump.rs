@@ -37,7 +37,7 @@ fn main() -> deepcloth::Result<()> {
     let posed = body.pose(&rt.pose(&bvh, a.frame)?, SkinningMethod::Linear)?;
     let raster = BodyUvRaster::new(&model, res);
     let maps = raster.render_new(&model, &posed);
-    let rf = posed.root.expect("a posed body has a root frame");
+    let rf = posed.root;
     let mesh = model.mesh(MeshId::Body);
     let p = posed.mesh_positions(&model, MeshId::Body);
 

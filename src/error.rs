@@ -1,6 +1,7 @@
 //! Typed errors. Every error that comes from user input names the file and the place in it.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 /// Result with the crate's [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
@@ -30,15 +31,15 @@ impl std::fmt::Display for Place {
 }
 
 /// Errors of the deepcloth core.
-#[derive(Debug, thiserror::Error)]
+#[derive(Debug, Clone, thiserror::Error)]
 pub enum Error {
     /// A file could not be read or written; check the path and permissions.
     #[error("{path}: {source}")]
     Io {
         /// The file.
         path: PathBuf,
-        /// The OS error.
-        source: std::io::Error,
+        /// The OS error (shared, so that errors can be cloned into every item they fail).
+        source: Arc<std::io::Error>,
     },
     /// A file's content is malformed at the given place; the message says what was expected.
     #[error("{path} ({place}): {message}")]
@@ -154,7 +155,7 @@ impl Error {
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Error::Io {
             path: path.into(),
-            source,
+            source: Arc::new(source),
         }
     }
 }

@@ -123,7 +123,7 @@ fn a_sampled_dataset_gives_animnet_samples_that_read_back_to_its_frames() {
         }
         // Skinned offsets rebuilt in the world are the garment skinned through its binding.
         let posed = &frame.posed;
-        let rf = posed.root.unwrap();
+        let rf = posed.root;
         let pb = posed.mesh_positions(&model, MeshId::Body);
         let tris = &model.mesh(MeshId::Body).triangles;
         let world: Vec<glam::Vec3> = prep
@@ -135,7 +135,7 @@ fn a_sampled_dataset_gives_animnet_samples_that_read_back_to_its_frames() {
                 a * c.bary.x + b * c.bary.y + d * c.bary.z + rf.heading * *o
             })
             .collect();
-        let direct = prep.skinned(body, posed.skeleton.as_ref().unwrap());
+        let direct = prep.skinned(body, &posed.skeleton);
         assert!(mean_gap(&world, &direct) < 1e-5, "{name}");
     }
 

@@ -28,7 +28,7 @@ fn normals_are_unit_and_agree_with_face_normals() {
     let posed = body.pose(&pose, SkinningMethod::Linear).unwrap();
     let raster = BodyUvRaster::new(&m, MapResolution::R128);
     let maps = raster.render_new(&m, &posed);
-    let rf = posed.root.unwrap();
+    let rf = posed.root;
     let p = posed.mesh_positions(&m, MeshId::Body);
     let mut agree = 0;
     for s in &raster.plan.samples[..raster.plan.covered] {
@@ -90,7 +90,7 @@ fn read_back_error(res: MapResolution) -> (f32, f32, usize) {
     let posed = body.pose(&pose, SkinningMethod::Linear).unwrap();
     let raster = BodyUvRaster::new(&m, res);
     let maps = raster.render_new(&m, &posed);
-    let rf = posed.root.unwrap();
+    let rf = posed.root;
     let mesh = m.mesh(MeshId::Body);
     let p = posed.mesh_positions(&m, MeshId::Body);
     let mut errs: Vec<f32> = raster
@@ -116,7 +116,7 @@ fn texel_centres_inside_triangles_are_exact() {
     let posed = body.pose(&pose, SkinningMethod::Linear).unwrap();
     let raster = BodyUvRaster::new(&m, MapResolution::R256);
     let maps = raster.render_new(&m, &posed);
-    let rf = posed.root.unwrap();
+    let rf = posed.root;
     let p = posed.mesh_positions(&m, MeshId::Body);
     for s in raster.plan.samples.iter().step_by(17) {
         let [a, b, c] =

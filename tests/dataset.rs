@@ -70,7 +70,7 @@ fn a_tiny_dataset_writes_reads_back_and_resumes() {
         let bt = &model.mesh(MeshId::Body).triangles;
         let rebuild = |f: usize| {
             let posed = body.pose(&seq.poses[f], SkinningMethod::Linear).unwrap();
-            let rf = posed.root.unwrap();
+            let rf = posed.root;
             let pb = posed.mesh_positions(&model, MeshId::Body).to_vec();
             let garment: Vec<glam::Vec3> = match &corrs {
                 Some(c) => c

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 pub type Result<T, E = NetError> = std::result::Result<T, E>;
 
 /// What can go wrong loading, training or running a network.
-#[derive(Debug, thiserror::Error)]
+#[derive(Debug, Clone, thiserror::Error)]
 pub enum NetError {
     /// An error of the deepcloth core (a garment, a map, a file it read or wrote).
     #[error(transparent)]

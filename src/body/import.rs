@@ -42,6 +42,36 @@ pub struct ImportReport {
     pub unweighted_rows: usize,
 }
 
+/// A problem found in one member of a body source, before the member's path is put on it.
+#[derive(Debug)]
+struct Malformed {
+    place: Place,
+    message: String,
+}
+
+impl From<(Place, String)> for Malformed {
+    fn from((place, message): (Place, String)) -> Self {
+        Malformed { place, message }
+    }
+}
+
+/// What the member parsers return.
+type Found<T> = std::result::Result<T, Malformed>;
+
+impl Malformed {
+    fn at(place: Place, message: impl Into<String>) -> Self {
+        Malformed {
+            place,
+            message: message.into(),
+        }
+    }
+
+    /// The parse error in `member` of `src`.
+    fn in_member(self, src: &dyn FileSource, member: &str) -> Error {
+        entry_err(src, member, self.place, self.message)
+    }
+}
+
 fn entry_err(src: &dyn FileSource, member: &str, place: Place, msg: impl Into<String>) -> Error {
     Error::parse(src.origin().join(member), place, msg)
 }
@@ -73,7 +103,7 @@ pub fn import_body(src: &mut dyn FileSource) -> Result<(BodyBundle, ImportReport
     for name in KEPT_MESHES {
         meshes.push(
             build_mesh(&obj, name, &mut rest, &mut source_index, &mut row_of)
-                .map_err(|m| entry_err(src, &obj_member, Place::Entry(name.into()), m))?,
+                .map_err(|m| m.in_member(src, &obj_member))?,
         );
     }
     let mesh_rows = rest.len();
@@ -81,7 +111,7 @@ pub fn import_body(src: &mut dyn FileSource) -> Result<(BodyBundle, ImportReport
     let rig_member = format!("{MPFB_PREFIX}rigs/standard/rig.{RIG_NAME}.json");
     let rig = read_json(src, &rig_member)?;
     let (bones, anchor_sources) = build_rig(&obj, &rig, &mut rest, &mut source_index, &row_of)
-        .map_err(|(place, m)| entry_err(src, &rig_member, place, m))?;
+        .map_err(|m| m.in_member(src, &rig_member))?;
     let anchors: Vec<(String, u32)> = anchor_sources
         .iter()
         .map(|(name, row, _)| (name.clone(), *row))
@@ -90,12 +120,11 @@ pub fn import_body(src: &mut dyn FileSource) -> Result<(BodyBundle, ImportReport
     let weights_member = format!("{MPFB_PREFIX}rigs/standard/weights.{RIG_NAME}.json");
     let weights = read_json(src, &weights_member)?;
     let (skin, unweighted_rows) = build_skin(&weights, &bones, rest.len(), mesh_rows, &row_of)
-        .map_err(|(place, m)| entry_err(src, &weights_member, place, m))?;
+        .map_err(|m| m.in_member(src, &weights_member))?;
 
     let macro_member = format!("{MPFB_PREFIX}targets/macrodetails/macro.json");
     let macro_json = read_json(src, &macro_member)?;
-    let macros =
-        parse_macros(&macro_json).map_err(|(place, m)| entry_err(src, &macro_member, place, m))?;
+    let macros = parse_macros(&macro_json).map_err(|m| m.in_member(src, &macro_member))?;
 
     let mut targets = Vec::new();
     let n = rest.len();
@@ -109,7 +138,7 @@ pub fn import_body(src: &mut dyn FileSource) -> Result<(BodyBundle, ImportReport
             .read_to_string(&mut text)
             .map_err(|e| entry_err(src, &member, Place::Whole, format!("bad gzip: {e}")))?;
         let deltas = parse_target(&text, &row_of, n, &anchor_sources)
-            .map_err(|(place, m)| entry_err(src, &member, place, m))?;
+            .map_err(|m| m.in_member(src, &member))?;
         let name = member
             .rsplit('/')
             .next()
@@ -161,10 +190,13 @@ fn build_mesh(
     rest: &mut Vec<Vec3>,
     source_index: &mut Vec<u32>,
     row_of: &mut HashMap<u32, u32>,
-) -> std::result::Result<MeshPart, String> {
+) -> Found<MeshPart> {
     let faces: Vec<_> = obj.faces_of_group(name).collect();
     if faces.is_empty() {
-        return Err(format!("group `{name}` has no faces"));
+        return Err(Malformed::at(
+            Place::Entry(name.into()),
+            format!("group `{name}` has no faces"),
+        ));
     }
     let verts: BTreeSet<u32> = faces
         .iter()
@@ -182,10 +214,12 @@ fn build_mesh(
     let mut triangle_uvs = Vec::new();
     for f in &faces {
         let local: Vec<u32> = f.positions.iter().map(|p| row_of[p] - row_start).collect();
-        let tuv = f
-            .uvs
-            .as_ref()
-            .ok_or_else(|| format!("a face of `{name}` has no UVs"))?;
+        let tuv = f.uvs.as_ref().ok_or_else(|| {
+            Malformed::at(
+                Place::Entry(name.into()),
+                format!("a face of `{name}` has no UVs"),
+            )
+        })?;
         let tl: Vec<u32> = tuv
             .iter()
             .map(|&t| {
@@ -217,7 +251,7 @@ fn build_rig(
     rest: &mut Vec<Vec3>,
     source_index: &mut Vec<u32>,
     row_of: &HashMap<u32, u32>,
-) -> std::result::Result<(Vec<BoneDef>, Vec<Anchor>), (Place, String)> {
+) -> Found<(Vec<BoneDef>, Vec<Anchor>)> {
     let map = rig
         .as_object()
         .ok_or((Place::Whole, "a rig is a JSON object of bones".into()))?;
@@ -233,7 +267,7 @@ fn build_rig(
             }
             let parent = b.get("parent").and_then(Value::as_str).unwrap_or("");
             if !parent.is_empty() && !map.contains_key(parent) {
-                return Err((
+                return Err(Malformed::at(
                     Place::Entry(name.clone()),
                     format!("parent bone `{parent}` is not in the rig"),
                 ));
@@ -244,7 +278,10 @@ fn build_rig(
             }
         }
         if order.len() == before {
-            return Err((Place::Whole, "the rig's parents form a cycle".into()));
+            return Err(Malformed::at(
+                Place::Whole,
+                "the rig's parents form a cycle",
+            ));
         }
     }
     let index_of: HashMap<&str, u16> = order
@@ -256,7 +293,7 @@ fn build_rig(
     for name in &order {
         let b = &map[*name];
         let place = || Place::Entry((*name).clone());
-        let mut end_rows = |end: &str| -> std::result::Result<Vec<u32>, (Place, String)> {
+        let mut end_rows = |end: &str| -> Found<Vec<u32>> {
             let e = b
                 .get(end)
                 .ok_or((place(), format!("bone has no `{end}`")))?;
@@ -275,7 +312,10 @@ fn build_rig(
                         .flat_map(|f| f.positions.iter().copied())
                         .collect();
                     if verts.is_empty() {
-                        return Err((place(), format!("joint cube `{cube}` is not in base.obj")));
+                        return Err(Malformed::at(
+                            place(),
+                            format!("joint cube `{cube}` is not in base.obj"),
+                        ));
                     }
                     let mean = verts
                         .iter()
@@ -296,14 +336,14 @@ fn build_rig(
                             None => vec![],
                         };
                     if ids.is_empty() {
-                        return Err((
+                        return Err(Malformed::at(
                             place(),
                             format!("`{end}` {strategy} without vertex indices"),
                         ));
                     }
                     ids.iter()
                         .map(|&v| {
-                            row_of.get(&(v as u32)).copied().ok_or((
+                            row_of.get(&(v as u32)).copied().ok_or(Malformed::at(
                                 place(),
                                 format!(
                                     "`{end}` uses vertex {v}, which is in none of the kept meshes"
@@ -312,7 +352,10 @@ fn build_rig(
                         })
                         .collect()
                 }
-                other => Err((place(), format!("unknown joint strategy `{other}`"))),
+                other => Err(Malformed::at(
+                    place(),
+                    format!("unknown joint strategy `{other}`"),
+                )),
             }
         };
         let head_rows = end_rows("head")?;
@@ -338,7 +381,7 @@ fn build_skin(
     rows: usize,
     mesh_rows: usize,
     row_of: &HashMap<u32, u32>,
-) -> std::result::Result<(SkinWeights, usize), (Place, String)> {
+) -> Found<(SkinWeights, usize)> {
     let w = weights.get("weights").and_then(Value::as_object).ok_or((
         Place::Whole,
         "expected {\"weights\": {bone: [[vertex, w], ...]}}".into(),
@@ -358,13 +401,13 @@ fn build_skin(
                 _ => (None, None),
             };
             let (Some(v), Some(x)) = (v, x) else {
-                return Err((
+                return Err(Malformed::at(
                     Place::Entry(bone.clone()),
                     format!("bad weight entry {pair}"),
                 ));
             };
             if !x.is_finite() || x < 0.0 {
-                return Err((
+                return Err(Malformed::at(
                     Place::Entry(bone.clone()),
                     format!("weight {x} of vertex {v} is not a finite non-negative number"),
                 ));
@@ -397,7 +440,7 @@ fn build_skin(
     Ok((skin, unweighted))
 }
 
-fn parse_macros(v: &Value) -> std::result::Result<Vec<MacroVariable>, (Place, String)> {
+fn parse_macros(v: &Value) -> Found<Vec<MacroVariable>> {
     let mt = v
         .get("macrotargets")
         .and_then(Value::as_object)
@@ -419,7 +462,12 @@ fn parse_macros(v: &Value) -> std::result::Result<Vec<MacroVariable>, (Place, St
                     low,
                     high,
                 }),
-                _ => return Err((Place::Entry(name.clone()), format!("bad part {p}"))),
+                _ => {
+                    return Err(Malformed::at(
+                        Place::Entry(name.clone()),
+                        format!("bad part {p}"),
+                    ));
+                }
             }
         }
         out.push(MacroVariable {
@@ -436,7 +484,7 @@ fn parse_target(
     row_of: &HashMap<u32, u32>,
     rows: usize,
     anchors: &[Anchor],
-) -> std::result::Result<Vec<i16>, (Place, String)> {
+) -> Found<Vec<i16>> {
     let mut d = vec![[0i32; 3]; rows];
     let mut by_vertex: HashMap<u32, Vec3> = HashMap::new();
     for (i, line) in text.lines().enumerate() {

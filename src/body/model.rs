@@ -186,16 +186,16 @@ pub struct ShapedBody {
 }
 
 /// A posed body: the meshes' vertices (all mesh rows), body normals and the posed joints.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct PosedBody {
     /// Posed positions of every mesh row (world frame).
     pub positions: Vec<Vec3>,
     /// Area-weighted normals of the body mesh, from the posed triangles.
     pub body_normals: Vec<Vec3>,
     /// The posed skeleton.
-    pub skeleton: Option<PosedSkeleton>,
+    pub skeleton: PosedSkeleton,
     /// The character's root frame in this pose.
-    pub root: Option<RootFrame>,
+    pub root: RootFrame,
 }
 
 impl ShapedBody {
@@ -207,12 +207,20 @@ impl ShapedBody {
 
     /// Poses every mesh row. `pose` must match the rig (see [`Pose::validate`]).
     pub fn pose(&self, pose: &Pose, method: SkinningMethod) -> Result<PosedBody> {
-        let mut out = PosedBody::default();
-        self.pose_into(pose, method, &mut out)?;
+        pose.validate(self.skeleton.len())?;
+        let skeleton = self.skeleton.forward(pose);
+        let mut out = PosedBody {
+            positions: Vec::new(),
+            body_normals: Vec::new(),
+            root: RootFrame::of(&self.skeleton, &skeleton),
+            skeleton,
+        };
+        self.skin_into(method, &mut out);
         Ok(out)
     }
 
-    /// Like [`ShapedBody::pose`], reusing `out`'s buffers.
+    /// Like [`ShapedBody::pose`], reusing `out`'s buffers (left as they were when the pose is
+    /// refused).
     pub fn pose_into(
         &self,
         pose: &Pose,
@@ -220,8 +228,15 @@ impl ShapedBody {
         out: &mut PosedBody,
     ) -> Result<()> {
         pose.validate(self.skeleton.len())?;
-        let posed = self.skeleton.forward(pose);
-        let t = BoneTransforms::new(&self.skeleton, &posed);
+        out.skeleton = self.skeleton.forward(pose);
+        out.root = RootFrame::of(&self.skeleton, &out.skeleton);
+        self.skin_into(method, out);
+        Ok(())
+    }
+
+    /// Skins every mesh row and the body normals for `out.skeleton`.
+    fn skin_into(&self, method: SkinningMethod, out: &mut PosedBody) {
+        let t = BoneTransforms::new(&self.skeleton, &out.skeleton);
         let rows = self.model.mesh_rows();
         out.positions.resize(rows, Vec3::ZERO);
         let weights = &self.model.bundle().skin;
@@ -240,9 +255,6 @@ impl ShapedBody {
             &body.triangles,
             &mut out.body_normals,
         );
-        out.root = Some(RootFrame::of(&self.skeleton, &posed));
-        out.skeleton = Some(posed);
-        Ok(())
     }
 }
 

@@ -152,7 +152,7 @@ impl AnimLayout<'_> {
         prep: &PreparedGarment,
         world: &[Vec3],
     ) -> Vec<Vec3> {
-        let rf = posed.root.expect("a posed body has its root frame");
+        let rf = posed.root;
         match self {
             AnimLayout::Body(_) => {
                 let tris = &model.mesh(MeshId::Body).triangles;
@@ -178,7 +178,7 @@ impl AnimLayout<'_> {
         prep: &PreparedGarment,
         values: &[Vec3],
     ) -> Vec<Vec3> {
-        let rf = posed.root.expect("a posed body has its root frame");
+        let rf = posed.root;
         match self {
             AnimLayout::Body(_) => {
                 let tris = &model.mesh(MeshId::Body).triangles;

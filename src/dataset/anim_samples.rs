@@ -359,7 +359,7 @@ impl<'m> AnimDataset<'m> {
             earlier.push(then.mesh_positions(self.model, MeshId::Body).to_vec());
         }
         let refs: Vec<&[Vec3]> = earlier.iter().map(Vec::as_slice).collect();
-        let heading = posed.root.expect("a posed body has its root frame").heading;
+        let heading = posed.root.heading;
         Ok(self.raster.render_motion(
             posed.mesh_positions(self.model, MeshId::Body),
             &refs,
@@ -400,10 +400,7 @@ pub fn frame_inputs(
     layout: AnimLayout<'_>,
     normals: &[Vec3],
 ) -> FrameInputs {
-    let skeleton = posed
-        .skeleton
-        .as_ref()
-        .expect("a posed body has its skeleton");
+    let skeleton = &posed.skeleton;
     let skinned = layout.values(model, posed, prep, &prep.skinned(body, skeleton));
     FrameInputs {
         body: planar(normals, 1.0),

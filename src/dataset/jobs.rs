@@ -55,64 +55,62 @@ impl ShapeJobs<'_> {
         let first = &slots[0];
         let clip = &self.clips[first.mi];
         // Each slot's frames, or why its simulation was refused.
-        let per_slot: Vec<std::result::Result<Vec<GarmentFrame>, String>> =
-            match self.group_of[first.gi] {
-                Some((g, _)) => {
-                    let members: Vec<&PreparedGarment> =
-                        self.groups[g].iter().map(|&i| &self.garments[i]).collect();
-                    let run = simulate_outfit(
-                        &members,
-                        self.model,
-                        self.body,
-                        clip,
-                        self.frames,
-                        &self.params,
-                    );
-                    slots
-                        .iter()
-                        .map(|s| {
-                            let k = self.group_of[s.gi].expect("an outfit member").1;
-                            run.as_ref().map_err(|e| e.to_string()).map(|fs| {
-                                fs.iter()
-                                    .map(|f| GarmentFrame {
-                                        garment: f.garments[k].clone(),
-                                        pose: f.pose.clone(),
-                                        measure: f.measures[k],
-                                        layer_penetration: Some(f.layer_penetration[k]),
-                                    })
-                                    .collect()
-                            })
+        let per_slot: Vec<Result<Vec<GarmentFrame>>> = match self.group_of[first.gi] {
+            Some((g, _)) => {
+                let members: Vec<&PreparedGarment> =
+                    self.groups[g].iter().map(|&i| &self.garments[i]).collect();
+                let run = simulate_outfit(
+                    &members,
+                    self.model,
+                    self.body,
+                    clip,
+                    self.frames,
+                    &self.params,
+                );
+                slots
+                    .iter()
+                    .map(|s| {
+                        let k = self.group_of[s.gi].expect("an outfit member").1;
+                        run.as_ref().map_err(crate::Error::clone).map(|fs| {
+                            fs.iter()
+                                .map(|f| GarmentFrame {
+                                    garment: f.garments[k].clone(),
+                                    pose: f.pose.clone(),
+                                    measure: f.measures[k],
+                                    layer_penetration: Some(f.layer_penetration[k]),
+                                })
+                                .collect()
+                        })
+                    })
+                    .collect()
+            }
+            None => vec![
+                simulate_clip(
+                    &self.garments[first.gi],
+                    self.model,
+                    self.body,
+                    clip,
+                    self.frames,
+                    &self.params,
+                )
+                .map(|fs| {
+                    fs.into_iter()
+                        .map(|f| GarmentFrame {
+                            garment: f.garment,
+                            pose: f.pose,
+                            measure: f.measure,
+                            layer_penetration: None,
                         })
                         .collect()
-                }
-                None => vec![
-                    simulate_clip(
-                        &self.garments[first.gi],
-                        self.model,
-                        self.body,
-                        clip,
-                        self.frames,
-                        &self.params,
-                    )
-                    .map_err(|e| e.to_string())
-                    .map(|fs| {
-                        fs.into_iter()
-                            .map(|f| GarmentFrame {
-                                garment: f.garment,
-                                pose: f.pose,
-                                measure: f.measure,
-                                layer_penetration: None,
-                            })
-                            .collect()
-                    }),
-                ],
-            };
+                }),
+            ],
+        };
         let mut out = Vec::new();
         for (s, frames) in slots.into_iter().zip(per_slot) {
             let mut rec = s.record;
             let simulated = match frames {
                 Err(why) => {
-                    rec.skipped = Some(why);
+                    rec.skipped = Some(why.to_string());
                     false
                 }
                 Ok(frames) => {
@@ -160,7 +158,7 @@ impl ShapeJobs<'_> {
             }))
             .0 as f64;
             let posed = self.body.pose(&f.pose, SkinningMethod::Linear)?;
-            let rf = posed.root.expect("posed body has its root frame");
+            let rf = posed.root;
             let pb = posed.mesh_positions(self.model, MeshId::Body);
             let o: Vec<Vec3> = match prep.mapping {
                 GarmentMapping::Body => f

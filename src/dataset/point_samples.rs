@@ -68,10 +68,7 @@ impl AnimDataset<'_> {
         let (_, body, _) = &self.bodies[garment.body];
         let posed = body.pose(pose, SkinningMethod::Linear)?;
         let prep = &garment.prep;
-        let skeleton = posed
-            .skeleton
-            .as_ref()
-            .expect("a posed body has its skeleton");
+        let skeleton = &posed.skeleton;
         let layout = garment.maps.layout();
         if !matches!(layout, AnimLayout::Body(_)) {
             return Err(Error::InvalidArgument(format!(
@@ -112,7 +109,7 @@ pub fn point_features(
     skinned: &[Vec3],
     vertices: &[u32],
 ) -> PointSample {
-    let rf = posed.root.expect("a posed body has its root frame");
+    let rf = posed.root;
     let tris = &model.mesh(MeshId::Body).triangles;
     let pb = posed.mesh_positions(model, MeshId::Body);
     let rest_root = rf.rest_root;

@@ -150,7 +150,7 @@ pub struct ScanSample {
 
 /// [`ScanSample`] of world-frame scan points `scan` around `posed`.
 pub fn scan_sample(model: &BodyModel, posed: &PosedBody, scan: &[Vec3]) -> ScanSample {
-    let rf = posed.root.expect("a posed body has its root frame");
+    let rf = posed.root;
     let to_root = |p: Vec3| rf.point_to_root(p) - rf.rest_root;
     let pb = posed.mesh_positions(model, MeshId::Body);
     ScanSample {

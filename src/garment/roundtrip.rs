@@ -131,8 +131,8 @@ pub fn round_trip(
             )
         }
         Some(pb) => {
-            let sk = pb.skeleton.as_ref().expect("posed body has its skeleton");
-            let root = pb.root.expect("posed body has its root frame");
+            let sk = &pb.skeleton;
+            let root = pb.root;
             let garment = prep.skinned(body, sk);
             let posed_body = pb.mesh_positions(model, MeshId::Body);
             let shifts = rebuild::posed_shifts(&garment, &corrs, posed_body, body_tris, &root);
@@ -241,10 +241,7 @@ fn round_trip_cylinder(
     let plan = CylinderMapPlan::new(frame, &prep.rest, &g.triangles, res);
     let (source, root) = match posed {
         None => (prep.rest.clone(), None),
-        Some(pb) => {
-            let sk = pb.skeleton.as_ref().expect("posed body has its skeleton");
-            (prep.skinned(body, sk), pb.root)
-        }
+        Some(pb) => (prep.skinned(body, &pb.skeleton), Some(pb.root)),
     };
     let to_root = |p: Vec3| root.map(|rf| rf.point_to_root(p)).unwrap_or(p);
     let to_world = |p: Vec3| root.map(|rf| rf.point_to_world(p)).unwrap_or(p);

@@ -14,6 +14,7 @@
 //!    measured from the lowest the feet get in the clip.
 
 use crate::body::Skeleton;
+use crate::motion::stream::StreamState;
 use crate::motion::{Bvh, JointMap, Pose, SourceRest};
 use crate::{Error, Result};
 use glam::{Mat3, Quat, Vec3};
@@ -535,5 +536,41 @@ impl RetargetedClip {
         let i = x.floor() as usize;
         let j = (i + 1).min(self.poses.len() - 1);
         self.poses[i].interpolate(&self.poses[j], (x - i as f64) as f32)
+    }
+
+    /// Plays the clip at time `t` (seconds from its start): looping, it starts over at its end;
+    /// not looping, it holds its last pose and reports itself closed past its end.
+    pub fn play(&self, t: f64, looping: bool) -> (Pose, StreamState) {
+        let d = self.duration().max(1e-9);
+        let t = if looping { t.rem_euclid(d) } else { t };
+        let state = if !looping && t > d {
+            StreamState::Closed
+        } else {
+            StreamState::Live
+        };
+        (self.sample(t), state)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_clip_loops_or_holds_its_last_pose_and_closes() {
+        let poses = (0..3)
+            .map(|k| Pose {
+                root_translation: Vec3::X * k as f32,
+                ..Pose::rest(1)
+            })
+            .collect();
+        let clip = RetargetedClip {
+            poses,
+            frame_time: 0.5,
+        };
+        let x = |(p, s): (Pose, StreamState)| (p.root_translation.x, s);
+        assert_eq!(x(clip.play(0.5, false)), (1.0, StreamState::Live));
+        assert_eq!(x(clip.play(1.25, true)), (0.5, StreamState::Live));
+        assert_eq!(x(clip.play(1.25, false)), (2.0, StreamState::Closed));
     }
 }

@@ -44,15 +44,9 @@ pub struct BodyStep {
 }
 
 impl BodyStep {
-    /// The step's body from a body already posed (the rest root frame when it has none).
-    pub fn of(model: &BodyModel, body: &ShapedBody, posed: &PosedBody) -> Self {
-        let (root, skeleton) = match (&posed.root, &posed.skeleton) {
-            (Some(rf), Some(s)) => (*rf, s.clone()),
-            _ => {
-                let s = body.skeleton.forward(&Pose::rest(body.skeleton.len()));
-                (RootFrame::of(&body.skeleton, &s), s)
-            }
-        };
+    /// The step's body from a body already posed.
+    pub fn of(model: &BodyModel, posed: &PosedBody) -> Self {
+        let (root, skeleton) = (posed.root, posed.skeleton.clone());
         let local: Vec<Vec3> = posed
             .mesh_positions(model, MeshId::Body)
             .iter()
@@ -68,11 +62,7 @@ impl BodyStep {
 
     /// The step's body in `pose`.
     pub fn at(model: &BodyModel, body: &ShapedBody, pose: &Pose) -> Result<Self> {
-        Ok(Self::of(
-            model,
-            body,
-            &body.pose(pose, SkinningMethod::Linear)?,
-        ))
+        Ok(Self::of(model, &body.pose(pose, SkinningMethod::Linear)?))
     }
 
     /// The attachments' targets of `prep`: the skinned garment in the root frame.
@@ -274,7 +264,7 @@ impl<'a> GarmentStepper<'a> {
             self.step_to(model, body, &between, h, None)?;
         }
         check_continuity(body, &self.pose, pose, None)?;
-        let step = BodyStep::of(model, body, posed);
+        let step = BodyStep::of(model, posed);
         self.step_body(&step, body, h)?;
         self.pose = pose.clone();
         Ok(step)

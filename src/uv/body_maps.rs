@@ -113,11 +113,7 @@ impl BodyUvRaster {
         out.coverage.clone_from(&self.plan.coverage);
         let pos = body.mesh_positions(model, MeshId::Body);
         let nrm = &body.body_normals;
-        let root = body.root.unwrap_or(crate::body::RootFrame {
-            rest_root: Vec3::ZERO,
-            posed_root: Vec3::ZERO,
-            heading: glam::Quat::IDENTITY,
-        });
+        let root = body.root;
         let inv = root.heading.inverse();
         let shift = root.rest_root - inv * root.posed_root;
         for s in &self.plan.samples {

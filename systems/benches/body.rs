@@ -2,7 +2,7 @@
 //! Run single-threaded figures with `RAYON_NUM_THREADS=1 cargo bench -p deepcloth-systems`.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use deepcloth::body::{BodyModel, MacroParams, PosedBody, SkinningMethod};
+use deepcloth::body::{BodyModel, MacroParams, SkinningMethod};
 use deepcloth::motion::{Bvh, JointMap, Retargeter};
 use deepcloth::uv::{BodyMaps, BodyUvRaster, MapResolution};
 use std::hint::black_box;
@@ -22,7 +22,7 @@ fn setup() -> (
 
 fn skinning(c: &mut Criterion) {
     let (_, body, pose) = setup();
-    let mut out = PosedBody::default();
+    let mut out = body.pose(&pose, SkinningMethod::Linear).unwrap();
     let mut g = c.benchmark_group("skinning");
     for (name, method) in [
         ("lbs", SkinningMethod::Linear),

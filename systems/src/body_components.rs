@@ -40,7 +40,7 @@ pub struct CurrentPose {
     /// State of the source.
     pub state: StreamState,
     /// Why this character was skipped this frame, if it was (NaN input, for example).
-    pub fault: Option<String>,
+    pub fault: Option<deepcloth::Error>,
 }
 
 impl Default for CurrentPose {
@@ -58,9 +58,9 @@ impl Default for CurrentPose {
 #[derive(Component, Debug, Clone, Copy, PartialEq, Default)]
 pub struct Placement(pub glam::Vec3);
 
-/// The skinned body of this frame.
+/// The skinned body of this frame (none before the first usable pose).
 #[derive(Component, Debug, Clone, Default)]
-pub struct PosedBodyState(pub PosedBody);
+pub struct PosedBodyState(pub Option<PosedBody>);
 
 /// The root-frame body normal and position maps of this frame.
 #[derive(Component, Debug, Clone, Default)]

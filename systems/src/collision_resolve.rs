@@ -29,13 +29,13 @@ pub fn build_body_colliders(
     let m = &model.model;
     let tris = &m.mesh(MeshId::Body).triangles;
     bodies.par_iter_mut().for_each(|(posed, mut collider)| {
-        if posed.0.positions.is_empty() {
+        let Some(posed) = &posed.0 else {
             return;
-        }
-        let positions = posed.0.mesh_positions(m, MeshId::Body);
+        };
+        let positions = posed.mesh_positions(m, MeshId::Body);
         match &mut collider.0 {
-            Some(c) if posed.0.body_normals.len() == positions.len() => {
-                Arc::make_mut(c).refit(positions, &posed.0.body_normals);
+            Some(c) if posed.body_normals.len() == positions.len() => {
+                Arc::make_mut(c).refit(positions, &posed.body_normals);
             }
             _ => {
                 let groups = &model.triangle_bones;

@@ -158,7 +158,8 @@ pub fn run_crowd(
                         .map(|(b, _)| {
                             world
                                 .get::<PosedBodyState>(*b)
-                                .map(|p| p.0.mesh_positions(model, MeshId::Body).to_vec())
+                                .and_then(|p| p.0.as_ref())
+                                .map(|p| p.mesh_positions(model, MeshId::Body).to_vec())
                                 .unwrap_or_default()
                         })
                         .collect(),

@@ -5,7 +5,7 @@
 
 use crate::resources::{BodyModelResource, RuntimeConfig};
 use crate::{BodyMapsState, BodyShape, CurrentPose, PosedBodyState};
-use crate::{GarmentFault, GarmentLayer, GarmentModel, GarmentOf, GarmentVertices};
+use crate::{GarmentFault, GarmentLayer, GarmentModel, GarmentOf, GarmentVertices, RuntimeFault};
 use bevy_ecs::prelude::*;
 use bevy_tasks::{ComputeTaskPool, ParallelSlice};
 use deepcloth::body::{BodyModel, PosedBody, ShapedBody};
@@ -42,15 +42,12 @@ pub struct DeformInput<'a> {
 
 impl DeformInput<'_> {
     pub(crate) fn skeleton(&self) -> &deepcloth::body::PosedSkeleton {
-        self.posed
-            .skeleton
-            .as_ref()
-            .expect("deform_garments only passes posed bodies")
+        &self.posed.skeleton
     }
 }
 
 /// A garment's vertices this frame, or why it could not be deformed.
-pub type DeformResult = Result<Vec<Vec3>, String>;
+pub type DeformResult = Result<Vec<Vec3>, RuntimeFault>;
 
 /// Deforms all garments of a frame at once.
 pub trait GarmentDeformer: Send + Sync {
@@ -189,7 +186,7 @@ fn sim_body_frame(
             }
         };
         match state {
-            Err(e) => out[i] = Some((None, Err(e.to_string()))),
+            Err(e) => out[i] = Some((None, Err(e.into()))),
             Ok(s) => match groups.iter_mut().find(|(p, _, _)| *p == s.previous) {
                 Some((_, idx, sims)) => {
                     idx.push(i);
@@ -214,13 +211,13 @@ fn sim_body_frame(
                             };
                             (Some(state), Ok(verts))
                         }
-                        Err(e) => (None, Err(e.to_string())),
+                        Err(e) => (None, Err(e.into())),
                     });
                 }
             }
             Err(e) => {
                 for &i in &idx {
-                    out[i] = Some((None, Err(e.to_string())));
+                    out[i] = Some((None, Err(e.clone().into())));
                 }
             }
         }
@@ -351,16 +348,16 @@ pub fn deform_garments(
         let Ok((shape, posed, current, maps)) = bodies.get(owner.0) else {
             continue;
         };
-        if posed.0.skeleton.is_none() || current.fault.is_some() {
+        let (Some(posed), None) = (&posed.0, &current.fault) else {
             continue;
-        }
+        };
         order.push(e);
         inputs.push(DeformInput {
             entity: e,
             body_entity: owner.0,
             garment: &garment.0,
             body: &shape.0,
-            posed: &posed.0,
+            posed,
             model: &model.model,
             maps: &maps.0,
             plan: layer.map(|l| &*l.plan),

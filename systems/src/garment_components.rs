@@ -44,7 +44,7 @@ pub struct GarmentMesh {
 
 /// Why the deformer could not deform this garment this frame (it keeps its last vertices).
 #[derive(Component, Debug, Clone, Default)]
-pub struct GarmentFault(pub Option<String>);
+pub struct GarmentFault(pub Option<crate::RuntimeFault>);
 
 /// Where a garment sits in its outfit's layers, and its map plan on the body chart (the layer
 /// resolve works texel by texel). Garments without one are not layered.

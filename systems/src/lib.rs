@@ -14,6 +14,7 @@ mod collision_resolve;
 pub mod crowd;
 pub mod crowd_run;
 mod deform;
+mod faults;
 mod garment_components;
 mod mesh_rebuild;
 pub mod neural_deform;
@@ -33,6 +34,7 @@ pub use body_components::{
 pub use deform::{
     ActiveDeformer, DeformInput, DeformResult, GarmentDeformer, SimulatedDeformer, SkinnedDeformer,
 };
+pub use faults::RuntimeFault;
 pub use garment_components::{
     GarmentFault, GarmentLayer, GarmentMesh, GarmentModel, GarmentOf, GarmentVertices,
 };

@@ -49,7 +49,8 @@ pub fn rebuild_meshes(
             let (Some(layer), Ok((posed, maps))) = (layer, bodies.get(owner.0)) else {
                 return;
             };
-            let Some(root) = posed.0.root else { return };
+            let Some(posed) = &posed.0 else { return };
+            let root = posed.root;
             if maps.0.res != layer.plan.res {
                 return;
             }
@@ -57,7 +58,7 @@ pub fn rebuild_meshes(
                 &layer.plan,
                 &mesh.positions,
                 &garment.0.correspondences,
-                posed.0.mesh_positions(&model.model, MeshId::Body),
+                posed.mesh_positions(&model.model, MeshId::Body),
                 body_tris,
                 &root,
                 &maps.0,

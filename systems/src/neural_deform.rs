@@ -10,6 +10,7 @@
 //! (its surface over the last few frames, by the frames' `dt`), as training gets it from the
 //! stored poses before a frame.
 
+use crate::RuntimeFault;
 use crate::deform::{DeformInput, DeformResult, GarmentDeformer, par_garments};
 use bevy_ecs::entity::Entity;
 use deepcloth::body::MeshId;
@@ -155,7 +156,7 @@ impl NeuralDeformer {
             let (clock, history) = self.history.entry(f.body_entity).or_default();
             *clock += f.dt as f64;
             history.push(*clock, f.posed.mesh_positions(f.model, MeshId::Body));
-            let heading = f.posed.root.map_or(glam::Quat::IDENTITY, |r| r.heading);
+            let heading = f.posed.root.heading;
             seen.insert(f.body_entity, history.motion(raster, heading));
         }
         self.history.retain(|b, _| seen.contains_key(b));
@@ -212,13 +213,16 @@ impl NeuralDeformer {
                         let values = predicted_offsets(f.garment, layout, pred, x, residual);
                         Ok(layout.world(f.model, f.posed, f.garment, &values))
                     } else {
-                        Err("AnimNet's output is not finite".into())
+                        Err(RuntimeFault::NotFinite { network: "AnimNet" })
                     });
                 }
             }
             Err(e) => {
                 for (i, _) in picked {
-                    out[*i] = Some(Err(format!("AnimNet: {e}")));
+                    out[*i] = Some(Err(RuntimeFault::Network {
+                        network: "AnimNet",
+                        source: e.clone(),
+                    }));
                 }
             }
         }

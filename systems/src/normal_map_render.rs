@@ -11,8 +11,8 @@ pub fn render_body_maps(
 ) {
     let (m, raster) = (&model.model, &model.raster);
     q.par_iter_mut().for_each(|(current, posed, mut maps)| {
-        if current.fault.is_none() && !posed.0.positions.is_empty() {
-            raster.render(m, &posed.0, &mut maps.0);
+        if let (None, Some(posed)) = (&current.fault, &posed.0) {
+            raster.render(m, posed, &mut maps.0);
         }
     });
 }

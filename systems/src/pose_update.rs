@@ -3,7 +3,6 @@
 use crate::resources::{FrameClock, RuntimeConfig};
 use crate::{BodyShape, CurrentPose, Placement, PoseSource, PosedBodyState};
 use bevy_ecs::prelude::*;
-use deepcloth::motion::stream::StreamState;
 
 /// Moves the clock one fixed step (the first frame stays at time 0).
 pub fn advance_clock(mut clock: ResMut<FrameClock>, config: Res<RuntimeConfig>) {
@@ -35,19 +34,7 @@ pub fn update_poses(
                     clip,
                     offset,
                     looping,
-                } => {
-                    let d = clip.duration().max(1e-9);
-                    let mut ct = t + *offset;
-                    if *looping {
-                        ct = ct.rem_euclid(d);
-                    }
-                    let state = if !*looping && ct > d {
-                        StreamState::Closed
-                    } else {
-                        StreamState::Live
-                    };
-                    (clip.sample(ct), state)
-                }
+                } => clip.play(t + *offset, *looping),
                 PoseSource::Stream(rx) => rx.sample(t),
             };
             let placed = match placement {
@@ -58,7 +45,12 @@ pub fn update_poses(
                 }
                 _ => std::borrow::Cow::Borrowed(&pose),
             };
-            match shape.0.pose_into(&placed, method, &mut posed.0) {
+            // Reuse last frame's buffers when there are some.
+            let result = match &mut posed.0 {
+                Some(body) => shape.0.pose_into(&placed, method, body),
+                None => shape.0.pose(&placed, method).map(|b| posed.0 = Some(b)),
+            };
+            match result {
                 Ok(()) => {
                     current.pose = pose;
                     current.state = state;
@@ -66,7 +58,7 @@ pub fn update_poses(
                 }
                 Err(e) => {
                     current.state = state;
-                    current.fault = Some(e.to_string());
+                    current.fault = Some(e);
                 }
             }
         });

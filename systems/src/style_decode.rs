@@ -6,7 +6,9 @@
 
 use crate::BodyShape;
 use crate::resources::{BodyModelResource, RuntimeConfig};
-use crate::{GarmentFault, GarmentLayer, GarmentMesh, GarmentModel, GarmentOf, GarmentVertices};
+use crate::{
+    GarmentFault, GarmentLayer, GarmentMesh, GarmentModel, GarmentOf, GarmentVertices, RuntimeFault,
+};
 use bevy_ecs::prelude::*;
 use deepcloth::body::ShapedBody;
 use deepcloth::garment::library::{GarmentMapping, prepare_regenerated};
@@ -93,7 +95,11 @@ pub fn decode_styles(
     kinds.sort_by_key(|k| k.name());
     for kind in kinds {
         let items = &by_kind[&kind];
-        let fault = |commands: &mut Commands, e: Entity, why: String| {
+        let paramnet = |source| RuntimeFault::Network {
+            network: "ParamNet",
+            source,
+        };
+        let fault = |commands: &mut Commands, e: Entity, why: RuntimeFault| {
             commands.entity(e).insert(GarmentFault(Some(why)));
         };
         let Some(model) = models.as_ref().and_then(|m| m.get(kind)) else {
@@ -101,7 +107,10 @@ pub fn decode_styles(
                 fault(
                     &mut commands,
                     *e,
-                    format!("no ParamNet model for {}", kind.name()),
+                    RuntimeFault::NoModel {
+                        network: "ParamNet",
+                        kind,
+                    },
                 );
             }
             continue;
@@ -115,7 +124,7 @@ pub fn decode_styles(
                     latents.push(z);
                     ok.push((*e, *owner));
                 }
-                Err(err) => fault(&mut commands, *e, err.to_string()),
+                Err(err) => fault(&mut commands, *e, paramnet(err)),
             }
         }
         if latents.is_empty() {
@@ -125,14 +134,14 @@ pub fn decode_styles(
             Ok(m) => m,
             Err(err) => {
                 for (e, _) in &ok {
-                    fault(&mut commands, *e, err.to_string());
+                    fault(&mut commands, *e, paramnet(err.clone()));
                 }
                 continue;
             }
         };
         for ((e, owner), map) in ok.into_iter().zip(maps) {
             let Ok(shape) = bodies.get(owner.0) else {
-                fault(&mut commands, e, "its body has no shape".into());
+                fault(&mut commands, e, RuntimeFault::NoBody);
                 continue;
             };
             let built = mappers
@@ -174,7 +183,7 @@ pub fn decode_styles(
                         None => entity.remove::<GarmentLayer>(),
                     };
                 }
-                Err(err) => fault(&mut commands, e, err.to_string()),
+                Err(err) => fault(&mut commands, e, err.into()),
             }
         }
     }

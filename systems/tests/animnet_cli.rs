@@ -88,7 +88,7 @@ fn write_scan(path: &Path, name: &str, frame: usize) {
             deepcloth::body::SkinningMethod::Linear,
         )
         .unwrap();
-    let verts = prep.skinned(&body, posed.skeleton.as_ref().unwrap());
+    let verts = prep.skinned(&body, &posed.skeleton);
     let mut text = String::new();
     for v in &verts {
         writeln!(text, "v {} {} {}", v.x, v.y, v.z).unwrap();
@@ -546,7 +546,7 @@ fn an_untrained_skirt_model_is_skinning_in_eval_and_in_the_deformer() {
         dt: 1.0 / 30.0,
     };
     let out = deformer.deform(&[input]).remove(0).unwrap();
-    let skinned = prep.skinned(&body, posed.skeleton.as_ref().unwrap());
+    let skinned = prep.skinned(&body, &posed.skeleton);
     let gap = out
         .iter()
         .zip(&skinned)

@@ -94,7 +94,7 @@ fn a_crowd_steps_resolves_its_layers_and_hides_skin_under_clothes() {
     let w = app.world();
     let tris = &model.mesh(MeshId::Body).triangles;
     for (body, garments) in &entities.characters {
-        let posed = &w.get::<PosedBodyState>(*body).unwrap().0;
+        let posed = w.get::<PosedBodyState>(*body).unwrap().0.as_ref().unwrap();
         let collider = MeshCollider::new(posed.mesh_positions(model, MeshId::Body), tris);
         let skin = w.get::<BodyMesh>(*body).unwrap();
         assert!(skin.hidden_vertices > 0, "real outfits hide skin");
@@ -140,8 +140,8 @@ fn the_simulated_deformer_drives_garments_and_forgets_removed_ones() {
         app.update();
     }
     let (body, garments) = &entities.characters[0];
-    let posed = &app.world().get::<PosedBodyState>(*body).unwrap().0;
-    let skeleton = posed.skeleton.as_ref().unwrap();
+    let posed = app.world().get::<PosedBodyState>(*body).unwrap();
+    let skeleton = &posed.0.as_ref().unwrap().skeleton;
     let shape = &app.world().get::<BodyShape>(*body).unwrap().0;
     for &g in garments {
         let w = app.world();
@@ -193,13 +193,7 @@ fn characters_join_and_leave_a_running_crowd() {
     }
     let w = app.world();
     let (new_body, new_garments) = &more.characters[0];
-    assert!(
-        w.get::<PosedBodyState>(*new_body)
-            .unwrap()
-            .0
-            .skeleton
-            .is_some()
-    );
+    assert!(w.get::<PosedBodyState>(*new_body).unwrap().0.is_some());
     for &g in new_garments {
         assert!(!w.get::<GarmentMesh>(g).unwrap().positions.is_empty());
     }

@@ -188,7 +188,12 @@ fn crowd_scene_and_runtime(dir: &Path) -> (Vec<glam::Vec3>, Vec<Vec<glam::Vec3>>
     }
     let (body, garments) = &crowd.characters[0];
     let w = app.world();
-    let posed = &w.get::<deepcloth_systems::PosedBodyState>(*body).unwrap().0;
+    let posed = w
+        .get::<deepcloth_systems::PosedBodyState>(*body)
+        .unwrap()
+        .0
+        .as_ref()
+        .unwrap();
     let body_now = posed.mesh_positions(&model, MeshId::Body).to_vec();
     let garments_now = garments
         .iter()

@@ -54,10 +54,13 @@ fn a_styled_garment_decodes_animates_and_redecodes_when_its_style_changes() {
     let world = app.world();
     let fault = world.get::<GarmentFault>(unmodelled).unwrap();
     assert!(
-        fault
-            .0
-            .as_deref()
-            .is_some_and(|f| f.contains("no ParamNet model")),
+        matches!(
+            fault.0,
+            Some(deepcloth_systems::RuntimeFault::NoModel {
+                network: "ParamNet",
+                ..
+            })
+        ),
         "{fault:?}"
     );
     let garment = world.get::<GarmentModel>(styled).expect("decoded");

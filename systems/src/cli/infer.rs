@@ -240,17 +240,23 @@ pub fn body_from_obj(path: &Path, shape: &str) -> Result<(BodyModel, PosedBody)>
     let mut positions = body.rest.clone();
     positions[start..start + rest.len()].copy_from_slice(posed);
     let body_normals = deepcloth::mesh::vertex_normals(posed, &mesh.triangles);
+    // A mesh carries no joints: the skeleton is the rest one carried by the fitted root frame.
+    let posed_root = cb + heading * (root - ca);
+    let mut pose = deepcloth::motion::Pose::rest(body.skeleton.len());
+    pose.rotations[body.skeleton.root()] = heading;
+    pose.root_translation = posed_root - root;
+    let skeleton = body.skeleton.forward(&pose);
     Ok((
         model,
         PosedBody {
             positions,
             body_normals,
-            skeleton: None,
-            root: Some(deepcloth::body::RootFrame {
+            skeleton,
+            root: deepcloth::body::RootFrame {
                 rest_root: root,
-                posed_root: cb + heading * (root - ca),
+                posed_root,
                 heading,
-            }),
+            },
         },
     ))
 }
@@ -379,7 +385,7 @@ mod tests {
         )
         .unwrap();
         let (_, fitted) = body_from_obj(&path, "").unwrap();
-        let (a, b) = (posed.root.unwrap(), fitted.root.unwrap());
+        let (a, b) = (posed.root, fitted.root);
         assert!(a.heading.angle_between(b.heading).to_degrees() < 3.0);
         assert!(
             a.posed_root.distance(b.posed_root) < 0.03,

@@ -4,7 +4,7 @@
 use crate::cli::common::{read_clip, shaped_body};
 use clap::Args;
 use deepcloth::Result;
-use deepcloth::body::{MeshId, RootFrame, SkinningMethod};
+use deepcloth::body::{MeshId, SkinningMethod};
 use deepcloth::io::write_png_rgb;
 use deepcloth::motion::{JointMap, Retargeter};
 use deepcloth::render::{Canvas, OrthoView};
@@ -92,10 +92,8 @@ pub fn run(a: RetargetCheckArgs) -> Result<()> {
                 let f = k * (bvh.frames() - 1) / (tiles - 1).max(1);
                 let pose = rt.pose(&bvh, f)?;
                 let posed = body.pose(&pose, SkinningMethod::Linear)?;
-                let sk = posed.skeleton.as_ref().expect("pose sets the skeleton");
-                let rf = posed
-                    .root
-                    .unwrap_or_else(|| RootFrame::of(&body.skeleton, sk));
+                let sk = &posed.skeleton;
+                let rf = posed.root;
                 let pts: Vec<_> = posed
                     .mesh_positions(&model, MeshId::Body)
                     .iter()

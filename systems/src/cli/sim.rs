@@ -204,7 +204,7 @@ fn contact_sheet<'a>(
     for k in 0..tiles {
         let (pose, garments) = frame(k * (count - 1) / (tiles - 1).max(1));
         let posed = body.pose(pose, SkinningMethod::Linear)?;
-        let rf = posed.root.expect("a posed body has its root frame");
+        let rf = posed.root;
         let to_root = |ps: &[glam::Vec3]| -> Vec<glam::Vec3> {
             ps.iter().map(|p| rf.point_to_root(*p)).collect()
         };

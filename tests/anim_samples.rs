@@ -48,7 +48,7 @@ fn a_sampled_dataset_gives_animnet_samples_that_read_back_to_its_frames() {
     let tests: Vec<_> = manifest
         .sequences
         .iter()
-        .filter(|s| s.split == "test")
+        .filter(|s| s.split == deepcloth::dataset::Split::Test)
         .collect();
     assert!(!tests.is_empty() && tests.iter().all(|s| s.motion.starts_with("01_03@")));
     assert!(
@@ -59,7 +59,7 @@ fn a_sampled_dataset_gives_animnet_samples_that_read_back_to_its_frames() {
 
     let res = MapResolution::from_texels(64).unwrap();
     let mut data = AnimDataset::open(&out, &model, res, MaskEncoding::BiDistance).unwrap();
-    let all = data.sequences("all", None);
+    let all = data.sequences(None, None);
     assert!(!all.is_empty());
     let r = 64;
     for &i in &all {

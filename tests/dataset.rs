@@ -1,8 +1,11 @@
 //! The dataset generator end to end on a tiny recipe: files, reader, checksums, splits, resume.
 
 use deepcloth::body::{BodyModel, MacroParams, MeshId, SkinningMethod};
-use deepcloth::dataset::{DatasetRecipe, MotionSource, generate, read_garment, read_sequence};
+use deepcloth::dataset::{
+    DatasetRecipe, MotionSource, Split, generate, read_garment, read_sequence,
+};
 use deepcloth::garment::BodySurface;
+use deepcloth::garment::GarmentKind;
 use deepcloth::garment::library::prepare;
 
 #[test]
@@ -42,9 +45,9 @@ fn a_tiny_dataset_writes_reads_back_and_resumes() {
         // 01_03 (here its window from frame 900) is test only; of two garments, the last is
         // held out for validation.
         let expected = match (s.motion.as_str(), s.garment) {
-            ("01_03@900", _) => "test",
-            (_, 1) => "val",
-            _ => "train",
+            ("01_03@900", _) => Split::Test,
+            (_, 1) => Split::Val,
+            _ => Split::Train,
         };
         assert_eq!(s.split, expected, "{} on {}", s.garment, s.motion);
         assert_eq!(
@@ -65,7 +68,7 @@ fn a_tiny_dataset_writes_reads_back_and_resumes() {
         let stored = read_garment(&out.join(&g.file)).unwrap();
         let (rest, tris, corrs) = (&stored.rest, &stored.triangles, &stored.body_points);
         assert_eq!(seq.offsets[0].len(), rest.len());
-        assert_eq!(corrs.is_none(), g.kind == "skirt");
+        assert_eq!(corrs.is_none(), g.kind == GarmentKind::Skirt);
         // Rebuild the garment from the stored pose and offsets: it must sit on the body.
         let bt = &model.mesh(MeshId::Body).triangles;
         let rebuild = |f: usize| {
@@ -119,7 +122,11 @@ fn a_tiny_dataset_writes_reads_back_and_resumes() {
             .map(|p| collider.signed_distance(*p).0.abs())
             .fold(0.0f32, f32::max);
         // Flared skirts stand off the legs; pants hug them.
-        let limit = if g.kind == "skirt" { 0.5 } else { 0.1 };
+        let limit = if g.kind == GarmentKind::Skirt {
+            0.5
+        } else {
+            0.1
+        };
         assert!(
             far < limit,
             "{}: a rebuilt vertex is {far} m from the body",

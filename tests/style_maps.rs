@@ -4,7 +4,8 @@
 //! identically, refusing another recipe in its place.
 
 use deepcloth::body::{BodyModel, MacroParams};
-use deepcloth::dataset::style_maps::{MapSplit, StyleMapRecipe, StyleMapSet};
+use deepcloth::dataset::Split;
+use deepcloth::dataset::style_maps::{StyleMapRecipe, StyleMapSet};
 use deepcloth::garment::library::{GarmentMapping, prepare, prepare_regenerated};
 use deepcloth::garment::rest_maps::RestMapper;
 use deepcloth::uv::{MapResolution, MaskEncoding};
@@ -88,8 +89,8 @@ fn style_map_sets_are_rebuilt_written_and_read_back() {
             .filter(|&&i| set.entries[i].real)
             .count()
     };
-    assert_eq!((real(MapSplit::Train), real(MapSplit::Test)), (4, 2));
-    assert_eq!(set.indices(MapSplit::Val).len(), 2);
+    assert_eq!((real(Split::Train), real(Split::Test)), (4, 2));
+    assert_eq!(set.indices(Split::Val).len(), 2);
     assert_eq!(StyleMapSet::read(&path).unwrap(), set);
     assert_eq!(
         StyleMapSet::load_or_build(&path, &recipe, &model, &body).unwrap(),

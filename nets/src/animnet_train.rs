@@ -11,8 +11,8 @@ use crate::batch::stack_channels;
 use crate::error::{NetError, Result};
 use crate::train_loop::{CosineSchedule, StepReport, TrainState, TrainTask, open_run, run_steps};
 use burn::prelude::*;
-use deepcloth::dataset::Sequence;
 use deepcloth::dataset::anim_samples::{AnimDataset, AnimInput, AnimSample, SHIFT_SCALE_M};
+use deepcloth::dataset::{Sequence, Split};
 use deepcloth::garment::GarmentKind;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -100,10 +100,9 @@ impl AnimDataRecipe {
 
     /// Rest-map channels of its garments: 4 for skirts (on the cylinder), else 2.
     pub fn garment_channels(&self) -> Result<usize> {
-        Ok(match self.garment_kind()? {
-            Some(GarmentKind::Skirt) => 4,
-            _ => 2,
-        })
+        Ok(self
+            .garment_kind()?
+            .map_or(2, GarmentKind::rest_map_channels))
     }
 }
 
@@ -218,19 +217,19 @@ impl<'d, 'm> AnimEntries<'d, 'm> {
         val_samples: usize,
         seed: u64,
     ) -> Result<Self> {
-        let expand = |split: &str| -> Vec<Entry> {
+        let expand = |split: Split| -> Vec<Entry> {
             data.iter()
                 .enumerate()
                 .flat_map(|(d, set)| {
                     let frames = set.frames();
-                    set.sequences(split, kind)
+                    set.sequences(Some(split), kind)
                         .into_iter()
                         .flat_map(move |s| (0..frames).map(move |f| (d, s, f)))
                 })
                 .collect()
         };
-        let train = expand("train");
-        let mut val = expand("val");
+        let train = expand(Split::Train);
+        let mut val = expand(Split::Val);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x7A1D_5EED);
         val.shuffle(&mut rng);
         val.truncate(val_samples);

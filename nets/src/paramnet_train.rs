@@ -14,7 +14,8 @@ use crate::pca::Pca;
 use crate::train_loop::{CosineSchedule, TrainTask, open_run, run_steps};
 pub use crate::train_loop::{StepReport, TrainState};
 use burn::prelude::*;
-use deepcloth::dataset::style_maps::{MapSplit, StyleMapRecipe, StyleMapSet};
+use deepcloth::dataset::Split;
+use deepcloth::dataset::style_maps::{StyleMapRecipe, StyleMapSet};
 use deepcloth::garment::map_tensor::DISTANCE_SCALE_M;
 use deepcloth::uv::MaskEncoding;
 use rand::SeedableRng;
@@ -147,7 +148,7 @@ fn rings(res: usize) -> f32 {
 /// The batch order of epoch `epoch`: the training entries (real ones repeated), shuffled.
 fn epoch_order(set: &StyleMapSet, cfg: &ParamNetTrainConfig, epoch: u64) -> Vec<usize> {
     let mut order = Vec::new();
-    for i in set.indices(MapSplit::Train) {
+    for i in set.indices(Split::Train) {
         let times = if set.entries[i].real {
             cfg.real_repeat.max(1)
         } else {
@@ -168,7 +169,7 @@ fn batch_entries(set: &StyleMapSet, cfg: &ParamNetTrainConfig, step: u64) -> Res
     if per_epoch == 0 {
         return Err(NetError::Input(format!(
             "{} training maps for batches of {}",
-            set.indices(MapSplit::Train).len(),
+            set.indices(Split::Train).len(),
             cfg.batch
         )));
     }
@@ -341,7 +342,7 @@ pub fn train(
         run,
         set,
         encoding,
-        val_idx: set.indices(MapSplit::Val),
+        val_idx: set.indices(Split::Val),
         device: device.clone(),
     };
     let Some((valid, state)) = run_steps(dir, &mut task, net, optim, state, &ad, on_step, stop)?
@@ -349,7 +350,7 @@ pub fn train(
         return Ok(None);
     };
     let model = crate::train_loop::save_model(valid.clone(), dir)?;
-    let z = latents(&valid, set, &set.indices(MapSplit::Train), encoding, device)?;
+    let z = latents(&valid, set, &set.indices(Split::Train), encoding, device)?;
     let pca = Pca::fit(&z, run.train.pca_share, device)?;
     let pca_json =
         serde_json::to_vec_pretty(&pca).map_err(|e| NetError::run(dir, e.to_string()))?;

@@ -13,6 +13,7 @@
 //! pair new maps with old frames.
 
 use crate::body::{BodyModel, MacroParams, MeshId, PosedBody, ShapedBody, SkinningMethod};
+use crate::dataset::Split;
 use crate::dataset::format::{DatasetManifest, Sequence, read_garment, read_sequence};
 use crate::error::Place;
 use crate::garment::library::{PreparedGarment, prepare};
@@ -156,25 +157,22 @@ impl<'m> AnimDataset<'m> {
 
     /// The kind of garment `g` of the manifest.
     pub fn kind(&self, g: usize) -> Option<GarmentKind> {
-        self.manifest
-            .garments
-            .get(g)
-            .and_then(|r| GarmentKind::parse(&r.kind).ok())
+        self.manifest.garments.get(g).map(|r| r.kind)
     }
 
     /// Indices into the manifest's sequences of those written, in `split` (any split for
-    /// `all`), of a garment of `kind` (`None`: every body-UV kind, the kinds one model takes
+    /// `None`), of a garment of `kind` (`None`: every body-UV kind, the kinds one model takes
     /// on the body chart; skirts only when asked for).
-    pub fn sequences(&self, split: &str, kind: Option<GarmentKind>) -> Vec<usize> {
+    pub fn sequences(&self, split: Option<Split>, kind: Option<GarmentKind>) -> Vec<usize> {
         self.manifest
             .sequences
             .iter()
             .enumerate()
-            .filter(|(_, s)| s.file.is_some() && (split == "all" || s.split == split))
+            .filter(|(_, s)| s.file.is_some() && split.is_none_or(|x| s.split == x))
             .filter(|(_, s)| {
                 let k = self.kind(s.garment);
                 match kind {
-                    None => k.is_some_and(|k| k != GarmentKind::Skirt),
+                    None => k.is_some_and(|k| !k.uses_cylinder()),
                     Some(_) => k == kind,
                 }
             })

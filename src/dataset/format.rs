@@ -12,8 +12,9 @@
 //! position itself).
 
 use crate::body::MacroParams;
+use crate::dataset::Split;
 use crate::error::Place;
-use crate::garment::Correspondence;
+use crate::garment::{Correspondence, GarmentKind};
 use crate::io::ByteReader;
 use crate::motion::Pose;
 use crate::{Error, Result};
@@ -29,8 +30,8 @@ pub const FORMAT_VERSION: u32 = 1;
 pub struct GarmentRecord {
     /// Garment name.
     pub name: String,
-    /// Kind (`upper`, `lower`, `skirt`, `jumpsuit`).
-    pub kind: String,
+    /// Kind (serialised `upper`, `lower`, `skirt`, `jumpsuit`).
+    pub kind: GarmentKind,
     /// Its file, relative to the dataset folder.
     pub file: String,
     /// Parameters of a procedural garment (null for real outfits).
@@ -50,8 +51,8 @@ pub struct SequenceRecord {
     pub motion: String,
     /// Body shape.
     pub shape: MacroParams,
-    /// `train`, `val` or `test`.
-    pub split: String,
+    /// Split (serialised `train`, `val` or `test`).
+    pub split: Split,
     /// File, relative to the dataset folder (none when skipped).
     pub file: Option<String>,
     /// sha256 of the file.

@@ -3,6 +3,7 @@
 //! interrupted run resumes where it stopped.
 
 use crate::body::{BodyModel, MacroParams};
+use crate::dataset::Split;
 use crate::dataset::format::{
     DatasetManifest, FORMAT_VERSION, GarmentRecord, SequenceRecord, encode_garment,
 };
@@ -245,11 +246,11 @@ pub fn generate_until(
                             // held out (the last one of a spec with fewer than ten, so that
                             // val is never empty).
                             let split = if m.is_evaluation_clip() {
-                                "test"
+                                Split::Test
                             } else if gi % 10 == 9 || (n > 1 && n < 10 && gi == n - 1) {
-                                "val"
+                                Split::Val
                             } else {
-                                "train"
+                                Split::Train
                             };
                             (gi, mi, split)
                         })
@@ -272,7 +273,7 @@ pub fn generate_until(
                     garments.extend(prepare(&units[u], model, &body, &surface)?);
                     range_of.insert(u, first..garments.len());
                 }
-                let wanted: Vec<(usize, usize, &str)> = mine
+                let wanted: Vec<(usize, usize, Split)> = mine
                     .iter()
                     .enumerate()
                     .flat_map(|(mi, p)| range_of[&p.unit].clone().map(move |gi| (gi, mi, p.split)))
@@ -342,10 +343,7 @@ pub fn generate_until(
             write_atomic(&out.join(&file), &bytes)?;
             manifest.garments.push(GarmentRecord {
                 name: format!("{}@shape{si}", prep.garment.name),
-                kind: serde_json::to_value(prep.garment.kind)
-                    .ok()
-                    .and_then(|v| v.as_str().map(String::from))
-                    .unwrap_or_default(),
+                kind: prep.garment.kind,
                 file,
                 parameters: prep
                     .spec
@@ -392,7 +390,7 @@ pub fn generate_until(
                         garment: g_index,
                         motion,
                         shape: *shape,
-                        split: split.into(),
+                        split,
                         file: None,
                         sha256: None,
                         penetration: None,

@@ -11,6 +11,7 @@ mod jobs;
 pub mod point_samples;
 pub mod sampling;
 pub mod scans;
+mod split;
 pub mod style_maps;
 
 pub use baseline::SkinnedBaseline;
@@ -22,3 +23,4 @@ pub use generate::{
     DatasetRecipe, GenerateStats, MotionSource, PENDING, clip_windows, generate, generate_until,
     random_pose_clip,
 };
+pub use split::Split;

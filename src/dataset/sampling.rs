@@ -3,6 +3,7 @@
 //! gets many garments, shapes and motions at a bounded cost.
 
 use crate::body::MacroParams;
+use crate::dataset::Split;
 use crate::dataset::generate::{MotionSource, sha256_hex};
 use crate::motion::Bvh;
 use crate::{Error, Result};
@@ -67,7 +68,7 @@ pub struct PlannedSequence {
     /// The motion window.
     pub motion: MotionSource,
     /// `train`, `val` or `test`.
-    pub split: &'static str,
+    pub split: Split,
 }
 
 impl Sampling {
@@ -130,7 +131,11 @@ impl Sampling {
                 let c = &self.train_clips[rng.random_range(0..self.train_clips.len())];
                 window(&mut rng, c)
             };
-            let split = if k % 10 == 9 { "val" } else { "train" };
+            let split = if k % 10 == 9 {
+                Split::Val
+            } else {
+                Split::Train
+            };
             plan.push(PlannedSequence {
                 unit,
                 shape,
@@ -146,7 +151,7 @@ impl Sampling {
                 unit,
                 shape,
                 motion: window(&mut rng, c),
-                split: "test",
+                split: Split::Test,
             });
         }
         Ok(plan)
@@ -237,11 +242,11 @@ mod tests {
                 MotionSource::Random(_) => randoms += 1,
             }
             let want = if k >= 200 {
-                "test"
+                Split::Test
             } else if k % 10 == 9 {
-                "val"
+                Split::Val
             } else {
-                "train"
+                Split::Train
             };
             assert_eq!(p.split, want);
         }

@@ -9,10 +9,11 @@
 //! another mask encoding read the same file ([`StyleMapSet::encoded`]).
 
 use crate::body::{BodyModel, ShapedBody};
+use crate::dataset::Split;
 use crate::error::Place;
+use crate::garment::GarmentKind;
 use crate::garment::library::{PreparedGarment, prepare, prepare_procedural};
 use crate::garment::map_tensor::MapTensor;
-use crate::garment::outfit::GarmentKind;
 use crate::garment::rest_maps::RestMapper;
 use crate::garment::style_space::{StyleSplit, styles};
 use crate::io::{ByteReader, write_atomic};
@@ -41,25 +42,13 @@ pub struct StyleMapRecipe {
     pub real: bool,
 }
 
-/// Which split an entry is in.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum MapSplit {
-    /// Fitted on.
-    Train,
-    /// Watched during training (same side of the space as training).
-    Val,
-    /// Held-out styles and held-out real garments.
-    Test,
-}
-
 /// One garment of the set.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StyleMapEntry {
     /// Garment name (`style/upper_train_0012`, `female_casualsuit01/upper`).
     pub name: String,
     /// Its split.
-    pub split: MapSplit,
+    pub split: Split,
     /// Whether it is a real garment.
     pub real: bool,
 }
@@ -88,13 +77,13 @@ fn style_entries(kind: GarmentKind, r: &StyleMapRecipe) -> Vec<StyleMapEntry> {
     };
     let mut out = Vec::new();
     for (name, _) in styles(kind, StyleSplit::Train, 0..r.train) {
-        out.push(entry(name, MapSplit::Train));
+        out.push(entry(name, Split::Train));
     }
     for (name, _) in styles(kind, StyleSplit::Train, r.train..r.train + r.val) {
-        out.push(entry(name, MapSplit::Val));
+        out.push(entry(name, Split::Val));
     }
     for (name, _) in styles(kind, StyleSplit::Test, 0..r.test) {
-        out.push(entry(name, MapSplit::Test));
+        out.push(entry(name, Split::Test));
     }
     out
 }
@@ -105,7 +94,7 @@ pub fn real_garments(
     model: &BodyModel,
     body: &ShapedBody,
     mapper: &RestMapper,
-) -> Result<Vec<(PreparedGarment, MapSplit)>> {
+) -> Result<Vec<(PreparedGarment, Split)>> {
     let all = prepare("real", model, body, &mapper.surface)?;
     Ok(all
         .into_iter()
@@ -114,11 +103,7 @@ pub fn real_garments(
             let held = HELD_OUT_OUTFITS
                 .iter()
                 .any(|o| p.garment.name.starts_with(&format!("{o}/")));
-            let split = if held {
-                MapSplit::Test
-            } else {
-                MapSplit::Train
-            };
+            let split = if held { Split::Test } else { Split::Train };
             (p, split)
         })
         .collect())
@@ -157,7 +142,7 @@ pub fn build(recipe: &StyleMapRecipe, model: &BodyModel, body: &ShapedBody) -> R
 
 impl StyleMapSet {
     /// Indices of the entries in `split`.
-    pub fn indices(&self, split: MapSplit) -> Vec<usize> {
+    pub fn indices(&self, split: Split) -> Vec<usize> {
         (0..self.entries.len())
             .filter(|&i| self.entries[i].split == split)
             .collect()

@@ -5,9 +5,10 @@ use crate::body::PosedSkeleton;
 use crate::body::bundle::SkinWeights;
 use crate::body::skinning::{BoneTransforms, skin_linear};
 use crate::body::{BodyModel, ShapedBody};
+use crate::garment::GarmentKind;
 use crate::garment::correspondence::BodySurface;
 use crate::garment::cylindrical::CylinderFrame;
-use crate::garment::outfit::{Garment, GarmentKind, Outfit};
+use crate::garment::outfit::{Garment, Outfit};
 use crate::garment::procedural::{self, ProceduralSpec};
 use crate::garment::push_out::{DEFAULT_THICKNESS_M, push_out};
 use crate::garment::{Correspondence, CorrespondenceStats, correspond};
@@ -326,7 +327,7 @@ pub fn prepare_regenerated(
             )
         }),
     );
-    let mapping = if kind == GarmentKind::Skirt {
+    let mapping = if kind.uses_cylinder() {
         GarmentMapping::Cylinder(CylinderFrame::for_body(body, &positions))
     } else {
         GarmentMapping::Body
@@ -341,7 +342,7 @@ pub fn prepare_regenerated(
             triangle_uvs: Vec::new(),
         },
         rest: positions,
-        correspondences: if kind == GarmentKind::Skirt {
+        correspondences: if kind.uses_cylinder() {
             Vec::new()
         } else {
             correspondences

@@ -3,6 +3,7 @@
 
 pub mod correspondence;
 pub mod cylindrical;
+mod kind;
 pub mod library;
 pub mod map_io;
 pub mod map_tensor;
@@ -20,7 +21,8 @@ pub mod uv_map;
 pub use correspondence::{
     BodySurface, Correspondence, CorrespondencePath, CorrespondenceStats, correspond,
 };
+pub use kind::{COLLAR_DEPTH_M, GarmentKind, WAISTBAND_DEPTH_M};
 pub use map_tensor::MapTensor;
 pub use mhclo::Mhclo;
-pub use outfit::{Garment, GarmentKind, Outfit};
+pub use outfit::{Garment, Outfit};
 pub use uv_map::{GarmentMapPlan, GarmentUvMap, PosedShiftMap};

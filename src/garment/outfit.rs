@@ -8,68 +8,13 @@
 
 use crate::body::{BodyModel, MeshId, ShapedBody};
 use crate::error::Place;
+use crate::garment::GarmentKind;
 use crate::garment::mhclo::Mhclo;
 use crate::io::read_obj;
 use crate::mesh::triangulate_polygon;
 use crate::{Error, Result};
 use glam::{Vec2, Vec3};
 use std::path::{Path, PathBuf};
-
-/// What a garment is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum GarmentKind {
-    /// A top (shirt, T-shirt, crop top).
-    Upper,
-    /// Pants, jeans, shorts, leggings.
-    Lower,
-    /// One piece from chest to legs (overalls).
-    Jumpsuit,
-    /// A skirt (cylindrical UV).
-    Skirt,
-}
-
-impl GarmentKind {
-    /// Every kind, in a fixed order.
-    pub const ALL: [GarmentKind; 4] = [
-        GarmentKind::Upper,
-        GarmentKind::Lower,
-        GarmentKind::Jumpsuit,
-        GarmentKind::Skirt,
-    ];
-
-    /// The serialised name: `upper`, `lower`, `jumpsuit` or `skirt`.
-    pub fn name(self) -> &'static str {
-        match self {
-            GarmentKind::Upper => "upper",
-            GarmentKind::Lower => "lower",
-            GarmentKind::Jumpsuit => "jumpsuit",
-            GarmentKind::Skirt => "skirt",
-        }
-    }
-
-    /// Parses a serialised name.
-    pub fn parse(name: &str) -> crate::Result<Self> {
-        GarmentKind::ALL
-            .into_iter()
-            .find(|k| k.name() == name)
-            .ok_or_else(|| {
-                crate::Error::InvalidArgument(format!(
-                    "garment kind `{name}`: use upper, lower, jumpsuit or skirt"
-                ))
-            })
-    }
-
-    /// Where a garment of this kind sits in an outfit's layers, larger further out: lower
-    /// garments and skirts innermost, then tops, then jumpsuits (overalls over a T-shirt).
-    pub fn layer_rank(self) -> u8 {
-        match self {
-            GarmentKind::Lower | GarmentKind::Skirt => 0,
-            GarmentKind::Upper => 1,
-            GarmentKind::Jumpsuit => 2,
-        }
-    }
-}
 
 /// A MakeHuman outfit bound to hm08.
 #[derive(Debug, Clone)]

@@ -6,7 +6,7 @@
 
 use crate::body::bundle::SkinWeights;
 use crate::body::{BodyModel, MeshId, ShapedBody};
-use crate::garment::outfit::GarmentKind;
+use crate::garment::GarmentKind;
 use crate::mesh::{validate_mesh, vertex_normals};
 use crate::{Error, Result};
 use glam::Vec3;

@@ -6,7 +6,7 @@
 //! A style is named `style/KIND_SPLIT_INDEX` (`style/upper_test_0007`) and is rebuilt from that
 //! name alone: the draw for index `i` is seeded by (`STYLE_SEED`, kind, split, `i`).
 
-use crate::garment::outfit::GarmentKind;
+use crate::garment::GarmentKind;
 use crate::garment::procedural::ProceduralSpec;
 use crate::{Error, Result};
 use rand::{Rng, SeedableRng};

@@ -66,23 +66,11 @@ impl DriveParams {
 /// A particle faster than this means the simulation has become unstable.
 pub const MAX_SPEED_M_S: f32 = 50.0;
 
-/// Depth of the attached top band of a lower garment or skirt (the waistband), metres.
-pub const WAISTBAND_DEPTH_M: f32 = 0.012;
-/// Depth of the attached top band of a top or jumpsuit (the collar and the tops of the
-/// shoulders), metres. Attached vertices follow the linear-blend-skinned garment, which strains
-/// 12-17 % over the shoulders when the arms move (female_casualsuit02/upper on 01_03 frame
-/// 1000+): a 5 cm band carried that strain into the cloth, a 2 cm one rests the shoulders on the
-/// body and lowers the tops' stretch by about a quarter (BENCHMARKS.md).
-pub const COLLAR_DEPTH_M: f32 = 0.02;
-
 /// Vertices attached to their skinned positions: the top band of a lower garment (waistband),
 /// the top band of a top or jumpsuit (collar and shoulders).
 fn attached_vertices(kind: GarmentKind, rest: &[Vec3]) -> Vec<u32> {
     let top = rest.iter().map(|p| p.y).fold(f32::MIN, f32::max);
-    let band = match kind {
-        GarmentKind::Lower | GarmentKind::Skirt => WAISTBAND_DEPTH_M,
-        GarmentKind::Upper | GarmentKind::Jumpsuit => COLLAR_DEPTH_M,
-    };
+    let band = kind.attached_band_m();
     (0..rest.len() as u32)
         .filter(|&v| rest[v as usize].y > top - band)
         .collect()

@@ -20,10 +20,7 @@ pub use coloring::color_constraints;
 pub use constraints::{Attachment, Dihedral, Distance, LongRange};
 pub use drive::{SimFrame, simulate_clip};
 pub use garment_collider::{GarmentSurfaceCollider, MAX_LAYER_DEPTH_M, outward_winding};
-pub use garment_sim::{
-    COLLAR_DEPTH_M, ClothMeasure, DriveParams, GarmentSim, MAX_SPEED_M_S, WAISTBAND_DEPTH_M,
-    edge_stretch,
-};
+pub use garment_sim::{ClothMeasure, DriveParams, GarmentSim, MAX_SPEED_M_S, edge_stretch};
 pub use layering::{DEFAULT_LAYER_GAP_M, LayerReport, LayeredGarment, resolve_layers};
 pub use outfit_sim::{OutfitFrame, simulate_outfit};
 pub use resolve::{

@@ -106,7 +106,7 @@ impl NeuralDeformer {
         let kind = f.garment.garment.kind;
         self.models.iter().position(|(_, _, k)| match k {
             None => !skirt,
-            Some(k) => *k == kind && (*k == GarmentKind::Skirt) == skirt,
+            Some(k) => *k == kind && k.uses_cylinder() == skirt,
         })
     }
 

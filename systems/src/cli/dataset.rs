@@ -236,7 +236,7 @@ pub fn run(a: DatasetArgs) -> Result<()> {
     say!(
         "stretch no more than the garment skinned through its binding on the same frames (the skin under it): {within} of {both} sequences"
     );
-    for split in ["train", "val", "test"] {
+    for split in deepcloth::dataset::Split::ALL {
         let by_kind: Vec<String> = manifest
             .skinned_baseline(split)
             .iter()

@@ -45,12 +45,7 @@ fn motion_of(name: &str) -> &str {
 
 /// Runs `eval animnet`.
 pub fn run(a: EvalAnimNetArgs) -> Result<()> {
-    if !["test", "val", "train", "all"].contains(&a.split.as_str()) {
-        return Err(deepcloth::Error::InvalidArgument(format!(
-            "--split {}: use test, val, train or all",
-            a.split
-        )));
-    }
+    let split = deepcloth::dataset::Split::parse_or_all(&a.split)?;
     let device = crate::cli::train::device(&a.device)?;
     let model = AnimModel::load(&a.model, &device)?;
     let pointnet = match &a.pointnet {
@@ -70,11 +65,7 @@ pub fn run(a: EvalAnimNetArgs) -> Result<()> {
     let mut seqs: Vec<(usize, usize)> = sets
         .iter()
         .enumerate()
-        .flat_map(|(d, set)| {
-            set.sequences(&a.split, kind)
-                .into_iter()
-                .map(move |i| (d, i))
-        })
+        .flat_map(|(d, set)| set.sequences(split, kind).into_iter().map(move |i| (d, i)))
         .collect();
     if let Some(m) = a.max_sequences.filter(|&m| m > 0 && m < seqs.len()) {
         let step = seqs.len() as f64 / m as f64;
@@ -93,7 +84,7 @@ pub fn run(a: EvalAnimNetArgs) -> Result<()> {
     for &(d, i) in &seqs {
         let data = &mut sets[d];
         let rec = data.manifest.sequences[i].clone();
-        let kind = data.manifest.garments[rec.garment].kind.clone();
+        let kind = data.manifest.garments[rec.garment].kind.name().to_string();
         let seq = data.read(i)?;
         let fig = evaluate_sequence(&model, pointnet.as_ref(), data, &seq)?;
         for key in [

@@ -5,7 +5,7 @@ use crate::cli::common::shaped_body;
 use clap::Args;
 use deepcloth::Result;
 use deepcloth::body::MeshId;
-use deepcloth::garment::{GarmentKind, Outfit};
+use deepcloth::garment::Outfit;
 use deepcloth::io::write_png_rgb;
 use deepcloth::render::{Canvas, OrthoView};
 use std::path::PathBuf;
@@ -19,15 +19,6 @@ pub struct GarmentsArgs {
     /// Render every outfit's split (upper blue, lower orange, jumpsuit green) to this PNG.
     #[arg(long)]
     pub png: Option<PathBuf>,
-}
-
-fn colour(kind: GarmentKind) -> [u8; 3] {
-    match kind {
-        GarmentKind::Upper => [70, 120, 220],
-        GarmentKind::Lower => [230, 140, 50],
-        GarmentKind::Jumpsuit => [60, 180, 90],
-        GarmentKind::Skirt => [200, 80, 160],
-    }
 }
 
 /// Runs `garments`.
@@ -78,7 +69,7 @@ pub fn run(a: GarmentsArgs) -> Result<()> {
                     .iter()
                     .map(|&v| fitted[v as usize] + glam::Vec3::Z * 0.002)
                     .collect();
-                tile.draw_mesh(&view, &pts, &g.triangles, colour(g.kind));
+                tile.draw_mesh(&view, &pts, &g.triangles, g.kind.colour());
             }
             tiles.push(tile);
         }
@@ -113,7 +104,7 @@ pub fn run(a: GarmentsArgs) -> Result<()> {
                 &model.mesh(MeshId::Body).triangles,
                 [200, 190, 175],
             );
-            tile.draw_mesh(&view, &g.positions, &g.triangles, colour(spec.kind()));
+            tile.draw_mesh(&view, &g.positions, &g.triangles, spec.kind().colour());
             tiles.push(tile);
         }
     }

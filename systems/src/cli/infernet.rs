@@ -134,8 +134,10 @@ pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
         say!(
             "data: {} ({} training and {} validation sequences of {} frames)",
             set.dir.display(),
-            set.sequences("train", kind).len(),
-            set.sequences("val", kind).len(),
+            set.sequences(Some(deepcloth::dataset::Split::Train), kind)
+                .len(),
+            set.sequences(Some(deepcloth::dataset::Split::Val), kind)
+                .len(),
             set.frames()
         );
     }
@@ -218,10 +220,11 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
     let (model, _) = shaped_body("")?;
     let mut sets = open_sets(&a.data, &model, &style)?;
     let kind = run.data.garment_kind()?;
+    let split = deepcloth::dataset::Split::parse_or_all(&a.split)?;
     let mut seqs: Vec<(usize, usize)> = sets
         .iter()
         .enumerate()
-        .flat_map(|(d, s)| s.sequences(&a.split, kind).into_iter().map(move |i| (d, i)))
+        .flat_map(|(d, s)| s.sequences(split, kind).into_iter().map(move |i| (d, i)))
         .collect();
     if let Some(m) = a.max_sequences.filter(|&m| m > 0 && m < seqs.len()) {
         let step = seqs.len() as f64 / m as f64;

@@ -7,7 +7,8 @@ use crate::cli::common::shaped_body;
 use crate::cli::plot::{LossSeries, loss_plot};
 use clap::{Args, Subcommand};
 use deepcloth::Result;
-use deepcloth::dataset::style_maps::{MapSplit, StyleMapRecipe, StyleMapSet};
+use deepcloth::dataset::Split;
+use deepcloth::dataset::style_maps::{StyleMapRecipe, StyleMapSet};
 use deepcloth::garment::GarmentKind;
 use deepcloth_nets::ParamNetConfig;
 use deepcloth_nets::paramnet_train::{MetricsLine, ParamNetRun, ParamNetTrainConfig, train};
@@ -144,7 +145,7 @@ fn paramnet(a: ParamNetArgs) -> Result<()> {
         test: a.test,
         real: !a.no_real,
     };
-    let channels = if kind == GarmentKind::Skirt { 4 } else { 2 };
+    let channels = kind.rest_map_channels();
     let run = ParamNetRun {
         net: ParamNetConfig::new(channels)
             .with_res(a.res)
@@ -184,9 +185,9 @@ fn paramnet(a: ParamNetArgs) -> Result<()> {
     say!(
         "data: {} ({} train, {} val, {} test maps at {}², {:.1} s)",
         cache.display(),
-        set.indices(MapSplit::Train).len(),
-        set.indices(MapSplit::Val).len(),
-        set.indices(MapSplit::Test).len(),
+        set.indices(Split::Train).len(),
+        set.indices(Split::Val).len(),
+        set.indices(Split::Test).len(),
         data.res,
         t0.elapsed().as_secs_f64()
     );

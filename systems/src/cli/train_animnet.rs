@@ -133,8 +133,10 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
         say!(
             "data: {} ({} training and {} validation sequences of {} frames)",
             set.dir.display(),
-            set.sequences("train", kind).len(),
-            set.sequences("val", kind).len(),
+            set.sequences(Some(deepcloth::dataset::Split::Train), kind)
+                .len(),
+            set.sequences(Some(deepcloth::dataset::Split::Val), kind)
+                .len(),
             set.frames()
         );
     }

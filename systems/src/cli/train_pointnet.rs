@@ -78,7 +78,7 @@ pub fn run(a: PointNetArgs) -> Result<()> {
         tau: 8.0,
     };
     let kind = data.garment_kind()?;
-    if kind == Some(deepcloth::garment::GarmentKind::Skirt) {
+    if kind.is_some_and(|k| k.uses_cylinder()) {
         return Err(deepcloth::Error::InvalidArgument(
             "--kind skirt: the PointNet baseline takes the body-UV kinds (upper, lower, \
              jumpsuit, all)"
@@ -118,8 +118,10 @@ pub fn run(a: PointNetArgs) -> Result<()> {
         say!(
             "data: {} ({} training and {} validation sequences of {} frames)",
             set.dir.display(),
-            set.sequences("train", kind).len(),
-            set.sequences("val", kind).len(),
+            set.sequences(Some(deepcloth::dataset::Split::Train), kind)
+                .len(),
+            set.sequences(Some(deepcloth::dataset::Split::Val), kind)
+                .len(),
             set.frames()
         );
     }

@@ -15,7 +15,7 @@ fn crowd_frame(c: &mut Criterion) {
         let plan = plan_crowd(n, 1).unwrap();
         let assets = CrowdAssets::load(&model, &plan, MapResolution::R128).unwrap();
         let mut app = crowd_app(&model, RuntimeConfig::default(), ActiveDeformer::skinned());
-        let crowd = spawn_crowd(app.world_mut(), &plan, &assets);
+        let crowd = spawn_crowd(app.world_mut(), &plan, &assets).unwrap();
         app.update();
         let garments: usize = crowd.characters.iter().map(|(_, g)| g.len()).sum();
         // Elements are garment-frames: criterion's throughput is garment-frames a second.

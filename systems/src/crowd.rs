@@ -229,6 +229,8 @@ pub struct CrowdAssets {
     pub garments: BTreeMap<(usize, String), Vec<CrowdGarment>>,
     /// In-place clips by (shape, clip, mirrored); the offset fraction scales their duration.
     pub clips: BTreeMap<(usize, String, bool), Arc<RetargetedClip>>,
+    /// The map resolution the garments' layer plans are made at: the runtime's must be it.
+    pub res: MapResolution,
 }
 
 impl CrowdAssets {
@@ -313,6 +315,7 @@ impl CrowdAssets {
             bodies,
             garments,
             clips,
+            res,
         })
     }
 }
@@ -325,7 +328,22 @@ pub struct CrowdEntities {
 }
 
 /// Spawns every character of `plan` (body, pose source, placement, garments) into `world`.
-pub fn spawn_crowd(world: &mut World, plan: &CrowdPlan, assets: &CrowdAssets) -> CrowdEntities {
+/// Refused when the world's [`RuntimeConfig`] renders maps at another resolution than the
+/// assets' layer plans were made at (their maps would never line up).
+pub fn spawn_crowd(
+    world: &mut World,
+    plan: &CrowdPlan,
+    assets: &CrowdAssets,
+) -> Result<CrowdEntities> {
+    if let Some(config) = world.get_resource::<RuntimeConfig>()
+        && config.map_resolution != assets.res
+    {
+        return Err(Error::InvalidArgument(format!(
+            "the crowd's garments are planned at {}² but the runtime renders {}² maps: load the assets at the runtime's map_resolution",
+            assets.res.texels(),
+            config.map_resolution.texels()
+        )));
+    }
     let mut out = CrowdEntities::default();
     for c in &plan.characters {
         let clip = assets.clips[&(c.shape, c.clip.clone(), c.mirrored)].clone();
@@ -353,7 +371,7 @@ pub fn spawn_crowd(world: &mut World, plan: &CrowdPlan, assets: &CrowdAssets) ->
             .collect();
         out.characters.push((body, garments));
     }
-    out
+    Ok(out)
 }
 
 /// An app with the plugin (two compute threads, as on a 2-core machine) and the deformer.

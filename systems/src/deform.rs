@@ -341,10 +341,16 @@ pub fn deform_garments(
     for e in removed.read() {
         deformer.0.forget(e);
     }
-    let dt = (1.0 / config.frame_rate) as f32;
+    let dt = config.frame_seconds() as f32;
+    let runtime_res = config.map_resolution.texels();
     let mut order = Vec::new();
     let mut inputs = Vec::new();
+    let mut refused = Vec::new();
     for (e, owner, garment, layer, _, _) in garments.iter() {
+        if let Some(plan) = layer.map(|l| l.plan.res).filter(|&r| r != runtime_res) {
+            refused.push((e, plan));
+            continue;
+        }
         let Ok((shape, posed, current, maps)) = bodies.get(owner.0) else {
             continue;
         };
@@ -366,6 +372,14 @@ pub fn deform_garments(
     }
     let out = deformer.0.deform(&inputs);
     drop(inputs);
+    for (e, plan) in refused {
+        if let Ok((.., mut fault)) = garments.get_mut(e) {
+            fault.0 = Some(RuntimeFault::Resolution {
+                plan,
+                runtime: runtime_res,
+            });
+        }
+    }
     for (e, result) in order.into_iter().zip(out) {
         if let Ok((_, _, _, _, mut v, mut fault)) = garments.get_mut(e) {
             match result {

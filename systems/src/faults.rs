@@ -33,6 +33,14 @@ pub enum RuntimeFault {
         /// The garment's kind.
         kind: GarmentKind,
     },
+    /// The garment's layer plan is at another resolution than the runtime's maps.
+    #[error("its map plan is {plan}² but the runtime renders {runtime}² maps")]
+    Resolution {
+        /// The plan's texels per side.
+        plan: usize,
+        /// The runtime's texels per side.
+        runtime: usize,
+    },
     /// The garment's body entity has no body shape.
     #[error("its body has no shape")]
     NoBody,

@@ -1,8 +1,17 @@
 //! Stage NormalMapRender: the root-frame body normal and position maps of each character.
 
-use crate::resources::BodyModelResource;
+use crate::resources::{BodyModelResource, RuntimeConfig};
 use crate::{BodyMapsState, CurrentPose, PosedBodyState};
 use bevy_ecs::prelude::*;
+
+/// Rebuilds the raster plan when [`RuntimeConfig::map_resolution`] changed since it was made,
+/// so the configuration stays the one source of the resolution.
+pub fn follow_map_resolution(config: Res<RuntimeConfig>, mut model: ResMut<BodyModelResource>) {
+    if model.raster.res != config.map_resolution {
+        let fresh = BodyModelResource::new(&model.model, config.map_resolution);
+        model.raster = fresh.raster;
+    }
+}
 
 /// Renders the maps of every character whose pose is usable this frame, in parallel.
 pub fn render_body_maps(

@@ -3,7 +3,7 @@
 use crate::collision_resolve::{build_body_colliders, resolve_collisions, resolve_garment_layers};
 use crate::deform::{ActiveDeformer, deform_garments};
 use crate::mesh_rebuild::{rebuild_meshes, update_visible_skin};
-use crate::normal_map_render::render_body_maps;
+use crate::normal_map_render::{follow_map_resolution, render_body_maps};
 use crate::pose_update::{advance_clock, update_poses};
 use crate::resources::{BodyModelResource, FrameClock, RuntimeConfig};
 use crate::stage_timing::{StageTimings, add_stage_timing};
@@ -92,7 +92,9 @@ impl Plugin for DeepClothPlugin {
                 (decode_styles, advance_clock, update_poses)
                     .chain()
                     .in_set(S::PoseUpdate),
-                render_body_maps.in_set(S::NormalMapRender),
+                (follow_map_resolution, render_body_maps)
+                    .chain()
+                    .in_set(S::NormalMapRender),
                 deform_garments.in_set(S::AnimNetDecode),
                 (
                     build_body_colliders,

@@ -7,7 +7,7 @@ use bevy_ecs::prelude::*;
 /// Moves the clock one fixed step (the first frame stays at time 0).
 pub fn advance_clock(mut clock: ResMut<FrameClock>, config: Res<RuntimeConfig>) {
     if clock.frame > 0 || clock.time > 0.0 {
-        clock.time += 1.0 / config.frame_rate;
+        clock.time += config.frame_seconds();
     }
     clock.frame += 1;
 }

@@ -56,6 +56,13 @@ pub struct BodyModelResource {
     pub triangle_bones: Arc<Vec<u32>>,
 }
 
+impl RuntimeConfig {
+    /// Seconds a frame of the runtime's clock: the one place the frame length comes from.
+    pub fn frame_seconds(&self) -> f64 {
+        1.0 / self.frame_rate
+    }
+}
+
 impl BodyModelResource {
     /// The model with its raster plan at `res`.
     pub fn new(model: &BodyModel, res: MapResolution) -> Self {

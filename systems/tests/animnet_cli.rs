@@ -50,7 +50,7 @@ fn neural_vertices(model: &Path, neural: bool) -> Vec<Vec<glam::Vec3>> {
         Box::new(SkinnedDeformer)
     };
     let mut app = crowd_app(&body_model, config, ActiveDeformer(deformer));
-    let entities = spawn_crowd(app.world_mut(), &plan, &assets);
+    let entities = spawn_crowd(app.world_mut(), &plan, &assets).unwrap();
     deepcloth_systems::crowd_run::run_crowd(&mut app, &entities, 0, 3, None, &[], |_| {});
     let w = app.world();
     entities

@@ -78,7 +78,7 @@ fn stages_run_in_the_cards_order_with_no_ambiguities() {
 fn a_crowd_steps_resolves_its_layers_and_hides_skin_under_clothes() {
     let (model, plan, assets) = crowd(3);
     let mut app = crowd_app(model, config(), ActiveDeformer::skinned());
-    let entities = spawn_crowd(app.world_mut(), plan, assets);
+    let entities = spawn_crowd(app.world_mut(), plan, assets).unwrap();
     let stats = run_crowd(&mut app, &entities, 0, 4, None, &[], |_| {});
     assert_eq!(stats.frames, 4);
     assert!(
@@ -135,7 +135,7 @@ fn the_simulated_deformer_drives_garments_and_forgets_removed_ones() {
     let mut plan = plan.clone();
     plan.characters.truncate(1);
     let mut app = crowd_app(model, config(), ActiveDeformer::simulated());
-    let entities = spawn_crowd(app.world_mut(), &plan, assets);
+    let entities = spawn_crowd(app.world_mut(), &plan, assets).unwrap();
     for _ in 0..2 {
         app.update();
     }
@@ -177,12 +177,12 @@ fn characters_join_and_leave_a_running_crowd() {
     let mut app: App = crowd_app(model, config(), ActiveDeformer::skinned());
     let mut first = plan.clone();
     first.characters.truncate(2);
-    let entities = spawn_crowd(app.world_mut(), &first, assets);
+    let entities = spawn_crowd(app.world_mut(), &first, assets).unwrap();
     app.update();
     // A third character arrives; the first leaves with its garments.
     let mut late = plan.clone();
     late.characters = vec![plan.characters[2].clone()];
-    let more = spawn_crowd(app.world_mut(), &late, assets);
+    let more = spawn_crowd(app.world_mut(), &late, assets).unwrap();
     let (gone, gone_garments) = &entities.characters[0];
     app.world_mut().despawn(*gone);
     for &g in gone_garments {
@@ -214,7 +214,7 @@ fn regenerate_mode_rebuilds_each_garment_from_its_posed_map() {
         ..config()
     };
     let mut app = crowd_app(model, config, ActiveDeformer::skinned());
-    let entities = spawn_crowd(app.world_mut(), &plan, assets);
+    let entities = spawn_crowd(app.world_mut(), &plan, assets).unwrap();
     for _ in 0..2 {
         app.update();
     }
@@ -256,7 +256,7 @@ const GOLDEN_CROWD_CHECKSUM: &str = "437269538da1f9af";
 fn golden_hash_of_the_crowds_vertex_buffers() {
     let (model, plan, assets) = crowd(3);
     let mut app = crowd_app(model, config(), ActiveDeformer::skinned());
-    let entities = spawn_crowd(app.world_mut(), plan, assets);
+    let entities = spawn_crowd(app.world_mut(), plan, assets).unwrap();
     let stats = run_crowd(&mut app, &entities, 0, 3, None, &[], |_| {});
     println!("crowd checksum: {}", stats.output_checksum);
     assert_eq!(
@@ -319,4 +319,49 @@ fn a_bodys_garments_simulated_together_match_each_simulated_alone() {
             );
         }
     }
+}
+
+#[test]
+fn the_map_resolution_has_one_source_and_a_disagreement_is_refused() {
+    let (model, plan, assets) = crowd(1);
+    let mut plan = plan.clone();
+    plan.characters.truncate(1);
+    // Assets planned at 64² do not spawn into a runtime rendering 128² maps.
+    let mut app = crowd_app(model, RuntimeConfig::default(), ActiveDeformer::skinned());
+    let refused = spawn_crowd(app.world_mut(), &plan, assets).unwrap_err();
+    assert!(refused.to_string().contains("planned at 64²"), "{refused}");
+    // Changing the resolution after the plugin is built reaches the raster; garments planned at
+    // the old one are faulted, naming both, instead of being silently skipped.
+    let mut app = crowd_app(model, config(), ActiveDeformer::skinned());
+    let entities = spawn_crowd(app.world_mut(), &plan, assets).unwrap();
+    app.update();
+    app.world_mut()
+        .resource_mut::<RuntimeConfig>()
+        .map_resolution = MapResolution::R128;
+    app.update();
+    let w = app.world();
+    assert_eq!(
+        w.resource::<BodyModelResource>().raster.res,
+        MapResolution::R128
+    );
+    let body = entities.characters[0].0;
+    assert_eq!(w.get::<BodyMapsState>(body).unwrap().0.res, 128);
+    let mut layered = 0;
+    for &g in &entities.characters[0].1 {
+        if w.get::<GarmentLayer>(g).is_some() {
+            layered += 1;
+            let fault = &w.get::<GarmentFault>(g).unwrap().0;
+            assert!(
+                matches!(
+                    fault,
+                    Some(RuntimeFault::Resolution {
+                        plan: 64,
+                        runtime: 128
+                    })
+                ),
+                "{fault:?}"
+            );
+        }
+    }
+    assert!(layered > 0);
 }

@@ -182,7 +182,7 @@ fn crowd_scene_and_runtime(dir: &Path) -> (Vec<glam::Vec3>, Vec<Vec<glam::Vec3>>
         ..Default::default()
     };
     let mut app = crowd_app(&model, config, ActiveDeformer::skinned());
-    let crowd = spawn_crowd(app.world_mut(), &plan, &assets);
+    let crowd = spawn_crowd(app.world_mut(), &plan, &assets).unwrap();
     for _ in 0..3 {
         app.update();
     }

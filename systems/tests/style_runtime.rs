@@ -26,7 +26,7 @@ fn a_styled_garment_decodes_animates_and_redecodes_when_its_style_changes() {
     let mut models = StyleModels::default();
     models.insert(net).unwrap();
     app.insert_resource(models);
-    let crowd = spawn_crowd(app.world_mut(), &plan, &assets);
+    let crowd = spawn_crowd(app.world_mut(), &plan, &assets).unwrap();
     let body = crowd.characters[0].0;
     let styled = app
         .world_mut()

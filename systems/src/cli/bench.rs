@@ -64,7 +64,7 @@ fn one(n: usize, deform: DeformKind, a: &BenchArgs) -> Result<Value> {
         ..RuntimeConfig::default()
     };
     let mut app = crowd_app(&model, config, deformer);
-    let crowd = spawn_crowd(app.world_mut(), &plan, &assets);
+    let crowd = spawn_crowd(app.world_mut(), &plan, &assets)?;
     let t1 = Instant::now();
     let stats = run_crowd(&mut app, &crowd, a.warmup, a.frames, None, &[], |_| {});
     let run_s = t1.elapsed().as_secs_f64();

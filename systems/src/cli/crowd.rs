@@ -83,7 +83,7 @@ pub fn run(a: CrowdArgs) -> Result<()> {
         ..RuntimeConfig::default()
     };
     let mut app = crowd_app(&model, config, deformer);
-    let crowd = spawn_crowd(app.world_mut(), &plan, &assets);
+    let crowd = spawn_crowd(app.world_mut(), &plan, &assets)?;
     let tiles = a.tiles.clamp(1, a.frames);
     let body_frames: Vec<usize> = (0..tiles)
         .map(|k| k * (a.frames - 1) / (tiles - 1).max(1))
@@ -109,7 +109,7 @@ pub fn run(a: CrowdArgs) -> Result<()> {
         &plan,
         &assets,
         &record,
-        (1.0 / config.frame_rate) as f32,
+        config.frame_seconds() as f32,
     )?;
     deepcloth::io::write_atomic(&glb_path, &bytes)?;
     let sheet = crowd_sheet(&model, &plan, &assets, &record);

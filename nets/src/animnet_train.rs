@@ -9,7 +9,9 @@
 use crate::animnet::{AnimNet, AnimNetConfig, animnet_loss};
 use crate::batch::stack_channels;
 use crate::error::{NetError, Result};
-use crate::train_loop::{CosineSchedule, StepReport, TrainState, TrainTask, open_run, run_steps};
+use crate::train_loop::{
+    CosineSchedule, RunPacing, StepReport, TrainState, TrainTask, open_run, run_steps,
+};
 use burn::prelude::*;
 use deepcloth::dataset::anim_samples::{AnimDataset, AnimInput, AnimSample, SHIFT_SCALE_M};
 use deepcloth::dataset::{Sequence, Split};
@@ -43,15 +45,22 @@ pub struct AnimNetTrainConfig {
     pub checkpoint_minutes: f64,
 }
 
-impl AnimNetTrainConfig {
-    /// The learning-rate schedule these fields describe.
-    pub fn schedule(&self) -> CosineSchedule {
+impl RunPacing for AnimNetTrainConfig {
+    fn schedule(&self) -> CosineSchedule {
         CosineSchedule {
             steps: self.steps,
             lr: self.lr,
             lr_min: self.lr_min,
             warmup: self.warmup,
         }
+    }
+
+    fn val_every(&self) -> u64 {
+        self.val_every
+    }
+
+    fn checkpoint_minutes(&self) -> f64 {
+        self.checkpoint_minutes
     }
 }
 
@@ -341,16 +350,8 @@ fn mm(x: f64) -> f32 {
 impl TrainTask for AnimNetTask<'_, '_, '_> {
     type Net = AnimNet;
 
-    fn schedule(&self) -> CosineSchedule {
-        self.run.train.schedule()
-    }
-
-    fn val_every(&self) -> u64 {
-        self.run.train.val_every
-    }
-
-    fn checkpoint_minutes(&self) -> f64 {
-        self.run.train.checkpoint_minutes
+    fn pacing(&self) -> &dyn RunPacing {
+        &self.run.train
     }
 
     fn batch_loss(

@@ -10,7 +10,7 @@ use crate::error::{NetError, Result};
 use crate::infernet::{InferNet, InferNetConfig, POINT_FEATURES, infernet_loss};
 use crate::style_model::StyleModel;
 use crate::train_loop::{
-    CosineSchedule, StepReport, TrainState, TrainTask, load_run, load_weights, open_run, run_steps,
+    RunPacing, StepReport, TrainState, TrainTask, load_run, load_weights, open_run, run_steps,
 };
 use burn::prelude::*;
 use deepcloth::dataset::anim_samples::AnimDataset;
@@ -207,16 +207,8 @@ fn stack_latents(z: &[Vec<f32>], device: &Device) -> Tensor<2> {
 impl TrainTask for InferNetTask<'_, '_, '_> {
     type Net = InferNet;
 
-    fn schedule(&self) -> CosineSchedule {
-        self.run.train.schedule()
-    }
-
-    fn val_every(&self) -> u64 {
-        self.run.train.val_every
-    }
-
-    fn checkpoint_minutes(&self) -> f64 {
-        self.run.train.checkpoint_minutes
+    fn pacing(&self) -> &dyn RunPacing {
+        &self.run.train
     }
 
     fn batch_loss(

@@ -11,7 +11,7 @@ use crate::batch::{rows, stack, stack_planes};
 use crate::error::{NetError, Result};
 use crate::paramnet::{ParamNet, ParamNetConfig, paramnet_loss};
 use crate::pca::Pca;
-use crate::train_loop::{CosineSchedule, TrainTask, open_run, run_steps};
+use crate::train_loop::{CosineSchedule, RunPacing, TrainTask, open_run, run_steps};
 pub use crate::train_loop::{StepReport, TrainState};
 use burn::prelude::*;
 use deepcloth::dataset::Split;
@@ -78,15 +78,24 @@ impl ParamNetTrainConfig {
     pub fn mask_encoding(&self) -> Result<MaskEncoding> {
         Ok(MaskEncoding::parse(&self.encoding, self.tau)?)
     }
+}
 
-    /// The learning rate schedule.
-    pub fn schedule(&self) -> CosineSchedule {
+impl RunPacing for ParamNetTrainConfig {
+    fn schedule(&self) -> CosineSchedule {
         CosineSchedule {
             steps: self.steps,
             lr: self.lr,
             lr_min: self.lr_min,
             warmup: self.warmup,
         }
+    }
+
+    fn val_every(&self) -> u64 {
+        self.val_every
+    }
+
+    fn checkpoint_minutes(&self) -> f64 {
+        self.checkpoint_minutes
     }
 }
 
@@ -255,16 +264,8 @@ struct ParamNetTask<'a> {
 impl TrainTask for ParamNetTask<'_> {
     type Net = ParamNet;
 
-    fn schedule(&self) -> CosineSchedule {
-        self.run.train.schedule()
-    }
-
-    fn val_every(&self) -> u64 {
-        self.run.train.val_every
-    }
-
-    fn checkpoint_minutes(&self) -> f64 {
-        self.run.train.checkpoint_minutes
+    fn pacing(&self) -> &dyn RunPacing {
+        &self.run.train
     }
 
     fn batch_loss(

@@ -14,7 +14,7 @@ use crate::animnet_train::{
 use crate::error::{NetError, Result};
 use crate::pointnet::{PointNet, PointNetConfig, pointnet_loss};
 use crate::train_loop::{
-    CosineSchedule, StepReport, TrainState, TrainTask, load_run, load_weights, open_run, run_steps,
+    RunPacing, StepReport, TrainState, TrainTask, load_run, load_weights, open_run, run_steps,
 };
 use burn::prelude::*;
 use deepcloth::dataset::anim_samples::{AnimDataset, SHIFT_SCALE_M};
@@ -205,16 +205,8 @@ fn evaluate(net: &PointNet, samples: &[PointSample], device: &Device) -> Result<
 impl TrainTask for PointNetTask<'_, '_, '_> {
     type Net = PointNet;
 
-    fn schedule(&self) -> CosineSchedule {
-        self.run.train.schedule()
-    }
-
-    fn val_every(&self) -> u64 {
-        self.run.train.val_every
-    }
-
-    fn checkpoint_minutes(&self) -> f64 {
-        self.run.train.checkpoint_minutes
+    fn pacing(&self) -> &dyn RunPacing {
+        &self.run.train
     }
 
     fn batch_loss(

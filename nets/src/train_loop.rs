@@ -78,12 +78,8 @@ impl CosineSchedule {
 pub trait TrainTask {
     /// The network.
     type Net: Module;
-    /// The schedule (its `steps` is the run's length).
-    fn schedule(&self) -> CosineSchedule;
-    /// Steps between validations.
-    fn val_every(&self) -> u64;
-    /// Minutes between checkpoints, at most.
-    fn checkpoint_minutes(&self) -> f64;
+    /// How the run is paced (its training configuration).
+    fn pacing(&self) -> &dyn RunPacing;
     /// The loss of batch `step` on the autodiff device `device`: the total to back-propagate,
     /// the terms to log (the total first), and the batch's samples.
     fn batch_loss(
@@ -105,6 +101,17 @@ pub trait TrainTask {
         train: &[f64],
         val: Option<&[f64]>,
     ) -> Result<String>;
+}
+
+/// How a run is paced: what every network's training configuration says beside its own
+/// settings.
+pub trait RunPacing {
+    /// The schedule (its `steps` is the run's length).
+    fn schedule(&self) -> CosineSchedule;
+    /// Steps between validations.
+    fn val_every(&self) -> u64;
+    /// Minutes between checkpoints, at most.
+    fn checkpoint_minutes(&self) -> f64;
 }
 
 /// Opens the run folder `dir` for `run`: a new run writes `run.json`; `resume` loads the last
@@ -192,7 +199,12 @@ pub fn run_steps<T: TrainTask>(
     on_step: &mut dyn FnMut(&StepReport),
     stop: &dyn Fn() -> bool,
 ) -> Result<Option<(T::Net, TrainState)>> {
-    let schedule = task.schedule();
+    let pacing = task.pacing();
+    let (schedule, val_every, checkpoint_minutes) = (
+        pacing.schedule(),
+        pacing.val_every(),
+        pacing.checkpoint_minutes(),
+    );
     let metrics_path = dir.join("metrics.jsonl");
     let mut metrics = std::fs::OpenOptions::new()
         .create(true)
@@ -232,7 +244,7 @@ pub fn run_steps<T: TrainTask>(
         state.samples += samples as u64;
         part_samples += samples as u64;
         state.wall_s = wall_before + part_start.elapsed().as_secs_f64();
-        let validate = state.step.is_multiple_of(task.val_every()) || state.step == schedule.steps;
+        let validate = state.step.is_multiple_of(val_every) || state.step == schedule.steps;
         let mut val = None;
         if validate || state.step.is_multiple_of(METRICS_EVERY) {
             let acc = std::mem::take(&mut state.pending);
@@ -259,7 +271,7 @@ pub fn run_steps<T: TrainTask>(
             samples_per_s: part_samples as f64 / part_start.elapsed().as_secs_f64().max(1e-9),
             val,
         });
-        if last_ckpt.elapsed().as_secs_f64() >= task.checkpoint_minutes() * 60.0 {
+        if last_ckpt.elapsed().as_secs_f64() >= checkpoint_minutes * 60.0 {
             metrics
                 .flush()
                 .map_err(|e| deepcloth::Error::io(&metrics_path, e))?;

@@ -11,6 +11,9 @@ pub struct OrthoView {
     pub scale: f32,
 }
 
+/// The background of contact sheets and their tiles.
+pub const SHEET_BACKGROUND: [u8; 3] = [30, 30, 36];
+
 /// An RGB canvas with a depth buffer.
 #[derive(Debug, Clone)]
 pub struct Canvas {
@@ -114,6 +117,19 @@ impl Canvas {
         }
     }
 
+    /// A contact sheet: `tiles` (all the size of the first) in rows of `cols`, left to right,
+    /// top to bottom, on [`SHEET_BACKGROUND`].
+    pub fn sheet(tiles: &[Canvas], cols: usize) -> Canvas {
+        let (tw, th) = tiles.first().map_or((1, 1), |t| (t.width, t.height));
+        let cols = cols.clamp(1, tiles.len().max(1));
+        let rows = tiles.len().div_ceil(cols).max(1);
+        let mut sheet = Canvas::new(tw * cols, th * rows, SHEET_BACKGROUND);
+        for (k, tile) in tiles.iter().enumerate() {
+            sheet.blit(tile, (k % cols) * tw, (k / cols) * th);
+        }
+        sheet
+    }
+
     /// Copies `tile` into this canvas with its top-left corner at (x, y).
     pub fn blit(&mut self, tile: &Canvas, x: usize, y: usize) {
         for ty in 0..tile.height {
@@ -131,6 +147,19 @@ impl Canvas {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_sheet_lays_tiles_out_in_rows() {
+        let tiles: Vec<Canvas> = (0..5u8).map(|k| Canvas::new(2, 3, [k, 0, 0])).collect();
+        let s = Canvas::sheet(&tiles, 3);
+        assert_eq!((s.width, s.height), (6, 6));
+        let red = |x: usize, y: usize| s.rgb[(y * s.width + x) * 3];
+        assert_eq!(
+            [red(0, 0), red(2, 0), red(4, 0), red(0, 3), red(2, 3)],
+            [0, 1, 2, 3, 4]
+        );
+        assert_eq!(s.rgb[(3 * s.width + 4) * 3..][..3], SHEET_BACKGROUND);
+    }
 
     #[test]
     fn nearer_triangle_wins() {

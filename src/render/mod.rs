@@ -3,4 +3,4 @@
 
 mod canvas;
 
-pub use canvas::{Canvas, OrthoView};
+pub use canvas::{Canvas, OrthoView, SHEET_BACKGROUND};

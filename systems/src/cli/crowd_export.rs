@@ -6,7 +6,7 @@ use deepcloth::Result;
 use deepcloth::body::skinning::top_four_influences;
 use deepcloth::body::{BodyModel, MeshId};
 use deepcloth::io::{AnimatedMesh, AnimatedScene, SkinnedBody};
-use deepcloth::render::{Canvas, OrthoView};
+use deepcloth::render::{Canvas, OrthoView, SHEET_BACKGROUND};
 use glam::{Quat, Vec3};
 
 const SKIN: [f32; 3] = [0.80, 0.62, 0.50];
@@ -144,12 +144,10 @@ pub fn crowd_sheet(
         centre: (lo + hi) * 0.5,
         scale,
     };
-    let tiles = record.body_positions.len().max(1);
-    let cols = tiles.min(3);
-    let mut sheet = Canvas::new(tw * cols, th * tiles.div_ceil(cols), [30, 30, 36]);
+    let mut sheet = Vec::new();
     for (k, bodies) in record.body_positions.iter().enumerate() {
         let frame = record.body_frames[k];
-        let mut tile = Canvas::new(tw, th, [30, 30, 36]);
+        let mut tile = Canvas::new(tw, th, SHEET_BACKGROUND);
         for (ci, c) in plan.characters.iter().enumerate() {
             let skin: Vec<Vec3> = bodies[ci].iter().map(|p| eye(*p)).collect();
             if !skin.is_empty() {
@@ -173,7 +171,7 @@ pub fn crowd_sheet(
                 tile.draw_mesh(&view, &pos, &g.prepared.garment.triangles, col);
             }
         }
-        sheet.blit(&tile, (k % cols) * tw, (k / cols) * th);
+        sheet.push(tile);
     }
-    sheet
+    Canvas::sheet(&sheet, 3)
 }

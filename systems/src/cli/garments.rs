@@ -7,7 +7,7 @@ use deepcloth::Result;
 use deepcloth::body::MeshId;
 use deepcloth::garment::Outfit;
 use deepcloth::io::write_png_rgb;
-use deepcloth::render::{Canvas, OrthoView};
+use deepcloth::render::{Canvas, OrthoView, SHEET_BACKGROUND};
 use std::path::PathBuf;
 
 /// Arguments of `garments`.
@@ -51,7 +51,7 @@ pub fn run(a: GarmentsArgs) -> Result<()> {
                 deepcloth::garment::push_out::DEFAULT_THICKNESS_M,
             );
             let (tw, th) = (240usize, 400usize);
-            let mut tile = Canvas::new(tw, th, [30, 30, 36]);
+            let mut tile = Canvas::new(tw, th, SHEET_BACKGROUND);
             let view = OrthoView {
                 centre: glam::Vec3::new(0.0, 0.05, 0.0),
                 scale: th as f32 / 1.9,
@@ -93,7 +93,7 @@ pub fn run(a: GarmentsArgs) -> Result<()> {
         {
             let g = deepcloth::garment::procedural::build(spec, &model, &body)?;
             let (tw, th) = (240usize, 400usize);
-            let mut tile = Canvas::new(tw, th, [30, 30, 36]);
+            let mut tile = Canvas::new(tw, th, SHEET_BACKGROUND);
             let view = OrthoView {
                 centre: glam::Vec3::new(0.0, 0.05, 0.0),
                 scale: th as f32 / 1.9,
@@ -109,13 +109,7 @@ pub fn run(a: GarmentsArgs) -> Result<()> {
         }
     }
     if let Some(png) = &a.png {
-        let cols = tiles.len().clamp(1, 5);
-        let rows = tiles.len().div_ceil(cols);
-        let (tw, th) = (240, 400);
-        let mut sheet = Canvas::new(tw * cols, th * rows, [30, 30, 36]);
-        for (k, t) in tiles.iter().enumerate() {
-            sheet.blit(t, (k % cols) * tw, (k / cols) * th);
-        }
+        let sheet = Canvas::sheet(&tiles, 5);
         write_png_rgb(png, sheet.width as u32, sheet.height as u32, &sheet.rgb)?;
         say!(
             "wrote {} ({} outfits: upper blue, lower orange, jumpsuit green)",

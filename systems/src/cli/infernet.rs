@@ -5,8 +5,9 @@
 //! UVs, chamfer of the regenerated mesh) at fixed occlusions, beside ParamNet's own
 //! reconstruction of the same garments.
 
+use crate::cli::anim_run_args::AnimRunArgs;
 use crate::cli::common::shaped_body;
-use crate::cli::train::{Progress, check_schedule, device, say_outcome, write_curves};
+use crate::cli::train::{device, say_outcome, write_curves};
 use clap::Args;
 use deepcloth::Result;
 use deepcloth::dataset::anim_samples::AnimDataset;
@@ -14,7 +15,7 @@ use deepcloth::dataset::scans::ScanSpec;
 use deepcloth::garment::rest_maps::RestMapper;
 use deepcloth::uv::MapResolution;
 use deepcloth_nets::StyleModel;
-use deepcloth_nets::animnet_train::{AnimDataRecipe, AnimNetTrainConfig, manifest_sha256};
+use deepcloth_nets::animnet_train::AnimDataRecipe;
 use deepcloth_nets::infernet::InferNetConfig;
 use deepcloth_nets::infernet_train::{
     InferMetricsLine, InferModel, InferNetRun, ScanRecipe, file_sha256, train,
@@ -26,48 +27,18 @@ use std::path::PathBuf;
 /// Arguments of `train infernet`.
 #[derive(Debug, Args)]
 pub struct TrainInferNetArgs {
-    /// The dataset folders (made by `deepcloth dataset`), comma-separated.
-    #[arg(long, value_delimiter = ',', required = true)]
-    pub data: Vec<PathBuf>,
+    /// Data, run folder, schedule, checkpoints, backend.
+    #[command(flatten)]
+    pub run: AnimRunArgs,
     /// Garment kind (ParamNet's model of that kind gives the targets).
     #[arg(long)]
     pub kind: String,
     /// ParamNet's model folder (default: `assets/models/paramnet_KIND`).
     #[arg(long)]
     pub style_model: Option<PathBuf>,
-    /// Run folder.
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Go on from the run's last checkpoint (the other arguments must be the run's own).
-    #[arg(long)]
-    pub resume: bool,
-    /// Backend: flex (CPU) or wgpu (GPU; needs the `wgpu` feature).
-    #[arg(long, default_value = "flex")]
-    pub device: String,
-    /// Optimiser steps in all.
-    #[arg(long, default_value_t = 4000)]
-    pub steps: u64,
-    /// Scans a step.
-    #[arg(long, default_value_t = 16)]
-    pub batch: usize,
     /// Points drawn on a scanned garment before its holes are cut.
     #[arg(long, default_value_t = 2048)]
     pub points: usize,
-    /// Peak learning rate.
-    #[arg(long, default_value_t = 1e-3)]
-    pub lr: f64,
-    /// Seed of the initialisation, the batch order, the scans and the validation subset.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
-    /// Validation scans (a seeded subset of the validation split's frames).
-    #[arg(long, default_value_t = 256)]
-    pub val_samples: usize,
-    /// Minutes between checkpoints.
-    #[arg(long, default_value_t = 5.0)]
-    pub checkpoint_minutes: f64,
-    /// End this part of the run after this many minutes (with a checkpoint).
-    #[arg(long)]
-    pub minutes: Option<f64>,
 }
 
 fn style_dir(kind: &str, given: &Option<PathBuf>) -> PathBuf {
@@ -89,17 +60,13 @@ fn open_sets<'m>(
 
 /// Runs `train infernet`.
 pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
-    check_schedule(a.batch, a.steps, a.lr, a.minutes, a.checkpoint_minutes)?;
-    let device = device(&a.device)?;
+    a.run.check()?;
+    let device = device(&a.run.device)?;
     let style_model = style_dir(&a.kind, &a.style_model);
     let style = StyleModel::load(&style_model, &device)?;
     let data = AnimDataRecipe {
-        dirs: a.data.clone(),
-        manifest_sha256s: a
-            .data
-            .iter()
-            .map(|d| manifest_sha256(d))
-            .collect::<std::result::Result<_, _>>()?,
+        dirs: a.run.data.clone(),
+        manifest_sha256s: a.run.manifest_sha256s()?,
         kind: a.kind.clone(),
         encoding: style.run.train.encoding.clone(),
         tau: style.run.train.tau,
@@ -108,15 +75,7 @@ pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
     let latent = style.run.net.latent;
     let run = InferNetRun {
         net: InferNetConfig::new(latent),
-        train: AnimNetTrainConfig {
-            steps: a.steps,
-            batch: a.batch,
-            lr: a.lr,
-            seed: a.seed,
-            val_samples: a.val_samples,
-            checkpoint_minutes: a.checkpoint_minutes,
-            ..Default::default()
-        },
+        train: a.run.train_config(),
         scans: ScanRecipe {
             points: a.points,
             ..Default::default()
@@ -129,7 +88,7 @@ pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
         .validate()
         .map_err(deepcloth::Error::InvalidArgument)?;
     let (model, _) = shaped_body("")?;
-    let mut sets = open_sets(&a.data, &model, &style)?;
+    let mut sets = open_sets(&a.run.data, &model, &style)?;
     for set in &sets {
         say!(
             "data: {} ({} training and {} validation sequences of {} frames)",
@@ -147,24 +106,24 @@ pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
             .flops(a.points, deepcloth::dataset::point_samples::BODY_POINTS)
             / 1e9,
         a.points,
-        a.steps,
-        a.batch
+        a.run.steps,
+        a.run.batch
     );
-    let progress = Progress::new(a.steps, a.minutes);
+    let progress = a.run.progress();
     let outcome = train(
-        &a.out,
+        &a.run.out,
         &run,
         &style,
         &mut sets,
         &device,
-        a.resume,
+        a.run.resume,
         &mut |r| progress.step(r),
         &|| progress.past_deadline(),
     )?;
     progress.finish();
-    let m: Vec<InferMetricsLine> = read_metrics(&a.out)?;
+    let m: Vec<InferMetricsLine> = read_metrics(&a.run.out)?;
     write_curves(
-        &a.out,
+        &a.run.out,
         m.iter()
             .map(|l| (l.step as f64, l.train_loss as f64))
             .collect(),
@@ -177,7 +136,7 @@ pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
         .rev()
         .find_map(|l| l.val_loss)
         .map_or("-".into(), |v| format!("L1 {v:.4} (latent units)"));
-    say_outcome(&a.out, &outcome, &validation);
+    say_outcome(&a.run.out, &outcome, &validation);
     Ok(())
 }
 

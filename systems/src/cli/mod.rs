@@ -8,6 +8,7 @@ macro_rules! say {
     };
 }
 
+mod anim_run_args;
 mod assets;
 mod bench;
 mod body;

@@ -7,7 +7,7 @@ use deepcloth::Result;
 use deepcloth::body::{MeshId, SkinningMethod};
 use deepcloth::io::write_png_rgb;
 use deepcloth::motion::{JointMap, Retargeter};
-use deepcloth::render::{Canvas, OrthoView};
+use deepcloth::render::{Canvas, OrthoView, SHEET_BACKGROUND};
 use std::path::PathBuf;
 
 /// Arguments of `retarget-check`.
@@ -80,9 +80,7 @@ pub fn run(a: RetargetCheckArgs) -> Result<()> {
     }
     if let Some(png) = &a.png {
         let tiles = a.tiles.max(1);
-        let (tw, th, cols) = (220usize, 360usize, tiles.min(6));
-        let rows = tiles.div_ceil(cols);
-        let mut sheet = Canvas::new(tw * cols, th * rows, [30, 30, 36]);
+        let (tw, th) = (220usize, 360usize);
         let bodymesh = model.mesh(MeshId::Body);
         // A batch tool: tiles render in parallel (rayon), each on its own canvas.
         use rayon::prelude::*;
@@ -103,7 +101,7 @@ pub fn run(a: RetargetCheckArgs) -> Result<()> {
                     centre: glam::Vec3::new(0.0, 0.1, 0.0),
                     scale: th as f32 / 2.0,
                 };
-                let mut tile = Canvas::new(tw, th, [30, 30, 36]);
+                let mut tile = Canvas::new(tw, th, SHEET_BACKGROUND);
                 tile.draw_mesh(&view, &pts, &bodymesh.triangles, [200, 190, 175]);
                 let (_, src) = bvh.world_transforms(Some(f));
                 for b in 0..body.skeleton.len() {
@@ -120,9 +118,7 @@ pub fn run(a: RetargetCheckArgs) -> Result<()> {
                 Ok(tile)
             })
             .collect::<deepcloth::Result<_>>()?;
-        for (k, tile) in rendered.iter().enumerate() {
-            sheet.blit(tile, (k % cols) * tw, (k / cols) * th);
-        }
+        let sheet = Canvas::sheet(&rendered, 6);
         write_png_rgb(png, sheet.width as u32, sheet.height as u32, &sheet.rgb)?;
         say!("wrote {}", png.display());
     }

@@ -8,7 +8,7 @@ use deepcloth::garment::BodySurface;
 use deepcloth::garment::library::prepare;
 use deepcloth::io::write_png_rgb;
 use deepcloth::motion::{JointMap, Retargeter};
-use deepcloth::render::{Canvas, OrthoView};
+use deepcloth::render::{Canvas, OrthoView, SHEET_BACKGROUND};
 use deepcloth::sim::ClothMeasure;
 use deepcloth::sim::{DriveParams, simulate_clip};
 use std::path::PathBuf;
@@ -198,8 +198,8 @@ fn contact_sheet<'a>(
     frame: impl Fn(usize) -> (&'a deepcloth::motion::Pose, Vec<TileGarment<'a>>),
 ) -> Result<Canvas> {
     let tiles = tiles.clamp(1, count.max(1));
-    let (tw, th, cols) = (220usize, 360usize, tiles.min(8));
-    let mut sheet = Canvas::new(tw * cols, th * tiles.div_ceil(cols), [30, 30, 36]);
+    let (tw, th) = (220usize, 360usize);
+    let mut sheet = Vec::with_capacity(tiles);
     let skin_tris = deepcloth::mesh::triangles_without(&model.mesh(MeshId::Body).triangles, hidden);
     for k in 0..tiles {
         let (pose, garments) = frame(k * (count - 1) / (tiles - 1).max(1));
@@ -212,7 +212,7 @@ fn contact_sheet<'a>(
             centre: glam::Vec3::new(0.0, 0.05, 0.0),
             scale: th as f32 / 2.0,
         };
-        let mut tile = Canvas::new(tw, th, [30, 30, 36]);
+        let mut tile = Canvas::new(tw, th, SHEET_BACKGROUND);
         tile.draw_mesh(
             &view,
             &to_root(posed.mesh_positions(model, MeshId::Body)),
@@ -222,7 +222,7 @@ fn contact_sheet<'a>(
         for (positions, triangles, colour) in garments {
             tile.draw_mesh(&view, &to_root(positions), triangles, colour);
         }
-        sheet.blit(&tile, (k % cols) * tw, (k / cols) * th);
+        sheet.push(tile);
     }
-    Ok(sheet)
+    Ok(Canvas::sheet(&sheet, 8))
 }

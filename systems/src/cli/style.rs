@@ -13,7 +13,7 @@ use deepcloth::garment::rest_maps::RestMapper;
 use deepcloth::garment::roundtrip::chamfer_mm;
 use deepcloth::garment::{GarmentKind, MapTensor};
 use deepcloth::io::{ObjMesh, write_obj, write_png_rgb};
-use deepcloth::render::{Canvas, OrthoView};
+use deepcloth::render::{Canvas, OrthoView, SHEET_BACKGROUND};
 use deepcloth::uv::{MapResolution, MaskEncoding};
 use deepcloth::{Error, Result};
 use deepcloth_nets::StyleModel;
@@ -320,7 +320,6 @@ pub fn max_over_mean(steps: &[f32]) -> f32 {
 /// The meshes side by side on the rest body, front view.
 pub fn write_strip(ctx: &StyleContext, meshes: &[RegeneratedMesh], path: &Path) -> Result<()> {
     let (tw, th) = (200usize, 340usize);
-    let mut sheet = Canvas::new(tw * meshes.len().max(1), th, [30, 30, 36]);
     let body = ctx.body.mesh_rest(MeshId::Body);
     let tris = &ctx.model.mesh(MeshId::Body).triangles;
     let top = body.iter().map(|p| p.y).fold(f32::MIN, f32::max);
@@ -329,12 +328,16 @@ pub fn write_strip(ctx: &StyleContext, meshes: &[RegeneratedMesh], path: &Path) 
         centre: glam::Vec3::new(0.0, 0.5 * (top + bottom), 0.0),
         scale: th as f32 / (top - bottom) / 1.08,
     };
-    for (k, m) in meshes.iter().enumerate() {
-        let mut tile = Canvas::new(tw, th, [30, 30, 36]);
-        tile.draw_mesh(&view, body, tris, [200, 190, 175]);
-        tile.draw_mesh(&view, &m.positions, &m.triangles, [70, 120, 200]);
-        sheet.blit(&tile, k * tw, 0);
-    }
+    let tiles: Vec<Canvas> = meshes
+        .iter()
+        .map(|m| {
+            let mut tile = Canvas::new(tw, th, SHEET_BACKGROUND);
+            tile.draw_mesh(&view, body, tris, [200, 190, 175]);
+            tile.draw_mesh(&view, &m.positions, &m.triangles, [70, 120, 200]);
+            tile
+        })
+        .collect();
+    let sheet = Canvas::sheet(&tiles, tiles.len());
     write_png_rgb(path, sheet.width as u32, sheet.height as u32, &sheet.rgb)
 }
 

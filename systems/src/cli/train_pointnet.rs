@@ -2,77 +2,43 @@
 //! bar, metrics, loss curve, checkpoints, `--resume` and `--minutes` (give it AnimNet's wall
 //! time for a comparison at equal budget).
 
+use crate::cli::anim_run_args::AnimRunArgs;
 use crate::cli::common::shaped_body;
-use crate::cli::train::{Progress, check_schedule, device, finish_anim_run};
+use crate::cli::train::{device, finish_anim_run};
 use clap::Args;
 use deepcloth::Result;
 use deepcloth::dataset::anim_samples::AnimDataset;
 use deepcloth::uv::{MapResolution, MaskEncoding};
-use deepcloth_nets::animnet_train::{AnimDataRecipe, AnimNetTrainConfig, manifest_sha256};
+use deepcloth_nets::animnet_train::AnimDataRecipe;
 use deepcloth_nets::pointnet::PointNetConfig;
 use deepcloth_nets::pointnet_train::{PointNetRun, train};
-use std::path::PathBuf;
 
 /// Arguments of `train pointnet`.
 #[derive(Debug, Args)]
 pub struct PointNetArgs {
-    /// The dataset folders (made by `deepcloth dataset`), comma-separated.
-    #[arg(long, value_delimiter = ',', required = true)]
-    pub data: Vec<PathBuf>,
+    /// Data, run folder, schedule, checkpoints, backend.
+    #[command(flatten)]
+    pub run: AnimRunArgs,
     /// Garment kind: upper, lower, jumpsuit, or all body-UV kinds.
     #[arg(long, default_value = "all")]
     pub kind: String,
-    /// Run folder.
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Go on from the run's last checkpoint (the other arguments must be the run's own).
-    #[arg(long)]
-    pub resume: bool,
-    /// Backend: flex (CPU) or wgpu (GPU; needs the `wgpu` feature).
-    #[arg(long, default_value = "flex")]
-    pub device: String,
-    /// Optimiser steps in all.
-    #[arg(long, default_value_t = 4000)]
-    pub steps: u64,
-    /// Samples a step.
-    #[arg(long, default_value_t = 16)]
-    pub batch: usize,
     /// Garment points a training sample (a seeded subset of its vertices).
     #[arg(long, default_value_t = 1024)]
     pub points: usize,
-    /// Peak learning rate.
-    #[arg(long, default_value_t = 1e-3)]
-    pub lr: f64,
-    /// Seed of the initialisation, the batch order and the validation subset.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
-    /// Validation frames (a seeded subset of the validation split, AnimNet's for one seed).
-    #[arg(long, default_value_t = 256)]
-    pub val_samples: usize,
-    /// Minutes between checkpoints.
-    #[arg(long, default_value_t = 5.0)]
-    pub checkpoint_minutes: f64,
-    /// End this part of the run after this many minutes (with a checkpoint).
-    #[arg(long)]
-    pub minutes: Option<f64>,
 }
 
 /// Runs `train pointnet`.
 pub fn run(a: PointNetArgs) -> Result<()> {
-    check_schedule(a.batch, a.steps, a.lr, a.minutes, a.checkpoint_minutes)?;
+    a.run.check()?;
     if a.points == 0 {
         return Err(deepcloth::Error::InvalidArgument(
             "--points 0: a training sample needs at least one point".into(),
         ));
     }
-    let device = device(&a.device)?;
+    let device = device(&a.run.device)?;
     let data = AnimDataRecipe {
-        dirs: a.data.clone(),
-        manifest_sha256s: a
-            .data
-            .iter()
-            .map(|d| manifest_sha256(d))
-            .collect::<std::result::Result<_, _>>()?,
+        dirs: a.run.data.clone(),
+        manifest_sha256s: a.run.manifest_sha256s()?,
         kind: a.kind.clone(),
         encoding: "bidistance".into(),
         tau: 8.0,
@@ -87,15 +53,7 @@ pub fn run(a: PointNetArgs) -> Result<()> {
     }
     let run = PointNetRun {
         net: PointNetConfig::new(),
-        train: AnimNetTrainConfig {
-            steps: a.steps,
-            batch: a.batch,
-            lr: a.lr,
-            seed: a.seed,
-            val_samples: a.val_samples,
-            checkpoint_minutes: a.checkpoint_minutes,
-            ..Default::default()
-        },
+        train: a.run.train_config(),
         points: a.points,
         data,
     };
@@ -105,8 +63,8 @@ pub fn run(a: PointNetArgs) -> Result<()> {
     let (model, _) = shaped_body("")?;
     // Samples are point sets; the maps' resolution only sets what opening prepares.
     let res = MapResolution::from_texels(64)?;
-    let mut sets = Vec::with_capacity(a.data.len());
-    for dir in &a.data {
+    let mut sets = Vec::with_capacity(a.run.data.len());
+    for dir in &a.run.data {
         sets.push(AnimDataset::open(
             dir,
             &model,
@@ -131,20 +89,20 @@ pub fn run(a: PointNetArgs) -> Result<()> {
         run.net.flops(2500) / 1e9,
         run.net.flops(a.points) / 1e9,
         a.points,
-        a.steps,
-        a.batch
+        a.run.steps,
+        a.run.batch
     );
-    let progress = Progress::new(a.steps, a.minutes);
+    let progress = a.run.progress();
     let outcome = train(
-        &a.out,
+        &a.run.out,
         &run,
         &mut sets,
         &device,
-        a.resume,
+        a.run.resume,
         &mut |r| progress.step(r),
         &|| progress.past_deadline(),
     )?;
     progress.finish();
-    finish_anim_run(&a.out, &outcome)?;
+    finish_anim_run(&a.run.out, &outcome)?;
     Ok(())
 }

@@ -1,6 +1,6 @@
 //! deepcloth: the core of DeepCloth (Su, Yu, Wang, Liu, TPAMI 2022) on the MakeHuman hm08 body.
 //!
-//! This crate has no ECS dependency. It holds the body model (shape, rig, skinning), pose streams
+//! This crate has no ECS dependency. It holds the rig (skeleton, pose), the body model (shape, skinning), pose streams
 //! (BVH, retargeting, sampling, channels), the body's UV-space maps and the IO around them. The
 //! bevy runtime and the command-line tool live in the `deepcloth-systems` crate.
 
@@ -14,6 +14,7 @@ pub mod io;
 pub mod mesh;
 pub mod motion;
 pub mod render;
+pub mod rig;
 pub mod sim;
 pub mod uv;
 
@@ -23,6 +24,7 @@ pub use error::{Divergence, Error, Result};
 pub mod prelude {
     pub use crate::body::{BodyModel, MacroParams, PosedBody, ShapedBody};
     pub use crate::error::{Divergence, Error, Result};
-    pub use crate::motion::{Bvh, Pose, Retargeter};
+    pub use crate::motion::{Bvh, Retargeter};
+    pub use crate::rig::Pose;
     pub use crate::uv::{BodyMaps, BodyUvRaster, MapResolution};
 }

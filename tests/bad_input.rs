@@ -3,7 +3,8 @@
 use deepcloth::Error;
 use deepcloth::body::{BodyBundle, BodyModel, MacroParams};
 use deepcloth::error::Place;
-use deepcloth::motion::{Bvh, JointMap, Pose, Retargeter};
+use deepcloth::motion::{Bvh, JointMap, Retargeter};
+use deepcloth::rig::Pose;
 use std::path::Path;
 
 #[test]

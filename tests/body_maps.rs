@@ -7,13 +7,7 @@ use deepcloth::motion::{Bvh, JointMap, Retargeter};
 use deepcloth::uv::{BodyUvRaster, MapResolution, sample_bilinear};
 use glam::{Quat, Vec3};
 
-fn setup(
-    frame: usize,
-) -> (
-    BodyModel,
-    deepcloth::body::ShapedBody,
-    deepcloth::motion::Pose,
-) {
+fn setup(frame: usize) -> (BodyModel, deepcloth::body::ShapedBody, deepcloth::rig::Pose) {
     let m = BodyModel::load_default().unwrap();
     let body = m.shape(&MacroParams::default()).unwrap();
     let bvh = Bvh::read(&deepcloth::assets::pose_clip_path("01_01")).unwrap();

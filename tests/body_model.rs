@@ -2,7 +2,8 @@
 
 use deepcloth::body::{BodyModel, MacroParams, MeshId, SkinningMethod};
 use deepcloth::mesh::face_normal;
-use deepcloth::motion::{Bvh, JointMap, Pose, PoseSampler, Retargeter};
+use deepcloth::motion::{Bvh, JointMap, PoseSampler, Retargeter};
+use deepcloth::rig::Pose;
 use glam::Vec3;
 
 fn model() -> BodyModel {

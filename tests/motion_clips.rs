@@ -5,7 +5,7 @@ use deepcloth::motion::stream::{Pacing, StreamState, pose_channel, spawn_clip_pr
 use deepcloth::motion::{Bvh, JointMap, Retargeter, SourceKind};
 use std::sync::Arc;
 
-fn skeleton() -> deepcloth::body::Skeleton {
+fn skeleton() -> deepcloth::rig::Skeleton {
     BodyModel::load_default()
         .unwrap()
         .shape(&MacroParams::default())

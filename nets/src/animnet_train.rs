@@ -170,6 +170,32 @@ pub struct AnimMetricsLine {
     pub val_skinned_mm: Option<f32>,
 }
 
+impl AnimMetricsLine {
+    /// The line of a shift-map run (AnimNet's or the PointNet baseline's, same units): training
+    /// terms `train` (the loss first), validation terms `val` (the loss, then the skinned
+    /// baseline's), as JSON.
+    pub fn json(
+        step: u64,
+        wall_s: f64,
+        lr: f64,
+        train: &[f64],
+        val: Option<&[f64]>,
+    ) -> Result<String> {
+        let mm = |x: f64| (x * SHIFT_SCALE_M as f64 * 1e3) as f32;
+        let line = AnimMetricsLine {
+            step,
+            wall_s,
+            lr,
+            train_loss: train[0] as f32,
+            train_mm: mm(train[0]),
+            val_loss: val.map(|v| v[0] as f32),
+            val_mm: val.map(|v| mm(v[0])),
+            val_skinned_mm: val.map(|v| mm(v[1])),
+        };
+        serde_json::to_string(&line).map_err(|e| NetError::Input(e.to_string()))
+    }
+}
+
 /// A batch of samples as tensors: (rest maps, body inputs, skinned shifts, targets, regions).
 pub type AnimBatch = (Tensor<4>, Tensor<4>, Tensor<4>, Tensor<4>, Tensor<4>);
 
@@ -343,10 +369,6 @@ struct AnimNetTask<'a, 'd, 'm> {
     device: Device,
 }
 
-fn mm(x: f64) -> f32 {
-    (x * SHIFT_SCALE_M as f64 * 1e3) as f32
-}
-
 impl TrainTask for AnimNetTask<'_, '_, '_> {
     type Net = AnimNet;
 
@@ -385,17 +407,7 @@ impl TrainTask for AnimNetTask<'_, '_, '_> {
         train: &[f64],
         val: Option<&[f64]>,
     ) -> Result<String> {
-        let line = AnimMetricsLine {
-            step,
-            wall_s,
-            lr,
-            train_loss: train[0] as f32,
-            train_mm: mm(train[0]),
-            val_loss: val.map(|v| v[0] as f32),
-            val_mm: val.map(|v| mm(v[0])),
-            val_skinned_mm: val.map(|v| mm(v[1])),
-        };
-        serde_json::to_string(&line).map_err(|e| NetError::Input(e.to_string()))
+        AnimMetricsLine::json(step, wall_s, lr, train, val)
     }
 }
 

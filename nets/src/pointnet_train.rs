@@ -17,7 +17,7 @@ use crate::train_loop::{
     RunPacing, StepReport, TrainState, TrainTask, load_run, load_weights, open_run, run_steps,
 };
 use burn::prelude::*;
-use deepcloth::dataset::anim_samples::{AnimDataset, SHIFT_SCALE_M};
+use deepcloth::dataset::anim_samples::AnimDataset;
 use deepcloth::dataset::point_samples::{
     BODY_POINT_FEATURES, BODY_POINTS, GARMENT_POINT_FEATURES, PointSample,
 };
@@ -176,10 +176,6 @@ struct PointNetTask<'a, 'd, 'm> {
     device: Device,
 }
 
-fn mm(x: f64) -> f32 {
-    (x * SHIFT_SCALE_M as f64 * 1e3) as f32
-}
-
 /// Mean loss of `net` over `samples` and that of the skinned garment (a zero correction).
 fn evaluate(net: &PointNet, samples: &[PointSample], device: &Device) -> Result<(f32, f32)> {
     let (mut net_sum, mut skin_sum, mut n) = (0f64, 0f64, 0usize);
@@ -245,17 +241,7 @@ impl TrainTask for PointNetTask<'_, '_, '_> {
         train: &[f64],
         val: Option<&[f64]>,
     ) -> Result<String> {
-        let line = AnimMetricsLine {
-            step,
-            wall_s,
-            lr,
-            train_loss: train[0] as f32,
-            train_mm: mm(train[0]),
-            val_loss: val.map(|v| v[0] as f32),
-            val_mm: val.map(|v| mm(v[0])),
-            val_skinned_mm: val.map(|v| mm(v[1])),
-        };
-        serde_json::to_string(&line).map_err(|e| NetError::Input(e.to_string()))
+        AnimMetricsLine::json(step, wall_s, lr, train, val)
     }
 }
 

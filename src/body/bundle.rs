@@ -7,6 +7,7 @@
 //! MakeHuman text targets, so the quantization loses nothing.
 
 use crate::error::Place;
+use crate::rig::{Skeleton, bone_frame};
 use crate::{Error, Result};
 use glam::{Vec2, Vec3};
 use std::path::Path;
@@ -451,5 +452,24 @@ impl Reader<'_> {
             return Err(self.error("triangles"));
         }
         Ok(v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
+    }
+}
+
+/// Places the joints of `bones` on rows `rows` (the shaped rest positions of all rows).
+pub fn place_skeleton(bones: &[BoneDef], rows: &[Vec3]) -> Skeleton {
+    let mean = |r: &[u32]| r.iter().map(|&i| rows[i as usize]).sum::<Vec3>() / r.len() as f32;
+    let heads: Vec<Vec3> = bones.iter().map(|b| mean(&b.head_rows)).collect();
+    let tails: Vec<Vec3> = bones.iter().map(|b| mean(&b.tail_rows)).collect();
+    let frames = bones
+        .iter()
+        .enumerate()
+        .map(|(i, b)| bone_frame(heads[i], tails[i], b.roll))
+        .collect();
+    Skeleton {
+        names: bones.iter().map(|b| b.name.clone()).collect(),
+        parents: bones.iter().map(|b| b.parent.map(usize::from)).collect(),
+        heads,
+        tails,
+        frames,
     }
 }

@@ -4,11 +4,9 @@ pub mod bundle;
 pub mod import;
 pub mod macros;
 mod model;
-pub mod rig;
 pub mod skinning;
 
 pub use bundle::BodyBundle;
 pub use macros::MacroParams;
 pub use model::{BodyModel, MeshId, PosedBody, ShapedBody};
-pub use rig::{PosedSkeleton, RootFrame, Skeleton};
 pub use skinning::{BoneTransforms, SkinningMethod};

@@ -3,10 +3,10 @@
 use crate::Result;
 use crate::body::bundle::{BodyBundle, MeshPart, TARGET_STEP_M};
 use crate::body::macros::MacroParams;
-use crate::body::rig::{PosedSkeleton, RootFrame, Skeleton};
 use crate::body::skinning::{BoneTransforms, SkinningMethod, skin_dual_quaternion, skin_linear};
 use crate::mesh::vertex_normals_into;
-use crate::motion::Pose;
+use crate::rig::Pose;
+use crate::rig::{PosedSkeleton, RootFrame, Skeleton};
 use glam::Vec3;
 use std::path::Path;
 use std::sync::Arc;
@@ -151,7 +151,7 @@ impl BodyModel {
             .zip(&acc)
             .map(|(p, d)| *p + Vec3::from_array(*d))
             .collect();
-        let skeleton = Skeleton::place(&b.bones, &rest);
+        let skeleton = crate::body::bundle::place_skeleton(&b.bones, &rest);
         let body = self.mesh(MeshId::Body);
         let s = body.row_start as usize;
         let mut rest_normals = Vec::new();

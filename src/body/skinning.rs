@@ -4,7 +4,7 @@
 //! identity and skinning reproduces the rest mesh exactly.
 
 use crate::body::bundle::SkinWeights;
-use crate::body::rig::{PosedSkeleton, Skeleton};
+use crate::rig::{PosedSkeleton, Skeleton};
 use glam::{Mat3A, Quat, Vec3, Vec3A};
 
 /// Per-bone rigid transforms `v -> rot * v + trans` from rest to pose.
@@ -143,7 +143,7 @@ pub fn top_four_influences(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::motion::Pose;
+    use crate::rig::Pose;
 
     fn two_bones() -> Skeleton {
         let heads = vec![Vec3::ZERO, Vec3::X];

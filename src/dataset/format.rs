@@ -16,7 +16,7 @@ use crate::dataset::Split;
 use crate::error::Place;
 use crate::garment::{Correspondence, GarmentKind};
 use crate::io::ByteReader;
-use crate::motion::Pose;
+use crate::rig::Pose;
 use crate::{Error, Result};
 use glam::{Quat, Vec3};
 use half::f16;

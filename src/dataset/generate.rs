@@ -140,7 +140,7 @@ fn random_shape(rng: &mut rand_chacha::ChaCha8Rng) -> MacroParams {
 /// enough for `frames` output frames at 30 fps: random key poses (no random heading) every
 /// half second, eased between. The same sequence the generator simulates as `random:k`.
 pub fn random_pose_clip(
-    skeleton: &crate::body::Skeleton,
+    skeleton: &crate::rig::Skeleton,
     seed: u64,
     k: usize,
     frames: usize,

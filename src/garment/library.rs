@@ -1,7 +1,6 @@
 //! The garments the project knows, and preparing one for the maps: fit the outfit to a body,
 //! push it out of the skin, split it, and find each vertex's body sub-vertex.
 
-use crate::body::PosedSkeleton;
 use crate::body::bundle::SkinWeights;
 use crate::body::skinning::{BoneTransforms, skin_linear};
 use crate::body::{BodyModel, ShapedBody};
@@ -12,6 +11,7 @@ use crate::garment::outfit::{Garment, Outfit};
 use crate::garment::procedural::{self, ProceduralSpec};
 use crate::garment::push_out::{DEFAULT_THICKNESS_M, push_out};
 use crate::garment::{Correspondence, CorrespondenceStats, correspond};
+use crate::rig::PosedSkeleton;
 use crate::{Error, Result};
 use glam::Vec3;
 use std::path::{Path, PathBuf};

@@ -182,7 +182,7 @@ pub fn regenerate_posed(
     corrs: &[crate::garment::Correspondence],
     posed_body: &[Vec3],
     body_triangles: &[[u32; 3]],
-    root: &crate::body::RootFrame,
+    root: &crate::rig::RootFrame,
     maps: &crate::uv::BodyMaps,
 ) -> RegeneratedMesh {
     let shifts = crate::garment::rebuild::posed_shifts(

@@ -10,7 +10,7 @@ use crate::garment::library::{GarmentMapping, PreparedGarment};
 use crate::garment::map_tensor::MapTensor;
 use crate::garment::regenerate::{RegeneratedMesh, regenerate};
 use crate::garment::{GarmentMapPlan, GarmentUvMap, rebuild};
-use crate::motion::Pose;
+use crate::rig::Pose;
 use crate::uv::{BodyMaps, BodyUvRaster, MapResolution, MaskEncoding, sample_bilinear};
 use crate::{Error, Result};
 use glam::Vec3;

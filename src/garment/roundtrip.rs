@@ -114,7 +114,7 @@ pub fn round_trip(
     let (source, resampled, regenerated) = match posed {
         None => {
             let rest_body = body.pose(
-                &crate::motion::Pose::rest(body.skeleton.len()),
+                &crate::rig::Pose::rest(body.skeleton.len()),
                 Default::default(),
             )?;
             let maps = raster.render_new(model, &rest_body);

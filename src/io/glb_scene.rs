@@ -7,10 +7,10 @@
 //! skinning reproduces `world[b] (v - head[b]) + head'[b]`. Each body hangs under a placement
 //! node that puts it on the crowd's grid.
 
-use crate::body::Skeleton;
 use crate::io::glb::{check_mesh, material};
 use crate::io::gltf_builder::GltfBuilder;
-use crate::motion::Pose;
+use crate::rig::Pose;
+use crate::rig::Skeleton;
 use crate::{Error, Result};
 use glam::{Mat4, Vec3};
 use serde_json::{Value, json};

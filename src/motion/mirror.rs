@@ -1,8 +1,9 @@
 //! Mirroring a clip left to right (about the body's sagittal plane, x = 0) and taking the
 //! horizontal root motion out of it (an in-place clip), for crowds that reuse a few clips.
 
-use crate::body::Skeleton;
-use crate::motion::{Pose, RetargetedClip};
+use crate::motion::RetargetedClip;
+use crate::rig::Pose;
+use crate::rig::Skeleton;
 use crate::{Error, Result};
 use glam::{Quat, Vec3};
 

@@ -3,7 +3,6 @@
 mod bvh;
 mod joint_map;
 mod mirror;
-mod pose;
 mod retarget;
 mod sampler;
 pub mod stream;
@@ -11,6 +10,5 @@ pub mod stream;
 pub use bvh::{Bvh, BvhJoint, Channel};
 pub use joint_map::{JointMap, SourceKind, SourceRest};
 pub use mirror::{mirror_bones, mirror_pose};
-pub use pose::Pose;
 pub use retarget::{RetargetCheck, RetargetedClip, Retargeter};
 pub use sampler::{JointLimit, PoseSampler};

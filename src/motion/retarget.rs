@@ -13,9 +13,10 @@
 //! 4. Root motion is the source root scaled by `s`, the ratio of rest leg lengths, with heights
 //!    measured from the lowest the feet get in the clip.
 
-use crate::body::Skeleton;
 use crate::motion::stream::StreamState;
-use crate::motion::{Bvh, JointMap, Pose, SourceRest};
+use crate::motion::{Bvh, JointMap, SourceRest};
+use crate::rig::Pose;
+use crate::rig::Skeleton;
 use crate::{Error, Result};
 use glam::{Mat3, Quat, Vec3};
 

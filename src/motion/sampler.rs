@@ -6,8 +6,8 @@
 //! move for a positive angle, and the sampler resolves the sign on the rig itself, so the table
 //! does not depend on the rig's roll conventions.
 
-use crate::body::Skeleton;
-use crate::motion::Pose;
+use crate::rig::Pose;
+use crate::rig::Skeleton;
 use glam::{EulerRot, Quat, Vec3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

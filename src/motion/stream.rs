@@ -2,7 +2,8 @@
 //! the consumer resamples them at its own frame rate (slerp), holds the last pose when the
 //! stream stalls or closes, and reports which. Bad poses are refused when sent.
 
-use crate::motion::{Pose, RetargetedClip};
+use crate::motion::RetargetedClip;
+use crate::rig::Pose;
 use crate::{Error, Result};
 use crossbeam::channel::{Receiver, Sender, TryRecvError, bounded};
 use std::collections::VecDeque;

@@ -7,7 +7,8 @@
 
 use crate::body::{BodyModel, ShapedBody};
 use crate::garment::library::PreparedGarment;
-use crate::motion::{Pose, RetargetedClip};
+use crate::motion::RetargetedClip;
+use crate::rig::Pose;
 use crate::sim::{ClothMeasure, Collisions, DriveParams, GarmentStepper};
 use crate::{Error, Result};
 use glam::Vec3;

@@ -6,11 +6,11 @@
 //! step's posed body and collider; layered, inner garments step first and outer ones collide
 //! with them too.
 
-use crate::body::{
-    BodyModel, MeshId, PosedBody, PosedSkeleton, RootFrame, ShapedBody, SkinningMethod,
-};
+use crate::body::{BodyModel, MeshId, PosedBody, ShapedBody, SkinningMethod};
 use crate::garment::library::PreparedGarment;
-use crate::motion::{Pose, RetargetedClip};
+use crate::motion::RetargetedClip;
+use crate::rig::Pose;
+use crate::rig::{PosedSkeleton, RootFrame};
 use crate::sim::{Collider, DriveParams, GarmentSim, MeshCollider};
 use crate::sim::{GarmentSurfaceCollider, outward_winding};
 use crate::{Error, Result};

@@ -7,11 +7,7 @@ use deepcloth::motion::{Bvh, JointMap, Retargeter};
 use deepcloth::uv::{BodyMaps, BodyUvRaster, MapResolution};
 use std::hint::black_box;
 
-fn setup() -> (
-    BodyModel,
-    deepcloth::body::ShapedBody,
-    deepcloth::motion::Pose,
-) {
+fn setup() -> (BodyModel, deepcloth::body::ShapedBody, deepcloth::rig::Pose) {
     let m = BodyModel::load_default().unwrap();
     let body = m.shape(&MacroParams::default()).unwrap();
     let bvh = Bvh::read(&deepcloth::assets::pose_clip_path("01_01")).unwrap();

@@ -6,7 +6,7 @@ use deepcloth::body::{BodyModel, MacroParams};
 use deepcloth::garment::library::prepare;
 use deepcloth::garment::regenerate::regenerate;
 use deepcloth::garment::{BodySurface, GarmentMapPlan, rebuild};
-use deepcloth::motion::Pose;
+use deepcloth::rig::Pose;
 use deepcloth::uv::{BodyUvRaster, MapResolution, bi_distance_transform};
 use std::hint::black_box;
 

@@ -3,8 +3,9 @@
 
 use bevy_ecs::prelude::Component;
 use deepcloth::body::{PosedBody, ShapedBody};
+use deepcloth::motion::RetargetedClip;
 use deepcloth::motion::stream::{PoseReceiver, StreamState};
-use deepcloth::motion::{Pose, RetargetedClip};
+use deepcloth::rig::Pose;
 use deepcloth::sim::MeshCollider;
 use deepcloth::uv::BodyMaps;
 use std::sync::Arc;

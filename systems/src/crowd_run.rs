@@ -7,7 +7,7 @@ use crate::{BodyMesh, GarmentFault, GarmentMesh};
 use crate::{CurrentPose, PosedBodyState};
 use bevy_app::App;
 use deepcloth::body::MeshId;
-use deepcloth::motion::Pose;
+use deepcloth::rig::Pose;
 use glam::Vec3;
 use sha2::{Digest, Sha256};
 use std::sync::Arc;

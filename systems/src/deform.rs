@@ -11,7 +11,7 @@ use bevy_tasks::{ComputeTaskPool, ParallelSlice};
 use deepcloth::body::{BodyModel, PosedBody, ShapedBody};
 use deepcloth::garment::library::PreparedGarment;
 use deepcloth::garment::uv_map::GarmentMapPlan;
-use deepcloth::motion::Pose;
+use deepcloth::rig::Pose;
 use deepcloth::sim::{Collisions, DriveParams, GarmentSim, GarmentStepper};
 use deepcloth::uv::BodyMaps;
 use glam::Vec3;
@@ -41,7 +41,7 @@ pub struct DeformInput<'a> {
 }
 
 impl DeformInput<'_> {
-    pub(crate) fn skeleton(&self) -> &deepcloth::body::PosedSkeleton {
+    pub(crate) fn skeleton(&self) -> &deepcloth::rig::PosedSkeleton {
         &self.posed.skeleton
     }
 }

@@ -3,7 +3,8 @@
 use clap::Args;
 use deepcloth::Result;
 use deepcloth::body::{BodyModel, MacroParams, PosedBody, ShapedBody, SkinningMethod};
-use deepcloth::motion::{Bvh, JointMap, Pose, Retargeter};
+use deepcloth::motion::{Bvh, JointMap, Retargeter};
+use deepcloth::rig::Pose;
 use std::path::PathBuf;
 
 /// A clip name in `assets/poses` (without `.bvh`) or a path.

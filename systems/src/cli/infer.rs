@@ -242,7 +242,7 @@ pub fn body_from_obj(path: &Path, shape: &str) -> Result<(BodyModel, PosedBody)>
     let body_normals = deepcloth::mesh::vertex_normals(posed, &mesh.triangles);
     // A mesh carries no joints: the skeleton is the rest one carried by the fitted root frame.
     let posed_root = cb + heading * (root - ca);
-    let mut pose = deepcloth::motion::Pose::rest(body.skeleton.len());
+    let mut pose = deepcloth::rig::Pose::rest(body.skeleton.len());
     pose.rotations[body.skeleton.root()] = heading;
     pose.root_translation = posed_root - root;
     let skeleton = body.skeleton.forward(&pose);
@@ -252,7 +252,7 @@ pub fn body_from_obj(path: &Path, shape: &str) -> Result<(BodyModel, PosedBody)>
             positions,
             body_normals,
             skeleton,
-            root: deepcloth::body::RootFrame {
+            root: deepcloth::rig::RootFrame {
                 rest_root: root,
                 posed_root,
                 heading,

@@ -195,7 +195,7 @@ fn contact_sheet<'a>(
     hidden: &[u32],
     tiles: usize,
     count: usize,
-    frame: impl Fn(usize) -> (&'a deepcloth::motion::Pose, Vec<TileGarment<'a>>),
+    frame: impl Fn(usize) -> (&'a deepcloth::rig::Pose, Vec<TileGarment<'a>>),
 ) -> Result<Canvas> {
     let tiles = tiles.clamp(1, count.max(1));
     let (tw, th) = (220usize, 360usize);

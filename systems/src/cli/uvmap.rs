@@ -9,7 +9,7 @@ use deepcloth::garment::GarmentMapPlan;
 use deepcloth::garment::cylindrical::CylinderMapPlan;
 use deepcloth::garment::library::{GarmentMapping, prepare};
 use deepcloth::io::write_png_rgb;
-use deepcloth::motion::Pose;
+use deepcloth::rig::Pose;
 use deepcloth::uv::{BodyUvRaster, MapResolution, normal_map_rgb};
 use std::path::PathBuf;
 

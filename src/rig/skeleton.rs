@@ -1,12 +1,12 @@
-//! The rig: joints placed from the shaped mesh, bone frames, and forward kinematics.
+//! The skeleton: joints, bone frames, forward kinematics and the root frame (joints are placed
+//! on a shaped body by `body::bundle::place_skeleton`).
 //!
 //! Rotations are *rest-aligned*: a bone's world rotation is the rotation that carries the bone
 //! from its rest placement to its posed one (identity in the rest pose), and a pose stores each
 //! bone's rotation relative to its parent's, `world[b] = world[parent] * local[b]`. Skinning then
 //! needs no bind matrices: a rest point `v` on bone `b` goes to `world[b] (v - head[b]) + head'[b]`.
 
-use crate::body::bundle::BoneDef;
-use crate::motion::Pose;
+use crate::rig::Pose;
 use glam::{Quat, Vec3};
 
 /// Joints of a rig for one body shape (rest pose, metres, Y up).
@@ -55,25 +55,6 @@ pub fn bone_frame(head: Vec3, tail: Vec3, roll: f32) -> Quat {
 }
 
 impl Skeleton {
-    /// Places the joints of `bones` on rows `rows` (the shaped rest positions of all rows).
-    pub fn place(bones: &[BoneDef], rows: &[Vec3]) -> Skeleton {
-        let mean = |r: &[u32]| r.iter().map(|&i| rows[i as usize]).sum::<Vec3>() / r.len() as f32;
-        let heads: Vec<Vec3> = bones.iter().map(|b| mean(&b.head_rows)).collect();
-        let tails: Vec<Vec3> = bones.iter().map(|b| mean(&b.tail_rows)).collect();
-        let frames = bones
-            .iter()
-            .enumerate()
-            .map(|(i, b)| bone_frame(heads[i], tails[i], b.roll))
-            .collect();
-        Skeleton {
-            names: bones.iter().map(|b| b.name.clone()).collect(),
-            parents: bones.iter().map(|b| b.parent.map(usize::from)).collect(),
-            heads,
-            tails,
-            frames,
-        }
-    }
-
     /// Number of bones.
     pub fn len(&self) -> usize {
         self.names.len()

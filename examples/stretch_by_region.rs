@@ -7,7 +7,7 @@ use clap::Parser;
 use deepcloth::body::{BodyModel, MacroParams};
 use deepcloth::dataset::random_pose_clip;
 use deepcloth::garment::BodySurface;
-use deepcloth::garment::library::prepare;
+use deepcloth::garment::prepare;
 use deepcloth::sim::{DriveParams, simulate_clip};
 use glam::Vec3;
 

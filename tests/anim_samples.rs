@@ -4,8 +4,8 @@
 //! garments.
 
 use deepcloth::body::{BodyModel, MeshId};
-use deepcloth::dataset::anim_samples::AnimDataset;
-use deepcloth::dataset::sampling::{ClipSource, Sampling};
+use deepcloth::dataset::AnimDataset;
+use deepcloth::dataset::{ClipSource, Sampling};
 use deepcloth::dataset::{DatasetRecipe, generate};
 use deepcloth::uv::{
     BodyHistory, BodyUvRaster, MOTION_CHANNELS, MOTION_LAGS_S, MapResolution, MaskEncoding,

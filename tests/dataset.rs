@@ -6,7 +6,7 @@ use deepcloth::dataset::{
 };
 use deepcloth::garment::BodySurface;
 use deepcloth::garment::GarmentKind;
-use deepcloth::garment::library::prepare;
+use deepcloth::garment::prepare;
 
 #[test]
 fn a_tiny_dataset_writes_reads_back_and_resumes() {

@@ -1,9 +1,9 @@
 //! Real MakeHuman outfits: fit, push-out, split, correspondence, UV maps and the round trip.
 
 use deepcloth::body::{BodyModel, MacroParams, ShapedBody};
-use deepcloth::garment::library::{prepare_outfit, resolve_garment_spec};
-use deepcloth::garment::roundtrip::round_trip;
-use deepcloth::garment::{BodySurface, CorrespondencePath, GarmentKind, Outfit, map_io};
+use deepcloth::garment::round_trip;
+use deepcloth::garment::{BodySurface, CorrespondencePath, GarmentKind, Outfit};
+use deepcloth::garment::{prepare_outfit, resolve_garment_spec};
 use deepcloth::uv::MapResolution;
 
 fn setup() -> (BodyModel, ShapedBody, BodySurface) {
@@ -196,25 +196,28 @@ fn map_files_round_trip_exactly_and_refuse_garbage() {
     let map = plan.rest_map(&prep.correspondences);
     let dir = tmp().join("io");
     let f = dir.join("m.dcmap");
-    map_io::write_rest_map(&f, &map).unwrap();
-    assert_eq!(map_io::read_rest_map(&f).unwrap(), map);
+    deepcloth::garment::write_rest_map(&f, &map).unwrap();
+    assert_eq!(deepcloth::garment::read_rest_map(&f).unwrap(), map);
     let c = dir.join("c.dccorr");
-    map_io::write_correspondences(&c, &prep.correspondences).unwrap();
+    deepcloth::garment::write_correspondences(&c, &prep.correspondences).unwrap();
     assert_eq!(
-        map_io::read_correspondences(&c, surface.triangles.len()).unwrap(),
+        deepcloth::garment::read_correspondences(&c, surface.triangles.len()).unwrap(),
         prep.correspondences
     );
     let bytes = std::fs::read(&f).unwrap();
     std::fs::write(&f, &bytes[..bytes.len() / 2]).unwrap();
     assert!(matches!(
-        map_io::read_rest_map(&f),
+        deepcloth::garment::read_rest_map(&f),
         Err(deepcloth::Error::Parse { .. })
     ));
     assert!(
-        map_io::read_correspondences(&c, 10).is_err(),
+        deepcloth::garment::read_correspondences(&c, 10).is_err(),
         "triangles past the body"
     );
-    assert!(map_io::read_posed_map(&c).is_err(), "wrong magic");
+    assert!(
+        deepcloth::garment::read_posed_map(&c).is_err(),
+        "wrong magic"
+    );
     std::fs::remove_dir_all(dir).ok();
 }
 

@@ -2,8 +2,8 @@
 //! targets; and its errors on malformed input.
 
 use deepcloth::Error;
-use deepcloth::body::import::{MPFB_PREFIX, import_body, write_body_assets};
 use deepcloth::body::{BodyBundle, BodyModel, MacroParams, MeshId};
+use deepcloth::body::{MPFB_PREFIX, import_body, write_body_assets};
 use deepcloth::error::Place;
 use deepcloth::io::DirSource;
 use std::io::Write;

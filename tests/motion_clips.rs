@@ -1,8 +1,8 @@
 //! Retargeting the committed clips onto hm08, and streaming one.
 
 use deepcloth::body::{BodyModel, MacroParams};
-use deepcloth::motion::stream::{Pacing, StreamState, pose_channel, spawn_clip_producer};
 use deepcloth::motion::{Bvh, JointMap, Retargeter, SourceKind};
+use deepcloth::motion::{Pacing, StreamState, pose_channel, spawn_clip_producer};
 use std::sync::Arc;
 
 fn skeleton() -> deepcloth::rig::Skeleton {

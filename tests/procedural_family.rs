@@ -2,9 +2,9 @@
 //! member meeting the representation goals at R = 128.
 
 use deepcloth::body::{BodyModel, MacroParams};
-use deepcloth::garment::library::prepare;
+use deepcloth::garment::prepare;
 use deepcloth::garment::procedural::{FAMILY_COUNTS, ProceduralSpec, family};
-use deepcloth::garment::roundtrip::round_trip;
+use deepcloth::garment::round_trip;
 use deepcloth::garment::{BodySurface, GarmentKind};
 use deepcloth::uv::MapResolution;
 

@@ -6,8 +6,8 @@
 use deepcloth::body::{BodyModel, MacroParams};
 use deepcloth::dataset::Split;
 use deepcloth::dataset::style_maps::{StyleMapRecipe, StyleMapSet};
-use deepcloth::garment::library::{GarmentMapping, prepare, prepare_regenerated};
-use deepcloth::garment::rest_maps::RestMapper;
+use deepcloth::garment::RestMapper;
+use deepcloth::garment::{GarmentMapping, prepare, prepare_regenerated};
 use deepcloth::uv::{MapResolution, MaskEncoding};
 
 #[test]

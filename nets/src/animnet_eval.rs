@@ -5,7 +5,7 @@
 //! vertices inside the body before and after the collision resolve.
 //!
 //! Vertices come from the network's map as the runtime takes them
-//! ([`predicted_offsets`](deepcloth::dataset::anim_samples::predicted_offsets)).
+//! ([`predicted_offsets`](deepcloth::dataset::predicted_offsets)).
 
 use crate::animnet::AnimNet;
 use crate::animnet_train::{AnimNetRun, stack_inputs};
@@ -14,10 +14,10 @@ use crate::pointnet_train::PointModel;
 use burn::prelude::*;
 use deepcloth::body::MeshId;
 use deepcloth::dataset::Sequence;
-use deepcloth::dataset::anim_samples::{
+use deepcloth::dataset::{
     AnimDataset, AnimInput, AnimLayout, FrameInputs, RenderedFrame, predicted_offsets,
 };
-use deepcloth::dataset::point_samples::{PointSample, point_features, point_offsets};
+use deepcloth::dataset::{PointSample, point_features, point_offsets};
 use deepcloth::sim::MeshCollider;
 use deepcloth::sim::{DEFAULT_EPSILON_M, resolve_body_collisions};
 use glam::Vec3;

@@ -13,7 +13,7 @@ use crate::train_loop::{
     CosineSchedule, RunPacing, StepReport, TrainState, TrainTask, open_run, run_steps,
 };
 use burn::prelude::*;
-use deepcloth::dataset::anim_samples::{AnimDataset, AnimInput, AnimSample, SHIFT_SCALE_M};
+use deepcloth::dataset::{AnimDataset, AnimInput, AnimSample, SHIFT_SCALE_M};
 use deepcloth::dataset::{Sequence, Split};
 use deepcloth::garment::GarmentKind;
 use rand::SeedableRng;

@@ -13,8 +13,8 @@ use crate::train_loop::{
     RunPacing, StepReport, TrainState, TrainTask, load_run, load_weights, open_run, run_steps,
 };
 use burn::prelude::*;
-use deepcloth::dataset::anim_samples::AnimDataset;
-use deepcloth::dataset::scans::{ScanSample, ScanSpec};
+use deepcloth::dataset::AnimDataset;
+use deepcloth::dataset::{ScanSample, ScanSpec};
 use rand::{Rng, SeedableRng};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};

@@ -16,7 +16,7 @@ pub use crate::train_loop::{StepReport, TrainState};
 use burn::prelude::*;
 use deepcloth::dataset::Split;
 use deepcloth::dataset::style_maps::{StyleMapRecipe, StyleMapSet};
-use deepcloth::garment::map_tensor::DISTANCE_SCALE_M;
+use deepcloth::garment::DISTANCE_SCALE_M;
 use deepcloth::uv::MaskEncoding;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -140,7 +140,7 @@ pub struct MetricsLine {
 /// position scale, 10× larger, so their figure is in the same units times ten).
 fn map_mm(x: f32, channels: usize) -> f32 {
     let scale = if channels == 4 {
-        deepcloth::garment::map_tensor::POSITION_SCALE_M
+        deepcloth::garment::POSITION_SCALE_M
     } else {
         DISTANCE_SCALE_M
     };

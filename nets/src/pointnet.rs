@@ -11,7 +11,7 @@
 use burn::nn::{Initializer, Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
-use deepcloth::dataset::point_samples::{BODY_POINT_FEATURES, BODY_POINTS, GARMENT_POINT_FEATURES};
+use deepcloth::dataset::{BODY_POINT_FEATURES, BODY_POINTS, GARMENT_POINT_FEATURES};
 
 /// The baseline's hyper-parameters.
 #[derive(Config, Debug, PartialEq)]

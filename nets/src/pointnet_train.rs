@@ -17,10 +17,8 @@ use crate::train_loop::{
     RunPacing, StepReport, TrainState, TrainTask, load_run, load_weights, open_run, run_steps,
 };
 use burn::prelude::*;
-use deepcloth::dataset::anim_samples::AnimDataset;
-use deepcloth::dataset::point_samples::{
-    BODY_POINT_FEATURES, BODY_POINTS, GARMENT_POINT_FEATURES, PointSample,
-};
+use deepcloth::dataset::AnimDataset;
+use deepcloth::dataset::{BODY_POINT_FEATURES, BODY_POINTS, GARMENT_POINT_FEATURES, PointSample};
 use rand::SeedableRng;
 use std::path::{Path, PathBuf};
 

@@ -2,7 +2,7 @@
 //! the compact [`BodyBundle`] (metres, Y up, triangles, the body and two helper meshes kept
 //! apart, cmu_mb rig and weights, macro targets).
 
-use crate::body::bundle::{
+use crate::body::{
     BodyBundle, BoneDef, MacroPart, MacroVariable, MeshPart, ShapeTarget, SkinWeights,
     TARGET_STEP_M,
 };

@@ -6,7 +6,7 @@
 //! named `universal-male-young-averagemuscle-averageweight` gets the product of its labels'
 //! weights (`universal` weighs 1), and race labels weigh the normalised race weights.
 
-use crate::body::bundle::MacroVariable;
+use crate::body::MacroVariable;
 use crate::{Error, Result};
 use std::collections::HashMap;
 
@@ -226,7 +226,7 @@ fn segments(var: &MacroVariable) -> Vec<(f32, f32, &String, &String)> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::body::bundle::MacroPart;
+    use crate::body::MacroPart;
 
     fn part(lowest: f32, highest: f32, low: &str, high: &str) -> MacroPart {
         MacroPart {

@@ -1,9 +1,9 @@
 //! The body model: shape a body from macro parameters, then pose it.
 
 use crate::Result;
-use crate::body::bundle::{BodyBundle, MeshPart, TARGET_STEP_M};
-use crate::body::macros::MacroParams;
-use crate::body::skinning::{BoneTransforms, SkinningMethod, skin_dual_quaternion, skin_linear};
+use crate::body::MacroParams;
+use crate::body::{BodyBundle, MeshPart, TARGET_STEP_M};
+use crate::body::{BoneTransforms, SkinningMethod, skin_dual_quaternion, skin_linear};
 use crate::mesh::vertex_normals_into;
 use crate::rig::Pose;
 use crate::rig::{PosedSkeleton, RootFrame, Skeleton};
@@ -151,7 +151,7 @@ impl BodyModel {
             .zip(&acc)
             .map(|(p, d)| *p + Vec3::from_array(*d))
             .collect();
-        let skeleton = crate::body::bundle::place_skeleton(&b.bones, &rest);
+        let skeleton = crate::body::place_skeleton(&b.bones, &rest);
         let body = self.mesh(MeshId::Body);
         let s = body.row_start as usize;
         let mut rest_normals = Vec::new();

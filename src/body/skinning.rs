@@ -3,7 +3,7 @@
 //! Both take rest-aligned bone transforms (see `rig.rs`), so a rest-pose transform set is the
 //! identity and skinning reproduces the rest mesh exactly.
 
-use crate::body::bundle::SkinWeights;
+use crate::body::SkinWeights;
 use crate::rig::{PosedSkeleton, Skeleton};
 use glam::{Mat3A, Quat, Vec3, Vec3A};
 

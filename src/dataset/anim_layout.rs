@@ -7,10 +7,10 @@
 //! Maps are planar `[3, R, R]` in [`SHIFT_SCALE_M`] units.
 
 use crate::body::{BodyModel, MeshId, PosedBody};
-use crate::garment::cylindrical::{CylinderFrame, CylinderMapPlan};
-use crate::garment::library::{GarmentMapping, PreparedGarment};
-use crate::garment::uv_map::GarmentMapPlan;
+use crate::garment::GarmentMapPlan;
 use crate::garment::{BodySurface, MapTensor};
+use crate::garment::{CylinderFrame, CylinderMapPlan};
+use crate::garment::{GarmentMapping, PreparedGarment};
 use crate::uv::{MapResolution, MaskEncoding, sample_bilinear};
 use glam::{Vec2, Vec3};
 

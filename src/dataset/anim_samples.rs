@@ -16,8 +16,8 @@ use crate::body::{BodyModel, MacroParams, MeshId, PosedBody, ShapedBody, Skinnin
 use crate::dataset::Split;
 use crate::dataset::format::{DatasetManifest, Sequence, read_garment, read_sequence};
 use crate::error::Place;
-use crate::garment::library::{PreparedGarment, prepare};
 use crate::garment::{BodySurface, GarmentKind, MapTensor};
+use crate::garment::{PreparedGarment, prepare};
 use crate::uv::{BodyUvRaster, MOTION_LAGS_S, MapResolution, MaskEncoding};
 use crate::{Error, Result};
 use glam::Vec3;
@@ -25,7 +25,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use crate::dataset::anim_layout::planar;
-pub use crate::dataset::anim_layout::{AnimLayout, GarmentMaps, SHIFT_SCALE_M};
+use crate::dataset::{AnimLayout, GarmentMaps};
 
 /// One training sample, planar f32 at the dataset's resolution R.
 #[derive(Debug, Clone, PartialEq)]
@@ -382,7 +382,7 @@ impl<'m> AnimDataset<'m> {
 pub struct FrameInputs {
     /// Root-frame body normals, planar `[3, R, R]`.
     pub body: Vec<f32>,
-    /// The skinned garment's map, planar `[3, R, R]`, [`SHIFT_SCALE_M`] units.
+    /// The skinned garment's map, planar `[3, R, R]`, [`SHIFT_SCALE_M`](crate::dataset::SHIFT_SCALE_M) units.
     pub skinned_map: Vec<f32>,
     /// The skinned garment's values per vertex (the dataset's convention), metres.
     pub skinned: Vec<Vec3>,

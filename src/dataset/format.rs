@@ -241,7 +241,7 @@ pub(crate) fn encode_garment(
         .for_each(|i| out.extend_from_slice(&i.to_le_bytes()));
     out.push(corrs.is_none() as u8);
     for c in corrs.unwrap_or(&[]) {
-        crate::garment::map_io::encode_correspondence(&mut out, c);
+        crate::garment::encode_correspondence(&mut out, c);
     }
     out
 }

@@ -8,9 +8,9 @@ use crate::dataset::format::{
     DatasetManifest, FORMAT_VERSION, GarmentRecord, SequenceRecord, encode_garment,
 };
 use crate::dataset::jobs::{SequenceSlot, ShapeJobs};
-use crate::dataset::sampling::{PlannedSequence, Sampling, spread_shapes};
+use crate::dataset::{PlannedSequence, Sampling, spread_shapes};
 use crate::garment::BodySurface;
-use crate::garment::library::{GarmentMapping, expand_spec, prepare};
+use crate::garment::{GarmentMapping, expand_spec, prepare};
 use crate::io::write_atomic;
 use crate::motion::{Bvh, JointMap, PoseSampler, RetargetedClip, Retargeter};
 use crate::sim::DriveParams;

@@ -6,7 +6,7 @@ use crate::Result;
 use crate::body::{BodyModel, MeshId, ShapedBody, SkinningMethod};
 use crate::dataset::format::{SequenceRecord, encode_sequence};
 use crate::dataset::generate::sha256_hex;
-use crate::garment::library::{GarmentMapping, PreparedGarment};
+use crate::garment::{GarmentMapping, PreparedGarment};
 use crate::io::write_atomic;
 use crate::motion::RetargetedClip;
 use crate::rig::Pose;

@@ -2,18 +2,23 @@
 //! shapes × motions, simulated, stored per frame as the body shape and pose plus each garment
 //! vertex's offset from its body sub-vertex (root frame, f16).
 
-pub mod anim_layout;
-pub mod anim_samples;
+mod anim_layout;
+mod anim_samples;
 mod baseline;
 mod format;
 mod generate;
 mod jobs;
-pub mod point_samples;
-pub mod sampling;
-pub mod scans;
+mod point_samples;
+mod sampling;
+mod scans;
 mod split;
 pub mod style_maps;
 
+pub use anim_layout::{AnimLayout, GarmentMaps, SHIFT_SCALE_M};
+pub use anim_samples::{
+    AnimDataset, AnimGarment, AnimInput, AnimSample, FrameInputs, RenderedFrame, frame_inputs,
+    predicted_offsets,
+};
 pub use baseline::SkinnedBaseline;
 pub use format::{
     DatasetManifest, FORMAT_VERSION, GarmentRecord, Sequence, SequenceRecord, read_garment,
@@ -22,5 +27,13 @@ pub use format::{
 pub use generate::{
     DatasetRecipe, GenerateStats, MotionSource, PENDING, clip_windows, generate, generate_until,
     random_pose_clip,
+};
+pub use point_samples::{
+    BODY_POINT_FEATURES, BODY_POINTS, GARMENT_POINT_FEATURES, PointSample, body_point_vertices,
+    point_features, point_offsets,
+};
+pub use sampling::{ClipSource, PlannedSequence, Sampling, spread_shapes};
+pub use scans::{
+    ScanSample, ScanSpec, add_noise, cut_holes, sample_surface, scan_sample, synthetic_scan,
 };
 pub use split::Split;

@@ -6,7 +6,7 @@
 
 use crate::body::{MeshId, SkinningMethod};
 use crate::dataset::Sequence;
-use crate::dataset::anim_samples::{AnimDataset, AnimLayout, SHIFT_SCALE_M};
+use crate::dataset::{AnimDataset, AnimLayout, SHIFT_SCALE_M};
 use crate::{Error, Result};
 use glam::Vec3;
 
@@ -105,7 +105,7 @@ impl AnimDataset<'_> {
 pub fn point_features(
     model: &crate::body::BodyModel,
     posed: &crate::body::PosedBody,
-    prep: &crate::garment::library::PreparedGarment,
+    prep: &crate::garment::PreparedGarment,
     skinned: &[Vec3],
     vertices: &[u32],
 ) -> PointSample {

@@ -61,7 +61,7 @@ pub struct Sampling {
 /// One sequence of the sampled recipe.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlannedSequence {
-    /// Index into the garment units ([`expand_spec`](crate::garment::library::expand_spec)).
+    /// Index into the garment units ([`expand_spec`](crate::garment::expand_spec)).
     pub unit: usize,
     /// Index into the shapes.
     pub shape: usize,

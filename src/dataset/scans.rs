@@ -5,9 +5,9 @@
 //! occludes), Gaussian noise is added, and the order is shuffled. Everything is seeded.
 
 use crate::body::{BodyModel, MeshId, PosedBody, SkinningMethod};
+use crate::dataset::AnimDataset;
 use crate::dataset::Sequence;
-use crate::dataset::anim_samples::AnimDataset;
-use crate::dataset::point_samples::body_point_vertices;
+use crate::dataset::body_point_vertices;
 use crate::{Error, Result};
 use glam::Vec3;
 use rand::seq::SliceRandom;
@@ -65,7 +65,7 @@ pub fn sample_surface<R: Rng>(
 }
 
 /// Drops points in random patches until at least `fraction` of them are gone: each patch is
-/// the points within a random radius (up to [`HOLE_RADIUS_M`]) of a random remaining point.
+/// the points within a random radius (up to 8 cm) of a random remaining point.
 pub fn cut_holes<R: Rng>(points: &mut Vec<Vec3>, fraction: f32, rng: &mut R) {
     let target = ((points.len() as f32) * fraction.clamp(0.0, 1.0)).round() as usize;
     let keep_at_least = points.len() - target;

@@ -1,16 +1,16 @@
 //! The garments the project knows, and preparing one for the maps: fit the outfit to a body,
 //! push it out of the skin, split it, and find each vertex's body sub-vertex.
 
-use crate::body::bundle::SkinWeights;
-use crate::body::skinning::{BoneTransforms, skin_linear};
+use crate::body::SkinWeights;
 use crate::body::{BodyModel, ShapedBody};
+use crate::body::{BoneTransforms, skin_linear};
+use crate::garment::BodySurface;
+use crate::garment::CylinderFrame;
 use crate::garment::GarmentKind;
-use crate::garment::correspondence::BodySurface;
-use crate::garment::cylindrical::CylinderFrame;
-use crate::garment::outfit::{Garment, Outfit};
 use crate::garment::procedural::{self, ProceduralSpec};
-use crate::garment::push_out::{DEFAULT_THICKNESS_M, push_out};
 use crate::garment::{Correspondence, CorrespondenceStats, correspond};
+use crate::garment::{DEFAULT_THICKNESS_M, push_out};
+use crate::garment::{Garment, Outfit};
 use crate::rig::PosedSkeleton;
 use crate::{Error, Result};
 use glam::Vec3;

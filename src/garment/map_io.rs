@@ -7,7 +7,7 @@
 //! flags u8 (bit 0 projected, bit 1 off-chart).
 
 use crate::error::Place;
-use crate::garment::cylindrical::PositionMap;
+use crate::garment::PositionMap;
 use crate::garment::{Correspondence, CorrespondencePath, GarmentUvMap, PosedShiftMap};
 use crate::io::ByteReader;
 use crate::{Error, Result};

@@ -8,7 +8,7 @@
 //! garment's boundary vertices stay valid; the networks learn them too.
 
 use crate::garment::GarmentUvMap;
-use crate::garment::cylindrical::{CylinderFrame, PositionMap};
+use crate::garment::{CylinderFrame, PositionMap};
 use crate::uv::MaskEncoding;
 use crate::{Error, Result};
 use glam::Vec3;

@@ -1,28 +1,44 @@
 //! Garments: MakeHuman outfits bound to the body, their correspondence to the body surface,
 //! their UV-position maps, and the mesh rebuild from maps.
 
-pub mod correspondence;
-pub mod cylindrical;
+mod correspondence;
+mod cylindrical;
 mod kind;
-pub mod library;
-pub mod map_io;
-pub mod map_tensor;
-pub mod mhclo;
-pub mod outfit;
+mod library;
+mod map_io;
+mod map_tensor;
+mod mhclo;
+mod outfit;
 pub mod procedural;
-pub mod push_out;
-pub mod rebuild;
-pub mod regenerate;
-pub mod rest_maps;
-pub mod roundtrip;
+mod push_out;
+mod rebuild;
+mod regenerate;
+mod rest_maps;
+mod roundtrip;
 pub mod style_space;
-pub mod uv_map;
+mod uv_map;
 
 pub use correspondence::{
-    BodySurface, Correspondence, CorrespondencePath, CorrespondenceStats, correspond,
+    BodySurface, Correspondence, CorrespondencePath, CorrespondenceStats, MAX_OFF_CHART_UV,
+    correspond,
 };
+pub use cylindrical::{CylinderFrame, CylinderMapPlan, PositionMap};
 pub use kind::{COLLAR_DEPTH_M, GarmentKind, WAISTBAND_DEPTH_M};
-pub use map_tensor::MapTensor;
-pub use mhclo::Mhclo;
+pub use library::{
+    GarmentMapping, PreparedGarment, binding_skin_weights, blend_skin_weights, expand_spec,
+    prepare, prepare_outfit, prepare_procedural, prepare_regenerated, resolve_garment_spec,
+};
+pub(crate) use map_io::encode_correspondence;
+pub use map_io::{
+    read_correspondences, read_posed_map, read_position_map, read_rest_map, write_correspondences,
+    write_posed_map, write_position_map, write_rest_map,
+};
+pub use map_tensor::{DISTANCE_SCALE_M, MapTensor, POSITION_SCALE_M};
+pub use mhclo::{Binding, Mhclo, ScaleRef};
 pub use outfit::{Garment, Outfit};
-pub use uv_map::{GarmentMapPlan, GarmentUvMap, PosedShiftMap};
+pub use push_out::{DEFAULT_THICKNESS_M, push_out};
+pub use rebuild::{posed_shifts, resample_posed, resample_rest};
+pub use regenerate::{RegeneratedMesh, regenerate, regenerate_posed};
+pub use rest_maps::{Reconstruction, RestMapper, mask_iou};
+pub use roundtrip::{RoundTripMeshes, RoundTripReport, chamfer_mm, round_trip};
+pub use uv_map::{GarmentMapPlan, GarmentUvMap, LAYER_GAP_M, PosedShiftMap, close_layers};

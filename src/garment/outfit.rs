@@ -9,7 +9,7 @@
 use crate::body::{BodyModel, MeshId, ShapedBody};
 use crate::error::Place;
 use crate::garment::GarmentKind;
-use crate::garment::mhclo::Mhclo;
+use crate::garment::Mhclo;
 use crate::io::read_obj;
 use crate::mesh::triangulate_polygon;
 use crate::{Error, Result};

@@ -4,7 +4,7 @@
 //! (a front opening is a gap in the mesh). Counts are fixed: 200 tops, 100 pants and shorts, 50
 //! skirts, 20 jumpsuits, each drawn from a seeded generator with its parameters recorded.
 
-use crate::body::bundle::SkinWeights;
+use crate::body::SkinWeights;
 use crate::body::{BodyModel, MeshId, ShapedBody};
 use crate::garment::GarmentKind;
 use crate::mesh::{validate_mesh, vertex_normals};

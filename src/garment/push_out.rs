@@ -2,7 +2,7 @@
 //! partly inside the skin; every vertex closer than `thickness` to the body, or inside it, moves
 //! to the closest body point plus `thickness` along the interpolated normal.
 
-use crate::garment::correspondence::BodySurface;
+use crate::garment::BodySurface;
 use glam::Vec3;
 
 /// Default garment thickness above the skin, metres.

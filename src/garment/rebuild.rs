@@ -2,7 +2,7 @@
 //! dilated past the mask, so border vertices read valid texels) and place the vertex from its
 //! stored body sub-vertex, keeping the artist's topology.
 
-use crate::garment::correspondence::BodySurface;
+use crate::garment::BodySurface;
 use crate::garment::{Correspondence, GarmentUvMap, PosedShiftMap};
 use crate::rig::RootFrame;
 use crate::uv::sample_bilinear;

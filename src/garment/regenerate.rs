@@ -185,13 +185,8 @@ pub fn regenerate_posed(
     root: &crate::rig::RootFrame,
     maps: &crate::uv::BodyMaps,
 ) -> RegeneratedMesh {
-    let shifts = crate::garment::rebuild::posed_shifts(
-        posed_garment,
-        corrs,
-        posed_body,
-        body_triangles,
-        root,
-    );
+    let shifts =
+        crate::garment::posed_shifts(posed_garment, corrs, posed_body, body_triangles, root);
     let map = plan.posed_map(&shifts);
     let r = plan.res;
     let points: Vec<Option<Vec3>> = (0..r * r)

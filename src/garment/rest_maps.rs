@@ -4,12 +4,12 @@
 //! the runtime all go through here.
 
 use crate::body::{BodyModel, ShapedBody};
-use crate::garment::correspondence::BodySurface;
-use crate::garment::cylindrical::{CylinderFrame, CylinderMapPlan, PositionMap};
-use crate::garment::library::{GarmentMapping, PreparedGarment};
-use crate::garment::map_tensor::MapTensor;
-use crate::garment::regenerate::{RegeneratedMesh, regenerate};
+use crate::garment::BodySurface;
+use crate::garment::MapTensor;
+use crate::garment::{CylinderFrame, CylinderMapPlan, PositionMap};
 use crate::garment::{GarmentMapPlan, GarmentUvMap, rebuild};
+use crate::garment::{GarmentMapping, PreparedGarment};
+use crate::garment::{RegeneratedMesh, regenerate};
 use crate::rig::Pose;
 use crate::uv::{BodyMaps, BodyUvRaster, MapResolution, MaskEncoding, sample_bilinear};
 use crate::{Error, Result};
@@ -190,7 +190,7 @@ impl RestMapper {
                 .get((errs.len() * 95 / 100).min(n - 1))
                 .copied()
                 .unwrap_or(0.0),
-            chamfer_mm: crate::garment::roundtrip::chamfer_mm(
+            chamfer_mm: crate::garment::chamfer_mm(
                 &prep.rest,
                 &prep.garment.triangles,
                 &regenerated,

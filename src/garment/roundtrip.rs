@@ -3,11 +3,11 @@
 
 use crate::Result;
 use crate::body::{BodyModel, MeshId, PosedBody, ShapedBody};
-use crate::garment::correspondence::BodySurface;
-use crate::garment::cylindrical::{CylinderFrame, CylinderMapPlan};
-use crate::garment::library::{GarmentMapping, PreparedGarment};
-use crate::garment::regenerate::{RegeneratedMesh, regenerate};
+use crate::garment::BodySurface;
+use crate::garment::{CylinderFrame, CylinderMapPlan};
 use crate::garment::{GarmentMapPlan, map_io, rebuild};
+use crate::garment::{GarmentMapping, PreparedGarment};
+use crate::garment::{RegeneratedMesh, regenerate};
 use crate::geometry::TriangleBvh;
 use crate::uv::{BodyUvRaster, MapResolution, sample_bilinear};
 use glam::Vec3;

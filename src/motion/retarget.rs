@@ -13,7 +13,7 @@
 //! 4. Root motion is the source root scaled by `s`, the ratio of rest leg lengths, with heights
 //!    measured from the lowest the feet get in the clip.
 
-use crate::motion::stream::StreamState;
+use crate::motion::StreamState;
 use crate::motion::{Bvh, JointMap, SourceRest};
 use crate::rig::Pose;
 use crate::rig::Skeleton;

@@ -1,5 +1,5 @@
 //! The skeleton: joints, bone frames, forward kinematics and the root frame (joints are placed
-//! on a shaped body by `body::bundle::place_skeleton`).
+//! on a shaped body by `body::place_skeleton`).
 //!
 //! Rotations are *rest-aligned*: a bone's world rotation is the rotation that carries the bone
 //! from its rest placement to its posed one (identity in the rest pose), and a pose stores each

@@ -5,7 +5,7 @@
 //! The loop itself is [`GarmentStepper`]'s.
 
 use crate::body::{BodyModel, ShapedBody};
-use crate::garment::library::PreparedGarment;
+use crate::garment::PreparedGarment;
 use crate::motion::RetargetedClip;
 use crate::rig::Pose;
 use crate::sim::{ClothMeasure, Collisions, DriveParams, GarmentStepper};

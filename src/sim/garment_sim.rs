@@ -4,7 +4,7 @@
 //! loop that drives it with a body in motion is [`GarmentStepper`](crate::sim::GarmentStepper).
 
 use crate::garment::GarmentKind;
-use crate::garment::library::PreparedGarment;
+use crate::garment::PreparedGarment;
 use crate::sim::{Attachment, Cloth, ClothParams, Collider, LongRange, MeshCollider};
 use crate::{Divergence, Error, Result};
 use glam::Vec3;

@@ -5,7 +5,7 @@
 //! it is below that surface plus the gap, then adds its own distances to the surface.
 
 use crate::garment::Correspondence;
-use crate::garment::uv_map::GarmentMapPlan;
+use crate::garment::GarmentMapPlan;
 use crate::sim::BodyContact;
 use crate::sim::MeshCollider;
 use crate::uv::uv_to_texel;

@@ -7,7 +7,7 @@
 //! with them too.
 
 use crate::body::{BodyModel, MeshId, PosedBody, ShapedBody, SkinningMethod};
-use crate::garment::library::PreparedGarment;
+use crate::garment::PreparedGarment;
 use crate::motion::RetargetedClip;
 use crate::rig::Pose;
 use crate::rig::{PosedSkeleton, RootFrame};

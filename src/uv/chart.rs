@@ -1,7 +1,7 @@
 //! The main UV chart of the body: the connected piece of the UV layout with the largest area
 //! (torso, arms and legs, as SMPL-UV's body part is in the paper), fitted into the unit square.
 
-use crate::body::bundle::MeshPart;
+use crate::body::MeshPart;
 use glam::Vec2;
 use std::collections::{HashMap, HashSet};
 

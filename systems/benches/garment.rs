@@ -3,9 +3,9 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use deepcloth::body::{BodyModel, MacroParams};
-use deepcloth::garment::library::prepare;
-use deepcloth::garment::regenerate::regenerate;
-use deepcloth::garment::{BodySurface, GarmentMapPlan, rebuild};
+use deepcloth::garment::prepare;
+use deepcloth::garment::regenerate;
+use deepcloth::garment::{BodySurface, GarmentMapPlan};
 use deepcloth::rig::Pose;
 use deepcloth::uv::{BodyUvRaster, MapResolution, bi_distance_transform};
 use std::hint::black_box;
@@ -45,7 +45,7 @@ fn garment_maps(c: &mut Criterion) {
             b.iter(|| plan.rest_map(black_box(corrs)))
         });
         g.bench_function(format!("resample_{r}"), |b| {
-            b.iter(|| rebuild::resample_rest(black_box(&map), corrs, &surface))
+            b.iter(|| deepcloth::garment::resample_rest(black_box(&map), corrs, &surface))
         });
         let maps = BodyUvRaster::new(&m, res).render_new(&m, &rest_body);
         let pts: Vec<Option<glam::Vec3>> = (0..r * r)

@@ -2,8 +2,8 @@
 
 use deepcloth::body::{BodyModel, MacroParams};
 use deepcloth::garment::BodySurface;
-use deepcloth::garment::library::{GarmentMapping, prepare};
-use deepcloth::garment::uv_map::GarmentMapPlan;
+use deepcloth::garment::GarmentMapPlan;
+use deepcloth::garment::{GarmentMapping, prepare};
 use deepcloth::motion::{Bvh, JointMap, Retargeter};
 use deepcloth_systems::bevy_app::App;
 use deepcloth_systems::*;

@@ -1,8 +1,8 @@
 //! Feeds a live pose stream from a producer thread into the runtime and prints its maps' state.
 
 use deepcloth::body::{BodyModel, MacroParams};
-use deepcloth::motion::stream::{Pacing, pose_channel, spawn_clip_producer};
 use deepcloth::motion::{Bvh, JointMap, Retargeter};
+use deepcloth::motion::{Pacing, pose_channel, spawn_clip_producer};
 use deepcloth_systems::*;
 use std::sync::Arc;
 

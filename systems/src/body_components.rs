@@ -4,7 +4,7 @@
 use bevy_ecs::prelude::Component;
 use deepcloth::body::{PosedBody, ShapedBody};
 use deepcloth::motion::RetargetedClip;
-use deepcloth::motion::stream::{PoseReceiver, StreamState};
+use deepcloth::motion::{PoseReceiver, StreamState};
 use deepcloth::rig::Pose;
 use deepcloth::sim::MeshCollider;
 use deepcloth::uv::BodyMaps;

@@ -10,7 +10,7 @@ use bevy_ecs::prelude::*;
 use bevy_tasks::{ComputeTaskPool, ParallelSliceMut};
 use deepcloth::body::MeshId;
 use deepcloth::garment::Correspondence;
-use deepcloth::garment::uv_map::GarmentMapPlan;
+use deepcloth::garment::GarmentMapPlan;
 use deepcloth::sim::MeshCollider;
 use deepcloth::sim::{BodyContact, resolve_body_collisions_into};
 use deepcloth::sim::{LayerReport, LayeredGarment, resolve_layers};
@@ -94,7 +94,7 @@ struct LayerWork {
     entity: Entity,
     positions: Vec<Vec3>,
     contacts: Vec<BodyContact>,
-    garment: Arc<deepcloth::garment::library::PreparedGarment>,
+    garment: Arc<deepcloth::garment::PreparedGarment>,
     plan: Arc<GarmentMapPlan>,
     report: LayerReport,
 }

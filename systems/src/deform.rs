@@ -9,8 +9,8 @@ use crate::{GarmentFault, GarmentLayer, GarmentModel, GarmentOf, GarmentVertices
 use bevy_ecs::prelude::*;
 use bevy_tasks::{ComputeTaskPool, ParallelSlice};
 use deepcloth::body::{BodyModel, PosedBody, ShapedBody};
-use deepcloth::garment::library::PreparedGarment;
-use deepcloth::garment::uv_map::GarmentMapPlan;
+use deepcloth::garment::GarmentMapPlan;
+use deepcloth::garment::PreparedGarment;
 use deepcloth::rig::Pose;
 use deepcloth::sim::{Collisions, DriveParams, GarmentSim, GarmentStepper};
 use deepcloth::uv::BodyMaps;

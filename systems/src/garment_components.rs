@@ -3,8 +3,8 @@
 //! CollisionResolve in `collision_resolve.rs`, MeshRebuild in `mesh_rebuild.rs`).
 
 use bevy_ecs::prelude::*;
-use deepcloth::garment::library::PreparedGarment;
-use deepcloth::garment::uv_map::GarmentMapPlan;
+use deepcloth::garment::GarmentMapPlan;
+use deepcloth::garment::PreparedGarment;
 use deepcloth::sim::LayerReport;
 use deepcloth::sim::{BodyContact, ResolveReport};
 use glam::Vec3;
@@ -39,7 +39,7 @@ pub struct GarmentMesh {
     pub contacts: Vec<BodyContact>,
     /// In [`MeshRebuildMode::Regenerated`](crate::MeshRebuildMode::Regenerated), the mesh regenerated from the garment's posed map
     /// (its own topology, world frame); `None` otherwise or for garments without a layer plan.
-    pub regenerated: Option<deepcloth::garment::regenerate::RegeneratedMesh>,
+    pub regenerated: Option<deepcloth::garment::RegeneratedMesh>,
 }
 
 /// Why the deformer could not deform this garment this frame (it keeps its last vertices).

@@ -7,7 +7,7 @@ use crate::{BodyMapsState, PosedBodyState};
 use crate::{BodyMesh, GarmentLayer, GarmentMesh, GarmentModel, GarmentOf, MeshRebuildMode};
 use bevy_ecs::prelude::*;
 use deepcloth::body::MeshId;
-use deepcloth::garment::regenerate::regenerate_posed;
+use deepcloth::garment::regenerate_posed;
 use deepcloth::mesh::{triangles_without, vertex_normals_into};
 use std::collections::HashMap;
 use std::sync::Arc;

@@ -14,12 +14,10 @@ use crate::RuntimeFault;
 use crate::deform::{DeformInput, DeformResult, GarmentDeformer, par_garments};
 use bevy_ecs::entity::Entity;
 use deepcloth::body::MeshId;
-use deepcloth::dataset::anim_samples::{
-    AnimInput, AnimLayout, FrameInputs, frame_inputs, predicted_offsets,
-};
+use deepcloth::dataset::{AnimInput, AnimLayout, FrameInputs, frame_inputs, predicted_offsets};
 use deepcloth::garment::GarmentKind;
-use deepcloth::garment::cylindrical::{CylinderFrame, CylinderMapPlan};
-use deepcloth::garment::library::GarmentMapping;
+use deepcloth::garment::GarmentMapping;
+use deepcloth::garment::{CylinderFrame, CylinderMapPlan};
 use deepcloth::uv::{BodyHistory, BodyUvRaster, MapResolution, MaskEncoding};
 use deepcloth_nets::animnet_eval::AnimModel;
 use std::collections::HashMap;

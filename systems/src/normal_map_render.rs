@@ -31,8 +31,8 @@ mod tests {
     use crate::*;
     use bevy_app::App;
     use deepcloth::body::{BodyModel, MacroParams};
-    use deepcloth::motion::stream::{StreamState, pose_channel};
     use deepcloth::motion::{Bvh, JointMap, Retargeter};
+    use deepcloth::motion::{StreamState, pose_channel};
     use std::sync::Arc;
 
     fn app() -> (

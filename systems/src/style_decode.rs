@@ -11,9 +11,9 @@ use crate::{
 };
 use bevy_ecs::prelude::*;
 use deepcloth::body::ShapedBody;
-use deepcloth::garment::library::{GarmentMapping, prepare_regenerated};
-use deepcloth::garment::rest_maps::RestMapper;
+use deepcloth::garment::RestMapper;
 use deepcloth::garment::{GarmentKind, GarmentMapPlan};
+use deepcloth::garment::{GarmentMapping, prepare_regenerated};
 use deepcloth::uv::{MapResolution, MaskEncoding};
 use deepcloth_nets::StyleModel;
 use std::collections::HashMap;

@@ -72,7 +72,7 @@ fn write_scan(path: &Path, name: &str, frame: usize) {
     let model = deepcloth::body::BodyModel::load_default().unwrap();
     let body = model.shape(&Default::default()).unwrap();
     let surface = deepcloth::garment::BodySurface::new(&model, &body);
-    let prep = deepcloth::garment::library::prepare(name, &model, &body, &surface)
+    let prep = deepcloth::garment::prepare(name, &model, &body, &surface)
         .unwrap()
         .remove(0);
     let bvh = deepcloth::motion::Bvh::read(&deepcloth::assets::pose_clip_path("01_01")).unwrap();
@@ -509,14 +509,9 @@ fn an_untrained_skirt_model_is_skinning_in_eval_and_in_the_deformer() {
     let body_model = deepcloth::body::BodyModel::load_default().unwrap();
     let body = body_model.shape(&Default::default()).unwrap();
     let surface = deepcloth::garment::BodySurface::new(&body_model, &body);
-    let prep = deepcloth::garment::library::prepare(
-        "style/skirt_train_0000",
-        &body_model,
-        &body,
-        &surface,
-    )
-    .unwrap()
-    .remove(0);
+    let prep = deepcloth::garment::prepare("style/skirt_train_0000", &body_model, &body, &surface)
+        .unwrap()
+        .remove(0);
     let bvh = deepcloth::motion::Bvh::read(&fixture).unwrap();
     let retarget = deepcloth::motion::Retargeter::new(
         &bvh,

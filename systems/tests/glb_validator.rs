@@ -5,8 +5,8 @@
 
 use deepcloth::body::{BodyModel, MacroParams, MeshId};
 use deepcloth::garment::BodySurface;
-use deepcloth::garment::library::{prepare_outfit, resolve_garment_spec};
-use deepcloth::garment::roundtrip::round_trip;
+use deepcloth::garment::round_trip;
+use deepcloth::garment::{prepare_outfit, resolve_garment_spec};
 use deepcloth::io::{GlbMesh, split_by_uv, write_glb};
 use deepcloth::uv::MapResolution;
 use std::path::{Path, PathBuf};

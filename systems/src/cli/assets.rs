@@ -2,7 +2,7 @@
 
 use clap::{Args, Subcommand};
 use deepcloth::Result;
-use deepcloth::body::import::{import_body, write_body_assets};
+use deepcloth::body::{import_body, write_body_assets};
 use deepcloth::io::open_source;
 use std::path::PathBuf;
 

@@ -122,9 +122,8 @@ fn decode_phases(
             .iter()
             .flat_map(|(_, gs)| gs.iter())
             .filter(|&&g| {
-                w.get::<crate::GarmentModel>(g).is_some_and(|m| {
-                    m.0.mapping == deepcloth::garment::library::GarmentMapping::Body
-                })
+                w.get::<crate::GarmentModel>(g)
+                    .is_some_and(|m| m.0.mapping == deepcloth::garment::GarmentMapping::Body)
             })
             .count();
         let achieved = model.run.net.flops() * batch as f64 / forward_s.max(1e-12) / 1e9;

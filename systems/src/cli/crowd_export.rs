@@ -3,7 +3,7 @@
 use crate::crowd::{CrowdAssets, CrowdPlan};
 use crate::crowd_run::CrowdRecord;
 use deepcloth::Result;
-use deepcloth::body::skinning::top_four_influences;
+use deepcloth::body::top_four_influences;
 use deepcloth::body::{BodyModel, MeshId};
 use deepcloth::io::{AnimatedMesh, AnimatedScene, SkinnedBody};
 use deepcloth::render::{Canvas, OrthoView, SHEET_BACKGROUND};

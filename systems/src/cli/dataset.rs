@@ -3,7 +3,7 @@
 use clap::Args;
 use deepcloth::Result;
 use deepcloth::body::BodyModel;
-use deepcloth::dataset::sampling::{ClipSource, Sampling};
+use deepcloth::dataset::{ClipSource, Sampling};
 use deepcloth::dataset::{DatasetRecipe, MotionSource, clip_windows, generate_until};
 use std::path::PathBuf;
 

@@ -7,7 +7,7 @@ use clap::{Args, Subcommand};
 use deepcloth::Result;
 use deepcloth::dataset::style_maps::HELD_OUT_OUTFITS;
 use deepcloth::garment::GarmentKind;
-use deepcloth::garment::library::PreparedGarment;
+use deepcloth::garment::PreparedGarment;
 use deepcloth::garment::style_space::{StyleSplit, parse_style_index, styles};
 use deepcloth::uv::MaskEncoding;
 use deepcloth_nets::StyleModel;

@@ -4,7 +4,7 @@
 
 use clap::Args;
 use deepcloth::Result;
-use deepcloth::dataset::anim_samples::AnimDataset;
+use deepcloth::dataset::AnimDataset;
 use deepcloth::uv::{MapResolution, MaskEncoding};
 use deepcloth_nets::animnet_eval::{AnimModel, SequenceFigures, evaluate_sequence};
 use deepcloth_nets::pointnet_train::PointModel;

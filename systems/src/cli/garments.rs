@@ -45,10 +45,10 @@ pub fn run(a: GarmentsArgs) -> Result<()> {
         }
         if a.png.is_some() {
             let mut fitted = outfit.fit(&body);
-            deepcloth::garment::push_out::push_out(
+            deepcloth::garment::push_out(
                 &surface,
                 &mut fitted,
-                deepcloth::garment::push_out::DEFAULT_THICKNESS_M,
+                deepcloth::garment::DEFAULT_THICKNESS_M,
             );
             let (tw, th) = (240usize, 400usize);
             let mut tile = Canvas::new(tw, th, SHEET_BACKGROUND);

@@ -10,9 +10,9 @@ use crate::cli::common::shaped_body;
 use crate::cli::train::{device, say_outcome, write_curves};
 use clap::Args;
 use deepcloth::Result;
-use deepcloth::dataset::anim_samples::AnimDataset;
-use deepcloth::dataset::scans::ScanSpec;
-use deepcloth::garment::rest_maps::RestMapper;
+use deepcloth::dataset::AnimDataset;
+use deepcloth::dataset::ScanSpec;
+use deepcloth::garment::RestMapper;
 use deepcloth::uv::MapResolution;
 use deepcloth_nets::StyleModel;
 use deepcloth_nets::animnet_train::AnimDataRecipe;
@@ -102,9 +102,7 @@ pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
     }
     say!(
         "InferNet: {:.3} GFLOP a scan of {} points, latent {latent}, {} steps of {}",
-        run.net
-            .flops(a.points, deepcloth::dataset::point_samples::BODY_POINTS)
-            / 1e9,
+        run.net.flops(a.points, deepcloth::dataset::BODY_POINTS) / 1e9,
         a.points,
         a.run.steps,
         a.run.batch

@@ -3,9 +3,9 @@
 use crate::cli::common::{clip_pose, read_clip, shaped_body};
 use clap::Args;
 use deepcloth::Result;
-use deepcloth::garment::correspondence::BodySurface;
-use deepcloth::garment::library::prepare;
-use deepcloth::garment::roundtrip::round_trip;
+use deepcloth::garment::BodySurface;
+use deepcloth::garment::prepare;
+use deepcloth::garment::round_trip;
 use deepcloth::io::{GlbMesh, ObjMesh, write_glb, write_obj};
 use deepcloth::uv::MapResolution;
 use std::path::PathBuf;

@@ -5,7 +5,7 @@ use clap::Args;
 use deepcloth::Result;
 use deepcloth::body::{MeshId, SkinningMethod};
 use deepcloth::garment::BodySurface;
-use deepcloth::garment::library::prepare;
+use deepcloth::garment::prepare;
 use deepcloth::io::write_png_rgb;
 use deepcloth::motion::{JointMap, Retargeter};
 use deepcloth::render::{Canvas, OrthoView, SHEET_BACKGROUND};
@@ -127,7 +127,7 @@ fn run_layered(
     model: &deepcloth::body::BodyModel,
     body: &deepcloth::body::ShapedBody,
     clip: &deepcloth::motion::RetargetedClip,
-    prepared: &[deepcloth::garment::library::PreparedGarment],
+    prepared: &[deepcloth::garment::PreparedGarment],
     params: &DriveParams,
 ) -> Result<()> {
     let preps: Vec<_> = prepared.iter().collect();

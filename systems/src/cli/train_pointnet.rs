@@ -7,7 +7,7 @@ use crate::cli::common::shaped_body;
 use crate::cli::train::{device, finish_anim_run};
 use clap::Args;
 use deepcloth::Result;
-use deepcloth::dataset::anim_samples::AnimDataset;
+use deepcloth::dataset::AnimDataset;
 use deepcloth::uv::{MapResolution, MaskEncoding};
 use deepcloth_nets::animnet_train::AnimDataRecipe;
 use deepcloth_nets::pointnet::PointNetConfig;

@@ -129,3 +129,54 @@ pub fn two_core_task_pools() -> TaskPoolPlugin {
         task_pool_options: options,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{BodyShape, PoseSource, PosedBodyState, StageTimings};
+    use bevy_ecs::schedule::ScheduleLabel;
+    use deepcloth::body::MacroParams;
+    use deepcloth::motion::RetargetedClip;
+    use deepcloth::rig::Pose;
+    use std::sync::Arc;
+
+    #[derive(ScheduleLabel, Debug, Clone, PartialEq, Eq, Hash)]
+    struct Step;
+
+    #[test]
+    fn the_stages_run_in_the_schedule_the_user_names() {
+        let model = BodyModel::load_default().unwrap();
+        let body = Arc::new(model.shape(&MacroParams::default()).unwrap());
+        let clip = RetargetedClip {
+            poses: vec![Pose::rest(body.skeleton.len()); 4],
+            frame_time: 1.0 / 30.0,
+        };
+        let mut app = App::new();
+        app.add_plugins(two_core_task_pools());
+        app.add_plugins(DeepClothPlugin::new(model, RuntimeConfig::default()).in_schedule(Step));
+        app.finish();
+        app.cleanup();
+        let e = app
+            .world_mut()
+            .spawn((
+                BodyShape(body),
+                PoseSource::Clip {
+                    clip: Arc::new(clip),
+                    offset: 0.0,
+                    looping: true,
+                },
+            ))
+            .id();
+        // `Update` does not hold the stages: nothing moves.
+        app.update();
+        assert_eq!(app.world().resource::<FrameClock>().frame, 0);
+        assert!(app.world().get::<PosedBodyState>(e).unwrap().0.is_none());
+        for _ in 0..2 {
+            app.world_mut().run_schedule(Step);
+        }
+        let w = app.world();
+        assert_eq!(w.resource::<FrameClock>().frame, 2);
+        assert_eq!(w.resource::<StageTimings>().frames, 2);
+        assert!(w.get::<PosedBodyState>(e).unwrap().0.is_some());
+    }
+}

@@ -101,9 +101,10 @@ pub struct GarmentStepper<'a> {
     sims: Vec<GarmentSim>,
     layers: Option<Layers>,
     pose: Pose,
-    /// With isolated faults, a garment that diverges stops there and the others go on; without,
-    /// the step fails.
-    faults: Option<Vec<Option<Error>>>,
+    /// Why each garment stopped, when faults are isolated.
+    faults: Vec<Option<Error>>,
+    /// Whether a garment that diverges stops alone and the others go on (else the step fails).
+    isolate_faults: bool,
 }
 
 impl<'a> GarmentStepper<'a> {
@@ -141,7 +142,8 @@ impl<'a> GarmentStepper<'a> {
             sims,
             layers,
             pose: Pose::rest(body.skeleton.len()),
-            faults: None,
+            faults: Vec::new(),
+            isolate_faults: false,
         }
     }
 
@@ -150,7 +152,8 @@ impl<'a> GarmentStepper<'a> {
     pub fn resume(preps: Vec<&'a PreparedGarment>, sims: Vec<GarmentSim>, pose: Pose) -> Self {
         assert_eq!(preps.len(), sims.len(), "a simulation a garment");
         GarmentStepper {
-            faults: Some((0..sims.len()).map(|_| None).collect()),
+            faults: (0..sims.len()).map(|_| None).collect(),
+            isolate_faults: true,
             preps,
             sims,
             layers: None,
@@ -161,24 +164,16 @@ impl<'a> GarmentStepper<'a> {
     /// Each garment's simulation in the order given, or why it stopped (faults isolated by
     /// [`GarmentStepper::resume`]).
     pub fn into_sims(self) -> Vec<Result<GarmentSim>> {
-        let faults = self
-            .faults
-            .unwrap_or_else(|| (0..self.sims.len()).map(|_| None).collect());
+        let mut faults = self.faults.into_iter();
         self.sims
             .into_iter()
-            .zip(faults)
-            .map(|(sim, fault)| fault.map_or(Ok(sim), Err))
+            .map(|sim| faults.next().flatten().map_or(Ok(sim), Err))
             .collect()
     }
 
     /// The simulation settings (those of the first garment; a body's garments share them).
     pub fn params(&self) -> &DriveParams {
         self.sims[0].params()
-    }
-
-    /// The pose the garments are at.
-    pub fn pose(&self) -> &Pose {
-        &self.pose
     }
 
     /// Garment `k`'s particles, root frame.
@@ -274,14 +269,12 @@ impl<'a> GarmentStepper<'a> {
     fn step_body(&mut self, step: &BodyStep, body: &ShapedBody, dt: f32) -> Result<()> {
         let Some(layers) = &mut self.layers else {
             for (k, (sim, prep)) in self.sims.iter_mut().zip(&self.preps).enumerate() {
-                match &mut self.faults {
-                    None => sim.step(dt, &step.collider, &step.targets(prep, body))?,
-                    Some(faults) if faults[k].is_none() => {
-                        if let Err(e) = sim.step(dt, &step.collider, &step.targets(prep, body)) {
-                            faults[k] = Some(e);
-                        }
-                    }
-                    Some(_) => {}
+                if !self.isolate_faults {
+                    sim.step(dt, &step.collider, &step.targets(prep, body))?;
+                } else if self.faults[k].is_none()
+                    && let Err(e) = sim.step(dt, &step.collider, &step.targets(prep, body))
+                {
+                    self.faults[k] = Some(e);
                 }
             }
             return Ok(());

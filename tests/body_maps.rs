@@ -146,3 +146,43 @@ fn position_map_reads_back_the_vertices_and_converges() {
         "error must shrink with resolution: {p99_128} -> {p99_256}"
     );
 }
+
+#[test]
+fn body_anchors_carry_points_off_a_posed_body_back_to_the_rest_pose() {
+    let (m, body, pose) = setup(700);
+    let posed = body.pose(&pose, SkinningMethod::Linear).unwrap();
+    let p = posed.mesh_positions(&m, MeshId::Body);
+    let rest = body.mesh_rest(MeshId::Body);
+    let root = posed.root.rest_root;
+    let picks: Vec<usize> = (0..p.len()).step_by(97).collect();
+    for offset in [0.02f32, -0.005] {
+        let points: Vec<Vec3> = picks
+            .iter()
+            .map(|&i| p[i] + posed.body_normals[i] * offset)
+            .collect();
+        let anchors = deepcloth::dataset::body_anchors(&body, &posed, &points);
+        assert_eq!(anchors.len(), points.len());
+        // The closest body point is never further than the vertex the point left from.
+        assert!(
+            anchors
+                .iter()
+                .all(|a| a.distance.abs() <= offset.abs() + 1e-4)
+        );
+        // Where the skin curves tightly (fingers, ears) the closest point is another one, but
+        // the point carried to the rest pose is still where it started, carried at rest; in
+        // creases (between fingers, under the arms) a point can land on another surface.
+        let good = picks
+            .iter()
+            .zip(&anchors)
+            .filter(|(i, a)| {
+                let want = rest[**i] + body.body_rest_normals[**i] * offset - root;
+                a.rest_point.distance(want) < 0.005 && a.distance.signum() == offset.signum()
+            })
+            .count();
+        assert!(
+            good as f32 > 0.85 * picks.len() as f32,
+            "offset {offset}: {good} of {} points carried back where they were",
+            picks.len()
+        );
+    }
+}

@@ -22,12 +22,49 @@ pub struct InferNetConfig {
     /// Widths of the fully connected layers after the two codes.
     #[config(default = "vec![256]")]
     pub head: Vec<usize>,
+    /// What each point carries; `None` (the runs made before this field) is
+    /// [`ScanFeatures::Position`]. Use [`InferNetConfig::point_features`].
+    #[config(default = "None")]
+    pub features: Option<ScanFeatures>,
 }
 
-/// Features of a point: its root-frame position.
-pub const POINT_FEATURES: usize = 3;
+/// What InferNet sees of each point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ScanFeatures {
+    /// Root-frame positions only, as in the paper: scan and body points 3 features each.
+    Position,
+    /// Beside the position, each scan point's place on the body carried to the rest pose
+    /// (`BodyAnchor`: rest anchor, rest point, signed distance) and each body point's rest
+    /// position: scan points 10 features, body points 6. The pose then barely shows in what
+    /// the scan branch sees, so unseen poses and styles are less far from training.
+    BodyAnchored,
+}
+
+impl ScanFeatures {
+    /// Features of a scan point.
+    pub fn scan(self) -> usize {
+        match self {
+            ScanFeatures::Position => 3,
+            ScanFeatures::BodyAnchored => 10,
+        }
+    }
+
+    /// Features of a body point.
+    pub fn body(self) -> usize {
+        match self {
+            ScanFeatures::Position => 3,
+            ScanFeatures::BodyAnchored => 6,
+        }
+    }
+}
 
 impl InferNetConfig {
+    /// What each point carries.
+    pub fn point_features(&self) -> ScanFeatures {
+        self.features.unwrap_or(ScanFeatures::Position)
+    }
+
     /// Checks the sizes.
     pub fn validate(&self) -> Result<(), String> {
         if self.scan.is_empty() || self.body.is_empty() || self.latent == 0 {
@@ -46,8 +83,8 @@ impl InferNetConfig {
         }
         let codes = self.scan.last().expect("validated") + self.body.last().expect("validated");
         InferNet {
-            scan: mlp(POINT_FEATURES, &self.scan, device),
-            body: mlp(POINT_FEATURES, &self.body, device),
+            scan: mlp(self.point_features().scan(), &self.scan, device),
+            body: mlp(self.point_features().body(), &self.body, device),
             head: mlp(codes, &self.head, device),
             out: LinearConfig::new(*self.head.last().unwrap_or(&codes), self.latent).init(device),
         }
@@ -66,8 +103,8 @@ impl InferNetConfig {
         };
         let codes = self.scan.last().unwrap_or(&0) + self.body.last().unwrap_or(&0);
         let head = chain(codes, &self.head) + self.head.last().unwrap_or(&codes) * self.latent;
-        2.0 * (scan * chain(POINT_FEATURES, &self.scan)
-            + body * chain(POINT_FEATURES, &self.body)
+        2.0 * (scan * chain(self.point_features().scan(), &self.scan)
+            + body * chain(self.point_features().body(), &self.body)
             + head) as f64
     }
 }
@@ -86,7 +123,7 @@ impl InferNet {
     /// max pooling ignores.
     ///
     /// # Shapes
-    /// - scan: `[batch, N, 3]`, body: `[batch, M, 3]` (root-frame positions)
+    /// - scan: `[batch, N, F]`, body: `[batch, M, G]` (`F`, `G` from [`ScanFeatures`])
     /// - output: `[batch, latent]`
     pub fn forward(&self, scan: Tensor<3>, body: Tensor<3>) -> Tensor<2> {
         let s = apply_mlp(&self.scan, scan).max_dim(1);

@@ -7,7 +7,7 @@
 
 use crate::animnet_train::{AnimDataRecipe, AnimEntries, AnimNetTrainConfig, Entry, batch_entries};
 use crate::error::{NetError, Result};
-use crate::infernet::{InferNet, InferNetConfig, POINT_FEATURES, infernet_loss};
+use crate::infernet::{InferNet, InferNetConfig, ScanFeatures, infernet_loss};
 use crate::style_model::StyleModel;
 use crate::train_loop::{
     RunPacing, StepReport, TrainState, TrainTask, load_run, load_weights, open_run, run_steps,
@@ -70,32 +70,78 @@ pub struct InferNetRun {
     pub style_model_sha256: String,
 }
 
-/// Stacks scans into `[batch, N, 3]` and `[batch, M, 3]`, padding each to the batch's largest by
-/// repeating its points (max pooling ignores repeats).
-pub fn stack_scans(samples: &[ScanSample], device: &Device) -> Result<(Tensor<3>, Tensor<3>)> {
-    let pack = |sets: Vec<&[glam::Vec3]>| -> Result<Tensor<3>> {
-        let n = sets.iter().map(|s| s.len()).max().unwrap_or(0);
+/// Metres to the units the signed distance is fed in: garments sit centimetres off the body,
+/// positions span a metre.
+const DISTANCE_SCALE: f32 = 10.0;
+
+/// Stacks scans into `[batch, N, F]` and `[batch, M, G]` (the features `features` says),
+/// padding each to the batch's largest by repeating its points (max pooling ignores repeats).
+pub fn stack_scans(
+    samples: &[ScanSample],
+    features: ScanFeatures,
+    device: &Device,
+) -> Result<(Tensor<3>, Tensor<3>)> {
+    let pack = |sets: Vec<Vec<Vec<f32>>>, width: usize| -> Result<Tensor<3>> {
+        let n = sets.iter().map(Vec::len).max().unwrap_or(0);
         if n == 0 || sets.iter().any(|s| s.is_empty()) {
             return Err(NetError::Input("a scan or body without points".into()));
         }
-        let mut data = Vec::with_capacity(sets.len() * n * POINT_FEATURES);
+        let mut data = Vec::with_capacity(sets.len() * n * width);
         for s in &sets {
-            if let Some(i) = s.iter().position(|p| !p.is_finite()) {
+            if let Some(i) = s.iter().position(|p| p.iter().any(|x| !x.is_finite())) {
                 return Err(NetError::Input(format!("point {i} is not finite")));
             }
             for i in 0..n {
-                let p = s[i % s.len()];
-                data.extend([p.x, p.y, p.z]);
+                data.extend_from_slice(&s[i % s.len()]);
             }
         }
         Ok(Tensor::from_data(
-            TensorData::new(data, [sets.len(), n, POINT_FEATURES]),
+            TensorData::new(data, [sets.len(), n, width]),
             device,
         ))
     };
+    let mut scans = Vec::with_capacity(samples.len());
+    let mut bodies = Vec::with_capacity(samples.len());
+    for s in samples {
+        let anchored = features == ScanFeatures::BodyAnchored;
+        if anchored && (s.anchors.len() != s.scan.len() || s.body_rest.len() != s.body.len()) {
+            return Err(NetError::Input(format!(
+                "a scan of {} points has {} anchors, a body of {} points {} rest positions",
+                s.scan.len(),
+                s.anchors.len(),
+                s.body.len(),
+                s.body_rest.len()
+            )));
+        }
+        scans.push(
+            (0..s.scan.len())
+                .map(|i| {
+                    let mut f = s.scan[i].to_array().to_vec();
+                    if anchored {
+                        let a = &s.anchors[i];
+                        f.extend(a.rest.to_array());
+                        f.extend(a.rest_point.to_array());
+                        f.push(a.distance * DISTANCE_SCALE);
+                    }
+                    f
+                })
+                .collect(),
+        );
+        bodies.push(
+            (0..s.body.len())
+                .map(|i| {
+                    let mut f = s.body[i].to_array().to_vec();
+                    if anchored {
+                        f.extend(s.body_rest[i].to_array());
+                    }
+                    f
+                })
+                .collect(),
+        );
+    }
     Ok((
-        pack(samples.iter().map(|s| s.scan.as_slice()).collect())?,
-        pack(samples.iter().map(|s| s.body.as_slice()).collect())?,
+        pack(scans, features.scan())?,
+        pack(bodies, features.body())?,
     ))
 }
 
@@ -130,7 +176,7 @@ impl InferModel {
     pub fn infer(&self, scans: &[ScanSample]) -> Result<Vec<Vec<f32>>> {
         let mut out = Vec::with_capacity(scans.len());
         for chunk in scans.chunks(16) {
-            let (s, b) = stack_scans(chunk, &self.device)?;
+            let (s, b) = stack_scans(chunk, self.run.net.point_features(), &self.device)?;
             let z: Vec<f32> = self
                 .net
                 .forward(s, b)
@@ -220,7 +266,7 @@ impl TrainTask for InferNetTask<'_, '_, '_> {
         let idx = batch_entries(&self.entries.train, &self.run.train, step);
         let seed = self.run.train.seed ^ step.wrapping_mul(0xD1B5_4A32_D192_ED03);
         let (scans, z) = self.scans(&idx, seed)?;
-        let (s, b) = stack_scans(&scans, device)?;
+        let (s, b) = stack_scans(&scans, self.run.net.point_features(), device)?;
         let loss = infernet_loss(net.forward(s, b), stack_latents(&z, device));
         let total = loss.clone().into_scalar::<f32>() as f64;
         Ok((loss, vec![total], idx.len()))
@@ -233,7 +279,7 @@ impl TrainTask for InferNetTask<'_, '_, '_> {
         }
         let (mut sum, mut n) = (0f64, 0usize);
         for (chunk, zc) in scans.chunks(32).zip(z.chunks(32)) {
-            let (s, b) = stack_scans(chunk, &self.device)?;
+            let (s, b) = stack_scans(chunk, self.run.net.point_features(), &self.device)?;
             let l: f32 =
                 infernet_loss(net.forward(s, b), stack_latents(zc, &self.device)).into_scalar();
             sum += l as f64 * chunk.len() as f64;
@@ -334,28 +380,54 @@ mod tests {
     use super::*;
     use glam::Vec3;
 
+    fn sample(scan: Vec<Vec3>, body: Vec<Vec3>) -> ScanSample {
+        let anchors = scan
+            .iter()
+            .map(|&p| deepcloth::dataset::BodyAnchor {
+                triangle: 0,
+                bary: Vec3::X,
+                rest: p,
+                distance: 0.01,
+                rest_point: p + Vec3::Y * 0.01,
+            })
+            .collect();
+        ScanSample {
+            anchors,
+            body_rest: body.clone(),
+            scan,
+            body,
+        }
+    }
+
     #[test]
     fn scans_stack_padded_by_repetition_and_bad_points_are_refused() {
         let device = Device::flex();
-        let a = ScanSample {
-            scan: vec![Vec3::ONE; 2],
-            body: vec![Vec3::ZERO; 3],
-        };
-        let b = ScanSample {
-            scan: vec![Vec3::X; 5],
-            body: vec![Vec3::Y; 3],
-        };
-        let (s, body) = stack_scans(&[a.clone(), b], &device).unwrap();
-        assert_eq!(s.dims(), [2, 5, 3]);
-        assert_eq!(body.dims(), [2, 3, 3]);
-        let mut bad = a.clone();
-        bad.scan[0].x = f32::NAN;
-        assert!(stack_scans(&[bad], &device).is_err());
-        let empty = ScanSample {
-            scan: Vec::new(),
-            body: a.body,
-        };
-        assert!(stack_scans(&[empty], &device).is_err());
+        let a = sample(vec![Vec3::ONE; 2], vec![Vec3::ZERO; 3]);
+        let b = sample(vec![Vec3::X; 5], vec![Vec3::Y; 3]);
+        for f in [ScanFeatures::Position, ScanFeatures::BodyAnchored] {
+            let (s, body) = stack_scans(&[a.clone(), b.clone()], f, &device).unwrap();
+            assert_eq!(s.dims(), [2, 5, f.scan()]);
+            assert_eq!(body.dims(), [2, 3, f.body()]);
+            let mut bad = a.clone();
+            bad.scan[0].x = f32::NAN;
+            assert!(stack_scans(&[bad], f, &device).is_err());
+            let mut empty = a.clone();
+            empty.scan.clear();
+            empty.anchors.clear();
+            assert!(stack_scans(&[empty], f, &device).is_err());
+        }
+        // The anchored features: position, rest anchor, rest point, scaled distance.
+        let (s, _) = stack_scans(&[b.clone()], ScanFeatures::BodyAnchored, &device).unwrap();
+        let row: Vec<f32> = s.slice([0..1, 0..1]).into_data().to_vec().unwrap();
+        let want = [1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.01, 0.0, 0.1];
+        assert!(
+            row.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-6),
+            "{row:?}"
+        );
+        let mut short = b;
+        short.anchors.pop();
+        assert!(stack_scans(&[short.clone()], ScanFeatures::BodyAnchored, &device).is_err());
+        assert!(stack_scans(&[short], ScanFeatures::Position, &device).is_ok());
     }
 
     #[test]

@@ -10,6 +10,7 @@ mod generate;
 mod jobs;
 mod point_samples;
 mod sampling;
+mod scan_projection;
 mod scans;
 mod split;
 pub mod style_maps;
@@ -33,7 +34,9 @@ pub use point_samples::{
     point_features, point_offsets,
 };
 pub use sampling::{ClipSource, PlannedSequence, Sampling, spread_shapes};
+pub use scan_projection::project_scan;
 pub use scans::{
-    ScanSample, ScanSpec, add_noise, cut_holes, sample_surface, scan_sample, synthetic_scan,
+    BodyAnchor, ScanSample, ScanSpec, add_noise, body_anchors, cut_holes, sample_surface,
+    scan_sample, synthetic_scan,
 };
 pub use split::Split;

@@ -4,10 +4,11 @@
 //! not see (random patches dropped until the asked share is gone, as an arm or the body
 //! occludes), Gaussian noise is added, and the order is shuffled. Everything is seeded.
 
-use crate::body::{BodyModel, MeshId, PosedBody, SkinningMethod};
+use crate::body::{MeshId, PosedBody, ShapedBody, SkinningMethod};
 use crate::dataset::AnimDataset;
 use crate::dataset::Sequence;
 use crate::dataset::body_point_vertices;
+use crate::geometry::TriangleBvh;
 use crate::{Error, Result};
 use glam::Vec3;
 use rand::seq::SliceRandom;
@@ -138,26 +139,95 @@ pub fn synthetic_scan(
     Ok(points)
 }
 
+/// Where a scan point sits on the body: its closest point on the posed body surface carried
+/// back to the rest pose. A network that sees these sees the garment roughly as it hangs at
+/// rest, whatever the pose: the style is what a scan tells, the pose is noise to it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyAnchor {
+    /// Body triangle of the closest point.
+    pub triangle: u32,
+    /// Its barycentric weights there.
+    pub bary: Vec3,
+    /// Rest-pose position of the closest body point (about the rest root joint).
+    pub rest: Vec3,
+    /// Signed distance from it along the posed body normal, metres (negative inside).
+    pub distance: f32,
+    /// The point moved to the rest pose: `rest` plus `distance` along the rest normal there.
+    pub rest_point: Vec3,
+}
+
 /// A scan ready for InferNet: its points and the posed body's, both in the body's root frame
-/// about its root joint (so neither where the body stands nor its heading shows).
+/// about its root joint (so neither where the body stands nor its heading shows), with each
+/// point's place on the body.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ScanSample {
     /// Scan points.
     pub scan: Vec<Vec3>,
     /// Body points (`point_samples::BODY_POINTS` body vertices).
     pub body: Vec<Vec3>,
+    /// Each scan point's [`BodyAnchor`].
+    pub anchors: Vec<BodyAnchor>,
+    /// Rest positions of the body points (about the rest root joint).
+    pub body_rest: Vec<Vec3>,
 }
 
-/// [`ScanSample`] of world-frame scan points `scan` around `posed`.
-pub fn scan_sample(model: &BodyModel, posed: &PosedBody, scan: &[Vec3]) -> ScanSample {
+/// The [`BodyAnchor`] of each of `points` (world frame) on `posed`, a pose of `body`.
+pub fn body_anchors(body: &ShapedBody, posed: &PosedBody, points: &[Vec3]) -> Vec<BodyAnchor> {
+    let model = &body.model;
+    let mesh = model.mesh(MeshId::Body);
+    let bvh = TriangleBvh::new(posed.mesh_positions(model, MeshId::Body), &mesh.triangles);
+    let rest = body.mesh_rest(MeshId::Body);
+    let rest_root = posed.root.rest_root;
+    points
+        .iter()
+        .map(|&p| {
+            let Some(hit) = bvh.closest(p) else {
+                return BodyAnchor {
+                    triangle: 0,
+                    bary: Vec3::X,
+                    rest: Vec3::ZERO,
+                    distance: 0.0,
+                    rest_point: Vec3::ZERO,
+                };
+            };
+            let t = mesh.triangles[hit.triangle as usize].map(|i| i as usize);
+            let w = hit.bary;
+            let blend = |v: &[Vec3]| v[t[0]] * w.x + v[t[1]] * w.y + v[t[2]] * w.z;
+            let n_posed = blend(&posed.body_normals);
+            let n_rest = blend(&body.body_rest_normals).normalize_or_zero();
+            let sign = if (p - hit.point).dot(n_posed) < 0.0 {
+                -1.0
+            } else {
+                1.0
+            };
+            let distance = sign * hit.distance;
+            let r = blend(rest) - rest_root;
+            BodyAnchor {
+                triangle: hit.triangle,
+                bary: w,
+                rest: r,
+                distance,
+                rest_point: r + n_rest * distance,
+            }
+        })
+        .collect()
+}
+
+/// [`ScanSample`] of world-frame scan points `scan` around `posed`, a pose of `body`.
+pub fn scan_sample(body: &ShapedBody, posed: &PosedBody, scan: &[Vec3]) -> ScanSample {
+    let model = &body.model;
     let rf = posed.root;
     let to_root = |p: Vec3| rf.point_to_root(p) - rf.rest_root;
     let pb = posed.mesh_positions(model, MeshId::Body);
+    let rest = body.mesh_rest(MeshId::Body);
+    let picks = body_point_vertices(pb.len());
     ScanSample {
         scan: scan.iter().map(|p| to_root(*p)).collect(),
-        body: body_point_vertices(pb.len())
-            .into_iter()
-            .map(|i| to_root(pb[i as usize]))
+        body: picks.iter().map(|&i| to_root(pb[i as usize])).collect(),
+        anchors: body_anchors(body, posed, scan),
+        body_rest: picks
+            .iter()
+            .map(|&i| rest[i as usize] - rf.rest_root)
             .collect(),
     }
 }
@@ -187,7 +257,7 @@ impl AnimDataset<'_> {
             .layout()
             .world(self.body_model(), &posed, &garment.prep, offsets);
         let points = synthetic_scan(&world, &garment.prep.garment.triangles, spec)?;
-        Ok(scan_sample(self.body_model(), &posed, &points))
+        Ok(scan_sample(body, &posed, &points))
     }
 }
 

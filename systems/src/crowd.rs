@@ -296,18 +296,7 @@ impl CrowdAssets {
         let clips = clip_keys
             .into_par_iter()
             .map(|(s, c, m)| {
-                let bvh = &bvhs[c.as_str()];
-                let skeleton = &bodies[s].skeleton;
-                let rt = Retargeter::new(bvh, JointMap::detect(bvh), skeleton)?;
-                let mut clip = rt.clip(bvh)?;
-                // Frame 0 of the cgspeed CMU files is a T-pose reference, not motion.
-                if clip.poses.len() > 2 && c.starts_with("01_") {
-                    clip.poses.remove(0);
-                }
-                let mut clip = clip.in_place();
-                if m {
-                    clip = clip.mirrored(skeleton)?;
-                }
+                let clip = in_place_clip(&bvhs[c.as_str()], &c, &bodies[s].skeleton, m)?;
                 Ok(((s, c, m), Arc::new(clip)))
             })
             .collect::<Result<BTreeMap<_, _>>>()?;
@@ -317,6 +306,28 @@ impl CrowdAssets {
             clips,
             res,
         })
+    }
+}
+
+/// Clip `bvh` (named `name`) retargeted onto `skeleton`, in place, mirrored if asked: how
+/// every character plays a clip.
+pub fn in_place_clip(
+    bvh: &Bvh,
+    name: &str,
+    skeleton: &deepcloth::rig::Skeleton,
+    mirrored: bool,
+) -> Result<RetargetedClip> {
+    let rt = Retargeter::new(bvh, JointMap::detect(bvh), skeleton)?;
+    let mut clip = rt.clip(bvh)?;
+    // Frame 0 of the cgspeed CMU files is a T-pose reference, not motion.
+    if clip.poses.len() > 2 && name.starts_with("01_") {
+        clip.poses.remove(0);
+    }
+    let clip = clip.in_place();
+    if mirrored {
+        clip.mirrored(skeleton)
+    } else {
+        Ok(clip)
     }
 }
 

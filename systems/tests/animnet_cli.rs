@@ -293,9 +293,15 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
     .lines()
     .map(|l| serde_json::from_str(l).unwrap())
     .collect();
-    assert_eq!(lines.len(), 5, "{lines:?}");
+    // Each of the three occlusions for InferNet and for the direct projection, and the two
+    // references.
+    assert_eq!(lines.len(), 8, "{lines:?}");
     assert!(lines.iter().any(|l| l["source"] == "paramnet_own"));
     assert!(lines.iter().any(|l| l["source"] == "mean_latent"));
+    for source in ["infernet", "direct_projection"] {
+        let n = lines.iter().filter(|l| l["source"] == source).count();
+        assert_eq!(n, 3, "{source}: {lines:?}");
+    }
     for l in &lines {
         assert!(l["chamfer_mm"].as_f64().is_some_and(f64::is_finite), "{l}");
     }
@@ -338,6 +344,24 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
         edited["style"][0].as_f64().unwrap(),
     );
     assert!((b - a - 2.0).abs() < 1e-3, "{a} -> {b}");
+    // `--animate`: the rebuilt garment runs through the runtime with the shipped AnimNet.
+    let anim_glb = root.join("inferred.glb");
+    let shipped_anim = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models/animnet");
+    let animated = infer_args(&[
+        "--animate",
+        "01_03",
+        "--frames",
+        "3",
+        "--anim-model",
+        shipped_anim.to_str().unwrap(),
+        "--out-glb",
+        anim_glb.to_str().unwrap(),
+    ]);
+    let anim = &animated["animation"];
+    assert_eq!(anim["frames"], 3, "{animated}");
+    assert_eq!(anim["deform"], "neural", "{animated}");
+    assert_eq!(anim["faults"], 0, "{animated}");
+    assert_eq!(&std::fs::read(&anim_glb).unwrap()[..4], b"glTF");
     // The same scan as a GLB reads to the same points, so to the same style.
     let glb = scan.with_extension("glb");
     let out = root.join("from_glb.obj");

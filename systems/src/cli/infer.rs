@@ -2,12 +2,13 @@
 //! `tobj`, glTF/GLB through `gltf`; only its points are used) and the body inside it (a shape
 //! posed by a clip's frame) go to InferNet, which gives the latent in ParamNet's space; the
 //! style parameters are printed, optionally edited along one component, and the rest-pose
-//! garment decoded from them is regenerated on the body shape asked for and written as OBJ.
+//! garment decoded from them is regenerated on the body shape asked for and written as OBJ;
+//! with `--animate CLIP --out-glb F` the runtime animates it over the clip (`infer_animate`).
 
 use crate::cli::common::{clip_pose, read_clip, shaped_body};
 use crate::cli::train::device;
 use clap::Args;
-use deepcloth::body::{BodyModel, MeshId, PosedBody, SkinningMethod};
+use deepcloth::body::{MeshId, PosedBody, ShapedBody, SkinningMethod};
 use deepcloth::dataset::scan_sample;
 use deepcloth::error::Place;
 use deepcloth::garment::GarmentKind;
@@ -54,6 +55,19 @@ pub struct InferArgs {
     /// The rebuilt rest-pose garment, OBJ.
     #[arg(long)]
     pub out: PathBuf,
+    /// Animate the rebuilt garment over this clip (a name in assets/poses or a BVH path) with
+    /// the runtime: AnimNet from `--anim-model` where it takes the kind, skinning otherwise.
+    #[arg(long, requires = "out_glb")]
+    pub animate: Option<String>,
+    /// The animation, `.glb`.
+    #[arg(long, requires = "animate")]
+    pub out_glb: Option<PathBuf>,
+    /// Runtime frames to animate (30 fps; default: the whole clip).
+    #[arg(long)]
+    pub frames: Option<usize>,
+    /// AnimNet's model folder for `--animate`.
+    #[arg(long, default_value = crate::crowd::DEFAULT_ANIM_MODEL)]
+    pub anim_model: PathBuf,
     /// Print one JSON line.
     #[arg(long)]
     pub json: bool,
@@ -184,19 +198,19 @@ fn parse_edit(s: &str) -> Result<(usize, f32)> {
         .ok_or_else(|| Error::InvalidArgument(format!("--edit {s}: give component=K,sigma=S")))
 }
 
-/// The body of `shape` posed by `frame` of clip `bvh`, and the model it is of.
-fn posed_body(shape: &str, bvh: &str, frame: usize) -> Result<(BodyModel, PosedBody)> {
-    let (model, body) = shaped_body(shape)?;
+/// The body of `shape`, and it posed by `frame` of clip `bvh`.
+fn posed_body(shape: &str, bvh: &str, frame: usize) -> Result<(ShapedBody, PosedBody)> {
+    let (_, body) = shaped_body(shape)?;
     let clip = read_clip(bvh)?;
     let (_, pose) = clip_pose(&clip, &body, frame)?;
     let posed = body.pose(&pose, SkinningMethod::Linear)?;
-    Ok((model, posed))
+    Ok((body, posed))
 }
 
 /// A posed hm08 body mesh read from `path` (its first object, `deepcloth body`'s layout), its
 /// root frame fitted to the torso of the body of `shape` at rest: the heading by a least-squares
 /// rotation about +Y of the torso's vertices, the root moved with their centroid.
-pub fn body_from_obj(path: &Path, shape: &str) -> Result<(BodyModel, PosedBody)> {
+pub fn body_from_obj(path: &Path, shape: &str) -> Result<(ShapedBody, PosedBody)> {
     let (model, body) = shaped_body(shape)?;
     let obj = deepcloth::io::read_obj(path)?;
     let rest = body.mesh_rest(MeshId::Body);
@@ -247,7 +261,7 @@ pub fn body_from_obj(path: &Path, shape: &str) -> Result<(BodyModel, PosedBody)>
     pose.root_translation = posed_root - root;
     let skeleton = body.skeleton.forward(&pose);
     Ok((
-        model,
+        body,
         PosedBody {
             positions,
             body_normals,
@@ -265,7 +279,7 @@ pub fn body_from_obj(path: &Path, shape: &str) -> Result<(BodyModel, PosedBody)>
 pub fn run(a: InferArgs) -> Result<()> {
     let device = device(&a.device)?;
     let scan_world = read_scan(&a.scan)?;
-    let (model, posed) = match (&a.bvh, &a.body) {
+    let (body, posed) = match (&a.bvh, &a.body) {
         (Some(bvh), None) => posed_body(&a.scan_shape, bvh, a.frame)?,
         (None, Some(obj)) => body_from_obj(obj, &a.scan_shape)?,
         _ => {
@@ -274,9 +288,10 @@ pub fn run(a: InferArgs) -> Result<()> {
             ));
         }
     };
-    let sample = scan_sample(&model, &posed, &scan_world);
+    let model = &body.model;
+    let sample = scan_sample(&body, &posed, &scan_world);
     // A scan far from the body is not of a garment on it (wrong units, axes or clip frame).
-    let body_pts = posed.mesh_positions(&model, MeshId::Body);
+    let body_pts = posed.mesh_positions(model, MeshId::Body);
     let far = sample.scan.iter().filter(|p| p.length() > 1.5).count();
     if far * 2 > sample.scan.len() || body_pts.is_empty() {
         return Err(Error::parse(
@@ -339,7 +354,24 @@ pub fn run(a: InferArgs) -> Result<()> {
             uvs: None,
         }],
     )?;
+    let animation = match (&a.animate, &a.out_glb) {
+        (Some(clip), Some(glb)) => Some(crate::cli::infer_animate::animate(
+            &model_b,
+            &target,
+            ("inferred", kind),
+            mesh.positions.clone(),
+            mesh.triangles.clone(),
+            &crate::cli::infer_animate::AnimateRequest {
+                clip,
+                frames: a.frames,
+                anim_model: &a.anim_model,
+                out_glb: glb,
+            },
+        )?),
+        _ => None,
+    };
     let line = serde_json::json!({
+        "animation": animation,
         "kind": kind.name(),
         "style": s,
         "edit": edit.map(|(k, sigma)| serde_json::json!({"component": k, "sigma": sigma})),
@@ -359,6 +391,14 @@ pub fn run(a: InferArgs) -> Result<()> {
             a.out.display(),
             mesh.positions.len()
         );
+        if let Some(anim) = &animation {
+            say!(
+                "animated {} frames ({}): wrote {}",
+                anim["frames"],
+                anim["deform"].as_str().unwrap_or(""),
+                anim["glb"].as_str().unwrap_or("")
+            );
+        }
     }
     Ok(())
 }
@@ -369,7 +409,8 @@ mod tests {
 
     #[test]
     fn a_posed_body_mesh_gives_back_its_root_frame() {
-        let (model, posed) = posed_body("", "01_01", 40).unwrap();
+        let (body, posed) = posed_body("", "01_01", 40).unwrap();
+        let model = &body.model;
         let dir = std::env::temp_dir().join(format!("dc-infer-body-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("body.obj");
@@ -377,7 +418,7 @@ mod tests {
             &path,
             &[ObjMesh {
                 name: "body",
-                positions: posed.mesh_positions(&model, MeshId::Body),
+                positions: posed.mesh_positions(model, MeshId::Body),
                 normals: None,
                 triangles: &model.mesh(MeshId::Body).triangles,
                 uvs: None,

@@ -3,7 +3,8 @@
 //! bar, metrics, loss curve, checkpoints and resume as the other networks; and its figures:
 //! the rest-pose garment rebuilt from the inferred latent against the true one (v2v at the true
 //! UVs, chamfer of the regenerated mesh) at fixed occlusions, beside ParamNet's own
-//! reconstruction of the same garments.
+//! reconstruction of the same garments and, for body-UV garments, the direct alternative: the
+//! scan projected onto the body's UV chart, nothing learned.
 
 use crate::cli::anim_run_args::AnimRunArgs;
 use crate::cli::common::shaped_body;
@@ -12,11 +13,12 @@ use clap::Args;
 use deepcloth::Result;
 use deepcloth::dataset::AnimDataset;
 use deepcloth::dataset::ScanSpec;
-use deepcloth::garment::RestMapper;
+use deepcloth::dataset::project_scan;
+use deepcloth::garment::{GarmentMapping, MapTensor, RestMapper};
 use deepcloth::uv::MapResolution;
 use deepcloth_nets::StyleModel;
 use deepcloth_nets::animnet_train::AnimDataRecipe;
-use deepcloth_nets::infernet::InferNetConfig;
+use deepcloth_nets::infernet::{InferNetConfig, ScanFeatures};
 use deepcloth_nets::infernet_train::{
     InferMetricsLine, InferModel, InferNetRun, ScanRecipe, file_sha256, train,
 };
@@ -39,6 +41,18 @@ pub struct TrainInferNetArgs {
     /// Points drawn on a scanned garment before its holes are cut.
     #[arg(long, default_value_t = 2048)]
     pub points: usize,
+    /// What the network sees of each point: `position` (the paper's) or `body-anchored`
+    /// (beside it, where the point sits on the body, carried to the rest pose).
+    #[arg(long, default_value = "body-anchored", value_parser = parse_features)]
+    pub features: ScanFeatures,
+}
+
+fn parse_features(s: &str) -> std::result::Result<ScanFeatures, String> {
+    match s {
+        "position" => Ok(ScanFeatures::Position),
+        "body-anchored" => Ok(ScanFeatures::BodyAnchored),
+        _ => Err(format!("`{s}`: give position or body-anchored")),
+    }
 }
 
 fn style_dir(kind: &str, given: &Option<PathBuf>) -> PathBuf {
@@ -74,7 +88,7 @@ pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
     let kind = data.garment_kind()?;
     let latent = style.run.net.latent;
     let run = InferNetRun {
-        net: InferNetConfig::new(latent),
+        net: InferNetConfig::new(latent).with_features(Some(a.features)),
         train: a.run.train_config(),
         scans: ScanRecipe {
             points: a.points,
@@ -167,7 +181,8 @@ pub struct EvalInferNetArgs {
     pub device: String,
 }
 
-/// Runs `eval infernet`: one JSON line an occlusion, then the mean-latent baseline's and
+/// Runs `eval infernet`: one JSON line an occlusion for InferNet and for the direct projection
+/// (body-UV kinds), then the mean-latent baseline's and
 /// ParamNet's own.
 pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
     let device = device(&a.device)?;
@@ -236,8 +251,13 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
                     seed: (k * 1000 + j) as u64,
                 };
                 let scan = sets[d].scan_sample(&seq, f, &spec)?;
+                if garment.prep.mapping == GarmentMapping::Body {
+                    let map = project_scan(&mapper.surface, &scan.anchors, mapper.res);
+                    let direct = MapTensor::from_rest_map(&map, style.encoding);
+                    add(format!("direct_projection/{occ}"), &direct)?;
+                }
                 let z = infer.infer(&[scan])?;
-                add(format!("{occ}"), &style.decode(&z)?[0])?;
+                add(format!("infernet/{occ}"), &style.decode(&z)?[0])?;
             }
         }
         bar.inc(1);
@@ -253,14 +273,14 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
             "v2v_p95_mm": m(1),
             "chamfer_mm": m(2),
         });
-        if key == "paramnet" {
-            line["source"] = "paramnet_own".into();
-        } else if key == "mean_latent" {
-            line["source"] = "mean_latent".into();
-        } else {
-            line["source"] = "infernet".into();
-            line["occlusion"] = key.parse::<f64>().unwrap_or(0.0).into();
-            line["noise_m"] = (a.noise as f64).into();
+        match key.split_once('/') {
+            Some((source, occ)) => {
+                line["source"] = source.into();
+                line["occlusion"] = occ.parse::<f64>().unwrap_or(0.0).into();
+                line["noise_m"] = (a.noise as f64).into();
+            }
+            None if key == "paramnet" => line["source"] = "paramnet_own".into(),
+            None => line["source"] = key.as_str().into(),
         }
         say!("{line}");
     }

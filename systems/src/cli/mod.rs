@@ -20,6 +20,7 @@ mod eval;
 mod eval_animnet;
 mod garments;
 mod infer;
+mod infer_animate;
 mod infernet;
 mod normal_map;
 mod plot;

@@ -582,3 +582,94 @@ fn an_untrained_skirt_model_is_skinning_in_eval_and_in_the_deformer() {
     );
     std::fs::remove_dir_all(root).ok();
 }
+
+#[test]
+fn the_shipped_infernet_gives_an_unseen_style_back_from_its_scans() {
+    let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let root = std::env::temp_dir().join(format!("dc-shipped-infer-{}", std::process::id()));
+    std::fs::create_dir_all(&root).unwrap();
+    let in_repo = |args: &[&str]| -> String {
+        let out = Command::new(BIN)
+            .current_dir(&repo)
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "deepcloth {args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout).unwrap()
+    };
+    // A held-out test style simulated on the first frames of 01_01: its scans, at each
+    // occlusion, give the garment back within the 8 mm chamfer (with a margin for one
+    // garment), and better than projecting the scan onto the body does.
+    let data = root.join("data");
+    let style = "style/lower_test_0001";
+    in_repo(&[
+        "dataset",
+        "--out",
+        data.to_str().unwrap(),
+        "--garments",
+        style,
+        "--clips",
+        "01_01",
+        "--frames",
+        "4",
+        "--seed",
+        "9",
+    ]);
+    let lines: Vec<serde_json::Value> = in_repo(&[
+        "eval",
+        "infernet",
+        "--data",
+        data.to_str().unwrap(),
+        "--split",
+        "all",
+        "--model",
+        "assets/models/infernet_lower",
+        "--frames",
+        "2",
+    ])
+    .lines()
+    .map(|l| serde_json::from_str(l).unwrap())
+    .collect();
+    let chamfer = |source: &str, occ: f64| -> f64 {
+        lines
+            .iter()
+            .find(|l| l["source"] == source && l["occlusion"].as_f64() == Some(occ))
+            .and_then(|l| l["chamfer_mm"].as_f64())
+            .unwrap_or_else(|| panic!("no {source} line at {occ}: {lines:?}"))
+    };
+    for occ in [0.0, 0.15, 0.3] {
+        let (inferred, direct) = (chamfer("infernet", occ), chamfer("direct_projection", occ));
+        assert!(
+            inferred < 10.0 && inferred < direct,
+            "{style} at {occ}: InferNet {inferred:.1} mm, direct projection {direct:.1} mm"
+        );
+    }
+    // `infer` finds the shipped model by the scan's kind.
+    let scan = root.join("scan.obj");
+    write_scan(&scan, style, 30);
+    let out = root.join("inferred.obj");
+    let line: serde_json::Value = serde_json::from_str(
+        in_repo(&[
+            "infer",
+            "--scan",
+            scan.to_str().unwrap(),
+            "--bvh",
+            "01_01",
+            "--frame",
+            "30",
+            "--json",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .trim(),
+    )
+    .unwrap();
+    assert_eq!(line["kind"], "lower", "{line}");
+    assert_eq!(line["points_read"], 2048, "{line}");
+    assert!(out.exists());
+    std::fs::remove_dir_all(root).ok();
+}

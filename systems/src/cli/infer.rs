@@ -76,25 +76,69 @@ pub struct InferArgs {
     pub device: String,
 }
 
-/// Reads a scan's points, refusing an empty file or a point that is not finite.
-pub fn read_scan(path: &Path) -> Result<Vec<Vec3>> {
+/// A scan as read: its points and, when it is a mesh, its triangles over them.
+#[derive(Debug, Clone, Default)]
+pub struct ScanInput {
+    /// Points (vertices), metres.
+    pub points: Vec<Vec3>,
+    /// Triangles over `points` (empty for a point cloud).
+    pub triangles: Vec<[u32; 3]>,
+}
+
+impl ScanInput {
+    /// The points InferNet reads: `n` drawn area-weighted on the surface of a meshed scan (seeded,
+    /// as training draws its scans, so a mesh's vertex density does not matter); for a point
+    /// cloud its points, `n` of them drawn at random when it has more.
+    pub fn sampled(&self, n: usize) -> Vec<Vec3> {
+        use rand::SeedableRng;
+        use rand::seq::SliceRandom;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        let drawn = deepcloth::dataset::sample_surface(&self.points, &self.triangles, n, &mut rng);
+        if !drawn.is_empty() {
+            return drawn;
+        }
+        let mut points = self.points.clone();
+        if points.len() > n {
+            points.partial_shuffle(&mut rng, n);
+            points.truncate(n);
+        }
+        points
+    }
+}
+
+/// Reads a scan (its points and any triangles), refusing an empty file, a point that is not
+/// finite or a triangle past the points.
+pub fn read_scan(path: &Path) -> Result<ScanInput> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase)
         .unwrap_or_default();
-    let points = match ext.as_str() {
+    let scan = match ext.as_str() {
         "obj" => {
-            let (models, _) = tobj::load_obj(path, &tobj::LoadOptions::default()).map_err(|e| {
+            let options = tobj::LoadOptions {
+                triangulate: true,
+                ..Default::default()
+            };
+            let (models, _) = tobj::load_obj(path, &options).map_err(|e| {
                 Error::parse(path, Place::Whole, format!("not a readable OBJ: {e}"))
             })?;
-            models
-                .iter()
-                .flat_map(|m| m.mesh.positions.chunks_exact(3))
-                .map(|p| Vec3::new(p[0], p[1], p[2]))
-                .collect::<Vec<_>>()
+            let mut scan = ScanInput::default();
+            for m in &models {
+                let base = scan.points.len() as u32;
+                for t in m.mesh.indices.chunks_exact(3) {
+                    scan.triangles.push([t[0] + base, t[1] + base, t[2] + base]);
+                }
+                scan.points.extend(
+                    m.mesh
+                        .positions
+                        .chunks_exact(3)
+                        .map(|p| Vec3::new(p[0], p[1], p[2])),
+                );
+            }
+            scan
         }
-        "glb" | "gltf" => read_gltf_points(path)?,
+        "glb" | "gltf" => read_gltf_scan(path)?,
         _ => {
             return Err(Error::parse(
                 path,
@@ -103,26 +147,39 @@ pub fn read_scan(path: &Path) -> Result<Vec<Vec3>> {
             ));
         }
     };
-    if points.is_empty() {
+    if scan.points.is_empty() {
         return Err(Error::parse(path, Place::Whole, "the scan has no points"));
     }
-    if let Some(i) = points.iter().position(|p| !p.is_finite()) {
+    if let Some(i) = scan.points.iter().position(|p| !p.is_finite()) {
         return Err(Error::parse(
             path,
             Place::Entry(format!("point {i}")),
             "a scan point is not finite",
         ));
     }
-    Ok(points)
+    let n = scan.points.len() as u32;
+    if let Some(t) = scan
+        .triangles
+        .iter()
+        .position(|t| t.iter().any(|&i| i >= n))
+    {
+        return Err(Error::parse(
+            path,
+            Place::Entry(format!("triangle {t}")),
+            format!("a corner is past the scan's {n} points"),
+        ));
+    }
+    Ok(scan)
 }
 
-/// Every mesh primitive's positions of a glTF/GLB file, through its nodes' transforms.
-fn read_gltf_points(path: &Path) -> Result<Vec<Vec3>> {
+/// Every mesh primitive's positions (through its nodes' transforms) and triangles of a
+/// glTF/GLB file.
+fn read_gltf_scan(path: &Path) -> Result<ScanInput> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let gltf = gltf::Gltf::from_slice(&bytes)
         .map_err(|e| Error::parse(path, Place::Whole, format!("not a readable glTF: {e}")))?;
     let blob = gltf.blob.clone();
-    let mut out = Vec::new();
+    let mut out = ScanInput::default();
     for scene in gltf.scenes() {
         let mut stack: Vec<(gltf::Node, glam::Mat4)> =
             scene.nodes().map(|n| (n, glam::Mat4::IDENTITY)).collect();
@@ -142,7 +199,21 @@ fn read_gltf_points(path: &Path) -> Result<Vec<Vec3>> {
                              (use a .glb, or a .gltf with an embedded buffer)",
                         ));
                     };
-                    out.extend(positions.map(|p| world.transform_point3(Vec3::from(p))));
+                    let base = out.points.len() as u32;
+                    out.points
+                        .extend(positions.map(|p| world.transform_point3(Vec3::from(p))));
+                    let count = out.points.len() as u32 - base;
+                    if prim.mode() == gltf::mesh::Mode::Triangles {
+                        let corners: Vec<u32> = match reader.read_indices() {
+                            Some(i) => i.into_u32().collect(),
+                            None => (0..count).collect(),
+                        };
+                        out.triangles.extend(
+                            corners
+                                .chunks_exact(3)
+                                .map(|t| [t[0] + base, t[1] + base, t[2] + base]),
+                        );
+                    }
                 }
             }
             stack.extend(node.children().map(|c| (c, world)));
@@ -278,7 +349,10 @@ pub fn body_from_obj(path: &Path, shape: &str) -> Result<(ShapedBody, PosedBody)
 /// Runs `infer`.
 pub fn run(a: InferArgs) -> Result<()> {
     let device = device(&a.device)?;
-    let scan_world = read_scan(&a.scan)?;
+    let scan_input = read_scan(&a.scan)?;
+    // InferNet learned on area-weighted draws of this many points.
+    let scan_world =
+        scan_input.sampled(deepcloth_nets::infernet_train::ScanRecipe::default().points);
     let (body, posed) = match (&a.bvh, &a.body) {
         (Some(bvh), None) => posed_body(&a.scan_shape, bvh, a.frame)?,
         (None, Some(obj)) => body_from_obj(obj, &a.scan_shape)?,
@@ -375,7 +449,9 @@ pub fn run(a: InferArgs) -> Result<()> {
         "kind": kind.name(),
         "style": s,
         "edit": edit.map(|(k, sigma)| serde_json::json!({"component": k, "sigma": sigma})),
-        "scan_points": scan_world.len(),
+        "scan_points": scan_input.points.len(),
+        "scan_triangles": scan_input.triangles.len(),
+        "points_read": scan_world.len(),
         "vertices": mesh.positions.len(),
         "triangles": mesh.triangles.len(),
         "out": a.out.display().to_string(),

@@ -300,6 +300,17 @@ impl<'a> GarmentStepper<'a> {
     /// Penetration and stretch of each garment against `step`'s body, refused (naming source
     /// frame `frame`) when more than [`MAX_PENETRATION`] of a garment is inside the body.
     pub fn measure(&self, step: &BodyStep, frame: usize) -> Result<Vec<crate::sim::ClothMeasure>> {
+        self.measure_each(step, Some(frame)).into_iter().collect()
+    }
+
+    /// [`GarmentStepper::measure`] one garment at a time, so that one garment pushed into the
+    /// body is refused alone (the runtime faults it and keeps the others); `frame` is the
+    /// source frame the refusal names, if there is one.
+    pub fn measure_each(
+        &self,
+        step: &BodyStep,
+        frame: Option<usize>,
+    ) -> Vec<Result<crate::sim::ClothMeasure>> {
         self.sims
             .iter()
             .zip(&self.preps)
@@ -356,10 +367,10 @@ fn at_frame(e: Error, frame: Option<usize>) -> Error {
 }
 
 /// Refuses a frame with more than [`MAX_PENETRATION`] of the garment inside the body.
-fn check_penetration(garment: &str, penetration: f32, frame: usize) -> Result<()> {
+fn check_penetration(garment: &str, penetration: f32, frame: Option<usize>) -> Result<()> {
     if penetration > MAX_PENETRATION {
         return Err(Error::InvalidPose {
-            frame: Some(frame),
+            frame,
             message: format!(
                 "{:.1} % of {garment} is inside the body (more than {:.0} %): it cannot be kept out",
                 penetration * 100.0,
@@ -401,8 +412,9 @@ mod tests {
 
     #[test]
     fn a_frame_with_too_much_of_the_garment_inside_is_refused_with_its_frame() {
-        assert!(check_penetration("shirt", 0.01, 3).is_ok());
-        match check_penetration("shirt", 0.2, 7) {
+        assert!(check_penetration("shirt", 0.01, Some(3)).is_ok());
+        assert!(check_penetration("shirt", 0.2, None).is_err());
+        match check_penetration("shirt", 0.2, Some(7)) {
             Err(Error::InvalidPose {
                 frame: Some(7),
                 message,

@@ -201,8 +201,11 @@ fn sim_body_frame(
         let mut stepper = GarmentStepper::resume(preps, sims, previous);
         match stepper.replay_to(model, body, &current, first.posed, first.dt) {
             Ok(step) => {
-                for (&i, sim) in idx.iter().zip(stepper.into_sims()) {
-                    out[i] = Some(match sim {
+                // A garment the step left far inside the body is faulted alone; its next
+                // frame settles it afresh.
+                let measures = stepper.measure_each(&step, None);
+                for ((&i, sim), measure) in idx.iter().zip(stepper.into_sims()).zip(measures) {
+                    out[i] = Some(match sim.and_then(|sim| measure.map(|_| sim)) {
                         Ok(sim) => {
                             let verts = step.to_world(sim.positions());
                             let state = SimState {

@@ -417,8 +417,13 @@ mod tests {
             assert!(stack_scans(&[empty], f, &device).is_err());
         }
         // The anchored features: position, rest anchor, rest point, scaled distance.
-        let (s, _) = stack_scans(&[b.clone()], ScanFeatures::BodyAnchored, &device).unwrap();
-        let row: Vec<f32> = s.slice([0..1, 0..1]).into_data().to_vec().unwrap();
+        let (s, _) = stack_scans(
+            std::slice::from_ref(&b),
+            ScanFeatures::BodyAnchored,
+            &device,
+        )
+        .unwrap();
+        let row: Vec<f32> = s.slice([0..1, 0..1]).into_data().try_to_vec().unwrap();
         let want = [1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.01, 0.0, 0.1];
         assert!(
             row.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-6),

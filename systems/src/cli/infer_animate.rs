@@ -81,7 +81,7 @@ pub fn animate(
     }
     const OUTFIT: &str = "inferred";
     let plan = CrowdPlan {
-        shapes: vec![body.params.clone()],
+        shapes: vec![body.params],
         characters: vec![CrowdCharacter {
             index: 0,
             shape: 0,

@@ -11,7 +11,7 @@ use burn::prelude::*;
 /// InferNet's hyper-parameters.
 #[derive(Config, Debug, PartialEq)]
 pub struct InferNetConfig {
-    /// ParamNet's latent size (the output).
+    /// Output size: ParamNet's latent size, or the style parameters' count.
     pub latent: usize,
     /// Widths of the scan branch's shared MLP (the last is its code).
     #[config(default = "vec![64, 128, 256]")]

@@ -53,6 +53,24 @@ impl ScanRecipe {
     }
 }
 
+/// What InferNet predicts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InferTarget {
+    /// ParamNet's latent z (the paper's).
+    Latent,
+    /// The style parameters: z through the style model's kept PCA components, in units of
+    /// each component's deviation (the network's output size is the number kept).
+    Style,
+}
+
+impl InferNetRun {
+    /// What the network predicts.
+    pub fn target(&self) -> InferTarget {
+        self.target.unwrap_or(InferTarget::Latent)
+    }
+}
+
 /// Everything that defines an InferNet run (`run.json`).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct InferNetRun {
@@ -64,6 +82,9 @@ pub struct InferNetRun {
     pub scans: ScanRecipe,
     /// The data (one garment kind, the style model's).
     pub data: AnimDataRecipe,
+    /// What the network predicts; `None` (runs made before this field) is the latent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target: Option<InferTarget>,
     /// The ParamNet model folder whose latents are the targets.
     pub style_model: PathBuf,
     /// sha256 of its `model.bpk`: a resume against other latents is refused.
@@ -172,7 +193,17 @@ impl InferModel {
         })
     }
 
-    /// The latent of each scan.
+    /// ParamNet's latent of each scan (through `style`'s PCA when the network predicts the
+    /// style parameters).
+    pub fn latents(&self, scans: &[ScanSample], style: &StyleModel) -> Result<Vec<Vec<f32>>> {
+        let out = self.infer(scans)?;
+        match self.run.target() {
+            InferTarget::Latent => Ok(out),
+            InferTarget::Style => out.iter().map(|s| style.latent(s)).collect(),
+        }
+    }
+
+    /// The network's output for each scan: the latent, or the style parameters.
     pub fn infer(&self, scans: &[ScanSample]) -> Result<Vec<Vec<f32>>> {
         let mut out = Vec::with_capacity(scans.len());
         for chunk in scans.chunks(16) {
@@ -355,7 +386,22 @@ pub fn train(
         ));
     }
     let mut entries = AnimEntries::new(data, kind, run.train.val_samples, run.train.seed)?;
-    let latents = garment_latents(&mut entries, style)?;
+    let mut latents = garment_latents(&mut entries, style)?;
+    if run.target() == InferTarget::Style {
+        for z in latents.values_mut() {
+            *z = style.style(z);
+        }
+    }
+    let outputs = latents.values().next().map_or(0, Vec::len);
+    if outputs != 0 && outputs != run.net.latent {
+        return Err(NetError::run(
+            dir,
+            format!(
+                "the network gives {} values, its targets have {outputs}",
+                run.net.latent
+            ),
+        ));
+    }
     let ad = device.clone().autodiff();
     ad.seed(run.train.seed);
     let (net, optim, state) = open_run(dir, run, run.net.init(&ad), resume)?;

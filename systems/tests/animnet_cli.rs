@@ -293,9 +293,14 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
     .lines()
     .map(|l| serde_json::from_str(l).unwrap())
     .collect();
-    // Each of the three occlusions for InferNet and for the direct projection, and the two
+    // Each of the three occlusions for InferNet and for the direct projection, and the three
     // references.
-    assert_eq!(lines.len(), 8, "{lines:?}");
+    assert_eq!(lines.len(), 9, "{lines:?}");
+    assert!(
+        lines
+            .iter()
+            .any(|l| l["source"] == "paramnet_own_pca_truncated")
+    );
     assert!(lines.iter().any(|l| l["source"] == "paramnet_own"));
     assert!(lines.iter().any(|l| l["source"] == "mean_latent"));
     for source in ["infernet", "direct_projection"] {

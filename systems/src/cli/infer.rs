@@ -396,7 +396,7 @@ pub fn run(a: InferArgs) -> Result<()> {
         )));
     }
     let style = StyleModel::load(&infer.run.style_model, &device)?;
-    let z = infer.infer(&[sample])?.remove(0);
+    let z = infer.latents(&[sample], &style)?.remove(0);
     let mut s = style.style(&z);
     let edit = a.edit.as_deref().map(parse_edit).transpose()?;
     if let Some((k, sigma)) = edit {

@@ -20,7 +20,7 @@ use deepcloth_nets::StyleModel;
 use deepcloth_nets::animnet_train::AnimDataRecipe;
 use deepcloth_nets::infernet::{InferNetConfig, ScanFeatures};
 use deepcloth_nets::infernet_train::{
-    InferMetricsLine, InferModel, InferNetRun, ScanRecipe, file_sha256, train,
+    InferMetricsLine, InferModel, InferNetRun, InferTarget, ScanRecipe, file_sha256, train,
 };
 use deepcloth_nets::train_loop::read_metrics;
 use std::collections::BTreeMap;
@@ -45,6 +45,17 @@ pub struct TrainInferNetArgs {
     /// (beside it, where the point sits on the body, carried to the rest pose).
     #[arg(long, default_value = "body-anchored", value_parser = parse_features)]
     pub features: ScanFeatures,
+    /// What it predicts: `latent` (ParamNet's z, the paper's) or `style` (the PCA parameters).
+    #[arg(long, default_value = "latent", value_parser = parse_target)]
+    pub target: InferTarget,
+}
+
+fn parse_target(s: &str) -> std::result::Result<InferTarget, String> {
+    match s {
+        "latent" => Ok(InferTarget::Latent),
+        "style" => Ok(InferTarget::Style),
+        _ => Err(format!("`{s}`: give latent or style")),
+    }
 }
 
 fn parse_features(s: &str) -> std::result::Result<ScanFeatures, String> {
@@ -86,9 +97,13 @@ pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
         tau: style.run.train.tau,
     };
     let kind = data.garment_kind()?;
-    let latent = style.run.net.latent;
+    let latent = match a.target {
+        InferTarget::Latent => style.run.net.latent,
+        InferTarget::Style => style.pca.components.len(),
+    };
     let run = InferNetRun {
         net: InferNetConfig::new(latent).with_features(Some(a.features)),
+        target: Some(a.target),
         train: a.run.train_config(),
         scans: ScanRecipe {
             points: a.points,
@@ -182,8 +197,8 @@ pub struct EvalInferNetArgs {
 }
 
 /// Runs `eval infernet`: one JSON line an occlusion for InferNet and for the direct projection
-/// (body-UV kinds), then the mean-latent baseline's and
-/// ParamNet's own.
+/// (body-UV kinds), then the mean-latent baseline's, ParamNet's own and ParamNet's own through
+/// the kept PCA components (the bound of predicting the style parameters instead of the latent).
 pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
     let device = device(&a.device)?;
     let infer = InferModel::load(&a.model, &device)?;
@@ -239,6 +254,10 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
         };
         let own = style.encode(&[&garment.rest])?;
         add("paramnet".into(), &style.decode(&own)?[0])?;
+        // The best any predictor of the style parameters alone could do: the true latent
+        // through the kept PCA components and back.
+        let truncated = style.latent(&style.style(&own[0]))?;
+        add("paramnet_pca".into(), &style.decode(&[truncated])?[0])?;
         add("mean_latent".into(), &mean_tensor)?;
         let frames = seq.poses.len();
         for j in 0..a.frames.max(1) {
@@ -256,7 +275,7 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
                     let direct = MapTensor::from_rest_map(&map, style.encoding);
                     add(format!("direct_projection/{occ}"), &direct)?;
                 }
-                let z = infer.infer(&[scan])?;
+                let z = infer.latents(&[scan], &style)?;
                 add(format!("infernet/{occ}"), &style.decode(&z)?[0])?;
             }
         }
@@ -280,6 +299,7 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
                 line["noise_m"] = (a.noise as f64).into();
             }
             None if key == "paramnet" => line["source"] = "paramnet_own".into(),
+            None if key == "paramnet_pca" => line["source"] = "paramnet_own_pca_truncated".into(),
             None => line["source"] = key.as_str().into(),
         }
         say!("{line}");

@@ -87,3 +87,33 @@ fn a_bvh_the_joint_map_does_not_fit_is_an_error() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn an_outfit_obj_cut_short_is_refused_naming_it() {
+    let model = BodyModel::load_default().unwrap();
+    let src = deepcloth::assets::outfit_path("male_casualsuit02");
+    let dir = std::env::temp_dir().join(format!("dc-cut-outfit-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mhclo = dir.join("male_casualsuit02.mhclo");
+    std::fs::copy(&src, &mhclo).unwrap();
+    let obj_text = std::fs::read_to_string(src.with_extension("obj")).unwrap();
+    let lines: Vec<&str> = obj_text.lines().collect();
+    // Cut at 80 % of its lines: every vertex kept, most faces gone.
+    let cut = lines[..lines.len() * 8 / 10].join("\n");
+    std::fs::write(dir.join("male_casualsuit02.obj"), cut).unwrap();
+    match deepcloth::garment::Outfit::load(&mhclo, &model) {
+        Err(Error::Parse {
+            path,
+            place: Place::Whole,
+            message,
+        }) => {
+            assert!(path.ends_with("male_casualsuit02.obj"), "{path:?}");
+            assert!(message.contains("in no face"), "{message}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // The whole file loads.
+    std::fs::write(dir.join("male_casualsuit02.obj"), &obj_text).unwrap();
+    assert!(deepcloth::garment::Outfit::load(&mhclo, &model).is_ok());
+    std::fs::remove_dir_all(dir).ok();
+}

@@ -51,6 +51,36 @@ pub struct Garment {
     pub triangle_uvs: Vec<[u32; 3]>,
 }
 
+/// Share of an outfit's vertices that may be in no face: artists' files use every vertex, and
+/// a file cut short (its faces after its vertices) leaves most of them unused.
+const MAX_LOOSE_VERTICES: f32 = 0.01;
+
+/// Refuses an outfit OBJ with more than [`MAX_LOOSE_VERTICES`] of its vertices in no face: a
+/// truncated file would otherwise lose whole garments without a word.
+fn check_every_vertex_in_a_face(path: &Path, obj: &crate::io::ObjData) -> Result<()> {
+    let mut used = vec![false; obj.positions.len()];
+    for f in &obj.faces {
+        for &v in &f.positions {
+            if let Some(u) = used.get_mut(v as usize) {
+                *u = true;
+            }
+        }
+    }
+    let loose = used.iter().filter(|u| !**u).count();
+    if loose as f32 > MAX_LOOSE_VERTICES * obj.positions.len() as f32 {
+        return Err(Error::parse(
+            path,
+            Place::Whole,
+            format!(
+                "{loose} of its {} vertices are in no face ({} faces): is the file cut short?",
+                obj.positions.len(),
+                obj.faces.len()
+            ),
+        ));
+    }
+    Ok(())
+}
+
 impl Outfit {
     /// Loads `path` (a `.mhclo`) and its OBJ, checking every binding against `model`.
     pub fn load(path: &Path, model: &BodyModel) -> Result<Outfit> {
@@ -72,6 +102,7 @@ impl Outfit {
                 ),
             ));
         }
+        check_every_vertex_in_a_face(&obj_path, &obj)?;
         let source = &model.bundle().source_index;
         let max = source
             .iter()

@@ -149,6 +149,13 @@ pub struct CrowdPlan {
 /// Draws a crowd of `n` characters: shapes, outfits that suit each shape's gender, clips with
 /// random time offsets and mirroring, placed on a centred grid.
 pub fn plan_crowd(n: usize, seed: u64) -> Result<CrowdPlan> {
+    plan_crowd_dressed(n, seed, &[])
+}
+
+/// [`plan_crowd`] dressing the characters in `outfits` (outfit names, or paths of outfits'
+/// `.mhclo`/`.obj` files, drawn for every shape alike) instead of the committed outfits
+/// chosen by each shape's gender; empty for those.
+pub fn plan_crowd_dressed(n: usize, seed: u64, outfits: &[String]) -> Result<CrowdPlan> {
     if n == 0 {
         return Err(Error::InvalidArgument("a crowd needs a character".into()));
     }
@@ -167,10 +174,11 @@ pub fn plan_crowd(n: usize, seed: u64) -> Result<CrowdPlan> {
             ..MacroParams::default()
         })
         .collect();
-    let outfits = deepcloth::assets::outfit_names();
+    let committed = deepcloth::assets::outfit_names();
     let (female, male): (Vec<&String>, Vec<&String>) =
-        outfits.iter().partition(|o| o.starts_with("female"));
-    if female.is_empty() || male.is_empty() {
+        committed.iter().partition(|o| o.starts_with("female"));
+    let given: Vec<&String> = outfits.iter().collect();
+    if given.is_empty() && (female.is_empty() || male.is_empty()) {
         return Err(Error::MissingAsset {
             path: deepcloth::assets::garments_dir(),
             hint: "the crowd needs female and male outfits in assets/garments".into(),
@@ -181,7 +189,9 @@ pub fn plan_crowd(n: usize, seed: u64) -> Result<CrowdPlan> {
     let characters = (0..n)
         .map(|i| {
             let shape = i % shapes.len();
-            let pool = if shapes[shape].gender < 0.5 {
+            let pool = if !given.is_empty() {
+                &given
+            } else if shapes[shape].gender < 0.5 {
                 &female
             } else {
                 &male
@@ -428,4 +438,30 @@ pub fn garment_names(world: &World, garments: &[Entity]) -> Vec<String> {
         .filter_map(|&g| world.get::<GarmentModel>(g))
         .map(|m| m.0.garment.name.clone())
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_crowd_dressed_in_given_outfits_wears_only_those_and_the_default_is_unchanged() {
+        let given = vec!["male_worksuit01".to_string(), "a/b.mhclo".to_string()];
+        let plan = plan_crowd_dressed(9, 3, &given).unwrap();
+        assert!(plan.characters.iter().all(|c| given.contains(&c.outfit)));
+        assert!(
+            given
+                .iter()
+                .all(|o| plan.characters.iter().any(|c| &c.outfit == o))
+        );
+        // Everything else is the plan of the same seed.
+        let default = plan_crowd(9, 3).unwrap();
+        assert_eq!(default, plan_crowd_dressed(9, 3, &[]).unwrap());
+        for (a, b) in plan.characters.iter().zip(&default.characters) {
+            assert_eq!(
+                (a.shape, &a.clip, a.placement),
+                (b.shape, &b.clip, b.placement)
+            );
+        }
+    }
 }

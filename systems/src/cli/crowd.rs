@@ -2,7 +2,7 @@
 //! contact sheet and a JSON summary of per-stage timings (the main job).
 
 use crate::cli::crowd_export::{crowd_glb, crowd_sheet, estimated_glb_bytes};
-use crate::crowd::{CrowdAssets, DeformKind, crowd_app, plan_crowd, spawn_crowd};
+use crate::crowd::{CrowdAssets, DeformKind, crowd_app, plan_crowd_dressed, spawn_crowd};
 use crate::crowd_run::{CrowdRecord, peak_rss_mb, run_crowd};
 use crate::resources::RuntimeConfig;
 use clap::Args;
@@ -36,6 +36,10 @@ pub struct CrowdArgs {
     /// which refuses another).
     #[arg(long)]
     pub res: Option<usize>,
+    /// Outfits to dress the crowd in, comma-separated: committed outfit names or paths of
+    /// outfits' `.mhclo` files (default: the committed outfits, by each body's gender).
+    #[arg(long, value_delimiter = ',')]
+    pub outfits: Vec<String>,
     /// Seed of the crowd's plan.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -60,7 +64,7 @@ pub fn run(a: CrowdArgs) -> Result<()> {
     )?)?;
     let t0 = Instant::now();
     let model = BodyModel::load_default()?;
-    let plan = plan_crowd(a.characters, a.seed)?;
+    let plan = plan_crowd_dressed(a.characters, a.seed, &a.outfits)?;
     let assets = CrowdAssets::load(&model, &plan, res)?;
     let setup_s = t0.elapsed().as_secs_f64();
     let budget = estimated_glb_bytes(&model, &plan, &assets, a.frames);

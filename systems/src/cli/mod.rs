@@ -117,6 +117,7 @@ fn default_job() -> Result<()> {
         deform: crate::crowd::DeformKind::Skin,
         anim_model: vec![crate::crowd::DEFAULT_ANIM_MODEL.into()],
         res: Some(128),
+        outfits: Vec::new(),
         seed: 1,
         max_mb: 100.0,
         tiles: 6,

@@ -45,9 +45,26 @@ impl MotionSource {
         }
     }
 
-    /// Whether it comes from CMU `01_03`, which only the test split may hold.
+    /// Whether it comes from CMU `01_03`, which only the test split may hold: by its name, or
+    /// by its file's content (a renamed copy of the clip is still the test clip).
     pub fn is_evaluation_clip(&self) -> bool {
-        matches!(self, MotionSource::Clip { name, .. } if name == "01_03")
+        match self {
+            MotionSource::Clip { name, path, .. } => {
+                name == "01_03" || same_content(path, &crate::assets::pose_clip_path("01_03"))
+            }
+            MotionSource::Random(_) => false,
+        }
+    }
+}
+
+/// Whether two files hold the same bytes (false when either cannot be read).
+fn same_content(a: &std::path::Path, b: &std::path::Path) -> bool {
+    let len = |p: &std::path::Path| std::fs::metadata(p).map(|m| m.len()).ok();
+    match (len(a), len(b)) {
+        (Some(x), Some(y)) if x == y => {
+            matches!((std::fs::read(a), std::fs::read(b)), (Ok(x), Ok(y)) if x == y)
+        }
+        _ => false,
     }
 }
 
@@ -239,13 +256,19 @@ pub fn generate_until(
             None => {
                 let garments = prepare(&recipe.garments, model, &body, &surface)?;
                 let n = garments.len();
+                let evaluation: Vec<bool> = recipe
+                    .motions
+                    .iter()
+                    .map(MotionSource::is_evaluation_clip)
+                    .collect();
+                let evaluation = &evaluation;
                 let wanted = (0..n)
                     .flat_map(|gi| {
-                        recipe.motions.iter().enumerate().map(move |(mi, m)| {
+                        (0..recipe.motions.len()).map(move |mi| {
                             // CMU 01_03 is for evaluation only; one garment style in ten is
                             // held out (the last one of a spec with fewer than ten, so that
                             // val is never empty).
-                            let split = if m.is_evaluation_clip() {
+                            let split = if evaluation[mi] {
                                 Split::Test
                             } else if gi % 10 == 9 || (n > 1 && n < 10 && gi == n - 1) {
                                 Split::Val
@@ -508,5 +531,24 @@ mod tests {
         assert_eq!(MotionSource::Random(3).name(), "random:3");
         assert!(clip("01_03", 877).is_evaluation_clip());
         assert!(!clip("01_01", 1).is_evaluation_clip());
+        assert!(!MotionSource::Random(3).is_evaluation_clip());
+    }
+
+    #[test]
+    fn a_renamed_copy_of_the_test_clip_is_still_the_test_clip() {
+        let dir = std::env::temp_dir().join(format!("dc-renamed-clip-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let copy = dir.join("walk_renamed.bvh");
+        std::fs::copy(crate::assets::pose_clip_path("01_03"), &copy).unwrap();
+        let other = dir.join("other.bvh");
+        std::fs::copy(crate::assets::pose_clip_path("01_01"), &other).unwrap();
+        let clip = |name: &str, path: &std::path::Path| MotionSource::Clip {
+            name: name.into(),
+            path: path.into(),
+            start: 1,
+        };
+        assert!(clip("walk_renamed", &copy).is_evaluation_clip());
+        assert!(!clip("other", &other).is_evaluation_clip());
+        std::fs::remove_dir_all(dir).ok();
     }
 }

@@ -405,3 +405,39 @@ fn regenerated_meshes_are_the_same_every_time() {
     assert_eq!(first.chamfer_mm, second.chamfer_mm);
     std::fs::remove_dir_all(dir).ok();
 }
+
+#[test]
+fn each_garment_hides_the_skin_it_covers_and_the_outfit_all_it_hides() {
+    let (m, body, surface) = setup();
+    let path = deepcloth::assets::outfit_path("male_casualsuit02");
+    let outfit = Outfit::load(&path, &m).unwrap();
+    let all = outfit.hidden_body_vertices(&m);
+    let garments = prepare_outfit(&path, None, &m, &body, &surface).unwrap();
+    assert!(garments.len() >= 2 && !all.is_empty());
+    let mut union: Vec<u32> = garments
+        .iter()
+        .flat_map(|g| g.hidden_body.iter().copied())
+        .collect();
+    union.sort();
+    let n = union.len();
+    union.dedup();
+    assert_eq!(union.len(), n, "a hidden vertex goes to one garment");
+    let mut want = all.clone();
+    want.sort();
+    assert_eq!(union, want, "together they hide what the outfit hides");
+    // The top hides skin above the hips, the trousers below: the mean heights say so.
+    let rest = body.mesh_rest(deepcloth::body::MeshId::Body);
+    let mean_y = |kind: GarmentKind| {
+        let g = garments.iter().find(|g| g.garment.kind == kind).unwrap();
+        assert!(!g.hidden_body.is_empty(), "{}", g.garment.name);
+        g.hidden_body
+            .iter()
+            .map(|&v| rest[v as usize].y)
+            .sum::<f32>()
+            / g.hidden_body.len() as f32
+    };
+    assert!(mean_y(GarmentKind::Upper) > mean_y(GarmentKind::Lower) + 0.3);
+    // Shown alone, a garment hides its share only.
+    let top = prepare_outfit(&path, Some("upper"), &m, &body, &surface).unwrap();
+    assert!(top[0].hidden_body.len() < all.len());
+}

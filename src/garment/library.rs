@@ -371,7 +371,12 @@ pub fn prepare_outfit(
     push_out(surface, &mut fitted, DEFAULT_THICKNESS_M);
     let mut out = Vec::new();
     let garments = outfit.split_positions(body, &fitted);
-    let hidden = outfit.hidden_body_vertices(model);
+    let hidden = hidden_under_each(
+        &outfit.hidden_body_vertices(model),
+        body.mesh_rest(crate::body::MeshId::Body),
+        &garments,
+        &fitted,
+    );
     if let Some(p) = part
         && !garments.iter().any(|g| g.name.ends_with(&format!("/{p}")))
     {
@@ -382,7 +387,7 @@ pub fn prepare_outfit(
             names.join(", ")
         )));
     }
-    for g in garments {
+    for (g, hidden) in garments.into_iter().zip(hidden) {
         if part.is_some_and(|p| !g.name.ends_with(&format!("/{p}"))) {
             continue;
         }
@@ -416,10 +421,45 @@ pub fn prepare_outfit(
             source: mhclo.to_path_buf(),
             mapping: GarmentMapping::Body,
             spec: None,
-            hidden_body: hidden.clone(),
+            hidden_body: hidden,
         });
     }
     Ok(out)
+}
+
+/// The outfit's hidden body vertices `hidden` shared out between its `garments` (vertices at
+/// `fitted`): each goes to the garment nearest it on the rest body `body_rest`, so that a
+/// garment shown alone hides only the skin it covers, and the outfit's garments together hide
+/// what the outfit does.
+fn hidden_under_each(
+    hidden: &[u32],
+    body_rest: &[Vec3],
+    garments: &[Garment],
+    fitted: &[Vec3],
+) -> Vec<Vec<u32>> {
+    let trees: Vec<Option<crate::geometry::TriangleBvh>> = garments
+        .iter()
+        .map(|g| {
+            let rest: Vec<Vec3> = g.vertices.iter().map(|&v| fitted[v as usize]).collect();
+            (!g.triangles.is_empty())
+                .then(|| crate::geometry::TriangleBvh::new(&rest, &g.triangles))
+        })
+        .collect();
+    let mut out = vec![Vec::new(); garments.len()];
+    for &v in hidden {
+        let Some(p) = body_rest.get(v as usize) else {
+            continue;
+        };
+        let nearest = trees
+            .iter()
+            .enumerate()
+            .filter_map(|(k, t)| Some((k, t.as_ref()?.closest(*p)?.distance)))
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        if let Some((k, _)) = nearest {
+            out[k].push(v);
+        }
+    }
+    out
 }
 
 #[cfg(test)]

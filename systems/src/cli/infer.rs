@@ -350,9 +350,10 @@ pub fn body_from_obj(path: &Path, shape: &str) -> Result<(ShapedBody, PosedBody)
 pub fn run(a: InferArgs) -> Result<()> {
     let device = device(&a.device)?;
     let scan_input = read_scan(&a.scan)?;
-    // InferNet learned on area-weighted draws of this many points.
-    let scan_world =
-        scan_input.sampled(deepcloth_nets::infernet_train::ScanRecipe::default().points);
+    // The shipped InferNets learned on area-weighted draws of this many points (a model drawn
+    // otherwise gets its own count once it is known).
+    let default_points = deepcloth_nets::infernet_train::ScanRecipe::default().points;
+    let scan_world = scan_input.sampled(default_points);
     let (body, posed) = match (&a.bvh, &a.body) {
         (Some(bvh), None) => posed_body(&a.scan_shape, bvh, a.frame)?,
         (None, Some(obj)) => body_from_obj(obj, &a.scan_shape)?,
@@ -395,6 +396,14 @@ pub fn run(a: InferArgs) -> Result<()> {
             kind.name()
         )));
     }
+    let (scan_world, sample) = match infer.run.scans.points {
+        n if n == default_points => (scan_world, sample),
+        n => {
+            let drawn = scan_input.sampled(n);
+            let sample = scan_sample(&body, &posed, &drawn);
+            (drawn, sample)
+        }
+    };
     let style = StyleModel::load(&infer.run.style_model, &device)?;
     let z = infer.latents(&[sample], &style)?.remove(0);
     let mut s = style.style(&z);

@@ -50,6 +50,26 @@ fn outfits_split_into_their_garments() {
             .collect::<Vec<_>>(),
         vec![Upper, Jumpsuit]
     );
+    // A shirt that hangs below the waist over the trousers stays one top: its hem is not cut
+    // off into the lower garment.
+    let o = Outfit::load(&deepcloth::assets::outfit_path("male_casualsuit02"), &m).unwrap();
+    let split = o.split(&body);
+    let (label, _) = o.pieces();
+    let top = split.iter().find(|g| g.kind == Upper).unwrap();
+    let shirt = label[top.vertices[0] as usize];
+    let whole = label.iter().filter(|&&l| l == shirt).count();
+    assert_eq!(top.vertices.len(), whole, "the shirt is whole");
+    let s = &body.skeleton;
+    let waist = s.heads[s.bone("LowerBack").unwrap()].y;
+    let fitted = o.fit(&body);
+    assert!(
+        top.vertices
+            .iter()
+            .filter(|&&v| fitted[v as usize].y < waist)
+            .count()
+            > 100,
+        "and hangs below the waist"
+    );
     // The belt (third piece) joins the shorts.
     let o = Outfit::load(&deepcloth::assets::outfit_path("female_casualsuit02"), &m).unwrap();
     assert_eq!(o.pieces().1, 3);

@@ -408,8 +408,19 @@ pub fn prepare_outfit(
             &rest,
             &g.triangles,
         )?;
-        let (correspondences, stats) = correspond(surface, &rest);
-        check_covers_body(&g.name, mhclo, &correspondences)?;
+        // Skirts take the cylindrical UV, as the procedural ones do: on the body chart their
+        // cloth between the legs has no body under it.
+        let (mapping, correspondences, stats) = if g.kind.uses_cylinder() {
+            (
+                GarmentMapping::Cylinder(CylinderFrame::for_body(body, &rest)),
+                Vec::new(),
+                CorrespondenceStats::default(),
+            )
+        } else {
+            let (c, s) = correspond(surface, &rest);
+            check_covers_body(&g.name, mhclo, &c)?;
+            (GarmentMapping::Body, c, s)
+        };
         let skin = binding_skin_weights(&outfit, model, &g.vertices);
         out.push(PreparedGarment {
             garment: g,
@@ -419,7 +430,7 @@ pub fn prepare_outfit(
             pushed_out,
             skin,
             source: mhclo.to_path_buf(),
-            mapping: GarmentMapping::Body,
+            mapping,
             spec: None,
             hidden_body: hidden,
         });

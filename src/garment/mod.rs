@@ -2,12 +2,15 @@
 //! their UV-position maps, and the mesh rebuild from maps.
 
 mod correspondence;
+mod coverage;
 mod cylindrical;
 mod kind;
+mod layer_order;
 mod library;
 mod map_io;
 mod map_tensor;
 mod mhclo;
+mod mhclo_write;
 mod outfit;
 pub mod procedural;
 mod push_out;
@@ -22,8 +25,10 @@ pub use correspondence::{
     BodySurface, Correspondence, CorrespondencePath, CorrespondenceStats, MAX_OFF_CHART_UV,
     correspond,
 };
+pub use coverage::{BodyLandmarks, LegCover, PieceCover, SectionLoop, piece_cover, plane_sections};
 pub use cylindrical::{CylinderFrame, CylinderMapPlan, PositionMap};
 pub use kind::{COLLAR_DEPTH_M, GarmentKind, WAISTBAND_DEPTH_M};
+pub use layer_order::layer_ranks;
 pub use library::{
     GarmentMapping, PreparedGarment, binding_skin_weights, blend_skin_weights, expand_spec,
     prepare, prepare_outfit, prepare_procedural, prepare_regenerated, resolve_garment_spec,
@@ -35,6 +40,7 @@ pub use map_io::{
 };
 pub use map_tensor::{DISTANCE_SCALE_M, MapTensor, POSITION_SCALE_M};
 pub use mhclo::{Binding, Mhclo, ScaleRef};
+pub use mhclo_write::{bind_to_mesh, write_outfit};
 pub use outfit::{Garment, Outfit};
 pub use push_out::{DEFAULT_THICKNESS_M, push_out};
 pub use rebuild::{posed_shifts, resample_posed, resample_rest};

@@ -1,15 +1,14 @@
 //! A MakeHuman outfit (`.obj` + `.mhclo`) fitted to a body, and its split into garments.
 //!
 //! The geometry is the `.mhclo` fit on the current body; faces and UVs come from the `.obj`
-//! (the raw OBJ positions were authored on other bodies). An outfit holds a top and a bottom;
-//! [`Outfit::split`] labels its connected pieces by where they sit against the rig's waist,
-//! cuts a piece that straddles the waist along it, joins small pieces (a belt) to the lower
-//! garment, and keeps a piece running from chest to below the knees whole as a jumpsuit.
+//! (the raw OBJ positions were authored on other bodies). [`Outfit::split`] makes garments of
+//! its connected pieces by what each covers on the body (`coverage.rs`).
 
 use crate::body::{BodyModel, MeshId, ShapedBody};
 use crate::error::Place;
 use crate::garment::GarmentKind;
 use crate::garment::Mhclo;
+use crate::garment::coverage::{BodyLandmarks, LegCover, piece_cover};
 use crate::io::read_obj;
 use crate::mesh::triangulate_polygon;
 use crate::{Error, Result};
@@ -50,6 +49,14 @@ pub struct Garment {
     /// Triangles' UV indices into the outfit's UVs.
     pub triangle_uvs: Vec<[u32; 3]>,
 }
+
+/// Garment of a vertex while splitting: indices into the split's kinds.
+const UPPER: u8 = 0;
+const LOWER: u8 = 1;
+const JUMPSUIT: u8 = 2;
+const SKIRT: u8 = 3;
+/// A vertex of a small piece, not placed yet.
+const SMALL: u8 = u8::MAX;
 
 /// Share of an outfit's vertices that may be in no face: artists' files use every vertex, and
 /// a file cut short (its faces after its vertices) leaves most of them unused.
@@ -242,78 +249,93 @@ impl Outfit {
         (self.rows[v], self.mhclo.bindings[v].weights)
     }
 
-    /// Splits the outfit into garments on `body` (rest pose).
+    /// Splits the outfit into garments on `body` (rest pose), as fitted, before any push-out
+    /// (`prepare_outfit` and `deepcloth garments` split the pushed-out fit).
     pub fn split(&self, body: &ShapedBody) -> Vec<Garment> {
         self.split_positions(body, &self.fit(body))
     }
 
-    /// Splits the outfit with its vertices at `pos` (fitted to `body`, rest pose).
+    /// Splits the outfit with its vertices at `pos` (fitted to `body`, rest pose), piece by
+    /// piece by what each covers ([`piece_cover`]): sleeves make a top however long it hangs;
+    /// a loop round each leg makes trousers or shorts, or with the chest a jumpsuit; one loop
+    /// round both legs makes a skirt. Only a piece that truly spans two garments is cut, at the
+    /// waist: one with sleeves and legs (a one-piece suit) into a top and trousers, a dress into
+    /// a top and a skirt. Small pieces (belts, pockets, cuffs) go with the garment they sit on.
     pub fn split_positions(&self, body: &ShapedBody, pos: &[Vec3]) -> Vec<Garment> {
         let s = &body.skeleton;
-        let y_of = |name: &str| s.bone(name).map(|b| s.heads[b].y);
-        // Waist: midway between the lower back and spine joints; chest: the Spine1 joint;
-        // knee: the LeftLeg joint.
-        let waist = match (y_of("LowerBack"), y_of("Spine")) {
-            (Some(a), Some(b)) => 0.5 * (a + b),
-            _ => 0.0,
-        };
-        let chest = y_of("Spine1").unwrap_or(waist + 0.15);
-        let knee = y_of("LeftLeg").unwrap_or(waist - 0.5);
-        // Sleeves: points further out than the shoulder joints.
-        let shoulder_x = s
-            .bone("LeftArm")
-            .map(|b| s.heads[b].x.abs())
-            .unwrap_or(0.17);
+        let marks = BodyLandmarks::new(
+            |name| s.bone(name).map(|b| s.heads[b].y),
+            s.bone("LeftArm").map(|b| s.heads[b].x.abs()),
+            body.mesh_rest(MeshId::Body),
+        );
         let (label, count) = self.pieces();
         let n = pos.len();
-        // Per vertex: 0 upper, 1 lower, 2 jumpsuit.
-        let mut part = vec![1u8; n];
-        for piece in 0..count as u32 {
-            let vs: Vec<usize> = (0..n).filter(|&v| label[v] == piece).collect();
-            let above = vs.iter().filter(|&&v| pos[v].y > waist).count() as f32 / vs.len() as f32;
-            let (lo, hi) = vs.iter().fold((f32::MAX, f32::MIN), |(lo, hi), &v| {
-                (lo.min(pos[v].y), hi.max(pos[v].y))
-            });
-            let small = vs.len() * 20 < n;
-            let whole = if small {
-                Some(3) // a belt or a patch: joins the lower garment (or the jumpsuit), below
-            } else if above > 0.8 {
-                Some(0)
-            } else if above < 0.2 {
-                Some(1)
-            } else if hi > chest
-                && lo < knee
-                && vs
-                    .iter()
-                    .filter(|&&v| pos[v].x.abs() > shoulder_x && pos[v].y > waist)
-                    .count()
-                    * 33
-                    < vs.len()
-            {
-                Some(2) // chest to below the knees without sleeves: overalls
-            } else {
-                None // straddles the waist: cut along it
-            };
-            for &v in &vs {
-                part[v] = whole.unwrap_or(if pos[v].y > waist { 0 } else { 1 });
+        let mut members: Vec<Vec<usize>> = vec![Vec::new(); count];
+        for v in 0..n {
+            members[label[v] as usize].push(v);
+        }
+        let mut piece_triangles: Vec<Vec<[u32; 3]>> = vec![Vec::new(); count];
+        let mut local = vec![0u32; n];
+        for vs in &members {
+            for (i, &v) in vs.iter().enumerate() {
+                local[v] = i as u32;
             }
         }
-        // Small pieces join the lower garment, or the jumpsuit when there is no lower one.
-        let has_lower = part.contains(&1);
-        let small_to = if !has_lower && part.contains(&2) {
-            2
-        } else {
-            1
-        };
-        for p in part.iter_mut().filter(|p| **p == 3) {
-            *p = small_to;
+        for t in &self.triangles {
+            piece_triangles[label[t[0] as usize] as usize].push(t.map(|v| local[v as usize]));
+        }
+        let mut part = vec![SMALL; n];
+        for (piece, vs) in members.iter().enumerate() {
+            if vs.len() * 20 < n {
+                continue; // a belt, a pocket, a cuff: placed below
+            }
+            let piece_pos: Vec<Vec3> = vs.iter().map(|&v| pos[v]).collect();
+            let cover = piece_cover(&piece_pos, &piece_triangles[piece], &marks);
+            let whole = match cover.legs {
+                LegCover::Separately if cover.has_sleeves() => None,
+                _ if cover.has_sleeves() => Some(UPPER),
+                LegCover::Separately if cover.reaches_chest => Some(JUMPSUIT),
+                LegCover::Separately => Some(LOWER),
+                LegCover::Together if cover.reaches_chest => None,
+                LegCover::Together => Some(SKIRT),
+                LegCover::None if cover.above_waist > 0.5 => Some(UPPER),
+                LegCover::None => Some(LOWER),
+            };
+            let below = if cover.legs == LegCover::Together {
+                SKIRT
+            } else {
+                LOWER
+            };
+            for &v in vs {
+                part[v] = whole.unwrap_or(if pos[v].y > marks.waist_y {
+                    UPPER
+                } else {
+                    below
+                });
+            }
+        }
+        // Small pieces join the garment of the nearest vertex of a large one.
+        let placed: Vec<usize> = (0..n).filter(|&v| part[v] != SMALL).collect();
+        for vs in members.iter().filter(|vs| vs.len() * 20 < n) {
+            let nearest = vs
+                .iter()
+                .flat_map(|&v| {
+                    placed
+                        .iter()
+                        .map(move |&u| (pos[v].distance_squared(pos[u]), u))
+                })
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            let to = nearest.map_or(LOWER, |(_, u)| part[u]);
+            for &v in vs {
+                part[v] = to;
+            }
         }
         let kinds = [
             GarmentKind::Upper,
             GarmentKind::Lower,
             GarmentKind::Jumpsuit,
+            GarmentKind::Skirt,
         ];
-        let names = ["upper", "lower", "jumpsuit"];
         let mut out = Vec::new();
         // A triangle goes where most of its corners are (the first corner breaks a tie).
         let tri_part: Vec<u8> = self
@@ -324,7 +346,7 @@ impl Outfit {
                 if b == c { b } else { a }
             })
             .collect();
-        for p in 0..3u8 {
+        for p in 0..4u8 {
             let tris: Vec<usize> = (0..self.triangles.len())
                 .filter(|&t| tri_part[t] == p)
                 .collect();
@@ -344,7 +366,7 @@ impl Outfit {
                 }));
             }
             out.push(Garment {
-                name: format!("{}/{}", self.name, names[p as usize]),
+                name: format!("{}/{}", self.name, kinds[p as usize].name()),
                 kind: kinds[p as usize],
                 vertices,
                 triangles,

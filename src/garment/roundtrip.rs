@@ -30,6 +30,11 @@ pub struct RoundTripReport {
     pub max_mm: f32,
     /// Regenerate mode, point-to-surface chamfer (mean of both directions), mm.
     pub chamfer_mm: f32,
+    /// Resample mode over every vertex, multi-layer ones included (read where the map holds
+    /// the layer over them), mean, mm.
+    pub all_mean_mm: f32,
+    /// The same, 95th percentile, mm.
+    pub all_p95_mm: f32,
     /// Vertices the map represents.
     pub single_layer_vertices: usize,
     /// Vertices under an outer layer (not in the map).
@@ -190,34 +195,42 @@ fn measure(
     posed: bool,
 ) -> RoundTripReport {
     let g = &prep.garment;
-    let mut errs: Vec<f32> = source
-        .iter()
-        .zip(resampled)
-        .zip(multi)
-        .filter(|(_, m)| !**m)
-        .map(|((a, b), _)| a.distance(*b))
-        .collect();
-    errs.sort_by(f32::total_cmp);
-    let pick = |q: f32| {
+    let sorted_errors = |single_only: bool| {
+        let mut e: Vec<f32> = source
+            .iter()
+            .zip(resampled)
+            .zip(multi)
+            .filter(|(_, m)| !(single_only && **m))
+            .map(|((a, b), _)| a.distance(*b))
+            .collect();
+        e.sort_by(f32::total_cmp);
+        e
+    };
+    let pick = |errs: &[f32], q: f32| {
         errs.get(((errs.len() as f32 * q) as usize).min(errs.len().saturating_sub(1)))
             .copied()
             .unwrap_or(0.0)
             * 1e3
     };
-    let mean = if errs.is_empty() {
-        0.0
-    } else {
-        errs.iter().sum::<f32>() / errs.len() as f32 * 1e3
+    let mean = |errs: &[f32]| {
+        if errs.is_empty() {
+            0.0
+        } else {
+            errs.iter().sum::<f32>() / errs.len() as f32 * 1e3
+        }
     };
+    let (errs, all) = (sorted_errors(true), sorted_errors(false));
     let chamfer = chamfer_mm(source, &g.triangles, regenerated);
     RoundTripReport {
         garment: g.name.clone(),
         res: r,
         posed,
-        mean_mm: mean,
-        p95_mm: pick(0.95),
+        mean_mm: mean(&errs),
+        p95_mm: pick(&errs, 0.95),
         max_mm: errs.last().copied().unwrap_or(0.0) * 1e3,
         chamfer_mm: chamfer,
+        all_mean_mm: mean(&all),
+        all_p95_mm: pick(&all, 0.95),
         single_layer_vertices: errs.len(),
         multi_layer_vertices: multi.iter().filter(|&&m| m).count(),
         projected_vertices: prep.stats.projected,

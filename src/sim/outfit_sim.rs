@@ -1,7 +1,7 @@
 //! An outfit's garments simulated together: inner garments first each step, and every garment
 //! collides with the body and with the current surfaces of the garments under it, where those
 //! are outside the body (upper over lower, overalls over the T-shirt:
-//! `GarmentKind::layer_rank`). Each output frame reports, per garment, body penetration,
+//! `garment::layer_ranks`). Each output frame reports, per garment, body penetration,
 //! stretch, and the fraction of its vertices under an inner garment (garment-garment
 //! penetration).
 

@@ -29,7 +29,7 @@ pub enum Collisions {
     /// The body only (each garment on its own; the runtime separates layers afterwards).
     Body,
     /// The body and the garments under it, inner first (an outfit simulated in layers:
-    /// `GarmentKind::layer_rank`).
+    /// `garment::layer_ranks`).
     Layered,
 }
 
@@ -122,8 +122,9 @@ impl<'a> GarmentStepper<'a> {
                 body.mesh_rest(MeshId::Body),
                 &model.mesh(MeshId::Body).triangles,
             );
+            let ranks = crate::garment::layer_ranks(&preps);
             let mut order: Vec<usize> = (0..preps.len()).collect();
-            order.sort_by_key(|&i| (preps[i].garment.kind.layer_rank(), i));
+            order.sort_by_key(|&i| ranks[i]);
             Layers {
                 outward: preps
                     .iter()

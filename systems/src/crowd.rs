@@ -13,7 +13,7 @@ use bevy_ecs::prelude::*;
 use deepcloth::body::{BodyModel, MacroParams, ShapedBody};
 use deepcloth::garment::BodySurface;
 use deepcloth::garment::GarmentMapPlan;
-use deepcloth::garment::{GarmentMapping, PreparedGarment, prepare};
+use deepcloth::garment::{GarmentMapping, PreparedGarment, layer_ranks, prepare};
 use deepcloth::motion::{Bvh, JointMap, RetargetedClip, Retargeter};
 use deepcloth::uv::MapResolution;
 use deepcloth::{Error, Result};
@@ -267,11 +267,13 @@ impl CrowdAssets {
             .into_par_iter()
             .map(|(s, o)| {
                 let prepared = prepare(&o, model, &bodies[s], &surfaces[s])?;
+                let ranks = layer_ranks(&prepared.iter().collect::<Vec<_>>());
                 let gs = prepared
                     .into_iter()
-                    .map(|p| {
+                    .zip(ranks)
+                    .map(|(p, rank)| {
                         let layer = (p.mapping == GarmentMapping::Body).then(|| GarmentLayer {
-                            rank: p.garment.kind.layer_rank(),
+                            rank,
                             plan: Arc::new(GarmentMapPlan::new(
                                 &surfaces[s],
                                 &p.rest,

@@ -50,7 +50,7 @@ pub struct GarmentFault(pub Option<crate::RuntimeFault>);
 /// resolve works texel by texel). Garments without one are not layered.
 #[derive(Component, Debug, Clone)]
 pub struct GarmentLayer {
-    /// Larger is further out (`GarmentKind::layer_rank` gives the default order of kinds);
+    /// Larger is further out (`deepcloth::garment::layer_ranks` measures it on the geometry);
     /// equal ranks keep their spawn order.
     pub rank: u8,
     /// The garment's map plan on the body chart at the runtime's resolution.

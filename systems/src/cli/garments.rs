@@ -16,7 +16,7 @@ pub struct GarmentsArgs {
     /// One JSON object a line: name, type, source.
     #[arg(long)]
     pub json: bool,
-    /// Render every outfit's split (upper blue, lower orange, jumpsuit green) to this PNG.
+    /// Render every outfit's split (upper blue, lower orange, jumpsuit green, skirt pink) to this PNG.
     #[arg(long)]
     pub png: Option<PathBuf>,
 }
@@ -30,7 +30,15 @@ pub fn run(a: GarmentsArgs) -> Result<()> {
     for name in &names {
         let path = deepcloth::assets::outfit_path(name);
         let outfit = Outfit::load(&path, &model)?;
-        let garments = outfit.split(&body);
+        // Split as `prepare_outfit` does, after the push-out, so the counts are those every
+        // other command sees.
+        let mut fitted = outfit.fit(&body);
+        deepcloth::garment::push_out(
+            &surface,
+            &mut fitted,
+            deepcloth::garment::DEFAULT_THICKNESS_M,
+        );
+        let garments = outfit.split_positions(&body, &fitted);
         for g in &garments {
             let line = serde_json::json!({
                 "name": g.name,
@@ -44,12 +52,6 @@ pub fn run(a: GarmentsArgs) -> Result<()> {
             }
         }
         if a.png.is_some() {
-            let mut fitted = outfit.fit(&body);
-            deepcloth::garment::push_out(
-                &surface,
-                &mut fitted,
-                deepcloth::garment::DEFAULT_THICKNESS_M,
-            );
             let (tw, th) = (240usize, 400usize);
             let mut tile = Canvas::new(tw, th, SHEET_BACKGROUND);
             let view = OrthoView {

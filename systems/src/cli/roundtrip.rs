@@ -63,13 +63,15 @@ pub fn run(a: RoundTripArgs) -> Result<()> {
             say!("{}", serde_json::to_string(&report).expect("plain struct"));
         } else {
             say!(
-                "{} at {}²{}: resample mean {:.2} mm, p95 {:.2} mm, max {:.2} mm; regenerate chamfer {:.2} mm; {} single-layer, {} multi-layer; {} projected, {} closest-point, {} off-chart, {} pushed out",
+                "{} at {}²{}: resample mean {:.2} mm, p95 {:.2} mm, max {:.2} mm (every vertex: mean {:.2} mm, p95 {:.2} mm); regenerate chamfer {:.2} mm; {} single-layer, {} multi-layer; {} projected, {} closest-point, {} off-chart, {} pushed out",
                 report.garment,
                 report.res,
                 if report.posed { " posed" } else { "" },
                 report.mean_mm,
                 report.p95_mm,
                 report.max_mm,
+                report.all_mean_mm,
+                report.all_p95_mm,
                 report.chamfer_mm,
                 report.single_layer_vertices,
                 report.multi_layer_vertices,

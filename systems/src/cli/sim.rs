@@ -132,6 +132,7 @@ fn run_layered(
 ) -> Result<()> {
     let preps: Vec<_> = prepared.iter().collect();
     let t0 = Instant::now();
+    let ranks = deepcloth::garment::layer_ranks(&preps);
     let frames = deepcloth::sim::simulate_outfit(&preps, model, body, clip, a.frames, params)?;
     let secs = t0.elapsed().as_secs_f64();
     for (k, p) in prepared.iter().enumerate() {
@@ -143,7 +144,7 @@ fn run_layered(
         say!(
             "{} (layer {}): {} vertices; worst penetration {:.2} %, worst under an inner garment {:.2} %, mean edge stretch {:.2} % (weighted by rest length; {:.2} % a plain per-edge mean)",
             p.garment.name,
-            p.garment.kind.layer_rank(),
+            ranks[k],
             p.rest.len(),
             seq.penetration * 100.0,
             layer * 100.0,

@@ -194,6 +194,10 @@ pub struct EvalInferNetArgs {
     /// Backend: flex or wgpu.
     #[arg(long, default_value = "flex")]
     pub device: String,
+    /// Also write one JSON line a scan here (garment, frame, occlusion, InferNet's and
+    /// ParamNet's figures), to see which garments the averages hide.
+    #[arg(long)]
+    pub per_scan: Option<PathBuf>,
 }
 
 /// Runs `eval infernet`: one JSON line an occlusion for InferNet and for the direct projection
@@ -237,23 +241,26 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
     let mean_tensor = style.decode(&[mean])?.remove(0);
     // Sums of (v2v mean, v2v p95, chamfer) and counts, by occlusion (and the two references).
     let mut sums: BTreeMap<String, ([f64; 3], usize)> = BTreeMap::new();
+    let mut per_scan: Vec<serde_json::Value> = Vec::new();
     let bar = indicatif::ProgressBar::new(seqs.len() as u64);
     for (k, &(d, i)) in seqs.iter().enumerate() {
         let seq = sets[d].read(i)?;
         let garment = sets[d].garment(seq.garment, &seq.shape)?.clone();
         let body = sets[d].bodies[garment.body].1.clone();
         let mapper = RestMapper::new(&model, &body, MapResolution::from_texels(style.res())?)?;
-        let mut add = |key: String, tensor: &deepcloth::garment::MapTensor| -> Result<()> {
+        let mut add = |key: String,
+                       tensor: &deepcloth::garment::MapTensor|
+         -> Result<deepcloth::garment::Reconstruction> {
             let r = mapper.reconstruction(&garment.prep, tensor, style.encoding)?;
             let e = sums.entry(key).or_default();
             e.0[0] += r.v2v_mean_mm as f64;
             e.0[1] += r.v2v_p95_mm as f64;
             e.0[2] += r.chamfer_mm as f64;
             e.1 += 1;
-            Ok(())
+            Ok(r)
         };
         let own = style.encode(&[&garment.rest])?;
-        add("paramnet".into(), &style.decode(&own)?[0])?;
+        let own_figures = add("paramnet".into(), &style.decode(&own)?[0])?;
         // The best any predictor of the style parameters alone could do: the true latent
         // through the kept PCA components and back.
         let truncated = style.latent(&style.style(&own[0]))?;
@@ -276,12 +283,27 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
                     add(format!("direct_projection/{occ}"), &direct)?;
                 }
                 let z = infer.latents(&[scan], &style)?;
-                add(format!("infernet/{occ}"), &style.decode(&z)?[0])?;
+                let r = add(format!("infernet/{occ}"), &style.decode(&z)?[0])?;
+                per_scan.push(serde_json::json!({
+                    "garment": garment.prep.garment.name,
+                    "data": a.data[d],
+                    "sequence": i,
+                    "frame": f,
+                    "occlusion": occ,
+                    "v2v_mean_mm": r.v2v_mean_mm,
+                    "chamfer_mm": r.chamfer_mm,
+                    "paramnet_v2v_mean_mm": own_figures.v2v_mean_mm,
+                    "paramnet_chamfer_mm": own_figures.chamfer_mm,
+                }));
             }
         }
         bar.inc(1);
     }
     bar.finish_and_clear();
+    if let Some(path) = &a.per_scan {
+        let text: String = per_scan.iter().map(|l| format!("{l}\n")).collect();
+        deepcloth::io::write_atomic(path, text.as_bytes())?;
+    }
     for (key, (s, n)) in &sums {
         let m = |i: usize| s[i] / (*n).max(1) as f64;
         let mut line = serde_json::json!({

@@ -82,6 +82,17 @@ pub enum Error {
     /// Arguments that do not fit together (a resolution that is not supported, an empty range).
     #[error("invalid argument: {0}")]
     InvalidArgument(String),
+    /// A dataset's stored garment is not the one today's code prepares under its name (the
+    /// code changed since the data was made); regenerate the dataset to use its sequences.
+    #[error("{path}: `{garment}` {message}")]
+    GarmentChanged {
+        /// The stored garment's file.
+        path: PathBuf,
+        /// The garment's name.
+        garment: String,
+        /// How it differs.
+        message: String,
+    },
     /// A cloth simulation blew up; a smaller step or a smoother motion keeps it stable.
     #[error("simulation of {garment}{} {reason}", .frame.map(|f| format!(" at frame {f}")).unwrap_or_default())]
     Diverged {

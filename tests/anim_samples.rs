@@ -150,6 +150,36 @@ fn a_sampled_dataset_gives_animnet_samples_that_read_back_to_its_frames() {
     let moving = data.sample(&seq, 2).unwrap();
     assert_eq!(moving.body[..3 * r * r], plain.body[..]);
     assert!(moving.body[3 * r * r..].iter().any(|v| v.abs() > 1e-3));
+
+    // A stored garment that today's code prepares differently (here another garment's file
+    // put in its place) sets its sequences aside, and the rest of the dataset stays usable.
+    let garments = &manifest.garments;
+    let used = manifest.sequences[all[0]].garment;
+    let other = (0..garments.len())
+        .find(|&g| garments[g].kind != garments[used].kind)
+        .unwrap();
+    std::fs::copy(
+        out.join(&garments[other].file),
+        out.join(&garments[used].file),
+    )
+    .unwrap();
+    let mut data = AnimDataset::open(&out, &model, res, MaskEncoding::BiDistance).unwrap();
+    let aside = data.set_aside_changed(None).unwrap();
+    assert_eq!(aside.len(), 1, "{aside:?}");
+    assert_eq!(aside[0].garment, garments[used].name);
+    assert!(
+        aside[0].reason.contains("regenerate"),
+        "{}",
+        aside[0].reason
+    );
+    let left = data.sequences(None, None);
+    let of_used = all
+        .iter()
+        .filter(|&&i| manifest.sequences[i].garment == used)
+        .count();
+    assert_eq!(left.len() + of_used, all.len());
+    assert_eq!(aside[0].sequences, of_used);
+    assert!(left.iter().all(|&i| manifest.sequences[i].garment != used));
     std::fs::remove_dir_all(out).ok();
 }
 

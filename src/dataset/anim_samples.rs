@@ -94,7 +94,20 @@ pub struct AnimDataset<'m> {
     /// Shaped bodies met so far, with their surfaces.
     pub bodies: Vec<(MacroParams, ShapedBody, BodySurface)>,
     garments: HashMap<usize, AnimGarment>,
+    /// Garments whose sequences are left out: [`set_aside_changed`](Self::set_aside_changed).
+    set_aside: std::collections::HashSet<usize>,
     motion: bool,
+}
+
+/// A garment a dataset sets aside because today's code prepares it differently.
+#[derive(Debug, Clone)]
+pub struct SetAside {
+    /// Its manifest name.
+    pub garment: String,
+    /// Its written sequences, now left out.
+    pub sequences: usize,
+    /// The difference, as [`Error::GarmentChanged`] says it.
+    pub reason: String,
 }
 
 /// A rendered frame: the sample, and what evaluation needs beside it.
@@ -140,6 +153,7 @@ impl<'m> AnimDataset<'m> {
             raster: BodyUvRaster::new(model, res),
             bodies: Vec::new(),
             garments: HashMap::new(),
+            set_aside: Default::default(),
             motion: false,
         })
     }
@@ -169,6 +183,7 @@ impl<'m> AnimDataset<'m> {
             .iter()
             .enumerate()
             .filter(|(_, s)| s.file.is_some() && split.is_none_or(|x| s.split == x))
+            .filter(|(_, s)| !self.set_aside.contains(&s.garment))
             .filter(|(_, s)| {
                 let k = self.kind(s.garment);
                 match kind {
@@ -178,6 +193,36 @@ impl<'m> AnimDataset<'m> {
             })
             .map(|(i, _)| i)
             .collect()
+    }
+
+    /// Prepares every garment the written sequences of `kind` use (as
+    /// [`sequences`](Self::sequences) reads `kind`) and leaves out the sequences of each one
+    /// today's code prepares differently from the stored one: a dataset made before a change
+    /// to one outfit stays usable for the rest, and says what it left out. Any other error is
+    /// returned.
+    pub fn set_aside_changed(&mut self, kind: Option<GarmentKind>) -> Result<Vec<SetAside>> {
+        let mut first: std::collections::BTreeMap<usize, (usize, usize)> = Default::default();
+        for i in self.sequences(None, kind) {
+            let g = self.manifest.sequences[i].garment;
+            first.entry(g).or_insert((i, 0)).1 += 1;
+        }
+        let mut out = Vec::new();
+        for (g, (i, count)) in first {
+            let seq = self.read(i)?;
+            match self.garment(g, &seq.shape) {
+                Ok(_) => {}
+                Err(Error::GarmentChanged { path, message, .. }) => {
+                    self.set_aside.insert(g);
+                    out.push(SetAside {
+                        garment: self.manifest.garments[g].name.clone(),
+                        sequences: count,
+                        reason: format!("{}: {message}", path.display()),
+                    });
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        Ok(out)
     }
 
     /// Reads sequence `i` of the manifest.
@@ -263,16 +308,23 @@ impl<'m> AnimDataset<'m> {
             ));
         };
         if drift > 1e-5 {
-            return Err(Error::parse(
-                &file,
-                Place::Whole,
-                format!(
-                    "`{unit}` prepared today differs from the stored garment ({} against {} \
-                     vertices, {drift:.2e} m apart): regenerate the dataset",
-                    prep.rest.len(),
-                    stored.rest.len(),
-                ),
-            ));
+            return Err(Error::GarmentChanged {
+                path: file,
+                garment: unit.to_string(),
+                message: if prep.rest.len() == stored.rest.len() {
+                    format!(
+                        "prepared today is {drift:.2e} m from the stored garment: regenerate \
+                         the dataset"
+                    )
+                } else {
+                    format!(
+                        "prepared today has {} vertices, the stored garment {}: regenerate the \
+                         dataset",
+                        prep.rest.len(),
+                        stored.rest.len()
+                    )
+                },
+            });
         }
         let maps = GarmentMaps::new(&prep, surface, self.res);
         let rest = maps.layout().rest_tensor(&prep, self.encoding);

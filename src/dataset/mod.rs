@@ -17,8 +17,8 @@ pub mod style_maps;
 
 pub use anim_layout::{AnimLayout, GarmentMaps, SHIFT_SCALE_M};
 pub use anim_samples::{
-    AnimDataset, AnimGarment, AnimInput, AnimSample, FrameInputs, RenderedFrame, frame_inputs,
-    predicted_offsets,
+    AnimDataset, AnimGarment, AnimInput, AnimSample, FrameInputs, RenderedFrame, SetAside,
+    frame_inputs, predicted_offsets,
 };
 pub use baseline::SkinnedBaseline;
 pub use format::{

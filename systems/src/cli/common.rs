@@ -100,3 +100,23 @@ pub fn say_line(line: std::fmt::Arguments) {
         std::process::exit(1);
     }
 }
+
+/// Leaves out of each dataset the sequences of the garments today's code prepares differently
+/// from the stored ones (`AnimDataset::set_aside_changed`), saying which and why.
+pub fn set_aside_changed(
+    sets: &mut [deepcloth::dataset::AnimDataset<'_>],
+    kind: Option<deepcloth::garment::GarmentKind>,
+) -> Result<()> {
+    for set in sets {
+        for s in set.set_aside_changed(kind)? {
+            say!(
+                "data: {}: {} sequences of `{}` set aside: {}",
+                set.dir.display(),
+                s.sequences,
+                s.garment,
+                s.reason
+            );
+        }
+    }
+    Ok(())
+}

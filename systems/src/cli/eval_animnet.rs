@@ -62,6 +62,7 @@ pub fn run(a: EvalAnimNetArgs) -> Result<()> {
         );
     }
     let kind = model.run.data.garment_kind()?;
+    crate::cli::common::set_aside_changed(&mut sets, kind)?;
     let mut seqs: Vec<(usize, usize)> = sets
         .iter()
         .enumerate()

@@ -118,6 +118,7 @@ pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
         .map_err(deepcloth::Error::InvalidArgument)?;
     let (model, _) = shaped_body("")?;
     let mut sets = open_sets(&a.run.data, &model, &style)?;
+    crate::cli::common::set_aside_changed(&mut sets, kind)?;
     for set in &sets {
         say!(
             "data: {} ({} training and {} validation sequences of {} frames)",
@@ -211,6 +212,7 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
     let (model, _) = shaped_body("")?;
     let mut sets = open_sets(&a.data, &model, &style)?;
     let kind = run.data.garment_kind()?;
+    crate::cli::common::set_aside_changed(&mut sets, kind)?;
     let split = deepcloth::dataset::Split::parse_or_all(&a.split)?;
     let mut seqs: Vec<(usize, usize)> = sets
         .iter()

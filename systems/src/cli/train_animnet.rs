@@ -84,6 +84,7 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
         sets.push(AnimDataset::open(dir, &model, res, encoding)?.with_motion(a.motion));
     }
     let kind = run.data.garment_kind()?;
+    crate::cli::common::set_aside_changed(&mut sets, kind)?;
     for set in &sets {
         say!(
             "data: {} ({} training and {} validation sequences of {} frames)",

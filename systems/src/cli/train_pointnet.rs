@@ -72,6 +72,7 @@ pub fn run(a: PointNetArgs) -> Result<()> {
             MaskEncoding::BiDistance,
         )?);
     }
+    crate::cli::common::set_aside_changed(&mut sets, kind)?;
     for set in &sets {
         say!(
             "data: {} ({} training and {} validation sequences of {} frames)",

@@ -102,15 +102,16 @@ pub fn say_line(line: std::fmt::Arguments) {
 }
 
 /// Leaves out of each dataset the sequences of the garments today's code prepares differently
-/// from the stored ones (`AnimDataset::set_aside_changed`), saying which and why.
+/// from the stored ones (`AnimDataset::set_aside_changed`), saying which and why on stderr.
 pub fn set_aside_changed(
     sets: &mut [deepcloth::dataset::AnimDataset<'_>],
     kind: Option<deepcloth::garment::GarmentKind>,
 ) -> Result<()> {
     for set in sets {
         for s in set.set_aside_changed(kind)? {
-            say!(
-                "data: {}: {} sequences of `{}` set aside: {}",
+            // A warning, on stderr: evaluation commands write JSON lines on stdout.
+            eprintln!(
+                "warning: {}: {} sequences of `{}` set aside: {}",
                 set.dir.display(),
                 s.sequences,
                 s.garment,

@@ -28,3 +28,38 @@ fn a_closed_pipe_ends_a_listing_quietly() {
     );
     assert!(!stderr.contains("panicked"), "stderr: {stderr}");
 }
+
+/// `deepcloth SUBCOMMAND ARGS...`'s stdout as JSON lines.
+fn json_lines(args: &[&str]) -> Vec<serde_json::Value> {
+    let out = Command::new(env!("CARGO_BIN_EXE_deepcloth"))
+        .args(args)
+        .output()
+        .expect("the binary runs");
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("a JSON line"))
+        .collect()
+}
+
+#[test]
+fn garments_and_roundtrip_count_the_same_vertices() {
+    // Both split the outfit after the push-out; the one-piece suit's cut moves with it.
+    let listed = json_lines(&["garments", "--json"]);
+    for outfit in ["male_casualsuit01", "male_casualsuit02"] {
+        for r in json_lines(&["roundtrip", "--garment", outfit, "--json"]) {
+            let name = r["garment"].as_str().unwrap();
+            let l = listed
+                .iter()
+                .find(|l| l["name"] == name)
+                .unwrap_or_else(|| panic!("{name} is not listed"));
+            let vertices = r["single_layer_vertices"].as_u64().unwrap()
+                + r["multi_layer_vertices"].as_u64().unwrap();
+            assert_eq!(l["vertices"].as_u64(), Some(vertices), "{name}");
+        }
+    }
+}

@@ -1,5 +1,5 @@
-//! The arguments the training commands on a generated dataset share (`train animnet`,
-//! `train pointnet`, `train infernet`), flattened into each.
+//! The arguments the training commands share: [`RunArgs`] for all four, [`AnimRunArgs`] for
+//! those on a generated dataset (`train animnet`, `train pointnet`, `train infernet`).
 
 use crate::cli::train::{Progress, check_schedule};
 use clap::Args;
@@ -14,15 +14,9 @@ pub struct AnimRunArgs {
     /// different seeds train together.
     #[arg(long, value_delimiter = ',', required = true)]
     pub data: Vec<PathBuf>,
-    /// Run folder.
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Go on from the run's last checkpoint (the other arguments must be the run's own).
-    #[arg(long)]
-    pub resume: bool,
-    /// Backend: flex (CPU) or wgpu (GPU; needs the `wgpu` feature).
-    #[arg(long, default_value = "flex")]
-    pub device: String,
+    /// Run folder, resume, backend and pacing.
+    #[command(flatten)]
+    pub run: RunArgs,
     /// Optimiser steps in all.
     #[arg(long, default_value_t = 4000)]
     pub steps: u64,
@@ -38,6 +32,21 @@ pub struct AnimRunArgs {
     /// Validation samples (a seeded subset of the validation split's frames).
     #[arg(long, default_value_t = 256)]
     pub val_samples: usize,
+}
+
+/// What every training command shares: where the run lives, whether it goes on, the backend,
+/// and how it is paced (flattened into `train paramnet` and into [`AnimRunArgs`]).
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Run folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Go on from the run's last checkpoint (the other arguments must be the run's own).
+    #[arg(long)]
+    pub resume: bool,
+    /// Backend: flex (CPU) or wgpu (GPU; needs the `wgpu` feature).
+    #[arg(long, default_value = "flex")]
+    pub device: String,
     /// Minutes between checkpoints.
     #[arg(long, default_value_t = 5.0)]
     pub checkpoint_minutes: f64,
@@ -53,8 +62,8 @@ impl AnimRunArgs {
             self.batch,
             self.steps,
             self.lr,
-            self.minutes,
-            self.checkpoint_minutes,
+            self.run.minutes,
+            self.run.checkpoint_minutes,
         )
     }
 
@@ -66,7 +75,7 @@ impl AnimRunArgs {
             lr: self.lr,
             seed: self.seed,
             val_samples: self.val_samples,
-            checkpoint_minutes: self.checkpoint_minutes,
+            checkpoint_minutes: self.run.checkpoint_minutes,
             ..Default::default()
         }
     }
@@ -82,6 +91,6 @@ impl AnimRunArgs {
 
     /// The progress bar of the run.
     pub fn progress(&self) -> Progress {
-        Progress::new(self.steps, self.minutes)
+        Progress::new(self.steps, self.run.minutes)
     }
 }

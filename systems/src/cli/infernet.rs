@@ -86,7 +86,7 @@ fn open_sets<'m>(
 /// Runs `train infernet`.
 pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
     a.run.check()?;
-    let device = device(&a.run.device)?;
+    let device = device(&a.run.run.device)?;
     let style_model = style_dir(&a.kind, &a.style_model);
     let style = StyleModel::load(&style_model, &device)?;
     let data = AnimDataRecipe {
@@ -139,19 +139,19 @@ pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
     );
     let progress = a.run.progress();
     let outcome = train(
-        &a.run.out,
+        &a.run.run.out,
         &run,
         &style,
         &mut sets,
         &device,
-        a.run.resume,
+        a.run.run.resume,
         &mut |r| progress.step(r),
         &|| progress.past_deadline(),
     )?;
     progress.finish();
-    let m: Vec<InferMetricsLine> = read_metrics(&a.run.out)?;
+    let m: Vec<InferMetricsLine> = read_metrics(&a.run.run.out)?;
     write_curves(
-        &a.run.out,
+        &a.run.run.out,
         m.iter()
             .map(|l| (l.step as f64, l.train_loss as f64))
             .collect(),
@@ -164,7 +164,7 @@ pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
         .rev()
         .find_map(|l| l.val_loss)
         .map_or("-".into(), |v| format!("L1 {v:.4} (latent units)"));
-    say_outcome(&a.run.out, &outcome, &validation);
+    say_outcome(&a.run.run.out, &outcome, &validation);
     Ok(())
 }
 

@@ -41,15 +41,9 @@ pub struct ParamNetArgs {
     /// Map resolution: 64 or 128.
     #[arg(long, default_value_t = 64)]
     pub res: usize,
-    /// Run folder.
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Go on from the run's last checkpoint (the other arguments must be the run's own).
-    #[arg(long)]
-    pub resume: bool,
-    /// Backend: flex (CPU) or wgpu (GPU; needs the `wgpu` feature).
-    #[arg(long, default_value = "flex")]
-    pub device: String,
+    /// Run folder, resume, backend and pacing.
+    #[command(flatten)]
+    pub run: crate::cli::anim_run_args::RunArgs,
     /// Optimiser steps in all.
     #[arg(long, default_value_t = 6000)]
     pub steps: u64,
@@ -92,12 +86,6 @@ pub struct ParamNetArgs {
     /// The style-map set's cache file (built there when missing).
     #[arg(long)]
     pub data: Option<PathBuf>,
-    /// Minutes between checkpoints.
-    #[arg(long, default_value_t = 5.0)]
-    pub checkpoint_minutes: f64,
-    /// End this part of the run after this many minutes (with a checkpoint).
-    #[arg(long)]
-    pub minutes: Option<f64>,
 }
 
 /// The device a command line names.
@@ -130,13 +118,19 @@ pub fn run(c: TrainCommand) -> Result<()> {
 
 fn paramnet(a: ParamNetArgs) -> Result<()> {
     let kind = GarmentKind::parse(&a.kind)?;
-    check_schedule(a.batch, a.steps, a.lr, a.minutes, a.checkpoint_minutes)?;
+    check_schedule(
+        a.batch,
+        a.steps,
+        a.lr,
+        a.run.minutes,
+        a.run.checkpoint_minutes,
+    )?;
     if !(a.mask_weight >= 0.0 && a.mask_weight.is_finite()) {
         return Err(deepcloth::Error::InvalidArgument(
             "--mask-weight must be finite and not negative".into(),
         ));
     }
-    let device = device(&a.device)?;
+    let device = device(&a.run.device)?;
     let data = StyleMapRecipe {
         kind: kind.name().into(),
         res: a.res,
@@ -159,7 +153,7 @@ fn paramnet(a: ParamNetArgs) -> Result<()> {
             mask_weight: a.mask_weight,
             tau: a.tau,
             seed: a.seed,
-            checkpoint_minutes: a.checkpoint_minutes,
+            checkpoint_minutes: a.run.checkpoint_minutes,
             ..Default::default()
         },
         data: data.clone(),
@@ -197,26 +191,26 @@ fn paramnet(a: ParamNetArgs) -> Result<()> {
         a.steps,
         a.batch
     );
-    let progress = Progress::new(a.steps, a.minutes);
+    let progress = Progress::new(a.steps, a.run.minutes);
     let outcome = train(
-        &a.out,
+        &a.run.out,
         &run,
         &set,
         &device,
-        a.resume,
+        a.run.resume,
         &mut |r| progress.step(r),
         &|| progress.past_deadline(),
     )?;
     progress.finish();
-    write_loss_plot(&a.out)?;
+    write_loss_plot(&a.run.out)?;
     match outcome {
         None => say!(
             "stopped after --minutes with a checkpoint in {}; go on with the same command and --resume",
-            a.out.display()
+            a.run.out.display()
         ),
         Some(o) => say!(
             "{}: {} steps, {} samples, {:.1} min; PCA keeps {} components ({:.1} % of the variance); wrote model.bpk, pca.json, loss.png",
-            a.out.display(),
+            a.run.out.display(),
             o.state.step,
             o.state.samples,
             o.state.wall_s / 60.0,

@@ -53,7 +53,7 @@ pub struct AnimNetArgs {
 /// Runs `train animnet`.
 pub fn run(a: AnimNetArgs) -> Result<()> {
     a.run.check()?;
-    let device = device(&a.run.device)?;
+    let device = device(&a.run.run.device)?;
     let res = MapResolution::from_texels(a.res)?;
     let encoding = MaskEncoding::parse(&a.encoding, a.tau)?;
     let data = AnimDataRecipe {
@@ -110,15 +110,15 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
     );
     let progress = a.run.progress();
     let outcome = train(
-        &a.run.out,
+        &a.run.run.out,
         &run,
         &mut sets,
         &device,
-        a.run.resume,
+        a.run.run.resume,
         &mut |r| progress.step(r),
         &|| progress.past_deadline(),
     )?;
     progress.finish();
-    finish_anim_run(&a.run.out, &outcome)?;
+    finish_anim_run(&a.run.run.out, &outcome)?;
     Ok(())
 }

@@ -35,7 +35,7 @@ pub fn run(a: PointNetArgs) -> Result<()> {
             "--points 0: a training sample needs at least one point".into(),
         ));
     }
-    let device = device(&a.run.device)?;
+    let device = device(&a.run.run.device)?;
     let data = AnimDataRecipe {
         dirs: a.run.data.clone(),
         manifest_sha256s: a.run.manifest_sha256s()?,
@@ -95,15 +95,15 @@ pub fn run(a: PointNetArgs) -> Result<()> {
     );
     let progress = a.run.progress();
     let outcome = train(
-        &a.run.out,
+        &a.run.run.out,
         &run,
         &mut sets,
         &device,
-        a.run.resume,
+        a.run.run.resume,
         &mut |r| progress.step(r),
         &|| progress.past_deadline(),
     )?;
     progress.finish();
-    finish_anim_run(&a.run.out, &outcome)?;
+    finish_anim_run(&a.run.run.out, &outcome)?;
     Ok(())
 }

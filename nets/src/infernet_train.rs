@@ -28,6 +28,14 @@ pub struct ScanRecipe {
     pub max_occlusion: f32,
     /// Noise deviation drawn uniformly in [0, this], metres.
     pub max_noise_m: f32,
+    /// Share of the scans made of the garment skinned through its binding rather than of the
+    /// simulated frame (0: none, the runs before it; left out of `run.json` when 0).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub skinned_share: f32,
+}
+
+fn is_zero(x: &f32) -> bool {
+    *x == 0.0
 }
 
 impl Default for ScanRecipe {
@@ -36,6 +44,7 @@ impl Default for ScanRecipe {
             points: 2048,
             max_occlusion: 0.3,
             max_noise_m: 0.003,
+            skinned_share: 0.0,
         }
     }
 }
@@ -44,11 +53,19 @@ impl ScanRecipe {
     /// The scan spec of draw `seed`.
     pub fn spec(&self, seed: u64) -> ScanSpec {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let (occlusion, noise_m, seed) = (
+            rng.random::<f32>() * self.max_occlusion,
+            rng.random::<f32>() * self.max_noise_m,
+            rng.random(),
+        );
+        // Drawn last, and only when asked for, so the draws of earlier runs stay as they were.
+        let skinned = self.skinned_share > 0.0 && rng.random::<f32>() < self.skinned_share;
         ScanSpec {
             points: self.points,
-            occlusion: rng.random::<f32>() * self.max_occlusion,
-            noise_m: rng.random::<f32>() * self.max_noise_m,
-            seed: rng.random(),
+            occlusion,
+            noise_m,
+            seed,
+            skinned,
         }
     }
 }
@@ -425,6 +442,30 @@ pub fn train(
 mod tests {
     use super::*;
     use glam::Vec3;
+
+    #[test]
+    fn skinned_scans_are_drawn_at_their_share_and_old_recipes_keep_their_draws() {
+        let old = ScanRecipe::default();
+        let json = serde_json::to_string(&old).unwrap();
+        assert!(!json.contains("skinned"), "{json}");
+        let back: ScanRecipe = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, old);
+        let half = ScanRecipe {
+            skinned_share: 0.5,
+            ..old
+        };
+        let skinned = (0..400).filter(|&s| half.spec(s).skinned).count();
+        assert!((150..250).contains(&skinned), "{skinned} of 400");
+        for s in 0..50 {
+            let (a, b) = (old.spec(s), half.spec(s));
+            assert!(!a.skinned);
+            // The rest of the draw is the one runs made before the share existed.
+            assert_eq!(
+                (a.occlusion, a.noise_m, a.seed),
+                (b.occlusion, b.noise_m, b.seed)
+            );
+        }
+    }
 
     fn sample(scan: Vec<Vec3>, body: Vec<Vec3>) -> ScanSample {
         let anchors = scan

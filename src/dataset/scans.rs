@@ -25,6 +25,9 @@ pub struct ScanSpec {
     pub noise_m: f32,
     /// Seed of the draw.
     pub seed: u64,
+    /// Scan the garment skinned through its binding on the frame's pose instead of the
+    /// simulated frame (what a user gets who poses a garment without simulating it).
+    pub skinned: bool,
 }
 
 /// Radius of a hole, metres, at most: large enough to take out a patch a scanner misses (under
@@ -234,7 +237,8 @@ pub fn scan_sample(body: &ShapedBody, posed: &PosedBody, scan: &[Vec3]) -> ScanS
 
 impl AnimDataset<'_> {
     /// A synthetic scan (made as `spec` says) of frame `frame` of `seq`, whose garment must be
-    /// prepared: the simulated garment posed in the world, scanned, with the body around it.
+    /// prepared: the simulated garment (or the skinned one) posed in the world, scanned, with
+    /// the body around it.
     pub fn scan_sample(&self, seq: &Sequence, frame: usize, spec: &ScanSpec) -> Result<ScanSample> {
         let garment = self.prepared(seq.garment).ok_or_else(|| {
             Error::InvalidArgument(format!("garment {} is not prepared", seq.garment))
@@ -252,10 +256,14 @@ impl AnimDataset<'_> {
             })?;
         let (_, body, _) = &self.bodies[garment.body];
         let posed = body.pose(pose, SkinningMethod::Linear)?;
-        let world = garment
-            .maps
-            .layout()
-            .world(self.body_model(), &posed, &garment.prep, offsets);
+        let world = if spec.skinned {
+            garment.prep.skinned(body, &posed.skeleton)
+        } else {
+            garment
+                .maps
+                .layout()
+                .world(self.body_model(), &posed, &garment.prep, offsets)
+        };
         let points = synthetic_scan(&world, &garment.prep.garment.triangles, spec)?;
         Ok(scan_sample(body, &posed, &points))
     }
@@ -299,6 +307,7 @@ mod tests {
             occlusion: 0.3,
             noise_m: 0.0,
             seed: 4,
+            skinned: false,
         };
         let s = synthetic_scan(&p, &t, &spec).unwrap();
         assert_eq!(s.len(), 1400);
@@ -329,6 +338,7 @@ mod tests {
             occlusion: 0.0,
             noise_m: 0.003,
             seed: 2,
+            skinned: false,
         };
         let s = synthetic_scan(&p, &t, &spec).unwrap();
         let sd = (s.iter().map(|q| (q.z * q.z) as f64).sum::<f64>() / s.len() as f64).sqrt();

@@ -41,6 +41,10 @@ pub struct TrainInferNetArgs {
     /// Points drawn on a scanned garment before its holes are cut.
     #[arg(long, default_value_t = 2048)]
     pub points: usize,
+    /// Share of the training scans made of the garment skinned through its binding rather
+    /// than of the simulated frame, 0 to 1.
+    #[arg(long, default_value_t = 0.0)]
+    pub skinned_share: f32,
     /// What the network sees of each point: `position` (the paper's) or `body-anchored`
     /// (beside it, where the point sits on the body, carried to the rest pose).
     #[arg(long, default_value = "body-anchored", value_parser = parse_features)]
@@ -86,6 +90,12 @@ fn open_sets<'m>(
 /// Runs `train infernet`.
 pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
     a.run.check()?;
+    if !(0.0..=1.0).contains(&a.skinned_share) {
+        return Err(deepcloth::Error::InvalidArgument(format!(
+            "--skinned-share {}: use a share from 0 to 1",
+            a.skinned_share
+        )));
+    }
     let device = device(&a.run.run.device)?;
     let style_model = style_dir(&a.kind, &a.style_model);
     let style = StyleModel::load(&style_model, &device)?;
@@ -107,6 +117,7 @@ pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
         train: a.run.train_config(),
         scans: ScanRecipe {
             points: a.points,
+            skinned_share: a.skinned_share,
             ..Default::default()
         },
         data,
@@ -199,6 +210,9 @@ pub struct EvalInferNetArgs {
     /// ParamNet's figures), to see which garments the averages hide.
     #[arg(long)]
     pub per_scan: Option<PathBuf>,
+    /// Scan the garments skinned through their bindings instead of the simulated frames.
+    #[arg(long)]
+    pub skinned: bool,
 }
 
 /// Runs `eval infernet`: one JSON line an occlusion for InferNet and for the direct projection
@@ -277,6 +291,7 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
                     occlusion: occ,
                     noise_m: a.noise,
                     seed: (k * 1000 + j) as u64,
+                    skinned: a.skinned,
                 };
                 let scan = sets[d].scan_sample(&seq, f, &spec)?;
                 if garment.prep.mapping == GarmentMapping::Body {

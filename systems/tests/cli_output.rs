@@ -63,3 +63,58 @@ fn garments_and_roundtrip_count_the_same_vertices() {
         }
     }
 }
+
+#[test]
+fn an_exported_skirt_dresses_a_crowd_as_a_real_outfit() {
+    let dir = std::env::temp_dir().join(format!("dc-export-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let dir_s = dir.to_str().unwrap();
+    let run = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_deepcloth"))
+            .args(args)
+            .output()
+            .expect("the binary runs");
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    run(&[
+        "garments",
+        "--export",
+        "style/skirt_test_0001",
+        "--to",
+        dir_s,
+    ]);
+    let mhclo = dir.join("style_skirt_test_0001.mhclo");
+    // Read back through the real-outfit path, it is a skirt again.
+    let back = json_lines(&["roundtrip", "--garment", mhclo.to_str().unwrap(), "--json"]);
+    assert_eq!(back.len(), 1);
+    assert!(
+        back[0]["garment"].as_str().unwrap().ends_with("/skirt"),
+        "{:?}",
+        back[0]
+    );
+    let crowd = dir.join("crowd");
+    run(&[
+        "crowd",
+        "--outfits",
+        mhclo.to_str().unwrap(),
+        "--characters",
+        "2",
+        "--frames",
+        "6",
+        "--out",
+        crowd.to_str().unwrap(),
+    ]);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(crowd.join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["faults"], 0, "{summary}");
+    for key in ["penetration_after", "layer_penetration_after"] {
+        assert!(summary[key].as_f64().unwrap() < 0.01, "{key}: {summary}");
+    }
+    std::fs::remove_dir_all(dir).ok();
+}

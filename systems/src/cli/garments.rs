@@ -19,10 +19,64 @@ pub struct GarmentsArgs {
     /// Render every outfit's split (upper blue, lower orange, jumpsuit green, skirt pink) to this PNG.
     #[arg(long)]
     pub png: Option<PathBuf>,
+    /// Write this garment (a style, a procedural member, any name `roundtrip` takes) out as a
+    /// MakeHuman outfit, `.obj` + `.mhclo` bound to hm08, into `--to`; any MakeHuman tool and
+    /// `crowd --outfits` read it back.
+    #[arg(long, requires = "to")]
+    pub export: Option<String>,
+    /// The folder `--export` writes into.
+    #[arg(long)]
+    pub to: Option<PathBuf>,
+    /// The hm08 mesh `--export` binds to: tights (as real outfits bind, skirts included) or
+    /// skirt (MakeHuman's `helper-skirt`).
+    #[arg(long, default_value = "tights")]
+    pub bind_to: String,
+}
+
+/// `garments --export`: the garment bound to hm08 and written as a MakeHuman outfit.
+fn export(name: &str, dir: &std::path::Path, bind_to: &str) -> Result<()> {
+    let to = match bind_to {
+        "tights" => MeshId::Tights,
+        "skirt" => MeshId::Skirt,
+        other => {
+            return Err(deepcloth::Error::InvalidArgument(format!(
+                "--bind-to {other}: use tights or skirt"
+            )));
+        }
+    };
+    let (model, body) = shaped_body("")?;
+    let surface = deepcloth::garment::BodySurface::new(&model, &body);
+    for p in deepcloth::garment::prepare(name, &model, &body, &surface)? {
+        // UVs: the body chart's for body-UV garments, the cylinder's for skirts.
+        let uvs: Vec<glam::Vec2> = match &p.mapping {
+            deepcloth::garment::GarmentMapping::Cylinder(frame) => {
+                p.rest.iter().map(|q| frame.uv(*q)).collect()
+            }
+            deepcloth::garment::GarmentMapping::Body => {
+                p.correspondences.iter().map(|c| c.uv).collect()
+            }
+        };
+        let (bindings, scales) = deepcloth::garment::bind_to_mesh(&p.rest, &model, &body, to)?;
+        let stem = p.garment.name.replace('/', "_");
+        let mhclo = deepcloth::garment::write_outfit(
+            dir,
+            &stem,
+            &p.rest,
+            &p.garment.triangles,
+            &uvs,
+            &bindings,
+            &scales,
+        )?;
+        say!("wrote {} ({} vertices)", mhclo.display(), p.rest.len());
+    }
+    Ok(())
 }
 
 /// Runs `garments`.
 pub fn run(a: GarmentsArgs) -> Result<()> {
+    if let (Some(name), Some(dir)) = (&a.export, &a.to) {
+        return export(name, dir, &a.bind_to);
+    }
     let (model, body) = shaped_body("")?;
     let names = deepcloth::assets::outfit_names();
     let surface = deepcloth::garment::BodySurface::new(&model, &body);

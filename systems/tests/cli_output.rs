@@ -29,8 +29,8 @@ fn a_closed_pipe_ends_a_listing_quietly() {
     assert!(!stderr.contains("panicked"), "stderr: {stderr}");
 }
 
-/// `deepcloth SUBCOMMAND ARGS...`'s stdout as JSON lines.
-fn json_lines(args: &[&str]) -> Vec<serde_json::Value> {
+/// `deepcloth ARGS...`'s stdout; the command must succeed.
+fn run_ok(args: &[&str]) -> String {
     let out = Command::new(env!("CARGO_BIN_EXE_deepcloth"))
         .args(args)
         .output()
@@ -40,7 +40,12 @@ fn json_lines(args: &[&str]) -> Vec<serde_json::Value> {
         "{args:?}: {}",
         String::from_utf8_lossy(&out.stderr)
     );
-    String::from_utf8_lossy(&out.stdout)
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// `deepcloth ARGS...`'s stdout as JSON lines.
+fn json_lines(args: &[&str]) -> Vec<serde_json::Value> {
+    run_ok(args)
         .lines()
         .map(|l| serde_json::from_str(l).expect("a JSON line"))
         .collect()
@@ -69,19 +74,7 @@ fn an_exported_skirt_dresses_a_crowd_as_a_real_outfit() {
     let dir = std::env::temp_dir().join(format!("dc-export-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let dir_s = dir.to_str().unwrap();
-    let run = |args: &[&str]| {
-        let out = Command::new(env!("CARGO_BIN_EXE_deepcloth"))
-            .args(args)
-            .output()
-            .expect("the binary runs");
-        assert!(
-            out.status.success(),
-            "{args:?}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        String::from_utf8_lossy(&out.stdout).into_owned()
-    };
-    run(&[
+    run_ok(&[
         "garments",
         "--export",
         "style/skirt_test_0001",
@@ -98,7 +91,7 @@ fn an_exported_skirt_dresses_a_crowd_as_a_real_outfit() {
         back[0]
     );
     let crowd = dir.join("crowd");
-    run(&[
+    run_ok(&[
         "crowd",
         "--outfits",
         mhclo.to_str().unwrap(),

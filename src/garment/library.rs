@@ -206,17 +206,14 @@ pub fn prepare_procedural(
         triangles: g.triangles,
         triangle_uvs: Vec::new(),
     };
-    let (mapping, correspondences, stats) = if spec.kind() == GarmentKind::Skirt {
-        (
-            GarmentMapping::Cylinder(CylinderFrame::for_body(body, &g.positions)),
-            Vec::new(),
-            CorrespondenceStats::default(),
-        )
-    } else {
-        let (c, s) = correspond(surface, &g.positions);
-        check_covers_body(name, Path::new(name), &c)?;
-        (GarmentMapping::Body, c, s)
-    };
+    let (mapping, correspondences, stats) = map_garment(
+        spec.kind(),
+        name,
+        Path::new(name),
+        &g.positions,
+        body,
+        surface,
+    )?;
     Ok(PreparedGarment {
         garment,
         rest: g.positions,
@@ -229,6 +226,30 @@ pub fn prepare_procedural(
         spec: Some(*spec),
         hidden_body: Vec::new(),
     })
+}
+
+/// How a garment of `kind` at `rest` (on `body`) is mapped: skirts on the cylinder (on the
+/// body chart their cloth between the legs has no body under it), every other kind on the
+/// body chart through its correspondences, which must cover the body (`name` and `source` go
+/// into that error).
+fn map_garment(
+    kind: GarmentKind,
+    name: &str,
+    source: &Path,
+    rest: &[Vec3],
+    body: &ShapedBody,
+    surface: &BodySurface,
+) -> Result<(GarmentMapping, Vec<Correspondence>, CorrespondenceStats)> {
+    if kind.uses_cylinder() {
+        return Ok((
+            GarmentMapping::Cylinder(CylinderFrame::for_body(body, rest)),
+            Vec::new(),
+            CorrespondenceStats::default(),
+        ));
+    }
+    let (c, s) = correspond(surface, rest);
+    check_covers_body(name, source, &c)?;
+    Ok((GarmentMapping::Body, c, s))
 }
 
 /// Resolves `--garment`: `outfit/part`, `outfit` (all its garments), or a path to an outfit's
@@ -408,19 +429,8 @@ pub fn prepare_outfit(
             &rest,
             &g.triangles,
         )?;
-        // Skirts take the cylindrical UV, as the procedural ones do: on the body chart their
-        // cloth between the legs has no body under it.
-        let (mapping, correspondences, stats) = if g.kind.uses_cylinder() {
-            (
-                GarmentMapping::Cylinder(CylinderFrame::for_body(body, &rest)),
-                Vec::new(),
-                CorrespondenceStats::default(),
-            )
-        } else {
-            let (c, s) = correspond(surface, &rest);
-            check_covers_body(&g.name, mhclo, &c)?;
-            (GarmentMapping::Body, c, s)
-        };
+        let (mapping, correspondences, stats) =
+            map_garment(g.kind, &g.name, mhclo, &rest, body, surface)?;
         let skin = binding_skin_weights(&outfit, model, &g.vertices);
         out.push(PreparedGarment {
             garment: g,

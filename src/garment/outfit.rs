@@ -284,9 +284,11 @@ impl Outfit {
         for t in &self.triangles {
             piece_triangles[label[t[0] as usize] as usize].push(t.map(|v| local[v as usize]));
         }
+        // A piece under 5 % of the outfit is a belt, a pocket, a cuff.
+        let small = |vs: &[usize]| vs.len() * 20 < n;
         let mut part = vec![SMALL; n];
         for (piece, vs) in members.iter().enumerate() {
-            if vs.len() * 20 < n {
+            if small(vs) {
                 continue; // a belt, a pocket, a cuff: placed below
             }
             let piece_pos: Vec<Vec3> = vs.iter().map(|&v| pos[v]).collect();
@@ -316,7 +318,7 @@ impl Outfit {
         }
         // Small pieces join the garment of the nearest vertex of a large one.
         let placed: Vec<usize> = (0..n).filter(|&v| part[v] != SMALL).collect();
-        for vs in members.iter().filter(|vs| vs.len() * 20 < n) {
+        for vs in members.iter().filter(|vs| small(vs)) {
             let nearest = vs
                 .iter()
                 .flat_map(|&v| {

@@ -109,13 +109,15 @@ pub fn regenerate(
     for &v in &boundary {
         grid.entry(key(positions[v as usize])).or_default().push(v);
     }
-    let mut welded = 0;
+    // Each vertex receives at most one other: two welded onto one (where three charts meet)
+    // would give an edge three triangles.
+    let mut received = vec![false; positions.len()];
     for &v in &boundary {
-        if remap[v as usize] != v {
+        if remap[v as usize] != v || received[v as usize] {
             continue;
         }
         let (kx, ky, kz) = key(positions[v as usize]);
-        for dx in -1..=1 {
+        'found: for dx in -1..=1 {
             for dy in -1..=1 {
                 for dz in -1..=1 {
                     for &u in grid.get(&(kx + dx, ky + dy, kz + dz)).into_iter().flatten() {
@@ -125,17 +127,25 @@ pub fn regenerate(
                             .max(((tu / res) as i64 - (tv / res) as i64).abs());
                         if u > v
                             && remap[u as usize] == u
+                            && !received[u as usize]
                             && grid_dist > 2
                             && positions[u as usize].distance(positions[v as usize]) < cell
                         {
                             remap[u as usize] = v;
-                            welded += 1;
+                            received[v as usize] = true;
+                            break 'found;
                         }
                     }
                 }
             }
         }
     }
+    undo_nonmanifold_welds(&triangles, &mut remap);
+    let welded = remap
+        .iter()
+        .enumerate()
+        .filter(|&(i, &r)| r as usize != i)
+        .count();
     for t in triangles.iter_mut() {
         *t = t.map(|v| remap[v as usize]);
     }
@@ -172,6 +182,39 @@ pub fn regenerate(
     }
 }
 
+/// Undoes the welds (`remap`, a vertex to the one it is welded onto) that leave an edge shared
+/// by more than two triangles: the weld pairs vertices by distance alone, and where the two
+/// sides of a seam do not face each other one to one it can fold a strip onto itself. The
+/// texel grid alone is manifold, so undoing every weld always ends it.
+fn undo_nonmanifold_welds(triangles: &[[u32; 3]], remap: &mut [u32]) {
+    for round in 0..8 {
+        let mut edges: HashMap<(u32, u32), u32> = HashMap::new();
+        for t in triangles {
+            let t = t.map(|v| remap[v as usize]);
+            if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
+                continue;
+            }
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                *edges.entry((a.min(b), a.max(b))).or_default() += 1;
+            }
+        }
+        let bad: std::collections::HashSet<u32> = edges
+            .iter()
+            .filter(|&(_, &n)| n > 2)
+            .flat_map(|(&(a, b), _)| [a, b])
+            .collect();
+        if bad.is_empty() {
+            return;
+        }
+        for (u, r) in remap.iter_mut().enumerate() {
+            if *r as usize != u && (round == 7 || bad.contains(r)) {
+                *r = u as u32;
+            }
+        }
+    }
+}
+
 /// Regenerates a posed garment (world frame) from its posed vertices, as the runtime's mesh
 /// rebuild does in regenerate mode: the vertices' root-frame shifts from their body
 /// sub-vertices are rasterized through the garment's map `plan` into the posed shift map, and
@@ -198,4 +241,58 @@ pub fn regenerate_posed(
         .for_each(|p| *p = root.point_to_world(*p));
     mesh.normals.iter_mut().for_each(|n| *n = root.heading * *n);
     mesh
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn edge_uses(triangles: &[[u32; 3]]) -> HashMap<(u32, u32), u32> {
+        let mut edges = HashMap::new();
+        for t in triangles {
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                *edges.entry((a.min(b), a.max(b))).or_default() += 1;
+            }
+        }
+        edges
+    }
+
+    #[test]
+    fn a_weld_that_folds_three_strips_onto_one_edge_is_undone_and_a_clean_one_kept() {
+        // Three separate triangles; the first two welds pair 3-4 and 6-7 onto 0-1, so edge 0-1
+        // would carry three triangles. The weld 9 -> 2 of a fourth triangle is harmless.
+        let tris = [[0, 1, 2], [3, 4, 5], [6, 7, 8], [9, 10, 11]];
+        let mut remap: Vec<u32> = (0..12).collect();
+        for (u, v) in [(3, 0), (4, 1), (6, 0), (7, 1), (9, 2)] {
+            remap[u] = v;
+        }
+        undo_nonmanifold_welds(&tris, &mut remap);
+        let welded: Vec<[u32; 3]> = tris.iter().map(|t| t.map(|v| remap[v as usize])).collect();
+        assert!(edge_uses(&welded).values().all(|&n| n <= 2), "{welded:?}");
+        assert_eq!(remap[9], 2, "a weld that leaves the mesh manifold stays");
+    }
+
+    #[test]
+    fn a_regenerated_mesh_is_manifold_where_three_charts_meet_at_one_place() {
+        // A 12×12 map whose three blocks of texels all lie on the same strip of points in
+        // space (as charts do where they meet at a seam): the weld must not stack them.
+        let res = 12;
+        let points: Vec<Option<Vec3>> = (0..res * res)
+            .map(|i| {
+                let (x, y) = (i % res, i / res);
+                let block = x / 4;
+                (x % 4 != 3).then(|| {
+                    Vec3::new(
+                        (x % 4) as f32 * 0.01 * (block as f32 + 1.0),
+                        y as f32 * 0.01,
+                        0.0,
+                    )
+                })
+            })
+            .collect();
+        let mesh = regenerate(&points, res, &|_| Vec3::Z);
+        assert!(edge_uses(&mesh.triangles).values().all(|&n| n <= 2));
+        crate::mesh::validate_mesh("regenerated", &mesh.positions, &mesh.triangles).unwrap();
+    }
 }

@@ -7,7 +7,7 @@ use crate::deform::{ActiveDeformer, SimulatedDeformer, SkinnedDeformer};
 use crate::plugin::headless_app;
 use crate::resources::RuntimeConfig;
 use crate::{BodyShape, Placement, PoseSource};
-use crate::{GarmentLayer, GarmentMesh, GarmentModel, GarmentOf};
+use crate::{GarmentFault, GarmentLayer, GarmentMesh, GarmentModel, GarmentOf, GarmentStyle};
 use bevy_app::App;
 use bevy_ecs::prelude::*;
 use deepcloth::body::{BodyModel, MacroParams, ShapedBody};
@@ -133,7 +133,23 @@ pub struct CrowdCharacter {
     pub offset_s: f64,
     /// Where the character stands.
     pub placement: [f32; 3],
+    /// Garments given by their styles, worn instead of the outfit (empty: the outfit).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub styles: Vec<CrowdStyle>,
 }
+
+/// A garment of the plan given by its style: the kind and its ParamNet PCA parameters, in
+/// sigmas (decoded by the runtime's [`crate::decode_styles`] when spawned).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct CrowdStyle {
+    /// Which style space.
+    pub kind: deepcloth::garment::GarmentKind,
+    /// Its parameters.
+    pub params: Vec<f32>,
+}
+
+/// The outfit name of a character dressed in styles.
+pub const STYLED_OUTFIT: &str = "styles";
 
 /// A seeded crowd.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -211,6 +227,7 @@ pub fn plan_crowd_dressed(n: usize, seed: u64, outfits: &[String]) -> Result<Cro
                     0.0,
                     (r as f32 - (rows - 1) as f32 * 0.5) * GRID_SPACING.1,
                 ],
+                styles: Vec::new(),
             }
         })
         .collect();
@@ -259,6 +276,7 @@ impl CrowdAssets {
         let mut outfit_keys: Vec<(usize, String)> = plan
             .characters
             .iter()
+            .filter(|c| c.styles.is_empty())
             .map(|c| (c.shape, c.outfit.clone()))
             .collect();
         outfit_keys.sort();
@@ -350,8 +368,9 @@ pub struct CrowdEntities {
     pub characters: Vec<(Entity, Vec<Entity>)>,
 }
 
-/// Spawns every character of `plan` (body, pose source, placement, garments) into `world`.
-/// Refused when the world's [`RuntimeConfig`] renders maps at another resolution than the
+/// Spawns every character of `plan` (body, pose source, placement, garments) into `world`: an
+/// outfit's prepared garments, or styled garments ([`GarmentStyle`]) that the runtime decodes
+/// on the first frame. Refused when the world's [`RuntimeConfig`] renders maps at another resolution than the
 /// assets' layer plans were made at (their maps would never line up).
 pub fn spawn_crowd(
     world: &mut World,
@@ -382,16 +401,29 @@ pub fn spawn_crowd(
                 Placement(Vec3::from_array(c.placement)),
             ))
             .id();
-        let garments = assets.garments[&(c.shape, c.outfit.clone())]
-            .iter()
-            .map(|g| {
-                let mut e = world.spawn((GarmentOf(body), GarmentModel(g.prepared.clone())));
-                if let Some(layer) = &g.layer {
-                    e.insert(layer.clone());
-                }
-                e.id()
-            })
-            .collect();
+        let garments = if c.styles.is_empty() {
+            assets.garments[&(c.shape, c.outfit.clone())]
+                .iter()
+                .map(|g| {
+                    let mut e = world.spawn((GarmentOf(body), GarmentModel(g.prepared.clone())));
+                    if let Some(layer) = &g.layer {
+                        e.insert(layer.clone());
+                    }
+                    e.id()
+                })
+                .collect()
+        } else {
+            c.styles
+                .iter()
+                .map(|s| {
+                    let style = GarmentStyle {
+                        kind: s.kind,
+                        params: s.params.clone(),
+                    };
+                    world.spawn((GarmentOf(body), style)).id()
+                })
+                .collect()
+        };
         out.characters.push((body, garments));
     }
     Ok(out)
@@ -433,6 +465,82 @@ pub fn checksum_hex(hasher: Sha256) -> String {
         .collect()
 }
 
+/// The garments every character of a spawned crowd wears, in spawn order (what its exports
+/// draw); styled garments once they are decoded. A garment with no model (a style that failed
+/// to decode) is refused, naming the character and why.
+pub fn crowd_dressing(
+    world: &World,
+    crowd: &CrowdEntities,
+) -> Result<Vec<Vec<Arc<PreparedGarment>>>> {
+    crowd
+        .characters
+        .iter()
+        .enumerate()
+        .map(|(ci, (_, garments))| {
+            garments
+                .iter()
+                .map(|&g| match world.get::<GarmentModel>(g) {
+                    Some(m) => Ok(m.0.clone()),
+                    None => {
+                        let why = world
+                            .get::<GarmentFault>(g)
+                            .and_then(|f| f.0.as_ref())
+                            .map_or("not decoded yet".to_string(), |f| f.to_string());
+                        Err(Error::InvalidArgument(format!(
+                            "character {ci}: a styled garment has no mesh: {why}"
+                        )))
+                    }
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Dresses every character of `plan` in garments drawn from style spaces, `(kind, number of
+/// style parameters)` each: a jumpsuit, or a top and a bottom (trousers or a skirt, whichever
+/// spaces are given), every parameter uniform within ±1 sigma. The draw has its own seeded
+/// stream, so the rest of the plan is that of the same seed.
+pub fn dress_in_random_styles(
+    plan: &mut CrowdPlan,
+    spaces: &[(deepcloth::garment::GarmentKind, usize)],
+) -> Result<()> {
+    use deepcloth::garment::GarmentKind;
+    let of = |kinds: &[GarmentKind]| -> Vec<(GarmentKind, usize)> {
+        spaces
+            .iter()
+            .copied()
+            .filter(|(k, _)| kinds.contains(k))
+            .collect()
+    };
+    let tops = of(&[GarmentKind::Upper]);
+    let bottoms = of(&[GarmentKind::Lower, GarmentKind::Skirt]);
+    let suits = of(&[GarmentKind::Jumpsuit]);
+    if (tops.is_empty() || bottoms.is_empty()) && suits.is_empty() {
+        return Err(Error::InvalidArgument(
+            "random styles need a top's and a bottom's style space, or a jumpsuit's".into(),
+        ));
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(plan.seed ^ 0x5354_594C_4553);
+    for c in &mut plan.characters {
+        let suit =
+            !suits.is_empty() && (tops.is_empty() || bottoms.is_empty() || rng.random_bool(0.25));
+        let picks = if suit {
+            vec![suits[0]]
+        } else {
+            vec![tops[0], bottoms[rng.random_range(0..bottoms.len())]]
+        };
+        c.styles = picks
+            .into_iter()
+            .map(|(kind, n)| CrowdStyle {
+                kind,
+                params: (0..n).map(|_| rng.random_range(-1.0..=1.0)).collect(),
+            })
+            .collect();
+        c.outfit = STYLED_OUTFIT.into();
+    }
+    Ok(())
+}
+
 /// Garments of a character, by entity, for reports.
 pub fn garment_names(world: &World, garments: &[Entity]) -> Vec<String> {
     garments
@@ -465,5 +573,36 @@ mod tests {
                 (b.shape, &b.clip, b.placement)
             );
         }
+    }
+
+    #[test]
+    fn random_styles_dress_everyone_within_one_sigma_and_leave_the_rest_of_the_plan() {
+        use deepcloth::garment::GarmentKind::{Jumpsuit, Lower, Skirt, Upper};
+        let plain = plan_crowd(12, 5).unwrap();
+        let mut styled = plain.clone();
+        dress_in_random_styles(&mut styled, &[(Upper, 5), (Lower, 4), (Skirt, 3)]).unwrap();
+        let mut bottoms = std::collections::BTreeSet::new();
+        for (a, b) in styled.characters.iter().zip(&plain.characters) {
+            assert_eq!(
+                (a.shape, &a.clip, a.placement),
+                (b.shape, &b.clip, b.placement)
+            );
+            assert_eq!(a.outfit, STYLED_OUTFIT);
+            assert_eq!(a.styles.len(), 2);
+            assert_eq!(a.styles[0].kind, Upper);
+            assert_eq!(a.styles[0].params.len(), 5);
+            bottoms.insert(a.styles[1].kind.name());
+            assert!(
+                a.styles
+                    .iter()
+                    .flat_map(|s| &s.params)
+                    .all(|x| x.abs() <= 1.0)
+            );
+        }
+        assert_eq!(bottoms.len(), 2, "trousers and skirts are both drawn");
+        // A jumpsuit's space alone dresses everyone in one; a top alone cannot.
+        dress_in_random_styles(&mut styled, &[(Jumpsuit, 3)]).unwrap();
+        assert!(styled.characters.iter().all(|c| c.styles.len() == 1));
+        assert!(dress_in_random_styles(&mut styled, &[(Upper, 5)]).is_err());
     }
 }

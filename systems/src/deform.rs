@@ -332,16 +332,18 @@ type DeformedGarment = (
 
 /// Gathers every garment of the frame whose body is posed and not faulted, calls the deformer
 /// once, writes the vertices back (a garment the deformer fails keeps its last vertices and
-/// carries a [`GarmentFault`]).
+/// carries a [`GarmentFault`]). A garment whose model was removed or replaced (a style decoded
+/// again) is forgotten first: the deformer's state for it belongs to the old mesh.
 pub fn deform_garments(
     mut deformer: ResMut<ActiveDeformer>,
     model: Res<BodyModelResource>,
     config: Res<RuntimeConfig>,
     mut removed: RemovedComponents<GarmentModel>,
+    replaced: Query<Entity, Changed<GarmentModel>>,
     bodies: Query<(&BodyShape, &PosedBodyState, &CurrentPose, &BodyMapsState)>,
     mut garments: Query<DeformedGarment>,
 ) {
-    for e in removed.read() {
+    for e in removed.read().chain(replaced.iter()) {
         deformer.0.forget(e);
     }
     let dt = config.frame_seconds() as f32;

@@ -16,6 +16,7 @@ use deepcloth::garment::{GarmentKind, GarmentMapPlan};
 use deepcloth::garment::{GarmentMapping, prepare_regenerated};
 use deepcloth::uv::{MapResolution, MaskEncoding};
 use deepcloth_nets::StyleModel;
+use rayon::prelude::*;
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
@@ -41,6 +42,23 @@ impl StyleModels {
         let kind = model.kind()?;
         self.models.insert(kind, Arc::new(Mutex::new(model)));
         Ok(())
+    }
+
+    /// Each kind with a model and its number of style parameters, in [`GarmentKind::ALL`] order.
+    pub fn spaces(&self) -> Vec<(GarmentKind, usize)> {
+        GarmentKind::ALL
+            .into_iter()
+            .filter_map(|k| {
+                let m = self.models.get(&k)?;
+                let n = m
+                    .lock()
+                    .expect("a style model lock is never poisoned")
+                    .pca
+                    .components
+                    .len();
+                Some((k, n))
+            })
+            .collect()
     }
 
     /// The model of `kind`.
@@ -139,36 +157,27 @@ pub fn decode_styles(
                 continue;
             }
         };
+        // Each garment's body rest maps first (cached), then the rebuilds, which are
+        // independent, in parallel.
+        let mut jobs = Vec::new();
         for ((e, owner), map) in ok.into_iter().zip(maps) {
             let Ok(shape) = bodies.get(owner.0) else {
                 fault(&mut commands, e, RuntimeFault::NoBody);
                 continue;
             };
-            let built = mappers
-                .get(&body_model.model, &shape.0, map.res)
-                .and_then(|mapper| {
-                    let mesh = mapper.regenerate(&map, MaskEncoding::BiDistance)?;
-                    let prep = prepare_regenerated(
-                        &format!("style/{}", kind.name()),
-                        kind,
-                        mesh.positions,
-                        mesh.triangles,
-                        &body_model.model,
-                        &shape.0,
-                        &mapper.surface,
-                    )?;
-                    let layer = (prep.mapping == GarmentMapping::Body).then(|| GarmentLayer {
-                        rank: kind.layer_rank(),
-                        plan: Arc::new(GarmentMapPlan::new(
-                            &mapper.surface,
-                            &prep.rest,
-                            &prep.garment.triangles,
-                            &prep.correspondences,
-                            config.map_resolution,
-                        )),
-                    });
-                    Ok((prep, layer))
-                });
+            match mappers.get(&body_model.model, &shape.0, map.res) {
+                Ok(mapper) => jobs.push((e, shape.0.clone(), mapper, map)),
+                Err(err) => fault(&mut commands, e, err.into()),
+            }
+        }
+        let built: Vec<_> = jobs
+            .into_par_iter()
+            .map(|(e, shape, mapper, map)| {
+                let built = rebuild_styled(kind, &map, &mapper, &body_model.model, &shape, &config);
+                (e, built)
+            })
+            .collect();
+        for (e, built) in built {
             match built {
                 Ok((prep, layer)) => {
                     let mut entity = commands.entity(e);
@@ -187,4 +196,37 @@ pub fn decode_styles(
             }
         }
     }
+}
+
+/// A decoded style map rebuilt on its body: regenerated, prepared (correspondences found
+/// afresh) and, for a body-UV garment, its layer plan at the runtime's resolution.
+fn rebuild_styled(
+    kind: GarmentKind,
+    map: &deepcloth::garment::MapTensor,
+    mapper: &RestMapper,
+    model: &deepcloth::body::BodyModel,
+    shape: &ShapedBody,
+    config: &RuntimeConfig,
+) -> deepcloth::Result<(deepcloth::garment::PreparedGarment, Option<GarmentLayer>)> {
+    let mesh = mapper.regenerate(map, MaskEncoding::BiDistance)?;
+    let prep = prepare_regenerated(
+        &format!("style/{}", kind.name()),
+        kind,
+        mesh.positions,
+        mesh.triangles,
+        model,
+        shape,
+        &mapper.surface,
+    )?;
+    let layer = (prep.mapping == GarmentMapping::Body).then(|| GarmentLayer {
+        rank: kind.layer_rank(),
+        plan: Arc::new(GarmentMapPlan::new(
+            &mapper.surface,
+            &prep.rest,
+            &prep.garment.triangles,
+            &prep.correspondences,
+            config.map_resolution,
+        )),
+    });
+    Ok((prep, layer))
 }

@@ -3,12 +3,16 @@
 
 use crate::cli::crowd_export::{crowd_glb, crowd_sheet, estimated_glb_bytes};
 use crate::crowd::{CrowdAssets, DeformKind, crowd_app, plan_crowd_dressed, spawn_crowd};
+use crate::crowd::{crowd_dressing, dress_in_random_styles};
 use crate::crowd_run::{CrowdRecord, peak_rss_mb, run_crowd};
 use crate::resources::RuntimeConfig;
+use crate::style_decode::StyleModels;
 use clap::Args;
 use deepcloth::body::BodyModel;
+use deepcloth::garment::GarmentKind;
 use deepcloth::uv::MapResolution;
 use deepcloth::{Error, Result};
+use deepcloth_nets::StyleModel;
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -40,6 +44,14 @@ pub struct CrowdArgs {
     /// outfits' `.mhclo` files (default: the committed outfits, by each body's gender).
     #[arg(long, value_delimiter = ',')]
     pub outfits: Vec<String>,
+    /// Dress every character in its own garments drawn from ParamNet's style spaces (`random`:
+    /// each style parameter within ±1 sigma), decoded by the runtime, instead of outfits.
+    #[arg(long)]
+    pub styles: Option<StyleDraw>,
+    /// Folder of the ParamNet models `--styles` decodes with (`paramnet_KIND/`; the kinds
+    /// found there are the ones drawn).
+    #[arg(long, default_value = "assets/models")]
+    pub style_models: PathBuf,
     /// Seed of the crowd's plan.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -49,6 +61,26 @@ pub struct CrowdArgs {
     /// Tiles on the contact sheet.
     #[arg(long, default_value_t = 6)]
     pub tiles: usize,
+}
+
+/// How `--styles` draws the crowd's garments.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum StyleDraw {
+    /// Each parameter uniform within ±1 sigma, every garment its own.
+    Random,
+}
+
+/// The ParamNet models in `dir` (`paramnet_KIND/`), one a kind found there.
+fn load_style_models(dir: &std::path::Path) -> Result<StyleModels> {
+    let mut models = StyleModels::default();
+    let flex = burn::tensor::Device::flex();
+    for kind in GarmentKind::ALL {
+        let folder = dir.join(format!("paramnet_{}", kind.name()));
+        if folder.join("model.bpk").exists() {
+            models.insert(StyleModel::load(&folder, &flex)?)?;
+        }
+    }
+    Ok(models)
 }
 
 /// Runs `crowd`.
@@ -64,10 +96,40 @@ pub fn run(a: CrowdArgs) -> Result<()> {
     )?)?;
     let t0 = Instant::now();
     let model = BodyModel::load_default()?;
-    let plan = plan_crowd_dressed(a.characters, a.seed, &a.outfits)?;
+    let mut plan = plan_crowd_dressed(a.characters, a.seed, &a.outfits)?;
+    let style_models = match a.styles {
+        Some(StyleDraw::Random) => {
+            if !a.outfits.is_empty() {
+                return Err(Error::InvalidArgument(
+                    "--styles and --outfits both dress the crowd: give one".into(),
+                ));
+            }
+            let models = load_style_models(&a.style_models)?;
+            dress_in_random_styles(&mut plan, &models.spaces())?;
+            Some(models)
+        }
+        None => None,
+    };
     let assets = CrowdAssets::load(&model, &plan, res)?;
+    let config = RuntimeConfig {
+        map_resolution: res,
+        ..RuntimeConfig::default()
+    };
+    let mut app = crowd_app(&model, config, deformer);
+    let styled = style_models.is_some();
+    if let Some(models) = style_models {
+        app.insert_resource(models);
+    }
+    let crowd = spawn_crowd(app.world_mut(), &plan, &assets)?;
+    // Styled garments are decoded on the first frame: run it before the budget is known.
+    let t_decode = Instant::now();
+    if styled {
+        app.update();
+    }
+    let style_decode_s = styled.then(|| t_decode.elapsed().as_secs_f64());
+    let dressing = crowd_dressing(app.world(), &crowd)?;
     let setup_s = t0.elapsed().as_secs_f64();
-    let budget = estimated_glb_bytes(&model, &plan, &assets, a.frames);
+    let budget = estimated_glb_bytes(&model, &plan, &assets, &dressing, a.frames);
     let budget_mb = budget as f64 / 1e6;
     say!(
         "crowd: {} characters, {} frames, deform {:?}; scene.glb about {budget_mb:.1} MB (budget {} MB)",
@@ -82,12 +144,13 @@ pub fn run(a: CrowdArgs) -> Result<()> {
             a.max_mb
         )));
     }
-    let config = RuntimeConfig {
-        map_resolution: res,
-        ..RuntimeConfig::default()
-    };
-    let mut app = crowd_app(&model, config, deformer);
-    let crowd = spawn_crowd(app.world_mut(), &plan, &assets)?;
+    if let Some(s) = style_decode_s {
+        let n: usize = plan.characters.iter().map(|c| c.styles.len()).sum();
+        say!(
+            "styles: {n} garments decoded by ParamNet and rebuilt in {s:.2} s ({:.1} ms a garment, with the first frame)",
+            s * 1e3 / n.max(1) as f64
+        );
+    }
     let tiles = a.tiles.clamp(1, a.frames);
     let body_frames: Vec<usize> = (0..tiles)
         .map(|k| k * (a.frames - 1) / (tiles - 1).max(1))
@@ -112,11 +175,12 @@ pub fn run(a: CrowdArgs) -> Result<()> {
         &model,
         &plan,
         &assets,
+        &dressing,
         &record,
         config.frame_seconds() as f32,
     )?;
     deepcloth::io::write_atomic(&glb_path, &bytes)?;
-    let sheet = crowd_sheet(&model, &plan, &assets, &record);
+    let sheet = crowd_sheet(&model, &plan, &dressing, &record);
     let png_path = a.out.join("contact_sheet.png");
     deepcloth::io::write_png_rgb(
         &png_path,
@@ -133,6 +197,7 @@ pub fn run(a: CrowdArgs) -> Result<()> {
         "res": a.res,
         "seed": a.seed,
         "setup_s": setup_s,
+        "style_decode_s": style_decode_s,
         "run_s": run_s,
         "stage_ms": {"pose_update": ms[0], "normal_map": ms[1], "decode": ms[2], "collision": ms[3], "mesh_rebuild": ms[4]},
         "garment_frames_per_s": stats.garment_frames_per_s,

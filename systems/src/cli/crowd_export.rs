@@ -1,13 +1,15 @@
 //! The crowd's outputs: the animated scene (.glb) and the contact sheet (PNG).
 
-use crate::crowd::{CrowdAssets, CrowdPlan};
+use crate::crowd::{CrowdAssets, CrowdCharacter, CrowdPlan};
 use crate::crowd_run::CrowdRecord;
 use deepcloth::Result;
 use deepcloth::body::top_four_influences;
 use deepcloth::body::{BodyModel, MeshId};
+use deepcloth::garment::PreparedGarment;
 use deepcloth::io::{AnimatedMesh, AnimatedScene, SkinnedBody};
 use deepcloth::render::{Canvas, OrthoView, SHEET_BACKGROUND};
 use glam::{Quat, Vec3};
+use std::sync::Arc;
 
 const SKIN: [f32; 3] = [0.80, 0.62, 0.50];
 const OUTFIT_COLOURS: [[f32; 3]; 7] = [
@@ -20,19 +22,28 @@ const OUTFIT_COLOURS: [[f32; 3]; 7] = [
     [0.60, 0.60, 0.62],
 ];
 
-/// The colour of garment `garment` of outfit `outfit`, one hue an outfit in `outfits` order.
-fn garment_colour(outfits: &[String], outfit: &str, garment: usize) -> [f32; 3] {
-    let k = outfits.iter().position(|o| o == outfit).unwrap_or(0);
+/// The colour of garment `garment` of character `c`: one hue an outfit in `outfits` order, or
+/// one a character when it is dressed in styles (each of its garments is its own).
+fn garment_colour(outfits: &[String], c: &CrowdCharacter, garment: usize) -> [f32; 3] {
+    let k = if c.styles.is_empty() {
+        outfits.iter().position(|o| *o == c.outfit).unwrap_or(0)
+    } else {
+        c.index
+    };
     let c = OUTFIT_COLOURS[k % OUTFIT_COLOURS.len()];
     // The second garment of an outfit a shade darker, so the layers read apart.
     c.map(|x| x * if garment == 0 { 1.0 } else { 0.7 })
 }
+
+/// What each character wears, in spawn order ([`crate::crowd::crowd_dressing`]).
+pub type Dressing = [Vec<Arc<PreparedGarment>>];
 
 /// Builds the animated scene of a recorded run and returns its `.glb` bytes.
 pub fn crowd_glb(
     model: &BodyModel,
     plan: &CrowdPlan,
     assets: &CrowdAssets,
+    dressing: &Dressing,
     record: &CrowdRecord,
     frame_time: f32,
 ) -> Result<Vec<u8>> {
@@ -48,10 +59,11 @@ pub fn crowd_glb(
     let garment_names: Vec<Vec<String>> = plan
         .characters
         .iter()
-        .map(|c| {
-            assets.garments[&(c.shape, c.outfit.clone())]
+        .zip(dressing)
+        .map(|(c, garments)| {
+            garments
                 .iter()
-                .map(|g| format!("character_{:03}/{}", c.index, g.prepared.garment.name))
+                .map(|g| format!("character_{:03}/{}", c.index, g.garment.name))
                 .collect()
         })
         .collect();
@@ -74,16 +86,13 @@ pub fn crowd_glb(
             poses: &record.poses[ci],
             colour: SKIN,
         });
-        for (gi, g) in assets.garments[&(c.shape, c.outfit.clone())]
-            .iter()
-            .enumerate()
-        {
+        for (gi, g) in dressing[ci].iter().enumerate() {
             scene.meshes.push(AnimatedMesh {
                 name: &garment_names[ci][gi],
-                triangles: &g.prepared.garment.triangles,
+                triangles: &g.garment.triangles,
                 positions: &record.garment_positions[ci][gi],
                 normals: &record.garment_normals[ci][gi],
-                colour: garment_colour(&outfits, &c.outfit, gi),
+                colour: garment_colour(&outfits, c, gi),
             });
         }
     }
@@ -95,6 +104,7 @@ pub fn estimated_glb_bytes(
     model: &BodyModel,
     plan: &CrowdPlan,
     assets: &CrowdAssets,
+    dressing: &Dressing,
     frames: usize,
 ) -> usize {
     use deepcloth::io::{animated_mesh_bytes, skinned_body_bytes};
@@ -102,15 +112,13 @@ pub fn estimated_glb_bytes(
     // All body triangles: the skin the outfits hide is only known once the crowd runs.
     plan.characters
         .iter()
-        .map(|c| {
+        .zip(dressing)
+        .map(|(c, garments)| {
             let bones = assets.bodies[c.shape].skeleton.len();
             skinned_body_bytes(body.row_count as usize, body.triangles.len(), bones, frames)
-                + assets.garments[&(c.shape, c.outfit.clone())]
+                + garments
                     .iter()
-                    .map(|g| {
-                        let p = &g.prepared;
-                        animated_mesh_bytes(p.rest.len(), p.garment.triangles.len(), frames)
-                    })
+                    .map(|p| animated_mesh_bytes(p.rest.len(), p.garment.triangles.len(), frames))
                     .sum::<usize>()
         })
         .sum()
@@ -121,7 +129,7 @@ pub fn estimated_glb_bytes(
 pub fn crowd_sheet(
     model: &BodyModel,
     plan: &CrowdPlan,
-    assets: &CrowdAssets,
+    dressing: &Dressing,
     record: &CrowdRecord,
 ) -> Canvas {
     let outfits = deepcloth::assets::outfit_names();
@@ -159,16 +167,13 @@ pub fn crowd_sheet(
                 };
                 tile.draw_mesh(&view, &skin, tris, SKIN.map(|x| (x * 255.0) as u8));
             }
-            for (gi, g) in assets.garments[&(c.shape, c.outfit.clone())]
-                .iter()
-                .enumerate()
-            {
+            for (gi, g) in dressing[ci].iter().enumerate() {
                 let Some(pos) = record.garment_positions[ci][gi].get(frame) else {
                     continue;
                 };
                 let pos: Vec<Vec3> = pos.iter().map(|p| eye(*p)).collect();
-                let col = garment_colour(&outfits, &c.outfit, gi).map(|x| (x * 255.0) as u8);
-                tile.draw_mesh(&view, &pos, &g.prepared.garment.triangles, col);
+                let col = garment_colour(&outfits, c, gi).map(|x| (x * 255.0) as u8);
+                tile.draw_mesh(&view, &pos, &g.garment.triangles, col);
             }
         }
         sheet.push(tile);

@@ -6,8 +6,8 @@ use crate::GarmentLayer;
 use crate::cli::common::read_clip;
 use crate::cli::crowd_export::crowd_glb;
 use crate::crowd::{
-    CrowdAssets, CrowdCharacter, CrowdGarment, CrowdPlan, DeformKind, crowd_app, in_place_clip,
-    map_resolution, spawn_crowd,
+    CrowdAssets, CrowdCharacter, CrowdGarment, CrowdPlan, DeformKind, crowd_app, crowd_dressing,
+    in_place_clip, map_resolution, spawn_crowd,
 };
 use crate::crowd_run::{CrowdRecord, run_crowd};
 use crate::resources::RuntimeConfig;
@@ -90,6 +90,7 @@ pub fn animate(
             mirrored: false,
             offset_s: 0.0,
             placement: [0.0; 3],
+            styles: Vec::new(),
         }],
         seed: 0,
     };
@@ -109,10 +110,12 @@ pub fn animate(
     let crowd = spawn_crowd(app.world_mut(), &plan, &assets)?;
     let mut record = CrowdRecord::default();
     let stats = run_crowd(&mut app, &crowd, 0, frames, Some(&mut record), &[0], |_| ());
+    let dressing = crowd_dressing(app.world(), &crowd)?;
     let bytes = crowd_glb(
         model,
         &plan,
         &assets,
+        &dressing,
         &record,
         config.frame_seconds() as f32,
     )?;

@@ -118,6 +118,8 @@ fn default_job() -> Result<()> {
         anim_model: vec![crate::crowd::DEFAULT_ANIM_MODEL.into()],
         res: Some(128),
         outfits: Vec::new(),
+        styles: None,
+        style_models: "assets/models".into(),
         seed: 1,
         max_mb: 100.0,
         tiles: 6,

@@ -20,6 +20,12 @@ pub struct BodyLandmarks {
     pub shoulder_x: f32,
 }
 
+/// The rig's waist: midway between the lower back and spine joints' heights (what the
+/// procedural garments are cut at and what the outfit split reads as the waist).
+pub(crate) fn waist_height(lower_back_y: f32, spine_y: f32) -> f32 {
+    0.5 * (lower_back_y + spine_y)
+}
+
 impl BodyLandmarks {
     /// Reads the landmarks from a skeleton's joint heads (`y_of` gives a named joint's height,
     /// `shoulder_x` the arm joint's distance from the midline) and the body's skin vertices.
@@ -29,7 +35,7 @@ impl BodyLandmarks {
         skin: &[Vec3],
     ) -> BodyLandmarks {
         let waist_y = match (y_of("LowerBack"), y_of("Spine")) {
-            (Some(a), Some(b)) => 0.5 * (a + b),
+            (Some(a), Some(b)) => waist_height(a, b),
             _ => 0.0,
         };
         let chest_y = y_of("Spine1").unwrap_or(waist_y + 0.15);

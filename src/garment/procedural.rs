@@ -234,7 +234,7 @@ pub fn build(
         joint("Spine1")?,
         joint("Neck")?,
     );
-    let waist = 0.5 * (lower_back.y + spine.y);
+    let waist = crate::garment::coverage::waist_height(lower_back.y, spine.y);
     let arm_t = |p: Vec3| {
         let side = if p.x >= 0.0 { "Left" } else { "Right" };
         Ok::<f32, Error>(chain_param(

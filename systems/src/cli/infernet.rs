@@ -31,7 +31,7 @@ use std::path::PathBuf;
 pub struct TrainInferNetArgs {
     /// Data, run folder, schedule, checkpoints, backend.
     #[command(flatten)]
-    pub run: AnimRunArgs,
+    pub training: AnimRunArgs,
     /// Garment kind (ParamNet's model of that kind gives the targets).
     #[arg(long)]
     pub kind: String,
@@ -89,19 +89,19 @@ fn open_sets<'m>(
 
 /// Runs `train infernet`.
 pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
-    a.run.check()?;
+    a.training.check()?;
     if !(0.0..=1.0).contains(&a.skinned_share) {
         return Err(deepcloth::Error::InvalidArgument(format!(
             "--skinned-share {}: use a share from 0 to 1",
             a.skinned_share
         )));
     }
-    let device = device(&a.run.run.device)?;
+    let device = device(&a.training.run.device)?;
     let style_model = style_dir(&a.kind, &a.style_model);
     let style = StyleModel::load(&style_model, &device)?;
     let data = AnimDataRecipe {
-        dirs: a.run.data.clone(),
-        manifest_sha256s: a.run.manifest_sha256s()?,
+        dirs: a.training.data.clone(),
+        manifest_sha256s: a.training.manifest_sha256s()?,
         kind: a.kind.clone(),
         encoding: style.run.train.encoding.clone(),
         tau: style.run.train.tau,
@@ -114,7 +114,7 @@ pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
     let run = InferNetRun {
         net: InferNetConfig::new(latent).with_features(Some(a.features)),
         target: Some(a.target),
-        train: a.run.train_config(),
+        train: a.training.train_config(),
         scans: ScanRecipe {
             points: a.points,
             skinned_share: a.skinned_share,
@@ -128,7 +128,7 @@ pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
         .validate()
         .map_err(deepcloth::Error::InvalidArgument)?;
     let (model, _) = shaped_body("")?;
-    let mut sets = open_sets(&a.run.data, &model, &style)?;
+    let mut sets = open_sets(&a.training.data, &model, &style)?;
     crate::cli::common::set_aside_changed(&mut sets, kind)?;
     for set in &sets {
         say!(
@@ -145,24 +145,24 @@ pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
         "InferNet: {:.3} GFLOP a scan of {} points, latent {latent}, {} steps of {}",
         run.net.flops(a.points, deepcloth::dataset::BODY_POINTS) / 1e9,
         a.points,
-        a.run.steps,
-        a.run.batch
+        a.training.steps,
+        a.training.batch
     );
-    let progress = a.run.progress();
+    let progress = a.training.progress();
     let outcome = train(
-        &a.run.run.out,
+        &a.training.run.out,
         &run,
         &style,
         &mut sets,
         &device,
-        a.run.run.resume,
+        a.training.run.resume,
         &mut |r| progress.step(r),
         &|| progress.past_deadline(),
     )?;
     progress.finish();
-    let m: Vec<InferMetricsLine> = read_metrics(&a.run.run.out)?;
+    let m: Vec<InferMetricsLine> = read_metrics(&a.training.run.out)?;
     write_curves(
-        &a.run.run.out,
+        &a.training.run.out,
         m.iter()
             .map(|l| (l.step as f64, l.train_loss as f64))
             .collect(),
@@ -175,7 +175,7 @@ pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
         .rev()
         .find_map(|l| l.val_loss)
         .map_or("-".into(), |v| format!("L1 {v:.4} (latent units)"));
-    say_outcome(&a.run.run.out, &outcome, &validation);
+    say_outcome(&a.training.run.out, &outcome, &validation);
     Ok(())
 }
 

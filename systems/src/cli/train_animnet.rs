@@ -17,7 +17,7 @@ use deepcloth_nets::animnet_train::{AnimDataRecipe, AnimNetRun, train};
 pub struct AnimNetArgs {
     /// Data, run folder, schedule, checkpoints, backend.
     #[command(flatten)]
-    pub run: AnimRunArgs,
+    pub training: AnimRunArgs,
     /// Garment kind: upper, lower, jumpsuit, skirt (maps on the cylinder), or all (one model
     /// for every body-UV kind).
     #[arg(long, default_value = "all")]
@@ -52,13 +52,13 @@ pub struct AnimNetArgs {
 
 /// Runs `train animnet`.
 pub fn run(a: AnimNetArgs) -> Result<()> {
-    a.run.check()?;
-    let device = device(&a.run.run.device)?;
+    a.training.check()?;
+    let device = device(&a.training.run.device)?;
     let res = MapResolution::from_texels(a.res)?;
     let encoding = MaskEncoding::parse(&a.encoding, a.tau)?;
     let data = AnimDataRecipe {
-        dirs: a.run.data.clone(),
-        manifest_sha256s: a.run.manifest_sha256s()?,
+        dirs: a.training.data.clone(),
+        manifest_sha256s: a.training.manifest_sha256s()?,
         kind: a.kind.clone(),
         encoding: a.encoding.clone(),
         tau: a.tau,
@@ -72,15 +72,15 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
             .with_stem_stride(a.stem_stride)
             .with_stem(a.stem)
             .with_widths(a.widths.clone()),
-        train: a.run.train_config(),
+        train: a.training.train_config(),
         data,
     };
     run.net
         .validate()
         .map_err(deepcloth::Error::InvalidArgument)?;
     let (model, _) = shaped_body("")?;
-    let mut sets = Vec::with_capacity(a.run.data.len());
-    for dir in &a.run.data {
+    let mut sets = Vec::with_capacity(a.training.data.len());
+    for dir in &a.training.data {
         sets.push(AnimDataset::open(dir, &model, res, encoding)?.with_motion(a.motion));
     }
     let kind = run.data.garment_kind()?;
@@ -105,20 +105,20 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
             (false, true) => "residual over skinning, with motion maps",
         },
         run.net.flops() / 1e9,
-        a.run.steps,
-        a.run.batch
+        a.training.steps,
+        a.training.batch
     );
-    let progress = a.run.progress();
+    let progress = a.training.progress();
     let outcome = train(
-        &a.run.run.out,
+        &a.training.run.out,
         &run,
         &mut sets,
         &device,
-        a.run.run.resume,
+        a.training.run.resume,
         &mut |r| progress.step(r),
         &|| progress.past_deadline(),
     )?;
     progress.finish();
-    finish_anim_run(&a.run.run.out, &outcome)?;
+    finish_anim_run(&a.training.run.out, &outcome)?;
     Ok(())
 }

@@ -18,7 +18,7 @@ use deepcloth_nets::pointnet_train::{PointNetRun, train};
 pub struct PointNetArgs {
     /// Data, run folder, schedule, checkpoints, backend.
     #[command(flatten)]
-    pub run: AnimRunArgs,
+    pub training: AnimRunArgs,
     /// Garment kind: upper, lower, jumpsuit, or all body-UV kinds.
     #[arg(long, default_value = "all")]
     pub kind: String,
@@ -29,16 +29,16 @@ pub struct PointNetArgs {
 
 /// Runs `train pointnet`.
 pub fn run(a: PointNetArgs) -> Result<()> {
-    a.run.check()?;
+    a.training.check()?;
     if a.points == 0 {
         return Err(deepcloth::Error::InvalidArgument(
             "--points 0: a training sample needs at least one point".into(),
         ));
     }
-    let device = device(&a.run.run.device)?;
+    let device = device(&a.training.run.device)?;
     let data = AnimDataRecipe {
-        dirs: a.run.data.clone(),
-        manifest_sha256s: a.run.manifest_sha256s()?,
+        dirs: a.training.data.clone(),
+        manifest_sha256s: a.training.manifest_sha256s()?,
         kind: a.kind.clone(),
         encoding: "bidistance".into(),
         tau: 8.0,
@@ -53,7 +53,7 @@ pub fn run(a: PointNetArgs) -> Result<()> {
     }
     let run = PointNetRun {
         net: PointNetConfig::new(),
-        train: a.run.train_config(),
+        train: a.training.train_config(),
         points: a.points,
         data,
     };
@@ -63,8 +63,8 @@ pub fn run(a: PointNetArgs) -> Result<()> {
     let (model, _) = shaped_body("")?;
     // Samples are point sets; the maps' resolution only sets what opening prepares.
     let res = MapResolution::from_texels(64)?;
-    let mut sets = Vec::with_capacity(a.run.data.len());
-    for dir in &a.run.data {
+    let mut sets = Vec::with_capacity(a.training.data.len());
+    for dir in &a.training.data {
         sets.push(AnimDataset::open(
             dir,
             &model,
@@ -90,20 +90,20 @@ pub fn run(a: PointNetArgs) -> Result<()> {
         run.net.flops(2500) / 1e9,
         run.net.flops(a.points) / 1e9,
         a.points,
-        a.run.steps,
-        a.run.batch
+        a.training.steps,
+        a.training.batch
     );
-    let progress = a.run.progress();
+    let progress = a.training.progress();
     let outcome = train(
-        &a.run.run.out,
+        &a.training.run.out,
         &run,
         &mut sets,
         &device,
-        a.run.run.resume,
+        a.training.run.resume,
         &mut |r| progress.step(r),
         &|| progress.past_deadline(),
     )?;
     progress.finish();
-    finish_anim_run(&a.run.run.out, &outcome)?;
+    finish_anim_run(&a.training.run.out, &outcome)?;
     Ok(())
 }

@@ -111,3 +111,19 @@ fn an_exported_skirt_dresses_a_crowd_as_a_real_outfit() {
     }
     std::fs::remove_dir_all(dir).ok();
 }
+
+#[test]
+fn garments_lists_a_style_space_with_its_held_out_side() {
+    let lines = json_lines(&["garments", "--styles", "skirt", "--count", "5"]);
+    assert_eq!(lines.len(), 10);
+    for l in &lines {
+        let (length, flare) = (
+            l["spec"]["length"].as_f64().unwrap(),
+            l["spec"]["flare"].as_f64().unwrap(),
+        );
+        let held_out = (0.55..0.65).contains(&length) || flare > 0.88;
+        assert_eq!(l["split"] == "test", held_out, "{l}");
+        let name = l["name"].as_str().unwrap();
+        assert!(name.starts_with(&format!("style/skirt_{}_", l["split"].as_str().unwrap())));
+    }
+}

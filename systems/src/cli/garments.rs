@@ -31,6 +31,28 @@ pub struct GarmentsArgs {
     /// skirt (MakeHuman's `helper-skirt`).
     #[arg(long, default_value = "tights")]
     pub bind_to: String,
+    /// List the first `--count` training and test styles of this kind (upper, lower, skirt,
+    /// jumpsuit) with their parameters, one JSON line each: to pick the ends of a
+    /// `style interpolate`.
+    #[arg(long)]
+    pub styles: Option<String>,
+    /// Styles of each split `--styles` lists.
+    #[arg(long, default_value_t = 20)]
+    pub count: usize,
+}
+
+/// `garments --styles KIND`: the style space's first members on both sides of the held-out
+/// regions, with the parameters each is built from.
+fn list_styles(kind: &str, count: usize) -> Result<()> {
+    use deepcloth::garment::style_space::{StyleSplit, styles};
+    let kind = deepcloth::garment::GarmentKind::parse(kind)?;
+    for split in [StyleSplit::Train, StyleSplit::Test] {
+        for (name, spec) in styles(kind, split, 0..count) {
+            let line = serde_json::json!({"name": name, "split": split, "spec": spec});
+            say!("{line}");
+        }
+    }
+    Ok(())
 }
 
 /// `garments --export`: the garment bound to hm08 and written as a MakeHuman outfit.
@@ -76,6 +98,9 @@ fn export(name: &str, dir: &std::path::Path, bind_to: &str) -> Result<()> {
 pub fn run(a: GarmentsArgs) -> Result<()> {
     if let (Some(name), Some(dir)) = (&a.export, &a.to) {
         return export(name, dir, &a.bind_to);
+    }
+    if let Some(kind) = &a.styles {
+        return list_styles(kind, a.count);
     }
     let (model, body) = shaped_body("")?;
     let names = deepcloth::assets::outfit_names();

@@ -7,12 +7,13 @@ use deepcloth::body::BodyModel;
 use deepcloth::garment::GarmentKind;
 use deepcloth::uv::MapResolution;
 use deepcloth_nets::StyleModel;
-use deepcloth_systems::crowd::{CrowdAssets, crowd_app, plan_crowd, spawn_crowd};
+use deepcloth_systems::bevy_app::App;
+use deepcloth_systems::crowd::{CrowdAssets, CrowdEntities, crowd_app, plan_crowd, spawn_crowd};
 use deepcloth_systems::*;
 use std::path::Path;
 
-#[test]
-fn a_styled_garment_decodes_animates_and_redecodes_when_its_style_changes() {
+/// A crowd of one character at 64² with `deformer` and the shipped top model.
+fn one_character_with_the_top_model(deformer: ActiveDeformer) -> (App, CrowdEntities) {
     let model = BodyModel::load_default().unwrap();
     let plan = plan_crowd(1, 3).unwrap();
     let assets = CrowdAssets::load(&model, &plan, MapResolution::R64).unwrap();
@@ -20,13 +21,20 @@ fn a_styled_garment_decodes_animates_and_redecodes_when_its_style_changes() {
         map_resolution: MapResolution::R64,
         ..RuntimeConfig::default()
     };
-    let mut app = crowd_app(&model, config, ActiveDeformer::skinned());
+    let mut app = crowd_app(&model, config, deformer);
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models/paramnet_upper");
-    let net = StyleModel::load(&dir, &burn::tensor::Device::flex()).unwrap();
     let mut models = StyleModels::default();
-    models.insert(net).unwrap();
+    models
+        .insert(StyleModel::load(&dir, &burn::tensor::Device::flex()).unwrap())
+        .unwrap();
     app.insert_resource(models);
     let crowd = spawn_crowd(app.world_mut(), &plan, &assets).unwrap();
+    (app, crowd)
+}
+
+#[test]
+fn a_styled_garment_decodes_animates_and_redecodes_when_its_style_changes() {
+    let (mut app, crowd) = one_character_with_the_top_model(ActiveDeformer::skinned());
     let body = crowd.characters[0].0;
     let styled = app
         .world_mut()
@@ -139,22 +147,8 @@ fn a_crowd_in_random_styles_wears_its_own_decoded_garments_and_animates_them_wit
 
 #[test]
 fn a_simulated_garment_whose_style_changes_starts_a_new_simulation_on_the_new_mesh() {
-    let model = BodyModel::load_default().unwrap();
-    let plan = plan_crowd(1, 3).unwrap();
-    let assets = CrowdAssets::load(&model, &plan, MapResolution::R64).unwrap();
-    let config = RuntimeConfig {
-        map_resolution: MapResolution::R64,
-        ..RuntimeConfig::default()
-    };
     let sim = ActiveDeformer(Box::new(SimulatedDeformer::new()));
-    let mut app = crowd_app(&model, config, sim);
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models/paramnet_upper");
-    let mut models = StyleModels::default();
-    models
-        .insert(StyleModel::load(&dir, &burn::tensor::Device::flex()).unwrap())
-        .unwrap();
-    app.insert_resource(models);
-    let crowd = spawn_crowd(app.world_mut(), &plan, &assets).unwrap();
+    let (mut app, crowd) = one_character_with_the_top_model(sim);
     let style = |params| GarmentStyle {
         kind: GarmentKind::Upper,
         params,

@@ -41,4 +41,4 @@ pub use garment_components::{
 pub use plugin::{DeepClothPlugin, DeepClothSystems, headless_app, two_core_task_pools};
 pub use resources::{BodyModelResource, FrameClock, MeshRebuildMode, RuntimeConfig};
 pub use stage_timing::StageTimings;
-pub use style_decode::{GarmentStyle, StyleModels, decode_styles};
+pub use style_decode::{GarmentStyle, StyleDecodeStats, StyleModels, decode_styles};

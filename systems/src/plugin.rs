@@ -80,7 +80,8 @@ impl Plugin for DeepClothPlugin {
                 self.config.map_resolution,
             ))
             .init_resource::<ActiveDeformer>()
-            .init_resource::<StageTimings>();
+            .init_resource::<StageTimings>()
+            .init_resource::<crate::style_decode::StyleDecodeStats>();
         // The order of the stages, from the one list.
         for pair in DeepClothSystems::ALL.windows(2) {
             app.configure_sets(schedule, pair[1].after(pair[0]));

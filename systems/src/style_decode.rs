@@ -67,6 +67,16 @@ impl StyleModels {
     }
 }
 
+/// What [`decode_styles`] has done so far: garments decoded and rebuilt, and the seconds it
+/// took (ParamNet, regenerate, prepare, layer plan), so a run can report the cost a garment.
+#[derive(Resource, Debug, Default, Clone, Copy)]
+pub struct StyleDecodeStats {
+    /// Garments decoded and rebuilt (faulted ones included).
+    pub garments: usize,
+    /// Wall seconds in the system.
+    pub seconds: f64,
+}
+
 /// Rest maps of each body shape at each model resolution, built on first use.
 #[derive(Default)]
 pub struct MapperCache(HashMap<(usize, usize), Arc<RestMapper>>);
@@ -96,13 +106,46 @@ impl MapperCache {
 /// decoded (no model for its kind, parameters out of range, a decoded map that covers no body)
 /// gets a [`GarmentFault`] and no mesh; the others go on.
 pub fn decode_styles(
-    mut commands: Commands,
+    commands: Commands,
     models: Option<Res<StyleModels>>,
     body_model: Res<BodyModelResource>,
     config: Res<RuntimeConfig>,
     bodies: Query<&BodyShape>,
     styled: Query<(Entity, &GarmentStyle, &GarmentOf), Changed<GarmentStyle>>,
     mut mappers: Local<MapperCache>,
+    mut stats: Option<ResMut<StyleDecodeStats>>,
+) {
+    let started = std::time::Instant::now();
+    let count = styled.iter().count();
+    if count == 0 {
+        return;
+    }
+    if let Some(stats) = stats.as_mut() {
+        stats.garments += count;
+    }
+    decode_changed(
+        commands,
+        models,
+        &body_model,
+        &config,
+        &bodies,
+        &styled,
+        &mut mappers,
+    );
+    if let Some(stats) = stats.as_mut() {
+        stats.seconds += started.elapsed().as_secs_f64();
+    }
+}
+
+/// [`decode_styles`]'s work: every changed style, one batch a kind.
+fn decode_changed(
+    mut commands: Commands,
+    models: Option<Res<StyleModels>>,
+    body_model: &BodyModelResource,
+    config: &RuntimeConfig,
+    bodies: &Query<&BodyShape>,
+    styled: &Query<(Entity, &GarmentStyle, &GarmentOf), Changed<GarmentStyle>>,
+    mappers: &mut MapperCache,
 ) {
     let mut by_kind: HashMap<GarmentKind, Vec<(Entity, &GarmentStyle, &GarmentOf)>> =
         HashMap::new();

@@ -6,7 +6,7 @@ use crate::crowd::{CrowdAssets, DeformKind, crowd_app, plan_crowd_dressed, spawn
 use crate::crowd::{crowd_dressing, dress_in_random_styles};
 use crate::crowd_run::{CrowdRecord, peak_rss_mb, run_crowd};
 use crate::resources::RuntimeConfig;
-use crate::style_decode::StyleModels;
+use crate::style_decode::{StyleDecodeStats, StyleModels};
 use clap::Args;
 use deepcloth::body::BodyModel;
 use deepcloth::garment::GarmentKind;
@@ -122,11 +122,11 @@ pub fn run(a: CrowdArgs) -> Result<()> {
     }
     let crowd = spawn_crowd(app.world_mut(), &plan, &assets)?;
     // Styled garments are decoded on the first frame: run it before the budget is known.
-    let t_decode = Instant::now();
     if styled {
         app.update();
     }
-    let style_decode_s = styled.then(|| t_decode.elapsed().as_secs_f64());
+    let decoded = *app.world().resource::<StyleDecodeStats>();
+    let style_decode_s = styled.then_some(decoded.seconds);
     let dressing = crowd_dressing(app.world(), &crowd)?;
     let setup_s = t0.elapsed().as_secs_f64();
     let budget = estimated_glb_bytes(&model, &plan, &assets, &dressing, a.frames);
@@ -144,11 +144,12 @@ pub fn run(a: CrowdArgs) -> Result<()> {
             a.max_mb
         )));
     }
-    if let Some(s) = style_decode_s {
-        let n: usize = plan.characters.iter().map(|c| c.styles.len()).sum();
+    if styled {
         say!(
-            "styles: {n} garments decoded by ParamNet and rebuilt in {s:.2} s ({:.1} ms a garment, with the first frame)",
-            s * 1e3 / n.max(1) as f64
+            "styles: {} garments decoded by ParamNet and rebuilt in {:.2} s ({:.1} ms a garment)",
+            decoded.garments,
+            decoded.seconds,
+            decoded.seconds * 1e3 / decoded.garments.max(1) as f64
         );
     }
     let tiles = a.tiles.clamp(1, a.frames);

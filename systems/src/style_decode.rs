@@ -107,9 +107,7 @@ impl MapperCache {
 /// gets a [`GarmentFault`] and no mesh; the others go on.
 pub fn decode_styles(
     commands: Commands,
-    models: Option<Res<StyleModels>>,
-    body_model: Res<BodyModelResource>,
-    config: Res<RuntimeConfig>,
+    env: StyleDecodeEnv,
     bodies: Query<&BodyShape>,
     styled: Query<(Entity, &GarmentStyle, &GarmentOf), Changed<GarmentStyle>>,
     mut mappers: Local<MapperCache>,
@@ -123,26 +121,24 @@ pub fn decode_styles(
     if let Some(stats) = stats.as_mut() {
         stats.garments += count;
     }
-    decode_changed(
-        commands,
-        models,
-        &body_model,
-        &config,
-        &bodies,
-        &styled,
-        &mut mappers,
-    );
+    decode_changed(commands, &env, &bodies, &styled, &mut mappers);
     if let Some(stats) = stats.as_mut() {
         stats.seconds += started.elapsed().as_secs_f64();
     }
 }
 
+/// The resources styled garments are decoded with.
+#[derive(bevy_ecs::system::SystemParam)]
+pub struct StyleDecodeEnv<'w> {
+    models: Option<Res<'w, StyleModels>>,
+    body_model: Res<'w, BodyModelResource>,
+    config: Res<'w, RuntimeConfig>,
+}
+
 /// [`decode_styles`]'s work: every changed style, one batch a kind.
 fn decode_changed(
     mut commands: Commands,
-    models: Option<Res<StyleModels>>,
-    body_model: &BodyModelResource,
-    config: &RuntimeConfig,
+    env: &StyleDecodeEnv,
     bodies: &Query<&BodyShape>,
     styled: &Query<(Entity, &GarmentStyle, &GarmentOf), Changed<GarmentStyle>>,
     mappers: &mut MapperCache,
@@ -163,7 +159,7 @@ fn decode_changed(
         let fault = |commands: &mut Commands, e: Entity, why: RuntimeFault| {
             commands.entity(e).insert(GarmentFault(Some(why)));
         };
-        let Some(model) = models.as_ref().and_then(|m| m.get(kind)) else {
+        let Some(model) = env.models.as_ref().and_then(|m| m.get(kind)) else {
             for (e, ..) in items {
                 fault(
                     &mut commands,
@@ -208,7 +204,7 @@ fn decode_changed(
                 fault(&mut commands, e, RuntimeFault::NoBody);
                 continue;
             };
-            match mappers.get(&body_model.model, &shape.0, map.res) {
+            match mappers.get(&env.body_model.model, &shape.0, map.res) {
                 Ok(mapper) => jobs.push((e, shape.0.clone(), mapper, map)),
                 Err(err) => fault(&mut commands, e, err.into()),
             }
@@ -216,7 +212,14 @@ fn decode_changed(
         let built: Vec<_> = jobs
             .into_par_iter()
             .map(|(e, shape, mapper, map)| {
-                let built = rebuild_styled(kind, &map, &mapper, &body_model.model, &shape, &config);
+                let built = rebuild_styled(
+                    kind,
+                    &map,
+                    &mapper,
+                    &env.body_model.model,
+                    &shape,
+                    &env.config,
+                );
                 (e, built)
             })
             .collect();

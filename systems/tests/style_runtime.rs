@@ -134,6 +134,18 @@ fn a_crowd_in_random_styles_wears_its_own_decoded_garments_and_animates_them_wit
         }
     }
     assert_eq!(summary["garments"].as_u64().unwrap() as usize, drawn.len());
+    // Every shipped style space is drawn from: this seed's three characters wear trousers
+    // and a skirt (the skirt model decodes on the cylinder, and AnimNet skins it).
+    let kinds: Vec<&str> = summary["plan"]["characters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|c| c["styles"].as_array().unwrap())
+        .map(|s| s["kind"].as_str().unwrap())
+        .collect();
+    for kind in ["upper", "lower", "skirt"] {
+        assert!(kinds.contains(&kind), "no {kind} among {kinds:?}");
+    }
     for (i, a) in drawn.iter().enumerate() {
         assert!(drawn[i + 1..].iter().all(|b| b != a), "two garments alike");
     }

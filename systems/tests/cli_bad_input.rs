@@ -46,6 +46,31 @@ fn crowd_and_bench_refuse_bad_arguments() {
         !out.join("scene.glb").exists(),
         "nothing written for a refused crowd"
     );
+    let no_styles = err(&[
+        "crowd",
+        "--styles",
+        "random",
+        "--style-models",
+        "/nonexistent",
+        "--out",
+        o,
+    ]);
+    assert!(
+        no_styles.contains("--style-models /nonexistent"),
+        "{no_styles}"
+    );
+    assert!(no_styles.contains("style space"), "{no_styles}");
+    let both = err(&[
+        "crowd",
+        "--styles",
+        "random",
+        "--outfits",
+        "male_worksuit01",
+        "--out",
+        o,
+    ]);
+    assert!(both.contains("give one"), "{both}");
+    assert!(err(&["crowd", "--styles", "all", "--out", o]).contains("random"));
     assert!(err(&["bench", "--characters", "4,x"]).contains("cannot read `x`"));
     assert!(err(&["bench", "--characters", "0"]).contains("--characters"));
 }

@@ -105,7 +105,9 @@ pub fn run(a: CrowdArgs) -> Result<()> {
                 ));
             }
             let models = load_style_models(&a.style_models)?;
-            dress_in_random_styles(&mut plan, &models.spaces())?;
+            dress_in_random_styles(&mut plan, &models.spaces()).map_err(|e| {
+                Error::InvalidArgument(format!("--style-models {}: {e}", a.style_models.display()))
+            })?;
             Some(models)
         }
         None => None,

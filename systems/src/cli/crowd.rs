@@ -105,8 +105,12 @@ pub fn run(a: CrowdArgs) -> Result<()> {
                 ));
             }
             let models = load_style_models(&a.style_models)?;
-            dress_in_random_styles(&mut plan, &models.spaces()).map_err(|e| {
-                Error::InvalidArgument(format!("--style-models {}: {e}", a.style_models.display()))
+            dress_in_random_styles(&mut plan, &models.spaces()).map_err(|e| match e {
+                Error::InvalidArgument(why) => Error::InvalidArgument(format!(
+                    "--style-models {}: {why}",
+                    a.style_models.display()
+                )),
+                other => other,
             })?;
             Some(models)
         }

@@ -4,7 +4,7 @@
 //! missing); boundary vertices closer than half an edge across a UV seam are welded; the
 //! boundary is smoothed; normals are recomputed.
 
-use crate::mesh::vertex_normals;
+use crate::mesh::{edge_uses, vertex_normals};
 use glam::Vec3;
 use std::collections::HashMap;
 
@@ -72,13 +72,7 @@ pub fn regenerate(
         triangles.iter_mut().for_each(|t| t.swap(1, 2));
     }
     // Boundary: edges used once.
-    let mut edge_count: HashMap<(u32, u32), u32> = HashMap::new();
-    for t in &triangles {
-        for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            *edge_count.entry((a.min(b), a.max(b))).or_default() += 1;
-        }
-    }
+    let edge_count = edge_uses(&triangles);
     let mut neighbours: HashMap<u32, Vec<u32>> = HashMap::new();
     let mut edge_len = Vec::new();
     for (&(a, b), &n) in &edge_count {
@@ -188,17 +182,12 @@ pub fn regenerate(
 /// texel grid alone is manifold, so undoing every weld always ends it.
 fn undo_nonmanifold_welds(triangles: &[[u32; 3]], remap: &mut [u32]) {
     for round in 0..8 {
-        let mut edges: HashMap<(u32, u32), u32> = HashMap::new();
-        for t in triangles {
-            let t = t.map(|v| remap[v as usize]);
-            if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
-                continue;
-            }
-            for k in 0..3 {
-                let (a, b) = (t[k], t[(k + 1) % 3]);
-                *edges.entry((a.min(b), a.max(b))).or_default() += 1;
-            }
-        }
+        let welded: Vec<[u32; 3]> = triangles
+            .iter()
+            .map(|t| t.map(|v| remap[v as usize]))
+            .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+            .collect();
+        let edges = edge_uses(&welded);
         let bad: std::collections::HashSet<u32> = edges
             .iter()
             .filter(|&(_, &n)| n > 2)
@@ -246,17 +235,6 @@ pub fn regenerate_posed(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn edge_uses(triangles: &[[u32; 3]]) -> HashMap<(u32, u32), u32> {
-        let mut edges = HashMap::new();
-        for t in triangles {
-            for k in 0..3 {
-                let (a, b) = (t[k], t[(k + 1) % 3]);
-                *edges.entry((a.min(b), a.max(b))).or_default() += 1;
-            }
-        }
-        edges
-    }
 
     #[test]
     fn a_weld_that_folds_three_strips_onto_one_edge_is_undone_and_a_clean_one_kept() {

@@ -61,6 +61,21 @@ pub fn unique_edges(triangles: &[[u32; 3]]) -> Vec<(u32, u32)> {
     edges
 }
 
+/// How many of `triangles` use each edge, keyed (lower, higher) vertex: 1 on a boundary, 2
+/// inside, more where the mesh is not manifold.
+pub fn edge_uses<'a>(
+    triangles: impl IntoIterator<Item = &'a [u32; 3]>,
+) -> std::collections::HashMap<(u32, u32), u32> {
+    let mut edges = std::collections::HashMap::new();
+    for t in triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            *edges.entry((a.min(b), a.max(b))).or_default() += 1;
+        }
+    }
+    edges
+}
+
 /// Splits quads and polygons into a triangle fan.
 pub fn triangulate_polygon(corners: &[u32]) -> impl Iterator<Item = [u32; 3]> + '_ {
     (1..corners.len().saturating_sub(1)).map(move |i| [corners[0], corners[i], corners[i + 1]])

@@ -141,9 +141,11 @@ fn push_out_leaves_no_vertex_inside_and_correspondences_reproduce_the_garment() 
 
 #[test]
 fn round_trip_meets_the_representation_goals_on_every_real_garment() {
-    // The goals at R = 128, rest pose: mean <= 2 mm, p95 <= 6 mm (single-layer
-    // vertices, resample mode), chamfer <= 5 mm (regenerate mode). The loose male outfits
-    // met them once close layers were merged and off-chart hems placed on the extended chart.
+    // The goals at R = 128, rest pose: mean <= 2 mm, p95 <= 6 mm (resample mode, over
+    // the outer layer's vertices and over every vertex), chamfer <= 5 mm (regenerate mode).
+    // The loose male outfits met them once close layers were merged and off-chart hems placed
+    // on the extended chart; the one-piece suit over every vertex once its inner sheets (under
+    // collar, cuffs and pocket flaps) were read from the second layer.
     let (m, body, surface) = setup();
     let dir = tmp().join("goals");
     let mut garments = 0;
@@ -156,6 +158,7 @@ fn round_trip_meets_the_representation_goals_on_every_real_garment() {
                 r.mean_mm <= 2.0 && r.p95_mm <= 6.0 && r.chamfer_mm <= 5.0,
                 "{r:?}"
             );
+            assert!(r.all_mean_mm <= 2.0 && r.all_p95_mm <= 6.0, "{r:?}");
             garments += 1;
         }
     }
@@ -202,8 +205,9 @@ fn round_trip_of_every_real_garment_posed() {
 #[test]
 fn map_files_round_trip_exactly_and_refuse_garbage() {
     let (m, body, surface) = setup();
-    let (path, part) = resolve_garment_spec("male_casualsuit04/upper").unwrap();
-    let prep = prepare_outfit(&path, part.as_deref(), &m, &body, &surface)
+    // The one-piece suit's top has an inner layer (under its collar and cuffs).
+    let (path, part) = resolve_garment_spec("male_casualsuit01/upper").unwrap();
+    let mut prep = prepare_outfit(&path, part.as_deref(), &m, &body, &surface)
         .unwrap()
         .remove(0);
     let plan = deepcloth::garment::GarmentMapPlan::new(
@@ -214,6 +218,12 @@ fn map_files_round_trip_exactly_and_refuse_garbage() {
         MapResolution::R64,
     );
     let map = plan.rest_map(&prep.correspondences);
+    assert!(map.inner_distance.is_some(), "no inner layer to write");
+    let layers = plan.multi_layer(&prep.correspondences, &map);
+    for (c, inner) in prep.correspondences.iter_mut().zip(layers) {
+        c.inner_layer = inner;
+    }
+    assert!(prep.correspondences.iter().any(|c| c.inner_layer));
     let dir = tmp().join("io");
     let f = dir.join("m.dcmap");
     deepcloth::garment::write_rest_map(&f, &map).unwrap();

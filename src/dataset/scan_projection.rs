@@ -90,6 +90,7 @@ pub fn project_scan(
         t_mask: bi_distance_transform(&mask, r, r),
         distance,
         mask,
+        inner_distance: None,
     }
 }
 

@@ -41,6 +41,10 @@ pub struct Correspondence {
     pub path: CorrespondencePath,
     /// True when the closest body point was off the main chart.
     pub off_chart: bool,
+    /// True when the vertex lies on an inner sheet of its garment, under another at least
+    /// [`crate::garment::LAYER_GAP_M`] further out (set from the map plan,
+    /// [`crate::garment::GarmentMapPlan::multi_layer`]): it reads the map's inner layer.
+    pub inner_layer: bool,
 }
 
 /// Counts of each path.
@@ -306,6 +310,7 @@ pub fn correspond(
             uv: surface.uv(tri, bary),
             path,
             off_chart,
+            inner_layer: false,
         });
     }
     (out, stats)

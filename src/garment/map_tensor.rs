@@ -85,6 +85,7 @@ impl MapTensor {
                 .collect(),
             mask: t_mask.iter().map(|&t| t > 0.0).collect(),
             t_mask,
+            inner_distance: None,
         })
     }
 
@@ -193,6 +194,7 @@ mod tests {
             distance: (0..res * res).map(|i| 0.001 * i as f32).collect(),
             t_mask: bi_distance_transform(&mask, res, res),
             mask: mask.clone(),
+            inner_distance: None,
         };
         let t = MapTensor::from_rest_map(&m, MaskEncoding::BiDistance);
         assert_eq!((t.channels, t.data.len()), (2, 2 * res * res));

@@ -47,4 +47,4 @@ pub use rebuild::{posed_shifts, resample_posed, resample_rest};
 pub use regenerate::{RegeneratedMesh, regenerate, regenerate_posed};
 pub use rest_maps::{Reconstruction, RestMapper, mask_iou};
 pub use roundtrip::{RoundTripMeshes, RoundTripReport, chamfer_mm, round_trip};
-pub use uv_map::{GarmentMapPlan, GarmentUvMap, LAYER_GAP_M, PosedShiftMap, close_layers};
+pub use uv_map::{GarmentMapPlan, GarmentUvMap, LAYER_GAP_M, PosedShiftMap, split_layers};

@@ -1,12 +1,21 @@
 //! Mesh rebuild, resample mode: read a map at each garment vertex's UV (bilinear; the maps are
 //! dilated past the mask, so border vertices read valid texels) and place the vertex from its
-//! stored body sub-vertex, keeping the artist's topology.
+//! stored body sub-vertex, keeping the artist's topology. A vertex of an inner sheet
+//! ([`Correspondence::inner_layer`]) reads the map's inner layer when it has one.
 
 use crate::garment::BodySurface;
 use crate::garment::{Correspondence, GarmentUvMap, PosedShiftMap};
 use crate::rig::RootFrame;
 use crate::uv::sample_bilinear;
 use glam::Vec3;
+
+/// The layer a vertex reads: the inner one for an inner sheet's vertex, where the map has one.
+fn layer_of<'a, T>(c: &Correspondence, outer: &'a [T], inner: &'a Option<Vec<T>>) -> &'a [T] {
+    match inner {
+        Some(inner) if c.inner_layer => inner,
+        _ => outer,
+    }
+}
 
 /// Rest-pose garment vertices from a rest map: p + d(uv) n(p).
 pub fn resample_rest(
@@ -18,7 +27,8 @@ pub fn resample_rest(
         .iter()
         .map(|c| {
             let (p, n) = surface.point_normal(c.triangle, c.bary);
-            p + n * sample_bilinear(&map.distance, map.res, c.uv)
+            let layer = layer_of(c, &map.distance, &map.inner_distance);
+            p + n * sample_bilinear(layer, map.res, c.uv)
         })
         .collect()
 }
@@ -37,7 +47,8 @@ pub fn resample_posed(
         .map(|c| {
             let [a, b, d] = body_triangles[c.triangle as usize].map(|i| posed_body[i as usize]);
             let p = a * c.bary.x + b * c.bary.y + d * c.bary.z;
-            p + root.heading * sample_bilinear(&map.shift, map.res, c.uv)
+            let layer = layer_of(c, &map.shift, &map.inner_shift);
+            p + root.heading * sample_bilinear(layer, map.res, c.uv)
         })
         .collect()
 }

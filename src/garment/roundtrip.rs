@@ -3,7 +3,7 @@
 
 use crate::Result;
 use crate::body::{BodyModel, MeshId, PosedBody, ShapedBody};
-use crate::garment::BodySurface;
+use crate::garment::{BodySurface, Correspondence};
 use crate::garment::{CylinderFrame, CylinderMapPlan};
 use crate::garment::{GarmentMapPlan, map_io, rebuild};
 use crate::garment::{GarmentMapping, PreparedGarment};
@@ -30,15 +30,18 @@ pub struct RoundTripReport {
     pub max_mm: f32,
     /// Regenerate mode, point-to-surface chamfer (mean of both directions), mm.
     pub chamfer_mm: f32,
-    /// Resample mode over every vertex, multi-layer ones included (read where the map holds
-    /// the layer over them), mean, mm.
+    /// Resample mode over every vertex, multi-layer ones included (read from the map's inner
+    /// layer), mean, mm.
     pub all_mean_mm: f32,
     /// The same, 95th percentile, mm.
     pub all_p95_mm: f32,
-    /// Vertices the map represents.
+    /// Vertices of the outer layer (the one the networks read).
     pub single_layer_vertices: usize,
-    /// Vertices under an outer layer (not in the map).
+    /// Vertices under an outer layer (read from the inner layer).
     pub multi_layer_vertices: usize,
+    /// Of those, the vertices the inner layer misses too (by at least the layer gap): beyond
+    /// the two layers kept (a third sheet, or a wall along the normal).
+    pub beyond_layers_vertices: usize,
     /// Correspondences by projection.
     pub projected_vertices: usize,
     /// Correspondences by closest point.
@@ -105,9 +108,15 @@ pub fn round_trip(
     let plan = GarmentMapPlan::new(surface, &prep.rest, &g.triangles, corrs, res);
     let rest_map = plan.rest_map(corrs);
     let multi = plan.multi_layer(corrs, &rest_map);
+    let beyond = plan.beyond_layers(corrs, &multi, &rest_map);
+    let layered: Vec<Correspondence> = corrs
+        .iter()
+        .zip(&multi)
+        .map(|(c, &inner_layer)| Correspondence { inner_layer, ..*c })
+        .collect();
     let stem = g.name.replace('/', "_");
     let corr_path = dir.join(format!("{stem}.dccorr"));
-    map_io::write_correspondences(&corr_path, corrs)?;
+    map_io::write_correspondences(&corr_path, &layered)?;
     let rest_path = dir.join(format!("{stem}_{}.dcmap", res.texels()));
     map_io::write_rest_map(&rest_path, &rest_map)?;
     // Everything below reads only the files and the body.
@@ -174,6 +183,7 @@ pub fn round_trip(
         posed.is_some(),
     );
     report.seam_triangles = plan.seam_triangles;
+    report.beyond_layers_vertices = beyond;
     Ok((
         report,
         RoundTripMeshes {
@@ -233,6 +243,7 @@ fn measure(
         all_p95_mm: pick(&all, 0.95),
         single_layer_vertices: errs.len(),
         multi_layer_vertices: multi.iter().filter(|&&m| m).count(),
+        beyond_layers_vertices: 0,
         projected_vertices: prep.stats.projected,
         closest_point_vertices: prep.stats.closest_point,
         off_chart_vertices: prep.stats.off_chart,

@@ -3,8 +3,11 @@
 //! (1 channel) and the mask, whose bi-distance transform T(M) carries the topology; the posed
 //! map holds the 3-channel shift from the posed body point at the same UV, in the root frame.
 //! Where two layers of one garment cover the same texels at least [`LAYER_GAP_M`] apart, the
-//! outer one is kept; layers closer than that are one thick sheet and the map holds their mean
-//! (each within half the gap, where keeping the outer one would leave the inner up to a gap off).
+//! outer one is kept in the map the networks read, and the outermost of those under it in a
+//! second, inner layer (a collar over its shirt, a pocket flap over its pocket: the second
+//! depth peel); a vertex of an inner sheet reads that layer. Layers closer than the gap are one
+//! thick sheet and the map holds their mean (each within half the gap, where keeping the outer
+//! one would leave the inner up to a gap off).
 
 use crate::garment::{BodySurface, Correspondence};
 use crate::uv::{
@@ -15,6 +18,9 @@ use glam::{Vec2, Vec3};
 
 /// Layers further apart than this, over the same texels, count as separate layers.
 pub const LAYER_GAP_M: f32 = 0.010;
+
+/// Rings the inner layer grows past its own texels.
+const INNER_DILATION: usize = 2;
 
 /// A garment's rest-pose UV map.
 #[derive(Debug, Clone, PartialEq)]
@@ -27,6 +33,10 @@ pub struct GarmentUvMap {
     pub mask: Vec<bool>,
     /// Bi-distance transform of the mask, texels.
     pub t_mask: Vec<f32>,
+    /// The inner layer's distance, metres: the second depth peel where the garment has one, the
+    /// outer layer elsewhere (where an inner sheet comes out from under a collar it is the
+    /// outer one). `None` for a single-layer garment and for maps a network decoded.
+    pub inner_distance: Option<Vec<f32>>,
 }
 
 /// A garment's posed shift map.
@@ -38,6 +48,8 @@ pub struct PosedShiftMap {
     pub shift: Vec<Vec3>,
     /// Texels the garment covers.
     pub mask: Vec<bool>,
+    /// The inner layer's shift, as [`GarmentUvMap::inner_distance`] is to the distance.
+    pub inner_shift: Option<Vec<Vec3>>,
 }
 
 /// The rasterization of one garment at one resolution (fixed by its correspondences).
@@ -48,6 +60,9 @@ pub struct GarmentMapPlan {
     /// More samples of covered texels: layers under the kept one by less than
     /// [`LAYER_GAP_M`], averaged with it.
     pub merged: Vec<TexelSample>,
+    /// The inner layer: at each texel where one lies at least [`LAYER_GAP_M`] under the kept
+    /// sample, the outermost such sample.
+    pub inner: Vec<TexelSample>,
     /// Garment vertex indices of each kept triangle.
     pub corners: Vec<[u32; 3]>,
     /// Triangles whose corners fall on both sides of a UV seam (unfolded onto each side).
@@ -58,21 +73,33 @@ pub struct GarmentMapPlan {
     pub res: usize,
 }
 
-/// The `overlaps` of `plan` (samples it did not keep) that lie less than [`LAYER_GAP_M`]
-/// under the sample it kept at their texel (by `distance(triangle, bary)`).
-pub fn close_layers(
+/// The `overlaps` of `plan` (samples it did not keep) split by their depth under the sample it
+/// kept at their texel (by `distance(triangle, bary)`): those less than [`LAYER_GAP_M`] under
+/// it (merged with it), and at each texel the outermost of the others (the inner layer).
+pub fn split_layers(
     plan: &RasterPlan,
     overlaps: Vec<TexelSample>,
     distance: impl Fn(u32, Vec3) -> f32,
-) -> Vec<TexelSample> {
+) -> (Vec<TexelSample>, Vec<TexelSample>) {
     let mut outer = vec![f32::NAN; plan.res * plan.res];
     for s in &plan.samples[..plan.covered] {
         outer[s.texel as usize] = distance(s.triangle, s.bary);
     }
-    overlaps
-        .into_iter()
-        .filter(|s| outer[s.texel as usize] - distance(s.triangle, s.bary) < LAYER_GAP_M)
-        .collect()
+    let mut inner: Vec<Option<(f32, TexelSample)>> = vec![None; plan.res * plan.res];
+    let mut merged = Vec::new();
+    for s in overlaps {
+        let d = distance(s.triangle, s.bary);
+        let t = s.texel as usize;
+        if outer[t] - d < LAYER_GAP_M {
+            merged.push(s);
+        } else if inner[t].is_none_or(|(best, _)| d > best) {
+            inner[t] = Some((d, s));
+        }
+    }
+    (
+        merged,
+        inner.into_iter().flatten().map(|(_, s)| s).collect(),
+    )
 }
 
 impl GarmentMapPlan {
@@ -144,9 +171,10 @@ impl GarmentMapPlan {
         };
         let (plan, overlaps) =
             rasterize_triangles_with_overlaps_by(&uvs, res.texels(), res.dilation(), at);
-        let merged = close_layers(&plan, overlaps, at);
+        let (merged, inner) = split_layers(&plan, overlaps, at);
         GarmentMapPlan {
             merged,
+            inner,
             seam_triangles,
             dropped_triangles: dropped,
             plan,
@@ -183,6 +211,55 @@ impl GarmentMapPlan {
         out
     }
 
+    /// The inner layer of per-vertex values: `outer` (their gathered map) with the inner
+    /// samples' values where there are any; `None` for a single-layer garment.
+    fn gather_inner<T>(&self, per_vertex: &[T], outer: &[T]) -> Option<Vec<T>>
+    where
+        T: Copy + std::ops::Mul<f32, Output = T> + std::ops::Add<Output = T>,
+    {
+        if self.inner.is_empty() {
+            return None;
+        }
+        let mut out = outer.to_vec();
+        let mut known = vec![false; out.len()];
+        for s in &self.inner {
+            let [a, b, c] = self.corners[s.triangle as usize].map(|v| per_vertex[v as usize]);
+            out[s.texel as usize] = a * s.bary.x + b * s.bary.y + c * s.bary.z;
+            known[s.texel as usize] = true;
+        }
+        // Grow the inner layer by a ring or two, so that its border vertices (and those on
+        // the walls between the sheets) read it rather than the outer layer.
+        let r = self.res;
+        for _ in 0..INNER_DILATION {
+            let before = known.clone();
+            let prev = out.clone();
+            for t in 0..r * r {
+                if before[t] {
+                    continue;
+                }
+                let (x, y) = (t % r, t / r);
+                let near = [(0i32, 1i32), (0, -1), (1, 0), (-1, 0)]
+                    .into_iter()
+                    .filter_map(|(dx, dy)| {
+                        let (nx, ny) = (x as i32 + dx, y as i32 + dy);
+                        ((0..r as i32).contains(&nx) && (0..r as i32).contains(&ny))
+                            .then(|| ny as usize * r + nx as usize)
+                            .filter(|&n| before[n])
+                    });
+                let (mut sum, mut n) = (None, 0u32);
+                for k in near {
+                    sum = Some(sum.map_or(prev[k], |s: T| s + prev[k]));
+                    n += 1;
+                }
+                if let Some(sum) = sum {
+                    out[t] = sum * (1.0 / n as f32);
+                    known[t] = true;
+                }
+            }
+        }
+        Some(out)
+    }
+
     fn mask(&self) -> Vec<bool> {
         self.plan.coverage.iter().map(|&c| c == 1).collect()
     }
@@ -192,9 +269,11 @@ impl GarmentMapPlan {
         let d: Vec<f32> = corrs.iter().map(|c| c.distance).collect();
         let mask = self.mask();
         let t_mask = bi_distance_transform(&mask, self.res, self.res);
+        let distance = self.gather(&d, 0.0);
         GarmentUvMap {
             res: self.res,
-            distance: self.gather(&d, 0.0),
+            inner_distance: self.gather_inner(&d, &distance),
+            distance,
             mask,
             t_mask,
         }
@@ -202,9 +281,11 @@ impl GarmentMapPlan {
 
     /// The posed map from per-vertex root-frame shifts.
     pub fn posed_map(&self, shifts: &[Vec3]) -> PosedShiftMap {
+        let shift = self.gather(shifts, Vec3::ZERO);
         PosedShiftMap {
             res: self.res,
-            shift: self.gather(shifts, Vec3::ZERO),
+            inner_shift: self.gather_inner(shifts, &shift),
+            shift,
             mask: self.mask(),
         }
     }
@@ -216,7 +297,26 @@ impl GarmentMapPlan {
         (corrs.len() - multi, multi)
     }
 
-    /// Per vertex: whether an outer layer hides it in the map.
+    /// How many of the inner-layer vertices (`inner`, from [`Self::multi_layer`]) the inner layer
+    /// misses too, by at least [`LAYER_GAP_M`].
+    pub fn beyond_layers(
+        &self,
+        corrs: &[Correspondence],
+        inner: &[bool],
+        map: &GarmentUvMap,
+    ) -> usize {
+        let layer = map.inner_distance.as_ref().unwrap_or(&map.distance);
+        corrs
+            .iter()
+            .zip(inner)
+            .filter(|(c, m)| {
+                **m && (sample_bilinear(layer, map.res, c.uv) - c.distance).abs() >= LAYER_GAP_M
+            })
+            .count()
+    }
+
+    /// Per vertex: whether an outer layer hides it in the map (it belongs to the inner layer:
+    /// [`Correspondence::inner_layer`]).
     pub fn multi_layer(&self, corrs: &[Correspondence], map: &GarmentUvMap) -> Vec<bool> {
         corrs
             .iter()
@@ -246,10 +346,11 @@ mod tests {
             c[0] * w.x + c[1] * w.y + c[2] * w.z
         };
         let (plan, overlaps) = rasterize_triangles_with_overlaps_by(&uvs, 16, 2, at);
-        let merged = close_layers(&plan, overlaps, at);
+        let (merged, inner) = split_layers(&plan, overlaps, at);
         let plan = GarmentMapPlan {
             plan,
             merged,
+            inner,
             corners: corners.clone(),
             seam_triangles: 0,
             dropped_triangles: 0,
@@ -264,13 +365,14 @@ mod tests {
                 uv: Vec2::ZERO,
                 path: crate::garment::CorrespondencePath::Projected,
                 off_chart: false,
+                inner_layer: false,
             })
             .collect();
         plan.rest_map(&corrs)
     }
 
     #[test]
-    fn close_layers_are_averaged_and_distant_ones_keep_the_outer() {
+    fn close_layers_are_averaged_and_distant_ones_are_peeled() {
         let centre = 8 * 16 + 8;
         let close = two_layers(0.004, 0.012);
         assert!(
@@ -278,12 +380,23 @@ mod tests {
             "{}",
             close.distance[centre]
         );
+        assert!(
+            close.inner_distance.is_none(),
+            "one thick sheet has no inner layer"
+        );
         let apart = two_layers(0.004, 0.025);
         assert!(
             (apart.distance[centre] - 0.025).abs() < 1e-6,
             "{}",
             apart.distance[centre]
         );
+        // The sheet under it is the inner layer, which is the outer one past its edge.
+        let inner = apart
+            .inner_distance
+            .as_ref()
+            .expect("two sheets, two layers");
+        assert!((inner[centre] - 0.004).abs() < 1e-6, "{}", inner[centre]);
+        assert_eq!(inner[0], apart.distance[0]);
         // Every covered texel is a mean of the layers over it, never beyond them.
         for (m, d) in close.mask.iter().zip(&close.distance) {
             if *m {

@@ -168,6 +168,7 @@ mod tests {
                     uv: Vec2::new(x + 0.5, z + 0.5),
                     path: CorrespondencePath::Projected,
                     off_chart: false,
+                    inner_layer: false,
                 });
             }
         }
@@ -187,6 +188,7 @@ mod tests {
         let plan = GarmentMapPlan {
             plan,
             merged: Vec::new(),
+            inner: Vec::new(),
             corners: tris,
             seam_triangles: 0,
             dropped_triangles: 0,

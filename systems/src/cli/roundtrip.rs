@@ -63,7 +63,7 @@ pub fn run(a: RoundTripArgs) -> Result<()> {
             say!("{}", serde_json::to_string(&report).expect("plain struct"));
         } else {
             say!(
-                "{} at {}²{}: resample mean {:.2} mm, p95 {:.2} mm, max {:.2} mm (every vertex: mean {:.2} mm, p95 {:.2} mm); regenerate chamfer {:.2} mm; {} single-layer, {} multi-layer; {} projected, {} closest-point, {} off-chart, {} pushed out",
+                "{} at {}²{}: resample mean {:.2} mm, p95 {:.2} mm, max {:.2} mm (every vertex: mean {:.2} mm, p95 {:.2} mm); regenerate chamfer {:.2} mm; {} single-layer, {} multi-layer ({} beyond the two layers); {} projected, {} closest-point, {} off-chart, {} pushed out",
                 report.garment,
                 report.res,
                 if report.posed { " posed" } else { "" },
@@ -75,6 +75,7 @@ pub fn run(a: RoundTripArgs) -> Result<()> {
                 report.chamfer_mm,
                 report.single_layer_vertices,
                 report.multi_layer_vertices,
+                report.beyond_layers_vertices,
                 report.projected_vertices,
                 report.closest_point_vertices,
                 report.off_chart_vertices,

@@ -386,10 +386,17 @@ pub fn train(
 ) -> Result<Option<(TrainState, PathBuf)>> {
     run.net.validate().map_err(|e| NetError::run(dir, e))?;
     crate::animnet_train::check_data(dir, &run.data, false, data)?;
-    if file_sha256(&run.style_model.join("model.bpk"))? != run.style_model_sha256 {
+    // The targets are the encoder's latents: a decoder fine-tune of the run's model keeps them.
+    let same_encoder = file_sha256(&run.style_model.join("model.bpk"))? == run.style_model_sha256
+        || style
+            .run
+            .decoder_of
+            .as_ref()
+            .is_some_and(|f| f.model_sha256 == run.style_model_sha256);
+    if !same_encoder {
         return Err(NetError::run(
             dir,
-            "the style model is not the run's (its weights changed)",
+            "the style model is not the run's (its encoder's weights changed)",
         ));
     }
     let kind = run.data.garment_kind()?;

@@ -245,6 +245,17 @@ pub fn paramnet_loss(
     }
 }
 
+/// Mean L1 of two encoded masks clamped to ±`half_width` (encoded units), over `half_width`:
+/// only texels within the band around either boundary count, each as much as the band is
+/// narrow. The gradient vanishes where the prediction is past the band on either side.
+///
+/// # Shapes
+/// - pred, target: `[batch, 1, res, res]`; output: `[1]`
+pub fn mask_band_loss(pred: Tensor<4>, target: Tensor<4>, half_width: f32) -> Tensor<1> {
+    let clamp = |t: Tensor<4>| t.clamp(-half_width, half_width);
+    ((clamp(pred) - clamp(target)).abs() / half_width).mean()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

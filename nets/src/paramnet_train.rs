@@ -9,8 +9,9 @@
 
 use crate::batch::{rows, stack, stack_planes};
 use crate::error::{NetError, Result};
-use crate::paramnet::{ParamNet, ParamNetConfig, paramnet_loss};
+use crate::paramnet::{ParamNet, ParamNetConfig, mask_band_loss, paramnet_loss};
 use crate::pca::Pca;
+use crate::train_loop::load_weights;
 use crate::train_loop::{CosineSchedule, RunPacing, TrainTask, open_run, run_steps};
 pub use crate::train_loop::{StepReport, TrainState};
 use burn::prelude::*;
@@ -20,6 +21,7 @@ use deepcloth::garment::DISTANCE_SCALE_M;
 use deepcloth::uv::MaskEncoding;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 /// How ParamNet is trained.
@@ -51,6 +53,32 @@ pub struct ParamNetTrainConfig {
     pub checkpoint_minutes: f64,
     /// Share of the latents' variance the PCA keeps.
     pub pca_share: f32,
+    /// A second mask term on the band around the boundary, where the mask's sign is decided
+    /// (none: the paper's loss alone).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mask_band: Option<MaskBand>,
+}
+
+/// The boundary-band mask term: L1 of T clamped to ±`tau` texels, over `tau`, times `weight`.
+/// Under the bi-distance encoding a one-texel error at the boundary costs 1/res in the paper's
+/// term, the same as one far inside; the band term weighs it res/tau times more, so the decoder
+/// spends its capacity where the mask's sign, and so the topology, is decided.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MaskBand {
+    /// Weight against the map term.
+    pub weight: f32,
+    /// Half-width of the band, texels.
+    pub tau: f32,
+}
+
+/// A decoder fine-tune: the encoder of a finished model is kept, frozen, so every latent, the
+/// PCA and the InferNets trained on those latents stay valid; only the decoder learns.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DecoderFinetune {
+    /// The finished ParamNet model folder (`run.json`, `model.bpk`, `pca.json`).
+    pub model: PathBuf,
+    /// sha256 of its `model.bpk`: a resume against another encoder is refused.
+    pub model_sha256: String,
 }
 
 impl Default for ParamNetTrainConfig {
@@ -69,6 +97,7 @@ impl Default for ParamNetTrainConfig {
             val_every: 250,
             checkpoint_minutes: 5.0,
             pca_share: 0.95,
+            mask_band: None,
         }
     }
 }
@@ -108,6 +137,9 @@ pub struct ParamNetRun {
     pub train: ParamNetTrainConfig,
     /// The data.
     pub data: StyleMapRecipe,
+    /// A decoder fine-tune of a finished model (none: a run from scratch).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub decoder_of: Option<DecoderFinetune>,
 }
 
 /// One `metrics.jsonl` line.
@@ -201,6 +233,29 @@ fn inputs(
     Ok((stack(&refs, device)?, stack_planes(&regions, res, device)?))
 }
 
+/// The run's loss of decoded maps `out` against `target`: the paper's terms, plus the band term
+/// in the total when the run has one.
+fn run_loss(
+    cfg: &ParamNetTrainConfig,
+    out: Tensor<4>,
+    target: Tensor<4>,
+    region: Tensor<4>,
+) -> crate::paramnet::ParamNetLoss {
+    let [_, c, res, _] = target.dims();
+    let band = cfg.mask_band.map(|b| {
+        mask_band_loss(
+            out.clone().narrow(1, c - 1, 1),
+            target.clone().narrow(1, c - 1, 1),
+            b.tau / res as f32,
+        ) * b.weight
+    });
+    let mut loss = paramnet_loss(out, target, region, cfg.mask_weight);
+    if let Some(band) = band {
+        loss.total = loss.total + band;
+    }
+    loss
+}
+
 /// Mean loss terms (total, map, mask) of `net` over entries `idx`, without gradients.
 pub fn evaluate_loss(
     net: &ParamNet,
@@ -214,7 +269,7 @@ pub fn evaluate_loss(
     for chunk in idx.chunks(64) {
         let (x, region) = inputs(set, chunk, encoding, device)?;
         let (_, out) = net.forward(x.clone());
-        let l = paramnet_loss(out, x, region, cfg.mask_weight);
+        let l = run_loss(cfg, out, x, region);
         let w = chunk.len() as f64;
         sums[0] += l.total.into_scalar::<f32>() as f64 * w;
         sums[1] += l.map.into_scalar::<f32>() as f64 * w;
@@ -241,6 +296,51 @@ pub fn latents(
     Ok(out)
 }
 
+/// The frozen encoder's latent of every training entry (a decoder fine-tune's inputs), after
+/// checking that the source model is the one the run names, with the same network and data.
+fn frozen_latents(
+    dir: &Path,
+    run: &ParamNetRun,
+    f: &DecoderFinetune,
+    set: &StyleMapSet,
+    device: &Device,
+) -> Result<HashMap<usize, Vec<f32>>> {
+    let weights = f.model.join("model.bpk");
+    if crate::infernet_train::file_sha256(&weights)? != f.model_sha256 {
+        return Err(NetError::run(
+            dir,
+            format!(
+                "{} is not the model this fine-tune started from",
+                weights.display()
+            ),
+        ));
+    }
+    let (source, _): (ParamNetRun, _) =
+        crate::train_loop::load_run(&f.model, "a decoder fine-tune needs a finished model")?;
+    if source.net != run.net
+        || source.data != run.data
+        || source.train.encoding != run.train.encoding
+    {
+        return Err(NetError::run(
+            dir,
+            format!(
+                "{}: another network, data set or encoding",
+                f.model.display()
+            ),
+        ));
+    }
+    let encoder = load_weights(run.net.init(device), &weights)?;
+    let idx = set.indices(Split::Train);
+    let z = latents(&encoder, set, &idx, run.train.mask_encoding()?, device)?;
+    Ok(idx.into_iter().zip(z).collect())
+}
+
+/// A model's `pca.json`.
+fn read_pca(path: &Path) -> Result<Pca> {
+    let bytes = std::fs::read(path).map_err(|e| deepcloth::Error::io(path, e))?;
+    serde_json::from_slice(&bytes).map_err(|e| NetError::run(path, e.to_string()))
+}
+
 /// The files a finished run leaves.
 #[derive(Debug, Clone)]
 pub struct TrainOutcome {
@@ -259,6 +359,9 @@ struct ParamNetTask<'a> {
     encoding: MaskEncoding,
     val_idx: Vec<usize>,
     device: Device,
+    /// A decoder fine-tune's latents of every training entry, from the frozen encoder in
+    /// inference mode (what the decoder will be given at run time).
+    frozen_latents: Option<HashMap<usize, Vec<f32>>>,
 }
 
 impl TrainTask for ParamNetTask<'_> {
@@ -277,8 +380,14 @@ impl TrainTask for ParamNetTask<'_> {
         let cfg = &self.run.train;
         let idx = batch_entries(self.set, cfg, step)?;
         let (x, region) = inputs(self.set, &idx, self.encoding, device)?;
-        let (_, out) = net.forward(x.clone());
-        let loss = paramnet_loss(out, x, region, cfg.mask_weight);
+        let out = match &self.frozen_latents {
+            Some(z) => {
+                let rows: Vec<Vec<f32>> = idx.iter().map(|i| z[i].clone()).collect();
+                net.decode(crate::batch::matrix(&rows, device)?)
+            }
+            None => net.forward(x.clone()).1,
+        };
+        let loss = run_loss(cfg, out, x, region);
         let terms = vec![
             loss.total.clone().into_scalar::<f32>() as f64,
             loss.map.into_scalar::<f32>() as f64,
@@ -336,23 +445,45 @@ pub fn train(
     if set.recipe != run.data {
         return Err(NetError::run(dir, "the data set is not the run's recipe"));
     }
+    if run.train.mask_band.is_some() && encoding != MaskEncoding::BiDistance {
+        return Err(NetError::run(
+            dir,
+            "the mask band term is for the bi-distance encoding",
+        ));
+    }
     let ad = device.clone().autodiff();
     ad.seed(run.train.seed);
-    let (net, optim, state) = open_run(dir, run, run.net.init(&ad), resume)?;
+    let (init, frozen_latents) = match &run.decoder_of {
+        None => (run.net.init(&ad), None),
+        Some(f) => {
+            let z = frozen_latents(dir, run, f, set, device)?;
+            let init = load_weights(run.net.init(&ad), &f.model.join("model.bpk"))?;
+            (init, Some(z))
+        }
+    };
+    let (net, optim, state) = open_run(dir, run, init, resume)?;
     let mut task = ParamNetTask {
         run,
         set,
         encoding,
         val_idx: set.indices(Split::Val),
         device: device.clone(),
+        frozen_latents,
     };
     let Some((valid, state)) = run_steps(dir, &mut task, net, optim, state, &ad, on_step, stop)?
     else {
         return Ok(None);
     };
     let model = crate::train_loop::save_model(valid.clone(), dir)?;
-    let z = latents(&valid, set, &set.indices(Split::Train), encoding, device)?;
-    let pca = Pca::fit(&z, run.train.pca_share, device)?;
+    let pca = match &run.decoder_of {
+        // The latents are the frozen encoder's: its PCA, unchanged, keeps every style
+        // parameter (and each InferNet trained on them) meaning what it meant.
+        Some(f) => read_pca(&f.model.join("pca.json"))?,
+        None => {
+            let z = latents(&valid, set, &set.indices(Split::Train), encoding, device)?;
+            Pca::fit(&z, run.train.pca_share, device)?
+        }
+    };
     let pca_json =
         serde_json::to_vec_pretty(&pca).map_err(|e| NetError::run(dir, e.to_string()))?;
     deepcloth::io::write_atomic(&dir.join("pca.json"), &pca_json)?;

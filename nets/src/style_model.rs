@@ -34,6 +34,12 @@ fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
 }
 
 impl StyleModel {
+    /// The folder of `kind`'s model in a models folder (`paramnet_KIND`), as shipped in
+    /// `assets/models`.
+    pub fn folder_in(models: &Path, kind: GarmentKind) -> std::path::PathBuf {
+        models.join(format!("paramnet_{}", kind.name()))
+    }
+
     /// Loads the model in `dir` onto `device`.
     pub fn load(dir: &Path, device: &Device) -> Result<Self> {
         if !dir.join("model.bpk").exists() {

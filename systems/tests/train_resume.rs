@@ -1,7 +1,7 @@
 //! `deepcloth train paramnet` survives `kill -9`: a tiny run killed after its first checkpoint
 //! and resumed with `--resume` ends exactly as an uninterrupted run does (same metrics lines,
 //! wall times aside, and the same validation losses), and a resume with other arguments is
-//! refused.
+//! refused. A decoder fine-tune of the finished run keeps its encoder and style space.
 
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -107,5 +107,85 @@ fn killed_run_resumes_to_the_same_end() {
         .unwrap();
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--resume"));
+
+    decoder_finetune_keeps_the_encoder(&dir, &whole, &data);
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A decoder fine-tune of the finished `source` (with the band term): the style parameters of
+/// a garment are the source's to the last digit (same encoder, same PCA), its decode is not,
+/// and a model of another kind is refused.
+fn decoder_finetune_keeps_the_encoder(dir: &Path, source: &Path, data: &Path) {
+    let tuned = dir.join("tuned");
+    let mut a: Vec<std::ffi::OsString> = [
+        "train",
+        "paramnet",
+        "--kind",
+        "lower",
+        "--steps",
+        "12",
+        "--batch",
+        "4",
+        "--mask-band",
+        "1",
+        "--band-tau",
+        "3",
+    ]
+    .iter()
+    .map(Into::into)
+    .collect();
+    a.extend([
+        "--decoder-of".into(),
+        source.into(),
+        "--data".into(),
+        data.into(),
+    ]);
+    let mut ok = a.clone();
+    ok.extend(["--out".into(), tuned.clone().into()]);
+    let out = Command::new(BIN).args(&ok).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        std::fs::read(source.join("pca.json")).unwrap(),
+        std::fs::read(tuned.join("pca.json")).unwrap(),
+        "the fine-tune changed the style space"
+    );
+    let run = |args: &[&str], model: &Path| {
+        let out = Command::new(BIN)
+            .args(args)
+            .arg("--model")
+            .arg(model)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let garment = ["--garment", "style/lower_train_0003"];
+    let encode = [&["style", "encode"][..], &garment].concat();
+    assert_eq!(
+        run(&encode, source),
+        run(&encode, &tuned),
+        "the encoder moved"
+    );
+    let eval = [&["eval", "paramnet"][..], &garment].concat();
+    assert_ne!(
+        run(&eval, source),
+        run(&eval, &tuned),
+        "the decoder did not learn"
+    );
+
+    let mut wrong = a.clone();
+    wrong[3] = "upper".into();
+    wrong.extend(["--out".into(), dir.join("wrong").into()]);
+    let out = Command::new(BIN).args(&wrong).output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("a lower model, not upper"), "{err}");
 }

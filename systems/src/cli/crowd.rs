@@ -75,7 +75,7 @@ fn load_style_models(dir: &std::path::Path) -> Result<StyleModels> {
     let mut models = StyleModels::default();
     let flex = burn::tensor::Device::flex();
     for kind in GarmentKind::ALL {
-        let folder = dir.join(format!("paramnet_{}", kind.name()));
+        let folder = StyleModel::folder_in(dir, kind);
         if folder.join("model.bpk").exists() {
             models.insert(StyleModel::load(&folder, &flex)?)?;
         }

@@ -87,9 +87,7 @@ fn paramnet(a: EvalParamNetArgs) -> Result<()> {
         GarmentKind::ALL
             .into_iter()
             .filter(|k| {
-                a.model
-                    .models
-                    .join(format!("paramnet_{}", k.name()))
+                StyleModel::folder_in(&a.model.models, *k)
                     .join("model.bpk")
                     .exists()
             })

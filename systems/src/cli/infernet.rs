@@ -70,10 +70,14 @@ fn parse_features(s: &str) -> std::result::Result<ScanFeatures, String> {
     }
 }
 
-fn style_dir(kind: &str, given: &Option<PathBuf>) -> PathBuf {
-    given
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("assets/models/paramnet_{kind}")))
+fn style_dir(kind: &str, given: &Option<PathBuf>) -> Result<PathBuf> {
+    Ok(match given {
+        Some(dir) => dir.clone(),
+        None => StyleModel::folder_in(
+            std::path::Path::new("assets/models"),
+            deepcloth::garment::GarmentKind::parse(kind)?,
+        ),
+    })
 }
 
 fn open_sets<'m>(
@@ -97,7 +101,7 @@ pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
         )));
     }
     let device = device(&a.training.run.device)?;
-    let style_model = style_dir(&a.kind, &a.style_model);
+    let style_model = style_dir(&a.kind, &a.style_model)?;
     let style = StyleModel::load(&style_model, &device)?;
     let data = AnimDataRecipe {
         dirs: a.training.data.clone(),
@@ -351,7 +355,7 @@ mod tests {
     #[test]
     fn the_style_model_defaults_to_the_kinds_shipped_one() {
         assert_eq!(
-            super::style_dir("lower", &None),
+            super::style_dir("lower", &None).unwrap(),
             std::path::PathBuf::from("assets/models/paramnet_lower")
         );
     }

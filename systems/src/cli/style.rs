@@ -51,7 +51,7 @@ impl ModelArgs {
         let dir = self
             .model
             .clone()
-            .unwrap_or_else(|| self.models.join(format!("paramnet_{}", kind.name())));
+            .unwrap_or_else(|| StyleModel::folder_in(&self.models, kind));
         let model = StyleModel::load(&dir, &device(&self.device)?)?;
         let trained = model.kind()?;
         if trained != kind {

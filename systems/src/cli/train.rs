@@ -11,7 +11,9 @@ use deepcloth::dataset::Split;
 use deepcloth::dataset::style_maps::{StyleMapRecipe, StyleMapSet};
 use deepcloth::garment::GarmentKind;
 use deepcloth_nets::ParamNetConfig;
-use deepcloth_nets::paramnet_train::{MetricsLine, ParamNetRun, ParamNetTrainConfig, train};
+use deepcloth_nets::paramnet_train::{
+    DecoderFinetune, MaskBand, MetricsLine, ParamNetRun, ParamNetTrainConfig, train,
+};
 use deepcloth_nets::train_loop::read_metrics;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -86,6 +88,16 @@ pub struct ParamNetArgs {
     /// The style-map set's cache file (built there when missing).
     #[arg(long)]
     pub data: Option<PathBuf>,
+    /// Fine-tune the decoder of this finished model: its encoder, latents and PCA are kept
+    /// (so InferNets trained on it stay valid); network, data and encoding come from it.
+    #[arg(long)]
+    pub decoder_of: Option<PathBuf>,
+    /// Weight of the boundary-band mask term (0: the paper's loss alone).
+    #[arg(long, default_value_t = 0.0)]
+    pub mask_band: f32,
+    /// Half-width of the boundary band, texels.
+    #[arg(long, default_value_t = 4.0)]
+    pub band_tau: f32,
 }
 
 /// The device a command line names.
@@ -130,6 +142,15 @@ fn paramnet(a: ParamNetArgs) -> Result<()> {
             "--mask-weight must be finite and not negative".into(),
         ));
     }
+    if !(a.mask_band >= 0.0
+        && a.mask_band.is_finite()
+        && a.band_tau > 0.0
+        && a.band_tau.is_finite())
+    {
+        return Err(deepcloth::Error::InvalidArgument(
+            "--mask-band must be finite and not negative, --band-tau finite and positive".into(),
+        ));
+    }
     let device = device(&a.run.device)?;
     let data = StyleMapRecipe {
         kind: kind.name().into(),
@@ -140,7 +161,7 @@ fn paramnet(a: ParamNetArgs) -> Result<()> {
         real: !a.no_real,
     };
     let channels = kind.rest_map_channels();
-    let run = ParamNetRun {
+    let mut run = ParamNetRun {
         net: ParamNetConfig::new(channels)
             .with_res(a.res)
             .with_latent(a.latent)
@@ -154,10 +175,19 @@ fn paramnet(a: ParamNetArgs) -> Result<()> {
             tau: a.tau,
             seed: a.seed,
             checkpoint_minutes: a.run.checkpoint_minutes,
+            mask_band: (a.mask_band > 0.0).then_some(MaskBand {
+                weight: a.mask_band,
+                tau: a.band_tau,
+            }),
             ..Default::default()
         },
         data: data.clone(),
+        decoder_of: None,
     };
+    if let Some(source) = &a.decoder_of {
+        run = decoder_finetune(run, source, kind)?;
+    }
+    let data = run.data.clone();
     run.train.mask_encoding()?;
     run.net
         .validate()
@@ -219,6 +249,35 @@ fn paramnet(a: ParamNetArgs) -> Result<()> {
         ),
     }
     Ok(())
+}
+
+/// `run` turned into a decoder fine-tune of the finished model in `source`: its network, data
+/// recipe and encoding, which the fine-tune must share.
+fn decoder_finetune(mut run: ParamNetRun, source: &Path, kind: GarmentKind) -> Result<ParamNetRun> {
+    let path = source.join("run.json");
+    let bytes = std::fs::read(&path).map_err(|e| deepcloth::Error::io(&path, e))?;
+    let from: ParamNetRun = serde_json::from_slice(&bytes).map_err(|e| {
+        deepcloth::Error::InvalidArgument(format!("{}: not a ParamNet run: {e}", path.display()))
+    })?;
+    if from.data.kind != kind.name() {
+        return Err(deepcloth::Error::InvalidArgument(format!(
+            "--decoder-of {}: a {} model, not {}",
+            source.display(),
+            from.data.kind,
+            kind.name()
+        )));
+    }
+    run.net = from.net;
+    run.data = from.data;
+    run.train.encoding = from.train.encoding;
+    run.train.tau = from.train.tau;
+    run.train.real_repeat = from.train.real_repeat;
+    run.train.pca_share = from.train.pca_share;
+    run.decoder_of = Some(DecoderFinetune {
+        model: source.to_path_buf(),
+        model_sha256: deepcloth_nets::infernet_train::file_sha256(&source.join("model.bpk"))?,
+    });
+    Ok(run)
 }
 
 /// A training command's progress bar (loss, validation loss, samples/s, ETA) and its

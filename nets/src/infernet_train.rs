@@ -237,6 +237,33 @@ impl InferModel {
     }
 }
 
+/// Refuses `style` (loaded from `style_dir`) as the ParamNet of the InferNet run in `dir` unless
+/// it has the run's encoder: the run's own model, or a decoder fine-tune of it (which keeps the
+/// latents, InferNet's targets).
+pub fn check_style_model(
+    dir: &Path,
+    run: &InferNetRun,
+    style_dir: &Path,
+    style: &StyleModel,
+) -> Result<()> {
+    let same_encoder = file_sha256(&style_dir.join("model.bpk"))? == run.style_model_sha256
+        || style
+            .run
+            .decoder_of
+            .as_ref()
+            .is_some_and(|f| f.model_sha256 == run.style_model_sha256);
+    if !same_encoder {
+        return Err(NetError::run(
+            dir,
+            format!(
+                "{} is not the run's style model or a decoder fine-tune of it (another encoder)",
+                style_dir.display()
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// sha256 of a file, hex.
 pub fn file_sha256(path: &Path) -> Result<String> {
     use sha2::Digest;
@@ -386,19 +413,7 @@ pub fn train(
 ) -> Result<Option<(TrainState, PathBuf)>> {
     run.net.validate().map_err(|e| NetError::run(dir, e))?;
     crate::animnet_train::check_data(dir, &run.data, false, data)?;
-    // The targets are the encoder's latents: a decoder fine-tune of the run's model keeps them.
-    let same_encoder = file_sha256(&run.style_model.join("model.bpk"))? == run.style_model_sha256
-        || style
-            .run
-            .decoder_of
-            .as_ref()
-            .is_some_and(|f| f.model_sha256 == run.style_model_sha256);
-    if !same_encoder {
-        return Err(NetError::run(
-            dir,
-            "the style model is not the run's (its encoder's weights changed)",
-        ));
-    }
+    check_style_model(dir, run, &run.style_model, style)?;
     let kind = run.data.garment_kind()?;
     if kind.is_none() || kind != Some(style.kind()?) {
         return Err(NetError::run(

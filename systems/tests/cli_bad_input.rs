@@ -71,6 +71,20 @@ fn crowd_and_bench_refuse_bad_arguments() {
     ]);
     assert!(both.contains("give one"), "{both}");
     assert!(err(&["crowd", "--styles", "all", "--out", o]).contains("random"));
+    // An InferNet decoded by a ParamNet with another encoder (its latents mean nothing there).
+    let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models");
+    let path = |name: &str| models.join(name).to_str().unwrap().to_string();
+    let other = err(&[
+        "eval",
+        "infernet",
+        "--data",
+        "/nonexistent",
+        "--model",
+        &path("infernet_lower"),
+        "--style-model",
+        &path("paramnet_upper"),
+    ]);
+    assert!(other.contains("not the run's style model"), "{other}");
     assert!(err(&["bench", "--characters", "4,x"]).contains("cannot read `x`"));
     assert!(err(&["bench", "--characters", "0"]).contains("--characters"));
 }

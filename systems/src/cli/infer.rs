@@ -405,6 +405,12 @@ pub fn run(a: InferArgs) -> Result<()> {
         }
     };
     let style = StyleModel::load(&infer.run.style_model, &device)?;
+    deepcloth_nets::infernet_train::check_style_model(
+        &dir,
+        &infer.run,
+        &infer.run.style_model,
+        &style,
+    )?;
     let z = infer.latents(&[sample], &style)?.remove(0);
     let mut s = style.style(&z);
     let edit = a.edit.as_deref().map(parse_edit).transpose()?;

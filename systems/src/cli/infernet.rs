@@ -217,6 +217,10 @@ pub struct EvalInferNetArgs {
     /// Scan the garments skinned through their bindings instead of the simulated frames.
     #[arg(long)]
     pub skinned: bool,
+    /// Decode with this ParamNet instead of the run's: the run's own model or a decoder
+    /// fine-tune of it (the same encoder, so the same latents).
+    #[arg(long)]
+    pub style_model: Option<PathBuf>,
 }
 
 /// Runs `eval infernet`: one JSON line an occlusion for InferNet and for the direct projection
@@ -226,7 +230,9 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
     let device = device(&a.device)?;
     let infer = InferModel::load(&a.model, &device)?;
     let run = &infer.run;
-    let style = StyleModel::load(&run.style_model, &device)?;
+    let style_dir = a.style_model.as_ref().unwrap_or(&run.style_model);
+    let style = StyleModel::load(style_dir, &device)?;
+    deepcloth_nets::infernet_train::check_style_model(&a.model, run, style_dir, &style)?;
     let (model, _) = shaped_body("")?;
     let mut sets = open_sets(&a.data, &model, &style)?;
     let kind = run.data.garment_kind()?;

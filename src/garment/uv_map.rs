@@ -227,7 +227,7 @@ impl GarmentMapPlan {
             out[s.texel as usize] = a * s.bary.x + b * s.bary.y + c * s.bary.z;
             known[s.texel as usize] = true;
         }
-        // Grow the inner layer by a ring or two, so that its border vertices (and those on
+        // Grow the inner layer by INNER_DILATION rings, so that its border vertices (and those on
         // the walls between the sheets) read it rather than the outer layer.
         let r = self.res;
         for _ in 0..INNER_DILATION {

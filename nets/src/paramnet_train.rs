@@ -335,12 +335,6 @@ fn frozen_latents(
     Ok(idx.into_iter().zip(z).collect())
 }
 
-/// A model's `pca.json`.
-fn read_pca(path: &Path) -> Result<Pca> {
-    let bytes = std::fs::read(path).map_err(|e| deepcloth::Error::io(path, e))?;
-    serde_json::from_slice(&bytes).map_err(|e| NetError::run(path, e.to_string()))
-}
-
 /// The files a finished run leaves.
 #[derive(Debug, Clone)]
 pub struct TrainOutcome {
@@ -478,7 +472,7 @@ pub fn train(
     let pca = match &run.decoder_of {
         // The latents are the frozen encoder's: its PCA, unchanged, keeps every style
         // parameter (and each InferNet trained on them) meaning what it meant.
-        Some(f) => read_pca(&f.model.join("pca.json"))?,
+        Some(f) => crate::style_model::read_json(&f.model.join("pca.json"))?,
         None => {
             let z = latents(&valid, set, &set.indices(Split::Train), encoding, device)?;
             Pca::fit(&z, run.train.pca_share, device)?

@@ -28,7 +28,8 @@ pub struct StyleModel {
     pub device: Device,
 }
 
-fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+/// A JSON file of a run or model folder, its errors naming the file.
+pub(crate) fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
     let bytes = std::fs::read(path).map_err(|e| deepcloth::Error::io(path, e))?;
     serde_json::from_slice(&bytes).map_err(|e| NetError::run(path, e.to_string()))
 }

@@ -254,11 +254,10 @@ fn paramnet(a: ParamNetArgs) -> Result<()> {
 /// `run` turned into a decoder fine-tune of the finished model in `source`: its network, data
 /// recipe and encoding, which the fine-tune must share.
 fn decoder_finetune(mut run: ParamNetRun, source: &Path, kind: GarmentKind) -> Result<ParamNetRun> {
-    let path = source.join("run.json");
-    let bytes = std::fs::read(&path).map_err(|e| deepcloth::Error::io(&path, e))?;
-    let from: ParamNetRun = serde_json::from_slice(&bytes).map_err(|e| {
-        deepcloth::Error::InvalidArgument(format!("{}: not a ParamNet run: {e}", path.display()))
-    })?;
+    let (from, weights): (ParamNetRun, _) = deepcloth_nets::train_loop::load_run(
+        source,
+        "--decoder-of takes a finished ParamNet model folder",
+    )?;
     if from.data.kind != kind.name() {
         return Err(deepcloth::Error::InvalidArgument(format!(
             "--decoder-of {}: a {} model, not {}",
@@ -275,7 +274,7 @@ fn decoder_finetune(mut run: ParamNetRun, source: &Path, kind: GarmentKind) -> R
     run.train.pca_share = from.train.pca_share;
     run.decoder_of = Some(DecoderFinetune {
         model: source.to_path_buf(),
-        model_sha256: deepcloth_nets::infernet_train::file_sha256(&source.join("model.bpk"))?,
+        model_sha256: deepcloth_nets::infernet_train::file_sha256(&weights)?,
     });
     Ok(run)
 }

@@ -106,6 +106,18 @@ pub struct InferNetRun {
     pub style_model: PathBuf,
     /// sha256 of its `model.bpk`: a resume against other latents is refused.
     pub style_model_sha256: String,
+    /// The trained InferNet whose weights the run starts from (`None`: fresh weights).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub init_from: Option<WarmStart>,
+}
+
+/// A trained InferNet a run starts from: the same network, targets of the same encoder.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct WarmStart {
+    /// Its run folder.
+    pub model: PathBuf,
+    /// sha256 of its `model.bpk` when the run began.
+    pub model_sha256: String,
 }
 
 /// Metres to the units the signed distance is fed in: garments sit centimetres off the body,
@@ -262,6 +274,40 @@ pub fn check_style_model(
         ));
     }
     Ok(())
+}
+
+/// `net` with the weights of `warm`, refused unless it is the file the run began from, the
+/// same network predicting the same thing, trained on latents of `style`'s encoder.
+fn warm_start(
+    warm: &WarmStart,
+    run: &InferNetRun,
+    style: &StyleModel,
+    net: InferNet,
+) -> Result<InferNet> {
+    let (from, path): (InferNetRun, _) = load_run(
+        &warm.model,
+        "give --init-from a finished `deepcloth train infernet` run folder",
+    )?;
+    if file_sha256(&path)? != warm.model_sha256 {
+        return Err(NetError::run(
+            &warm.model,
+            "its model.bpk is not the one the run started from",
+        ));
+    }
+    if from.net != run.net || from.target() != run.target() {
+        return Err(NetError::run(
+            &warm.model,
+            format!(
+                "another network ({:?}, predicting {:?}) than the run's ({:?}, predicting {:?})",
+                from.net,
+                from.target(),
+                run.net,
+                run.target()
+            ),
+        ));
+    }
+    check_style_model(&warm.model, &from, &run.style_model, style)?;
+    load_weights(net, &path)
 }
 
 /// sha256 of a file, hex.
@@ -443,7 +489,11 @@ pub fn train(
     }
     let ad = device.clone().autodiff();
     ad.seed(run.train.seed);
-    let (net, optim, state) = open_run(dir, run, run.net.init(&ad), resume)?;
+    let mut init = run.net.init(&ad);
+    if let Some(warm) = &run.init_from {
+        init = warm_start(warm, run, style, init)?;
+    }
+    let (net, optim, state) = open_run(dir, run, init, resume)?;
     let mut task = InferNetTask {
         run,
         entries,

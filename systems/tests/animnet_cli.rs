@@ -253,6 +253,11 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
     // InferNet on scans of the same frames, against the shipped lower ParamNet's latents: a
     // few steps run, and its evaluation reports each occlusion beside ParamNet's own.
     let infer = root.join("infernet");
+    let paramnet_lower = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../assets/models/paramnet_lower")
+        .to_str()
+        .unwrap()
+        .to_string();
     run(&[
         "train",
         "infernet",
@@ -261,10 +266,7 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
         "--kind",
         "lower",
         "--style-model",
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../assets/models/paramnet_lower")
-            .to_str()
-            .unwrap(),
+        &paramnet_lower,
         "--out",
         infer.to_str().unwrap(),
         "--steps",
@@ -315,14 +317,14 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
     // is refused naming the file.
     let scan = root.join("scan.obj");
     write_scan(&scan, "style/lower_train_0000", 10);
-    let infer_args_with = |extra: &[&str]| -> serde_json::Value {
+    let infer_model_with = |model: &Path, extra: &[&str]| -> serde_json::Value {
         let out = root.join("inferred.obj");
         let mut args = vec![
             "infer",
             "--scan",
             scan.to_str().unwrap(),
             "--model",
-            infer.to_str().unwrap(),
+            model.to_str().unwrap(),
             "--out",
             out.to_str().unwrap(),
             "--json",
@@ -332,6 +334,7 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
         assert!(out.exists());
         line
     };
+    let infer_args_with = |extra: &[&str]| infer_model_with(&infer, extra);
     let infer_args = |extra: &[&str]| -> serde_json::Value {
         let mut args = vec!["--bvh", "01_01", "--frame", "10"];
         args.extend_from_slice(extra);
@@ -349,6 +352,63 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
         edited["style"][0].as_f64().unwrap(),
     );
     assert!((b - a - 2.0).abs() < 1e-3, "{a} -> {b}");
+    // A warm start from the run: one step at a vanishing rate gives its style back, and a
+    // warm start of another network is refused naming the source run.
+    let warm = root.join("infernet_warm");
+    let warm_args = |out: &Path, extra: &[&str]| -> Vec<String> {
+        let mut args: Vec<String> = [
+            "train",
+            "infernet",
+            "--data",
+            d,
+            "--kind",
+            "lower",
+            "--steps",
+            "1",
+            "--batch",
+            "2",
+            "--points",
+            "256",
+            "--val-samples",
+            "2",
+            "--lr",
+            "1e-9",
+            "--init-from",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        args.push(infer.to_str().unwrap().into());
+        args.extend([
+            "--style-model".into(),
+            paramnet_lower.clone(),
+            "--out".into(),
+        ]);
+        args.push(out.to_str().unwrap().into());
+        args.extend(extra.iter().map(|s| s.to_string()));
+        args
+    };
+    let args = warm_args(&warm, &[]);
+    run(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    let warmed = infer_model_with(&warm, &["--bvh", "01_01", "--frame", "10"]);
+    let gap: f64 = (0..plain["style"].as_array().unwrap().len())
+        .map(|k| (warmed["style"][k].as_f64().unwrap() - plain["style"][k].as_f64().unwrap()).abs())
+        .fold(0.0, f64::max);
+    assert!(gap < 1e-3, "the warm start moved the style by {gap}");
+    let refused = Command::new(BIN)
+        .args(warm_args(
+            &root.join("never_warm"),
+            &["--features", "position"],
+        ))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        !refused.status.success()
+            && stderr.contains("another network")
+            && stderr.contains("infernet"),
+        "{stderr}"
+    );
     // `--animate`: the rebuilt garment runs through the runtime with the shipped AnimNet.
     let anim_glb = root.join("inferred.glb");
     let shipped_anim = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models/animnet");

@@ -20,7 +20,8 @@ use deepcloth_nets::StyleModel;
 use deepcloth_nets::animnet_train::AnimDataRecipe;
 use deepcloth_nets::infernet::{InferNetConfig, ScanFeatures};
 use deepcloth_nets::infernet_train::{
-    InferMetricsLine, InferModel, InferNetRun, InferTarget, ScanRecipe, file_sha256, train,
+    InferMetricsLine, InferModel, InferNetRun, InferTarget, ScanRecipe, WarmStart, file_sha256,
+    train,
 };
 use deepcloth_nets::train_loop::read_metrics;
 use std::collections::BTreeMap;
@@ -52,6 +53,10 @@ pub struct TrainInferNetArgs {
     /// What it predicts: `latent` (ParamNet's z, the paper's) or `style` (the PCA parameters).
     #[arg(long, default_value = "latent", value_parser = parse_target)]
     pub target: InferTarget,
+    /// Start from this finished InferNet run's weights (the same network and targets) instead
+    /// of fresh ones: a longer schedule or new scans without repeating the first run.
+    #[arg(long)]
+    pub init_from: Option<PathBuf>,
 }
 
 fn parse_target(s: &str) -> std::result::Result<InferTarget, String> {
@@ -127,6 +132,13 @@ pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
         data,
         style_model_sha256: file_sha256(&style_model.join("model.bpk"))?,
         style_model,
+        init_from: match &a.init_from {
+            Some(dir) => Some(WarmStart {
+                model: dir.clone(),
+                model_sha256: file_sha256(&dir.join("model.bpk"))?,
+            }),
+            None => None,
+        },
     };
     run.net
         .validate()

@@ -8,6 +8,7 @@
 use crate::animnet_train::{AnimDataRecipe, AnimEntries, AnimNetTrainConfig, Entry, batch_entries};
 use crate::error::{NetError, Result};
 use crate::infernet::{InferNet, InferNetConfig, ScanFeatures, infernet_loss};
+use crate::paramnet_train::DecoderFinetune;
 use crate::style_model::StyleModel;
 use crate::train_loop::{
     RunPacing, StepReport, TrainState, TrainTask, load_run, load_weights, open_run, run_steps,
@@ -258,13 +259,12 @@ pub fn check_style_model(
     style_dir: &Path,
     style: &StyleModel,
 ) -> Result<()> {
-    let same_encoder = file_sha256(&style_dir.join("model.bpk"))? == run.style_model_sha256
-        || style
-            .run
-            .decoder_of
-            .as_ref()
-            .is_some_and(|f| f.model_sha256 == run.style_model_sha256);
-    if !same_encoder {
+    let file = file_sha256(&style_dir.join("model.bpk"))?;
+    if !keeps_encoder_of(
+        &file,
+        style.run.decoder_of.as_ref(),
+        &run.style_model_sha256,
+    ) {
         return Err(NetError::run(
             dir,
             format!(
@@ -308,6 +308,14 @@ fn warm_start(
     }
     check_style_model(&warm.model, &from, &run.style_model, style)?;
     load_weights(net, &path)
+}
+
+/// Whether the ParamNet whose `model.bpk` has sha256 `file` (a decoder fine-tune when
+/// `decoder_of` is given) has the encoder of the one whose sha256 is `wanted`: it is that model,
+/// or a fine-tune of it, or of a fine-tune of it.
+fn keeps_encoder_of(file: &str, decoder_of: Option<&DecoderFinetune>, wanted: &str) -> bool {
+    file == wanted
+        || decoder_of.is_some_and(|f| f.model_sha256 == wanted || f.encoder_origin() == wanted)
 }
 
 /// sha256 of a file, hex.
@@ -514,6 +522,22 @@ pub fn train(
 mod tests {
     use super::*;
     use glam::Vec3;
+
+    #[test]
+    fn a_fine_tune_of_a_fine_tune_keeps_the_first_encoder() {
+        let tune = |model: &str, encoder: Option<&str>| DecoderFinetune {
+            model: PathBuf::from("m"),
+            model_sha256: model.into(),
+            encoder_sha256: encoder.map(Into::into),
+        };
+        // `a` trained the encoder, `b` fine-tuned its decoder, `c` fine-tuned `b`'s.
+        assert!(keeps_encoder_of("a", None, "a"));
+        assert!(keeps_encoder_of("b", Some(&tune("a", None)), "a"));
+        assert!(keeps_encoder_of("c", Some(&tune("b", Some("a"))), "a"));
+        assert!(keeps_encoder_of("c", Some(&tune("b", Some("a"))), "b"));
+        assert!(!keeps_encoder_of("x", None, "a"));
+        assert!(!keeps_encoder_of("c", Some(&tune("b", Some("x"))), "a"));
+    }
 
     #[test]
     fn skinned_scans_are_drawn_at_their_share_and_old_recipes_keep_their_draws() {

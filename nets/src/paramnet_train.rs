@@ -79,6 +79,17 @@ pub struct DecoderFinetune {
     pub model: PathBuf,
     /// sha256 of its `model.bpk`: a resume against another encoder is refused.
     pub model_sha256: String,
+    /// sha256 of the `model.bpk` that trained the encoder, where `model` is itself a decoder
+    /// fine-tune (left out of `run.json` otherwise: then it is `model_sha256`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub encoder_sha256: Option<String>,
+}
+
+impl DecoderFinetune {
+    /// sha256 of the `model.bpk` that trained the encoder this fine-tune keeps.
+    pub fn encoder_origin(&self) -> &str {
+        self.encoder_sha256.as_deref().unwrap_or(&self.model_sha256)
+    }
 }
 
 impl Default for ParamNetTrainConfig {

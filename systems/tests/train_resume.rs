@@ -180,6 +180,33 @@ fn decoder_finetune_keeps_the_encoder(dir: &Path, source: &Path, data: &Path) {
         run(&eval, &tuned),
         "the decoder did not learn"
     );
+    // A fine-tune of the fine-tune keeps the first model's encoder and says whose it is.
+    let again = dir.join("tuned_again");
+    let mut b = a.clone();
+    b[13] = tuned.clone().into();
+    b.extend(["--out".into(), again.clone().into()]);
+    let out = Command::new(BIN).args(&b).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        run(&encode, source),
+        run(&encode, &again),
+        "the encoder moved"
+    );
+    let decoder_of = |model: &Path| -> serde_json::Value {
+        let json: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(model.join("run.json")).unwrap()).unwrap();
+        json["decoder_of"].clone()
+    };
+    assert!(decoder_of(&tuned).get("encoder_sha256").is_none());
+    assert_eq!(
+        decoder_of(&again)["encoder_sha256"],
+        decoder_of(&tuned)["model_sha256"],
+        "the second fine-tune does not name the first model's encoder"
+    );
 
     let mut wrong = a.clone();
     wrong[3] = "upper".into();

@@ -266,6 +266,10 @@ fn decoder_finetune(mut run: ParamNetRun, source: &Path, kind: GarmentKind) -> R
             kind.name()
         )));
     }
+    let encoder_sha256 = from
+        .decoder_of
+        .as_ref()
+        .map(|f| f.encoder_origin().to_owned());
     run.net = from.net;
     run.data = from.data;
     run.train.encoding = from.train.encoding;
@@ -275,6 +279,7 @@ fn decoder_finetune(mut run: ParamNetRun, source: &Path, kind: GarmentKind) -> R
     run.decoder_of = Some(DecoderFinetune {
         model: source.to_path_buf(),
         model_sha256: deepcloth_nets::infernet_train::file_sha256(&weights)?,
+        encoder_sha256,
     });
     Ok(run)
 }

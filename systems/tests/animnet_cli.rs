@@ -258,26 +258,37 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
         .to_str()
         .unwrap()
         .to_string();
-    run(&[
-        "train",
-        "infernet",
-        "--data",
-        d,
-        "--kind",
-        "lower",
-        "--style-model",
-        &paramnet_lower,
-        "--out",
-        infer.to_str().unwrap(),
-        "--steps",
-        "3",
-        "--batch",
-        "2",
-        "--points",
-        "256",
-        "--val-samples",
-        "2",
-    ]);
+    // The arguments of a tiny InferNet run into `out` against the shipped lower ParamNet.
+    let train_infernet = |out: &Path, steps: &str, extra: &[&str]| -> Vec<String> {
+        [
+            "train",
+            "infernet",
+            "--data",
+            d,
+            "--kind",
+            "lower",
+            "--style-model",
+            paramnet_lower.as_str(),
+            "--steps",
+            steps,
+            "--batch",
+            "2",
+            "--points",
+            "256",
+            "--val-samples",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+        ]
+        .iter()
+        .chain(extra)
+        .map(|s| s.to_string())
+        .collect()
+    };
+    fn strs(args: &[String]) -> Vec<&str> {
+        args.iter().map(String::as_str).collect()
+    }
+    run(&strs(&train_infernet(&infer, "3", &[])));
     let lines: Vec<serde_json::Value> = run(&[
         "eval",
         "infernet",
@@ -356,40 +367,11 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
     // warm start of another network is refused naming the source run.
     let warm = root.join("infernet_warm");
     let warm_args = |out: &Path, extra: &[&str]| -> Vec<String> {
-        let mut args: Vec<String> = [
-            "train",
-            "infernet",
-            "--data",
-            d,
-            "--kind",
-            "lower",
-            "--steps",
-            "1",
-            "--batch",
-            "2",
-            "--points",
-            "256",
-            "--val-samples",
-            "2",
-            "--lr",
-            "1e-9",
-            "--init-from",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-        args.push(infer.to_str().unwrap().into());
-        args.extend([
-            "--style-model".into(),
-            paramnet_lower.clone(),
-            "--out".into(),
-        ]);
-        args.push(out.to_str().unwrap().into());
-        args.extend(extra.iter().map(|s| s.to_string()));
-        args
+        let mut e = vec!["--lr", "1e-9", "--init-from", infer.to_str().unwrap()];
+        e.extend_from_slice(extra);
+        train_infernet(out, "1", &e)
     };
-    let args = warm_args(&warm, &[]);
-    run(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    run(&strs(&warm_args(&warm, &[])));
     let warmed = infer_model_with(&warm, &["--bvh", "01_01", "--frame", "10"]);
     let gap: f64 = (0..plain["style"].as_array().unwrap().len())
         .map(|k| (warmed["style"][k].as_f64().unwrap() - plain["style"][k].as_f64().unwrap()).abs())

@@ -366,8 +366,13 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
     // A warm start from the run: one step at a vanishing rate gives its style back, and a
     // warm start of another network is refused naming the source run.
     let warm = root.join("infernet_warm");
+    let source = root.join("infernet_source");
+    std::fs::create_dir_all(&source).unwrap();
+    for f in ["run.json", "model.bpk"] {
+        std::fs::copy(infer.join(f), source.join(f)).unwrap();
+    }
     let warm_args = |out: &Path, extra: &[&str]| -> Vec<String> {
-        let mut e = vec!["--lr", "1e-9", "--init-from", infer.to_str().unwrap()];
+        let mut e = vec!["--lr", "1e-9", "--init-from", source.to_str().unwrap()];
         e.extend_from_slice(extra);
         train_infernet(out, "1", &e)
     };
@@ -388,9 +393,12 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
     assert!(
         !refused.status.success()
             && stderr.contains("another network")
-            && stderr.contains("infernet"),
+            && stderr.contains("infernet_source"),
         "{stderr}"
     );
+    // A resume reads its checkpoint, not the warm start's source, which may be gone.
+    std::fs::remove_dir_all(&source).unwrap();
+    run(&strs(&warm_args(&warm, &["--resume"])));
     // `--animate`: the rebuilt garment runs through the runtime with the shipped AnimNet.
     let anim_glb = root.join("inferred.glb");
     let shipped_anim = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models/animnet");

@@ -36,6 +36,16 @@ fn args<'a>(out: &'a Path, data: &'a Path) -> Vec<std::ffi::OsString> {
     v
 }
 
+/// Runs the CLI with `args`, failing the test with its stderr unless it succeeds.
+fn succeed(args: &[std::ffi::OsString]) {
+    let out = Command::new(BIN).args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 /// Metrics lines without their wall-clock field.
 fn metrics(run: &Path) -> Vec<String> {
     std::fs::read_to_string(run.join("metrics.jsonl"))
@@ -82,12 +92,7 @@ fn killed_run_resumes_to_the_same_end() {
     );
     let mut again = args(&killed, &data);
     again.push("--resume".into());
-    let out = Command::new(BIN).args(&again).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeed(&again);
     assert!(killed.join("model.bpk").exists() && killed.join("loss.png").exists());
     let (a, b) = (metrics(&whole), metrics(&killed));
     assert_eq!(a.len(), 3, "{a:?}");
@@ -142,12 +147,7 @@ fn decoder_finetune_keeps_the_encoder(dir: &Path, source: &Path, data: &Path) {
     ]);
     let mut ok = a.clone();
     ok.extend(["--out".into(), tuned.clone().into()]);
-    let out = Command::new(BIN).args(&ok).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeed(&ok);
     assert_eq!(
         std::fs::read(source.join("pca.json")).unwrap(),
         std::fs::read(tuned.join("pca.json")).unwrap(),
@@ -185,12 +185,7 @@ fn decoder_finetune_keeps_the_encoder(dir: &Path, source: &Path, data: &Path) {
     let mut b = a.clone();
     b[13] = tuned.clone().into();
     b.extend(["--out".into(), again.clone().into()]);
-    let out = Command::new(BIN).args(&b).output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    succeed(&b);
     assert_eq!(
         run(&encode, source),
         run(&encode, &again),

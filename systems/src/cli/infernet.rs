@@ -96,6 +96,24 @@ fn open_sets<'m>(
         .collect()
 }
 
+/// The warm start from the run folder `source`. A resume is compared with the stored run, so it
+/// takes the sha256 the run began with: the source may have changed or gone since.
+fn warm_start(source: &std::path::Path, out: &std::path::Path, resume: bool) -> Result<WarmStart> {
+    let stored = resume
+        .then(|| std::fs::read(out.join("run.json")).ok())
+        .flatten()
+        .and_then(|b| serde_json::from_slice::<InferNetRun>(&b).ok())
+        .and_then(|r| r.init_from)
+        .filter(|w| w.model == source);
+    match stored {
+        Some(w) => Ok(w),
+        None => Ok(WarmStart {
+            model: source.to_path_buf(),
+            model_sha256: file_sha256(&source.join("model.bpk"))?,
+        }),
+    }
+}
+
 /// Runs `train infernet`.
 pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
     a.training.check()?;
@@ -133,10 +151,7 @@ pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
         style_model_sha256: file_sha256(&style_model.join("model.bpk"))?,
         style_model,
         init_from: match &a.init_from {
-            Some(dir) => Some(WarmStart {
-                model: dir.clone(),
-                model_sha256: file_sha256(&dir.join("model.bpk"))?,
-            }),
+            Some(dir) => Some(warm_start(dir, &a.training.run.out, a.training.run.resume)?),
             None => None,
         },
     };

@@ -139,6 +139,21 @@ fn a_sampled_dataset_gives_animnet_samples_that_read_back_to_its_frames() {
         assert!(mean_gap(&world, &direct) < 1e-5, "{name}");
     }
 
+    // A garment made afresh for another wearer: on its own wearer it is the stored one; on a
+    // heavier body it is another (not refused: the stored garment is of its own wearer).
+    let seq = data.read(all[0]).unwrap();
+    let worn = data.garment(seq.garment, &seq.shape).unwrap().clone();
+    let again = data.garment_on(seq.garment, &seq.shape).unwrap();
+    assert_eq!(again.prep.rest, worn.prep.rest);
+    assert_eq!(again.rest.data, worn.rest.data);
+    let heavier = deepcloth::body::MacroParams {
+        weight: (seq.shape.weight + 0.4).min(1.0),
+        ..seq.shape
+    };
+    let made = data.garment_on(seq.garment, &heavier).unwrap();
+    assert_eq!(data.bodies[made.body].0, heavier);
+    assert_ne!(made.rest.data, worn.rest.data);
+
     // With motion, the body input carries the motion maps after the same normals: zero at
     // the first frame (nothing before it), what the poses before give later.
     let seq = data.read(all[0]).unwrap();

@@ -82,10 +82,28 @@ pub enum InferTarget {
     Style,
 }
 
+/// Which garment's latent is a scan's target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TargetBody {
+    /// The garment as worn in the scan, on its wearer's shape (body-UV kinds: their maps are
+    /// offsets from the body, so the latent is nearly the same on every shape).
+    Worn,
+    /// The same style made for the default body: a skirt's map holds positions, and ParamNet's
+    /// skirt space is of the default body, so a skirt worn on another shape has no latent of
+    /// its own there.
+    Default,
+}
+
 impl InferNetRun {
     /// What the network predicts.
     pub fn target(&self) -> InferTarget {
         self.target.unwrap_or(InferTarget::Latent)
+    }
+
+    /// Whose latent a scan's target is.
+    pub fn target_body(&self) -> TargetBody {
+        self.target_body.unwrap_or(TargetBody::Worn)
     }
 }
 
@@ -107,6 +125,9 @@ pub struct InferNetRun {
     pub style_model: PathBuf,
     /// sha256 of its `model.bpk`: a resume against other latents is refused.
     pub style_model_sha256: String,
+    /// Whose latent a scan's target is; `None` (runs made before this field) is the worn one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_body: Option<TargetBody>,
     /// The trained InferNet whose weights the run starts from (`None`: fresh weights).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub init_from: Option<WarmStart>,
@@ -294,15 +315,21 @@ fn warm_start(
             "its model.bpk is not the one the run started from",
         ));
     }
-    if from.net != run.net || from.target() != run.target() {
+    if from.net != run.net
+        || from.target() != run.target()
+        || from.target_body() != run.target_body()
+    {
         return Err(NetError::run(
             &warm.model,
             format!(
-                "another network ({:?}, predicting {:?}) than the run's ({:?}, predicting {:?})",
+                "another network ({:?}, predicting {:?} of the {:?} garment) than the run's \
+                 ({:?}, predicting {:?} of the {:?} garment)",
                 from.net,
                 from.target(),
+                from.target_body(),
                 run.net,
-                run.target()
+                run.target(),
+                run.target_body()
             ),
         ));
     }
@@ -332,6 +359,7 @@ pub fn file_sha256(path: &Path) -> Result<String> {
 pub fn garment_latents(
     entries: &mut AnimEntries<'_, '_>,
     style: &StyleModel,
+    body: TargetBody,
 ) -> Result<HashMap<(usize, usize), Vec<f32>>> {
     let mut out = HashMap::new();
     let all: Vec<Entry> = entries.train.iter().chain(&entries.val).copied().collect();
@@ -341,8 +369,13 @@ pub fn garment_latents(
             continue;
         }
         let seq = entries.data[d].read(s)?;
-        let garment = entries.data[d].garment(g, &seq.shape)?;
-        let z = style.encode(&[&garment.rest])?.remove(0);
+        // The worn garment is prepared (and cached) either way: the scans are made of it.
+        let worn = entries.data[d].garment(g, &seq.shape)?.rest.clone();
+        let rest = match body {
+            TargetBody::Worn => worn,
+            TargetBody::Default => entries.data[d].garment_on(g, &Default::default())?.rest,
+        };
+        let z = style.encode(&[&rest])?.remove(0);
         out.insert((d, g), z);
     }
     Ok(out)
@@ -479,7 +512,7 @@ pub fn train(
         ));
     }
     let mut entries = AnimEntries::new(data, kind, run.train.val_samples, run.train.seed)?;
-    let mut latents = garment_latents(&mut entries, style)?;
+    let mut latents = garment_latents(&mut entries, style, run.target_body())?;
     if run.target() == InferTarget::Style {
         for z in latents.values_mut() {
             *z = style.style(z);

@@ -258,7 +258,19 @@ impl<'m> AnimDataset<'m> {
         self.garments.get(&g)
     }
 
+    /// Garment `g`'s style or outfit piece prepared afresh on body `shape`, not cached and not
+    /// checked against the stored garment (which is of its own wearer): the garment as it is
+    /// made for another wearer. A skirt's map holds positions, so ParamNet's skirt space is of
+    /// the body it was trained on, and this is a worn skirt's style in that space.
+    pub fn garment_on(&mut self, g: usize, shape: &MacroParams) -> Result<AnimGarment> {
+        self.prepare(g, shape, false)
+    }
+
     fn prepare_garment(&mut self, g: usize, shape: &MacroParams) -> Result<AnimGarment> {
+        self.prepare(g, shape, true)
+    }
+
+    fn prepare(&mut self, g: usize, shape: &MacroParams, checked: bool) -> Result<AnimGarment> {
         let rec =
             self.manifest.garments.get(g).cloned().ok_or_else(|| {
                 Error::InvalidArgument(format!("the manifest has no garment {g}"))
@@ -307,7 +319,7 @@ impl<'m> AnimDataset<'m> {
                 format!("`{unit}` prepares no garment of that name"),
             ));
         };
-        if drift > 1e-5 {
+        if checked && drift > 1e-5 {
             return Err(Error::GarmentChanged {
                 path: file,
                 garment: unit.to_string(),

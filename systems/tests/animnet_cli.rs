@@ -382,19 +382,50 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
         .map(|k| (warmed["style"][k].as_f64().unwrap() - plain["style"][k].as_f64().unwrap()).abs())
         .fold(0.0, f64::max);
     assert!(gap < 1e-3, "the warm start moved the style by {gap}");
-    let refused = Command::new(BIN)
-        .args(warm_args(
-            &root.join("never_warm"),
-            &["--features", "position"],
-        ))
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&refused.stderr);
+    for other in [["--features", "position"], ["--target-body", "default"]] {
+        let refused = Command::new(BIN)
+            .args(warm_args(&root.join("never_warm"), &other))
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&refused.stderr);
+        assert!(
+            !refused.status.success()
+                && stderr.contains("another network")
+                && stderr.contains("infernet_source"),
+            "{other:?}: {stderr}"
+        );
+    }
+    // Targets of the style made for the default body: kept in `run.json` (a run of worn
+    // targets leaves the field out) and what the evaluation measures against.
+    let on_default = root.join("infernet_default");
+    run(&strs(&train_infernet(
+        &on_default,
+        "1",
+        &["--target-body", "default"],
+    )));
+    let run_json = |dir: &Path| std::fs::read_to_string(dir.join("run.json")).unwrap();
+    assert!(run_json(&on_default).contains("\"target_body\": \"default\""));
+    assert!(!run_json(&infer).contains("target_body"));
+    let against: Vec<serde_json::Value> = run(&[
+        "eval",
+        "infernet",
+        "--data",
+        d,
+        "--split",
+        "all",
+        "--model",
+        on_default.to_str().unwrap(),
+        "--frames",
+        "1",
+        "--max-sequences",
+        "1",
+    ])
+    .lines()
+    .map(|l| serde_json::from_str(l).unwrap())
+    .collect();
     assert!(
-        !refused.status.success()
-            && stderr.contains("another network")
-            && stderr.contains("infernet_source"),
-        "{stderr}"
+        against.len() == 9 && against.iter().all(|l| l["reference"] == "default_body"),
+        "{against:?}"
     );
     // A resume reads its checkpoint, not the warm start's source, which may be gone.
     std::fs::remove_dir_all(&source).unwrap();
@@ -639,9 +670,18 @@ fn an_untrained_skirt_model_is_skinning_in_eval_and_in_the_deformer() {
 }
 
 #[test]
-fn the_shipped_infernet_gives_an_unseen_style_back_from_its_scans() {
+fn the_shipped_infernets_give_unseen_styles_back_from_their_scans() {
+    shipped_infernet_gives_back("style/lower_test_0001", "lower");
+    shipped_infernet_gives_back("style/skirt_test_0007", "skirt");
+}
+
+/// A held-out test style of `kind` simulated on the first frames of 01_01: its scans, at each
+/// occlusion, give the garment back within the 8 mm chamfer (with a margin for one
+/// garment), and better than projecting the scan onto the body does (body-UV kinds); `infer`
+/// finds the shipped model by the scan's kind.
+fn shipped_infernet_gives_back(style: &str, kind: &str) {
     let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let root = std::env::temp_dir().join(format!("dc-shipped-infer-{}", std::process::id()));
+    let root = std::env::temp_dir().join(format!("dc-shipped-infer-{kind}-{}", std::process::id()));
     std::fs::create_dir_all(&root).unwrap();
     let in_repo = |args: &[&str]| -> String {
         let out = Command::new(BIN)
@@ -656,11 +696,7 @@ fn the_shipped_infernet_gives_an_unseen_style_back_from_its_scans() {
         );
         String::from_utf8(out.stdout).unwrap()
     };
-    // A held-out test style simulated on the first frames of 01_01: its scans, at each
-    // occlusion, give the garment back within the 8 mm chamfer (with a margin for one
-    // garment), and better than projecting the scan onto the body does.
     let data = root.join("data");
-    let style = "style/lower_test_0001";
     in_repo(&[
         "dataset",
         "--out",
@@ -674,6 +710,7 @@ fn the_shipped_infernet_gives_an_unseen_style_back_from_its_scans() {
         "--seed",
         "9",
     ]);
+    let model = format!("assets/models/infernet_{kind}");
     let lines: Vec<serde_json::Value> = in_repo(&[
         "eval",
         "infernet",
@@ -682,28 +719,28 @@ fn the_shipped_infernet_gives_an_unseen_style_back_from_its_scans() {
         "--split",
         "all",
         "--model",
-        "assets/models/infernet_lower",
+        &model,
         "--frames",
         "2",
     ])
     .lines()
     .map(|l| serde_json::from_str(l).unwrap())
     .collect();
-    let chamfer = |source: &str, occ: f64| -> f64 {
+    let chamfer = |source: &str, occ: f64| -> Option<f64> {
         lines
             .iter()
             .find(|l| l["source"] == source && l["occlusion"].as_f64() == Some(occ))
             .and_then(|l| l["chamfer_mm"].as_f64())
-            .unwrap_or_else(|| panic!("no {source} line at {occ}: {lines:?}"))
     };
     for occ in [0.0, 0.15, 0.3] {
-        let (inferred, direct) = (chamfer("infernet", occ), chamfer("direct_projection", occ));
+        let inferred = chamfer("infernet", occ)
+            .unwrap_or_else(|| panic!("no InferNet line at {occ}: {lines:?}"));
+        let direct = chamfer("direct_projection", occ);
         assert!(
-            inferred < 10.0 && inferred < direct,
-            "{style} at {occ}: InferNet {inferred:.1} mm, direct projection {direct:.1} mm"
+            inferred < 10.0 && direct.is_none_or(|d| inferred < d),
+            "{style} at {occ}: InferNet {inferred:.1} mm, direct projection {direct:?} mm"
         );
     }
-    // `infer` finds the shipped model by the scan's kind.
     let scan = root.join("scan.obj");
     write_scan(&scan, style, 30);
     let out = root.join("inferred.obj");
@@ -723,7 +760,7 @@ fn the_shipped_infernet_gives_an_unseen_style_back_from_its_scans() {
         .trim(),
     )
     .unwrap();
-    assert_eq!(line["kind"], "lower", "{line}");
+    assert_eq!(line["kind"], kind, "{line}");
     assert_eq!(line["points_read"], 2048, "{line}");
     assert!(out.exists());
     std::fs::remove_dir_all(root).ok();

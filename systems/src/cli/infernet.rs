@@ -20,8 +20,8 @@ use deepcloth_nets::StyleModel;
 use deepcloth_nets::animnet_train::AnimDataRecipe;
 use deepcloth_nets::infernet::{InferNetConfig, ScanFeatures};
 use deepcloth_nets::infernet_train::{
-    InferMetricsLine, InferModel, InferNetRun, InferTarget, ScanRecipe, WarmStart, file_sha256,
-    train,
+    InferMetricsLine, InferModel, InferNetRun, InferTarget, ScanRecipe, TargetBody, WarmStart,
+    file_sha256, train,
 };
 use deepcloth_nets::train_loop::read_metrics;
 use std::collections::BTreeMap;
@@ -53,6 +53,11 @@ pub struct TrainInferNetArgs {
     /// What it predicts: `latent` (ParamNet's z, the paper's) or `style` (the PCA parameters).
     #[arg(long, default_value = "latent", value_parser = parse_target)]
     pub target: InferTarget,
+    /// Whose latent a scan's target is: `worn` (the garment on the scan's body) or `default`
+    /// (the same style made for the default body; for skirts, whose ParamNet space is of that
+    /// body).
+    #[arg(long, default_value = "worn", value_parser = parse_target_body)]
+    pub target_body: TargetBody,
     /// Start from this finished InferNet run's weights (the same network and targets) instead
     /// of fresh ones: a longer schedule or new scans without repeating the first run.
     #[arg(long)]
@@ -64,6 +69,14 @@ fn parse_target(s: &str) -> std::result::Result<InferTarget, String> {
         "latent" => Ok(InferTarget::Latent),
         "style" => Ok(InferTarget::Style),
         _ => Err(format!("`{s}`: give latent or style")),
+    }
+}
+
+fn parse_target_body(s: &str) -> std::result::Result<TargetBody, String> {
+    match s {
+        "worn" => Ok(TargetBody::Worn),
+        "default" => Ok(TargetBody::Default),
+        _ => Err(format!("`{s}`: worn or default")),
     }
 }
 
@@ -141,6 +154,7 @@ pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
     let run = InferNetRun {
         net: InferNetConfig::new(latent).with_features(Some(a.features)),
         target: Some(a.target),
+        target_body: (a.target_body != TargetBody::Worn).then_some(a.target_body),
         train: a.training.train_config(),
         scans: ScanRecipe {
             points: a.points,
@@ -282,10 +296,20 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
     }
     // The baseline a scan must beat: one latent for every scan, the mean of the evaluated
     // garments' own (which favours the baseline: it has seen them).
+    // What a scan is measured against: the garment as worn, or its style on the default body
+    // (the run's targets). The worn one is prepared either way: the scans are made of it.
+    let target_body = run.target_body();
+    let reference = |set: &mut AnimDataset, seq: &deepcloth::dataset::Sequence| {
+        let worn = set.garment(seq.garment, &seq.shape)?.clone();
+        match target_body {
+            TargetBody::Worn => Ok::<_, deepcloth::Error>(worn),
+            TargetBody::Default => set.garment_on(seq.garment, &Default::default()),
+        }
+    };
     let mut mean = vec![0f32; style.run.net.latent];
     for &(d, i) in &seqs {
         let seq = sets[d].read(i)?;
-        let garment = sets[d].garment(seq.garment, &seq.shape)?;
+        let garment = reference(&mut sets[d], &seq)?;
         let z = style.encode(&[&garment.rest])?.remove(0);
         for (m, v) in mean.iter_mut().zip(z) {
             *m += v / seqs.len() as f32;
@@ -298,7 +322,7 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
     let bar = indicatif::ProgressBar::new(seqs.len() as u64);
     for (k, &(d, i)) in seqs.iter().enumerate() {
         let seq = sets[d].read(i)?;
-        let garment = sets[d].garment(seq.garment, &seq.shape)?.clone();
+        let garment = reference(&mut sets[d], &seq)?;
         let body = sets[d].bodies[garment.body].1.clone();
         let mapper = RestMapper::new(&model, &body, MapResolution::from_texels(style.res())?)?;
         let mut add = |key: String,
@@ -368,6 +392,9 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
             "v2v_p95_mm": m(1),
             "chamfer_mm": m(2),
         });
+        if target_body == TargetBody::Default {
+            line["reference"] = "default_body".into();
+        }
         match key.split_once('/') {
             Some((source, occ)) => {
                 line["source"] = source.into();

@@ -294,18 +294,18 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
             a.split, run.data.kind
         )));
     }
-    // The baseline a scan must beat: one latent for every scan, the mean of the evaluated
-    // garments' own (which favours the baseline: it has seen them).
     // What a scan is measured against: the garment as worn, or its style on the default body
     // (the run's targets). The worn one is prepared either way: the scans are made of it.
     let target_body = run.target_body();
     let reference = |set: &mut AnimDataset, seq: &deepcloth::dataset::Sequence| {
-        let worn = set.garment(seq.garment, &seq.shape)?.clone();
+        let worn = set.garment(seq.garment, &seq.shape)?;
         match target_body {
-            TargetBody::Worn => Ok::<_, deepcloth::Error>(worn),
+            TargetBody::Worn => Ok::<_, deepcloth::Error>(worn.clone()),
             TargetBody::Default => set.garment_on(seq.garment, &Default::default()),
         }
     };
+    // The baseline a scan must beat: one latent for every scan, the mean of the evaluated
+    // garments' own (which favours the baseline: it has seen them).
     let mut mean = vec![0f32; style.run.net.latent];
     for &(d, i) in &seqs {
         let seq = sets[d].read(i)?;

@@ -289,23 +289,27 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
         args.iter().map(String::as_str).collect()
     }
     run(&strs(&train_infernet(&infer, "3", &[])));
-    let lines: Vec<serde_json::Value> = run(&[
-        "eval",
-        "infernet",
-        "--data",
-        d,
-        "--split",
-        "all",
-        "--model",
-        infer.to_str().unwrap(),
-        "--frames",
-        "1",
-        "--max-sequences",
-        "1",
-    ])
-    .lines()
-    .map(|l| serde_json::from_str(l).unwrap())
-    .collect();
+    // `eval infernet` of a tiny run on one frame of one sequence, a JSON value a line.
+    let eval_tiny = |model: &Path| -> Vec<serde_json::Value> {
+        run(&[
+            "eval",
+            "infernet",
+            "--data",
+            d,
+            "--split",
+            "all",
+            "--model",
+            model.to_str().unwrap(),
+            "--frames",
+            "1",
+            "--max-sequences",
+            "1",
+        ])
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+    };
+    let lines = eval_tiny(&infer);
     // Each of the three occlusions for InferNet and for the direct projection, and the three
     // references.
     assert_eq!(lines.len(), 9, "{lines:?}");
@@ -406,23 +410,7 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
     let run_json = |dir: &Path| std::fs::read_to_string(dir.join("run.json")).unwrap();
     assert!(run_json(&on_default).contains("\"target_body\": \"default\""));
     assert!(!run_json(&infer).contains("target_body"));
-    let against: Vec<serde_json::Value> = run(&[
-        "eval",
-        "infernet",
-        "--data",
-        d,
-        "--split",
-        "all",
-        "--model",
-        on_default.to_str().unwrap(),
-        "--frames",
-        "1",
-        "--max-sequences",
-        "1",
-    ])
-    .lines()
-    .map(|l| serde_json::from_str(l).unwrap())
-    .collect();
+    let against = eval_tiny(&on_default);
     assert!(
         against.len() == 9 && against.iter().all(|l| l["reference"] == "default_body"),
         "{against:?}"

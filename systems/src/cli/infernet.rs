@@ -306,11 +306,13 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
     };
     // The baseline a scan must beat: one latent for every scan, the mean of the evaluated
     // garments' own (which favours the baseline: it has seen them).
+    let mut references = Vec::with_capacity(seqs.len());
     let mut mean = vec![0f32; style.run.net.latent];
     for &(d, i) in &seqs {
         let seq = sets[d].read(i)?;
         let garment = reference(&mut sets[d], &seq)?;
         let z = style.encode(&[&garment.rest])?.remove(0);
+        references.push(garment);
         for (m, v) in mean.iter_mut().zip(z) {
             *m += v / seqs.len() as f32;
         }
@@ -322,7 +324,7 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
     let bar = indicatif::ProgressBar::new(seqs.len() as u64);
     for (k, &(d, i)) in seqs.iter().enumerate() {
         let seq = sets[d].read(i)?;
-        let garment = reference(&mut sets[d], &seq)?;
+        let garment = &references[k];
         let body = sets[d].bodies[garment.body].1.clone();
         let mapper = RestMapper::new(&model, &body, MapResolution::from_texels(style.res())?)?;
         let mut add = |key: String,

@@ -13,7 +13,7 @@ use clap::Args;
 use deepcloth::Result;
 use deepcloth::dataset::AnimDataset;
 use deepcloth::dataset::ScanSpec;
-use deepcloth::dataset::project_scan;
+use deepcloth::dataset::{project_scan, project_skirt_scan};
 use deepcloth::garment::{GarmentMapping, MapTensor, RestMapper};
 use deepcloth::uv::MapResolution;
 use deepcloth_nets::StyleModel;
@@ -345,6 +345,9 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
         let truncated = style.latent(&style.style(&own[0]))?;
         add("paramnet_pca".into(), &style.decode(&[truncated])?[0])?;
         add("mean_latent".into(), &mean_tensor)?;
+        // A skirt scan's points, carried to the rest pose about the root joint, are placed
+        // about the reference body's root (the worn body's, or the default one's).
+        let scan_root = body.skeleton.heads[body.skeleton.root()];
         let frames = seq.poses.len();
         for j in 0..a.frames.max(1) {
             let f = (j * frames / a.frames.max(1)).min(frames - 1);
@@ -357,11 +360,23 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
                     skinned: a.skinned,
                 };
                 let scan = sets[d].scan_sample(&seq, f, &spec)?;
-                if garment.prep.mapping == GarmentMapping::Body {
-                    let map = project_scan(&mapper.surface, &scan.anchors, mapper.res);
-                    let direct = MapTensor::from_rest_map(&map, style.encoding);
-                    add(format!("direct_projection/{occ}"), &direct)?;
-                }
+                let direct = match garment.prep.mapping {
+                    GarmentMapping::Body => MapTensor::from_rest_map(
+                        &project_scan(&mapper.surface, &scan.anchors, mapper.res),
+                        style.encoding,
+                    ),
+                    GarmentMapping::Cylinder(_) => MapTensor::from_position_map(
+                        &project_skirt_scan(
+                            &mapper.skirt_frame,
+                            scan_root,
+                            &scan.anchors,
+                            mapper.res,
+                        ),
+                        &mapper.skirt_frame,
+                        style.encoding,
+                    ),
+                };
+                add(format!("direct_projection/{occ}"), &direct)?;
                 let z = infer.latents(&[scan], &style)?;
                 let r = add(format!("infernet/{occ}"), &style.decode(&z)?[0])?;
                 per_scan.push(serde_json::json!({

@@ -45,18 +45,51 @@ pub struct AnimNetConfig {
     /// (`deepcloth::uv::MOTION_CHANNELS` more channels), for dynamics.
     #[config(default = false)]
     pub motion: bool,
+    /// The body input carries the posed body's position map after its normals (before any
+    /// motion maps; `deepcloth::uv::POSITION_CHANNELS` more channels), so the network sees
+    /// where each body point is, not only which way it faces.
+    #[config(default = false)]
+    pub positions: bool,
 }
 
 /// Channels of the body's normal map.
 pub const BODY_CHANNELS: usize = 3;
-pub use deepcloth::uv::MOTION_CHANNELS;
+pub use deepcloth::uv::{MOTION_CHANNELS, POSITION_CHANNELS};
 /// Channels of a shift map.
 pub const SHIFT_CHANNELS: usize = 3;
 
 impl AnimNetConfig {
-    /// Channels of the body input: its normals, and its motion maps when `motion`.
+    /// Channels of the body input: its normals, its position map when `positions`, and its
+    /// motion maps when `motion`.
     pub fn body_channels(&self) -> usize {
-        BODY_CHANNELS + if self.motion { MOTION_CHANNELS } else { 0 }
+        BODY_CHANNELS
+            + if self.positions { POSITION_CHANNELS } else { 0 }
+            + if self.motion { MOTION_CHANNELS } else { 0 }
+    }
+
+    /// `data` opened with the body inputs this network reads.
+    pub fn body_inputs_of<'m>(
+        &self,
+        data: deepcloth::dataset::AnimDataset<'m>,
+    ) -> deepcloth::dataset::AnimDataset<'m> {
+        data.with_motion(self.motion).with_positions(self.positions)
+    }
+
+    /// Why `data` does not give the body inputs this network reads, if it does not.
+    pub fn body_inputs_mismatch(
+        &self,
+        data: &deepcloth::dataset::AnimDataset<'_>,
+    ) -> Option<String> {
+        (data.motion() != self.motion || data.positions() != self.positions).then(|| {
+            format!(
+                "{}: opened with motion maps {} and position maps {}, the network reads them {} and {}",
+                data.dir.display(),
+                data.motion(),
+                data.positions(),
+                self.motion,
+                self.positions
+            )
+        })
     }
 
     /// Input channels: the rest map, the body input, and the skinned shifts when residual.
@@ -268,10 +301,10 @@ mod tests {
             plain.forward(g.clone(), b, s.clone()).dims(),
             [2, 3, 16, 16]
         );
-        let moving = cfg.clone().with_motion(true);
+        let moving = cfg.clone().with_motion(true).with_positions(true);
         assert_eq!(
             moving.input_channels(),
-            cfg.input_channels() + MOTION_CHANNELS
+            cfg.input_channels() + MOTION_CHANNELS + POSITION_CHANNELS
         );
         let bm = Tensor::<4>::random(
             [2, moving.body_channels(), 16, 16],

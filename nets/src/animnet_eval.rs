@@ -141,6 +141,10 @@ pub struct SequenceFigures {
     /// Sum of the PointNet baseline's per-vertex errors, metres, and the vertices it counts
     /// (none when no baseline was given).
     pub pointnet: (f64, usize),
+    /// By frame of the sequence: sums of the network's and the skinned garment's per-vertex
+    /// errors (metres), and the vertices counted. Shows whether the error is set by where a
+    /// frame sits in its sequence (the start-up from the rest pose, a drift) or by its pose.
+    pub per_frame: Vec<(f64, f64, usize)>,
 }
 
 impl SequenceFigures {
@@ -156,6 +160,26 @@ impl SequenceFigures {
         self.inside.1 += other.inside.1;
         self.pointnet.0 += other.pointnet.0;
         self.pointnet.1 += other.pointnet.1;
+        if self.per_frame.len() < other.per_frame.len() {
+            self.per_frame.resize(other.per_frame.len(), (0.0, 0.0, 0));
+        }
+        for (a, b) in self.per_frame.iter_mut().zip(other.per_frame) {
+            a.0 += b.0;
+            a.1 += b.1;
+            a.2 += b.2;
+        }
+    }
+
+    /// Mean errors by frame of the sequence, mm: (frame, network, skinned, vertices).
+    pub fn by_frame(&self) -> Vec<(usize, f64, f64, usize)> {
+        self.per_frame
+            .iter()
+            .enumerate()
+            .map(|(f, &(net, skin, n))| {
+                let n1 = n.max(1) as f64;
+                (f, net / n1 * 1e3, skin / n1 * 1e3, n)
+            })
+            .collect()
     }
 
     /// The pooled figures as the eval command prints them.
@@ -203,13 +227,8 @@ pub fn evaluate_sequence(
     data: &mut AnimDataset<'_>,
     seq: &Sequence,
 ) -> Result<SequenceFigures> {
-    if data.motion() != model.run.net.motion {
-        return Err(NetError::Input(format!(
-            "{}: opened with motion maps {}, the network reads them {}",
-            data.dir.display(),
-            data.motion(),
-            model.run.net.motion
-        )));
+    if let Some(why) = model.run.net.body_inputs_mismatch(data) {
+        return Err(NetError::Input(why));
     }
     data.garment(seq.garment, &seq.shape)?;
     let frames = seq.poses.len();
@@ -258,11 +277,16 @@ pub fn evaluate_sequence(
         let offsets = predicted_offsets(prep, layout, &pred[f], &inputs, model.run.net.residual);
         let truth = &seq.offsets[f];
         let ceiling = layout.read(prep, &sample.target);
+        let mut this_frame = (0f64, 0f64, truth.len());
         for v in 0..truth.len() {
-            fig.errors.push(offsets[v].distance(truth[v]));
-            fig.skinned_sum += inputs.skinned[v].distance(truth[v]) as f64;
+            let net = offsets[v].distance(truth[v]);
+            fig.errors.push(net);
+            this_frame.0 += net as f64;
+            this_frame.1 += inputs.skinned[v].distance(truth[v]) as f64;
             fig.ceiling_sum += ceiling[v].distance(truth[v]) as f64;
         }
+        fig.skinned_sum += this_frame.1;
+        fig.per_frame.push(this_frame);
         let mut mine = layout.world(body_model, &posed, prep, &offsets);
         let collider = MeshCollider::new(posed.mesh_positions(body_model, MeshId::Body), tris);
         let report = resolve_body_collisions(&mut mine, &collider, DEFAULT_EPSILON_M);
@@ -298,6 +322,23 @@ mod tests {
         assert_eq!(run.data.dirs, vec![std::path::PathBuf::from("runs/anim_a")]);
         assert_eq!(run.data.manifest_sha256s, vec!["ab".to_string()]);
         assert!(read_run(br#"{"net": {}}"#).is_err());
+    }
+
+    #[test]
+    fn pooled_figures_add_up_frame_by_frame() {
+        let mut a = SequenceFigures {
+            per_frame: vec![(0.002, 0.004, 2)],
+            ..Default::default()
+        };
+        a.add(SequenceFigures {
+            per_frame: vec![(0.004, 0.002, 2), (0.003, 0.006, 1)],
+            ..Default::default()
+        });
+        let rows = a.by_frame();
+        assert_eq!(rows.len(), 2);
+        assert_eq!((rows[0].0, rows[0].3, rows[1].3), (0, 4, 1));
+        assert!((rows[0].1 - 1.5).abs() < 1e-9 && (rows[0].2 - 1.5).abs() < 1e-9);
+        assert!((rows[1].1 - 3.0).abs() < 1e-9 && (rows[1].2 - 6.0).abs() < 1e-9);
     }
 
     #[test]

@@ -423,11 +423,12 @@ pub fn manifest_sha256(dir: &Path) -> Result<String> {
 }
 
 /// Refuses datasets that are not the run's `recipe` (other folders, changed manifests), or
-/// opened with motion maps when the network does not read them (`motion`), or the reverse.
+/// opened with other body inputs (motion or position maps) than the AnimNet `net` reads (none
+/// for the other networks).
 pub(crate) fn check_data(
     dir: &Path,
     recipe: &AnimDataRecipe,
-    motion: bool,
+    net: Option<&AnimNetConfig>,
     data: &[AnimDataset<'_>],
 ) -> Result<()> {
     let dirs: Vec<&Path> = data.iter().map(|d| d.dir.as_path()).collect();
@@ -444,16 +445,9 @@ pub(crate) fn check_data(
                 ),
             ));
         }
-        if set.motion() != motion {
-            return Err(NetError::run(
-                dir,
-                format!(
-                    "{}: opened with motion maps {}, the network reads them {}",
-                    set.dir.display(),
-                    set.motion(),
-                    motion
-                ),
-            ));
+        let plain = AnimNetConfig::new(2);
+        if let Some(why) = net.unwrap_or(&plain).body_inputs_mismatch(set) {
+            return Err(NetError::run(dir, why));
         }
     }
     Ok(())
@@ -473,7 +467,7 @@ pub fn train(
     stop: &dyn Fn() -> bool,
 ) -> Result<Option<(TrainState, PathBuf)>> {
     run.net.validate().map_err(|e| NetError::run(dir, e))?;
-    check_data(dir, &run.data, run.net.motion, data)?;
+    check_data(dir, &run.data, Some(&run.net), data)?;
     let kind = run.data.garment_kind()?;
     let entries = AnimEntries::new(data, kind, run.train.val_samples, run.train.seed)?;
     let ad = device.clone().autodiff();

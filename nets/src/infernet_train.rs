@@ -499,7 +499,7 @@ pub fn train(
     stop: &dyn Fn() -> bool,
 ) -> Result<Option<(TrainState, PathBuf)>> {
     run.net.validate().map_err(|e| NetError::run(dir, e))?;
-    crate::animnet_train::check_data(dir, &run.data, false, data)?;
+    crate::animnet_train::check_data(dir, &run.data, None, data)?;
     check_style_model(dir, run, &run.style_model, style)?;
     let kind = run.data.garment_kind()?;
     if kind.is_none() || kind != Some(style.kind()?) {

@@ -261,7 +261,7 @@ pub fn train(
             "a training sample needs at least one point",
         ));
     }
-    check_data(dir, &run.data, false, data)?;
+    check_data(dir, &run.data, None, data)?;
     let kind = run.data.garment_kind()?;
     let entries = AnimEntries::new(data, kind, run.train.val_samples, run.train.seed)?;
     let ad = device.clone().autodiff();

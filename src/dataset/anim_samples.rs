@@ -5,8 +5,10 @@
 //! (the target) and the region the loss counts. Body-UV garments (upper, lower, jumpsuit) have
 //! their maps on the body chart, skirts on their cylinder ([`AnimLayout`]).
 //!
-//! With motion on ([`AnimDataset::with_motion`]) the body input also carries its motion maps
-//! (`crate::uv::MOTION_LAGS_S`), from the stored poses before the frame.
+//! With positions on ([`AnimDataset::with_positions`]) the body input also carries the posed
+//! body's position map (`crate::uv::position_channels`); with motion on
+//! ([`AnimDataset::with_motion`]), after it, its motion maps (`crate::uv::MOTION_LAGS_S`), from
+//! the stored poses before the frame.
 //!
 //! Each garment is prepared again from its name on its body (the generator's own path) and
 //! checked against the stored rest positions, so a changed garment pipeline cannot silently
@@ -18,7 +20,7 @@ use crate::dataset::format::{DatasetManifest, Sequence, read_garment, read_seque
 use crate::error::Place;
 use crate::garment::{BodySurface, GarmentKind, MapTensor};
 use crate::garment::{PreparedGarment, prepare};
-use crate::uv::{BodyUvRaster, MOTION_LAGS_S, MapResolution, MaskEncoding};
+use crate::uv::{BodyUvRaster, MOTION_LAGS_S, MapResolution, MaskEncoding, position_channels};
 use crate::{Error, Result};
 use glam::Vec3;
 use std::collections::HashMap;
@@ -32,7 +34,8 @@ use crate::dataset::{AnimLayout, GarmentMaps};
 pub struct AnimSample {
     /// The garment's rest map tensor `[C, R, R]` (C = 2 on the body chart, 4 on the cylinder).
     pub rest: Vec<f32>,
-    /// Root-frame body normals `[3, R, R]`, then, with motion, the body's motion maps
+    /// Root-frame body normals `[3, R, R]`, then, with positions, the body's position map
+    /// `[POSITION_CHANNELS, R, R]`, then, with motion, its motion maps
     /// `[MOTION_CHANNELS, R, R]`.
     pub body: Vec<f32>,
     /// The garment skinned through its binding, as a shift map `[3, R, R]`.
@@ -49,7 +52,7 @@ pub struct AnimSample {
 pub struct AnimInput<'a> {
     /// The garment's rest map tensor `[C, R, R]`.
     pub rest: &'a [f32],
-    /// The body input `[3 (+ MOTION_CHANNELS), R, R]`.
+    /// The body input `[3 (+ POSITION_CHANNELS) (+ MOTION_CHANNELS), R, R]`.
     pub body: &'a [f32],
     /// The skinned shift map `[3, R, R]`.
     pub skinned: &'a [f32],
@@ -97,6 +100,7 @@ pub struct AnimDataset<'m> {
     /// Garments whose sequences are left out: [`set_aside_changed`](Self::set_aside_changed).
     set_aside: std::collections::HashSet<usize>,
     motion: bool,
+    positions: bool,
 }
 
 /// A garment a dataset sets aside because today's code prepares it differently.
@@ -155,6 +159,7 @@ impl<'m> AnimDataset<'m> {
             garments: HashMap::new(),
             set_aside: Default::default(),
             motion: false,
+            positions: false,
         })
     }
 
@@ -167,6 +172,18 @@ impl<'m> AnimDataset<'m> {
     /// Whether samples carry the body's motion maps.
     pub fn motion(&self) -> bool {
         self.motion
+    }
+
+    /// The same dataset with the posed body's position map in each sample's body input, or
+    /// not.
+    pub fn with_positions(mut self, positions: bool) -> Self {
+        self.positions = positions;
+        self
+    }
+
+    /// Whether samples carry the body's position map.
+    pub fn positions(&self) -> bool {
+        self.positions
     }
 
     /// The kind of garment `g` of the manifest.
@@ -386,6 +403,9 @@ impl<'m> AnimDataset<'m> {
             &maps.normals,
         );
         let mut body_input = inputs.body;
+        if self.positions {
+            body_input.extend(position_channels(&maps, posed.root.rest_root));
+        }
         if self.motion {
             body_input.extend(self.motion_maps(body, seq, frame, &posed)?);
         }

@@ -238,7 +238,10 @@ mod tests {
             assert!((0.299..=0.601).contains(&p.y), "texel {i}: height {}", p.y);
             let centre = Vec2::new((i % 64) as f32, (i / 64) as f32);
             let back = uv_to_texel(frame.uv(p), 64);
-            assert!((back - centre).length() < 2.5, "texel {i}: {back} from {centre}");
+            assert!(
+                (back - centre).length() < 2.5,
+                "texel {i}: {back} from {centre}"
+            );
         }
         let with_hole = project_skirt_scan(&frame, root, &holed, res);
         let lost: Vec<usize> = covered

@@ -134,6 +134,27 @@ impl BodyUvRaster {
     }
 }
 
+/// Channels of the body's position map as a network input.
+pub const POSITION_CHANNELS: usize = 3;
+
+/// The body's position map as a network input: planar `[3, R, R]` root-frame positions about
+/// the rest root joint `rest_root` (so a texel reads where that body point is relative to the
+/// hips, which normals alone do not say: a hand near the hip and one held out look alike to
+/// them), metres. Empty texels hold zero.
+pub fn position_channels(maps: &BodyMaps, rest_root: Vec3) -> Vec<f32> {
+    let n = maps.positions.len();
+    let mut out = vec![0.0; 3 * n];
+    for (t, (p, c)) in maps.positions.iter().zip(&maps.coverage).enumerate() {
+        if *c != 0 {
+            let q = *p - rest_root;
+            out[t] = q.x;
+            out[n + t] = q.y;
+            out[2 * n + t] = q.z;
+        }
+    }
+    out
+}
+
 /// Bilinear read of a map at a square UV (texel centres as in `raster.rs`), clamped at the edge.
 pub fn sample_bilinear<T>(map: &[T], res: usize, uv: Vec2) -> T
 where
@@ -161,4 +182,26 @@ pub fn normal_map_rgb(maps: &BodyMaps) -> Vec<u8> {
         }
     }
     rgb
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn position_channels_are_about_the_rest_root_and_zero_off_the_body() {
+        let maps = BodyMaps {
+            res: 2,
+            normals: vec![Vec3::Y; 4],
+            positions: vec![
+                Vec3::new(1.0, 2.0, 3.0),
+                Vec3::new(0.5, 1.0, 0.0),
+                Vec3::ZERO,
+                Vec3::new(9.0, 9.0, 9.0),
+            ],
+            coverage: vec![1, 2, 0, 0],
+        };
+        let c = position_channels(&maps, Vec3::new(0.0, 1.0, 0.0));
+        assert_eq!(c, vec![1.0, 0.5, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 3.0, 0.0, 0.0, 0.0]);
+    }
 }

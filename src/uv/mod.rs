@@ -8,7 +8,10 @@ mod chart;
 mod distance_transform;
 mod raster;
 
-pub use body_maps::{BodyMaps, BodyUvRaster, MapResolution, normal_map_rgb, sample_bilinear};
+pub use body_maps::{
+    BodyMaps, BodyUvRaster, MapResolution, POSITION_CHANNELS, normal_map_rgb, position_channels,
+    sample_bilinear,
+};
 pub use body_motion::{BodyHistory, MOTION_CHANNELS, MOTION_LAGS_S, VELOCITY_SCALE_MPS};
 pub use chart::UvChart;
 pub use distance_transform::{

@@ -18,7 +18,7 @@ use deepcloth::dataset::{AnimInput, AnimLayout, FrameInputs, frame_inputs, predi
 use deepcloth::garment::GarmentKind;
 use deepcloth::garment::GarmentMapping;
 use deepcloth::garment::{CylinderFrame, CylinderMapPlan};
-use deepcloth::uv::{BodyHistory, BodyUvRaster, MapResolution, MaskEncoding};
+use deepcloth::uv::{BodyHistory, BodyUvRaster, MapResolution, MaskEncoding, position_channels};
 use deepcloth_nets::animnet_eval::AnimModel;
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -183,6 +183,10 @@ impl NeuralDeformer {
                 layout_of(f, &cache.cylinder),
                 &f.maps.normals,
             );
+            if model.run.net.positions {
+                x.body
+                    .extend(position_channels(f.maps, f.posed.root.rest_root));
+            }
             if model.run.net.motion
                 && let Some(mo) = motion.get(&f.body_entity)
             {

@@ -167,13 +167,15 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
         run(&args)
     };
     // One step at a negligible rate: the network is still its zero-headed start. It reads the
-    // body's motion maps, so their path through training, eval and the runtime is covered.
+    // body's position and motion maps, so their path through training, eval and the runtime is
+    // covered.
     let untrained = root.join("untrained");
-    train(d, &untrained, "1", "1e-12", &["--motion"]);
+    train(d, &untrained, "1", "1e-12", &["--motion", "--positions"]);
     let run_json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(untrained.join("run.json")).unwrap())
             .unwrap();
     assert_eq!(run_json["net"]["motion"], true);
+    assert_eq!(run_json["net"]["positions"], true);
     // The PointNet baseline, untrained likewise, is the skinned garment too.
     let pointnet = root.join("pointnet");
     run(&[
@@ -194,12 +196,33 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
         "--val-samples",
         "3",
     ]);
+    let per_frame = root.join("per_frame.jsonl");
     let lines = eval_lines(
         d,
         untrained.to_str().unwrap(),
-        &["--pointnet", pointnet.to_str().unwrap()],
+        &[
+            "--pointnet",
+            pointnet.to_str().unwrap(),
+            "--per-frame",
+            per_frame.to_str().unwrap(),
+        ],
     );
     assert!(!lines.is_empty());
+    // By frame, too, the untrained network is the skinned garment.
+    let rows: Vec<serde_json::Value> = std::fs::read_to_string(&per_frame)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert!(rows.iter().any(|r| r["frame"] == 0) && rows.iter().any(|r| r["frame"] == 1));
+    for r in &rows {
+        let (a, s) = (
+            r["animnet_mean_mm"].as_f64().unwrap(),
+            r["skinned_mean_mm"].as_f64().unwrap(),
+        );
+        assert!(s > 1.0 && (a - s).abs() < 0.01, "{r}");
+        assert!(r["vertices"].as_u64().unwrap() > 0, "{r}");
+    }
     for l in &lines {
         for key in [
             "kind",

@@ -36,6 +36,10 @@ pub struct EvalAnimNetArgs {
     /// Print JSON lines (the default output; kept for symmetry with other commands).
     #[arg(long)]
     pub json: bool,
+    /// Also write the mean errors by frame of the sequence, one JSON line a kind and frame
+    /// (`kind`, `frame`, `vertices`, `animnet_mean_mm`, `skinned_mean_mm`), to this file.
+    #[arg(long)]
+    pub per_frame: Option<PathBuf>,
 }
 
 /// The motion a sequence's manifest name stands for: its clip without the window's start.
@@ -57,9 +61,12 @@ pub fn run(a: EvalAnimNetArgs) -> Result<()> {
     let (body_model, _) = crate::cli::common::shaped_body("")?;
     let mut sets = Vec::with_capacity(a.data.len());
     for dir in &a.data {
-        sets.push(
-            AnimDataset::open(dir, &body_model, res, encoding)?.with_motion(model.run.net.motion),
-        );
+        sets.push(model.run.net.body_inputs_of(AnimDataset::open(
+            dir,
+            &body_model,
+            res,
+            encoding,
+        )?));
     }
     let kind = model.run.data.garment_kind()?;
     crate::cli::common::set_aside_changed(&mut sets, kind)?;
@@ -105,6 +112,19 @@ pub fn run(a: EvalAnimNetArgs) -> Result<()> {
         line["motion"] = motion.clone().into();
         line["sequences"] = (*n).into();
         say!("{line}");
+    }
+    if let Some(path) = &a.per_frame {
+        let mut text = String::new();
+        for ((kind, _), (_, fig)) in groups.iter().filter(|((_, m), _)| m == "all") {
+            for (frame, net, skin, n) in fig.by_frame() {
+                let line = serde_json::json!({
+                    "kind": kind, "frame": frame, "vertices": n,
+                    "animnet_mean_mm": net, "skinned_mean_mm": skin,
+                });
+                text += &format!("{line}\n");
+            }
+        }
+        deepcloth::io::write_atomic(path, text.as_bytes())?;
     }
     Ok(())
 }

@@ -32,6 +32,10 @@ pub struct AnimNetArgs {
     /// 4/30 s) beside its normals, for dynamics.
     #[arg(long)]
     pub motion: bool,
+    /// Give the network the posed body's position map (root frame, about the rest root
+    /// joint) beside its normals.
+    #[arg(long)]
+    pub positions: bool,
     /// Width of the network's stem.
     #[arg(long, default_value_t = 8)]
     pub stem: usize,
@@ -69,6 +73,7 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
             .with_res(a.res)
             .with_residual(!a.plain)
             .with_motion(a.motion)
+            .with_positions(a.positions)
             .with_stem_stride(a.stem_stride)
             .with_stem(a.stem)
             .with_widths(a.widths.clone()),
@@ -81,7 +86,10 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
     let (model, _) = shaped_body("")?;
     let mut sets = Vec::with_capacity(a.training.data.len());
     for dir in &a.training.data {
-        sets.push(AnimDataset::open(dir, &model, res, encoding)?.with_motion(a.motion));
+        sets.push(
+            run.net
+                .body_inputs_of(AnimDataset::open(dir, &model, res, encoding)?),
+        );
     }
     let kind = run.data.garment_kind()?;
     crate::cli::common::set_aside_changed(&mut sets, kind)?;

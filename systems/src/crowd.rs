@@ -63,8 +63,14 @@ pub fn map_resolution(
     }
 }
 
-/// Where `--deform neural` finds AnimNet by default.
-pub const DEFAULT_ANIM_MODEL: &str = "assets/models/animnet";
+/// Where `--deform neural` finds AnimNet by default: the body-UV model, then the skirt model
+/// (comma-separated, as `--anim-model` takes them).
+pub const DEFAULT_ANIM_MODEL: &str = "assets/models/animnet,assets/models/animnet_skirt";
+
+/// [`DEFAULT_ANIM_MODEL`]'s folders.
+pub fn default_anim_models() -> Vec<std::path::PathBuf> {
+    DEFAULT_ANIM_MODEL.split(',').map(Into::into).collect()
+}
 
 impl DeformKind {
     /// The deformer of this kind; the neural one loads its models from `anim_models` (flex).

@@ -690,8 +690,9 @@ fn the_shipped_infernets_give_unseen_styles_back_from_their_scans() {
 
 /// A held-out test style of `kind` simulated on the first frames of 01_01: its scans, at each
 /// occlusion, give the garment back within the issue's 8 mm chamfer (with a margin for one
-/// garment), and better than projecting the scan onto the body does (body-UV kinds); `infer`
-/// finds the shipped model by the scan's kind.
+/// garment), and better than projecting the scan onto the body (or the skirt cylinder) does;
+/// `infer` finds the shipped model by the scan's kind and animates the garment with the
+/// shipped AnimNet for it.
 fn shipped_infernet_gives_back(style: &str, kind: &str) {
     let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let root = std::env::temp_dir().join(format!("dc-shipped-infer-{kind}-{}", std::process::id()));
@@ -757,6 +758,7 @@ fn shipped_infernet_gives_back(style: &str, kind: &str) {
     let scan = root.join("scan.obj");
     write_scan(&scan, style, 30);
     let out = root.join("inferred.obj");
+    let glb = root.join("inferred.glb");
     let line: serde_json::Value = serde_json::from_str(
         in_repo(&[
             "infer",
@@ -769,6 +771,12 @@ fn shipped_infernet_gives_back(style: &str, kind: &str) {
             "--json",
             "--out",
             out.to_str().unwrap(),
+            "--animate",
+            "01_03",
+            "--frames",
+            "2",
+            "--out-glb",
+            glb.to_str().unwrap(),
         ])
         .trim(),
     )
@@ -776,5 +784,15 @@ fn shipped_infernet_gives_back(style: &str, kind: &str) {
     assert_eq!(line["kind"], kind, "{line}");
     assert_eq!(line["points_read"], 2048, "{line}");
     assert!(out.exists());
+    // The default models are every shipped AnimNet, the skirt's among them.
+    let anim = &line["animation"];
+    assert_eq!(anim["deform"], "neural", "{line}");
+    assert_eq!(anim["faults"], 0, "{line}");
+    let models = anim["anim_model"].to_string();
+    assert!(
+        models.contains("animnet_skirt") && models.contains("assets/models/animnet\""),
+        "{line}"
+    );
+    assert_eq!(&std::fs::read(&glb).unwrap()[..4], b"glTF");
     std::fs::remove_dir_all(root).ok();
 }

@@ -66,8 +66,8 @@ pub struct InferArgs {
     #[arg(long)]
     pub frames: Option<usize>,
     /// AnimNet's model folder for `--animate`.
-    #[arg(long, default_value = crate::crowd::DEFAULT_ANIM_MODEL)]
-    pub anim_model: PathBuf,
+    #[arg(long, value_delimiter = ',', default_value = crate::crowd::DEFAULT_ANIM_MODEL)]
+    pub anim_model: Vec<PathBuf>,
     /// Print one JSON line.
     #[arg(long)]
     pub json: bool,

@@ -27,8 +27,9 @@ pub struct AnimateRequest<'a> {
     pub clip: &'a str,
     /// Frames to run (at most the clip's).
     pub frames: Option<usize>,
-    /// AnimNet's model folder; skinning when it holds no model.
-    pub anim_model: &'a Path,
+    /// AnimNet's model folders (one for the body-UV kinds, one for skirts); those holding no
+    /// model are left out, and with none left the garment is skinned.
+    pub anim_model: &'a [std::path::PathBuf],
     /// The `.glb` to write.
     pub out_glb: &'a Path,
 }
@@ -43,13 +44,18 @@ pub fn animate(
     triangles: Vec<[u32; 3]>,
     req: &AnimateRequest<'_>,
 ) -> Result<serde_json::Value> {
-    let neural = req.anim_model.join("model.bpk").exists();
+    let models: Vec<std::path::PathBuf> = req
+        .anim_model
+        .iter()
+        .filter(|m| m.join("model.bpk").exists())
+        .cloned()
+        .collect();
+    let neural = !models.is_empty();
     let deform = if neural {
         DeformKind::Neural
     } else {
         DeformKind::Skin
     };
-    let models = [req.anim_model.to_path_buf()];
     let res = MapResolution::from_texels(map_resolution(deform, None, &models)?)?;
     let surface = BodySurface::new(model, body);
     let (name, kind) = garment;
@@ -124,7 +130,7 @@ pub fn animate(
         "glb": PathBuf::from(req.out_glb),
         "frames": frames,
         "deform": deform.name(),
-        "anim_model": neural.then(|| req.anim_model.to_path_buf()),
+        "anim_model": neural.then(|| models.clone()),
         "faults": stats.faults,
         "fault_reasons": stats.fault_reasons,
         "penetration_after": stats.penetration_after,

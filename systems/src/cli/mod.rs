@@ -115,7 +115,7 @@ fn default_job() -> Result<()> {
         frames: 60,
         out: "out/crowd".into(),
         deform: crate::crowd::DeformKind::Skin,
-        anim_model: vec![crate::crowd::DEFAULT_ANIM_MODEL.into()],
+        anim_model: crate::crowd::default_anim_models(),
         res: Some(128),
         outfits: Vec::new(),
         styles: None,

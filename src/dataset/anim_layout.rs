@@ -78,17 +78,7 @@ impl AnimLayout<'_> {
     }
 }
 
-/// Planar `[3, R, R]` of a texel grid of vectors, divided by `scale`.
-pub(crate) fn planar(v: &[Vec3], scale: f32) -> Vec<f32> {
-    let n = v.len();
-    let mut out = vec![0.0; 3 * n];
-    for (t, p) in v.iter().enumerate() {
-        out[t] = p.x / scale;
-        out[n + t] = p.y / scale;
-        out[2 * n + t] = p.z / scale;
-    }
-    out
-}
+pub(crate) use crate::uv::planar;
 
 impl AnimLayout<'_> {
     /// Texels per side.

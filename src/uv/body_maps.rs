@@ -134,6 +134,18 @@ impl BodyUvRaster {
     }
 }
 
+/// Planar `[3, R, R]` of a texel grid of vectors, divided by `scale`.
+pub(crate) fn planar(v: &[Vec3], scale: f32) -> Vec<f32> {
+    let n = v.len();
+    let mut out = vec![0.0; 3 * n];
+    for (t, p) in v.iter().enumerate() {
+        out[t] = p.x / scale;
+        out[n + t] = p.y / scale;
+        out[2 * n + t] = p.z / scale;
+    }
+    out
+}
+
 /// Channels of the body's position map as a network input.
 pub const POSITION_CHANNELS: usize = 3;
 
@@ -142,17 +154,13 @@ pub const POSITION_CHANNELS: usize = 3;
 /// hips, which normals alone do not say: a hand near the hip and one held out look alike to
 /// them), metres. Empty texels hold zero.
 pub fn position_channels(maps: &BodyMaps, rest_root: Vec3) -> Vec<f32> {
-    let n = maps.positions.len();
-    let mut out = vec![0.0; 3 * n];
-    for (t, (p, c)) in maps.positions.iter().zip(&maps.coverage).enumerate() {
-        if *c != 0 {
-            let q = *p - rest_root;
-            out[t] = q.x;
-            out[n + t] = q.y;
-            out[2 * n + t] = q.z;
-        }
-    }
-    out
+    let about_root: Vec<Vec3> = maps
+        .positions
+        .iter()
+        .zip(&maps.coverage)
+        .map(|(p, &c)| if c != 0 { *p - rest_root } else { Vec3::ZERO })
+        .collect();
+    planar(&about_root, 1.0)
 }
 
 /// Bilinear read of a map at a square UV (texel centres as in `raster.rs`), clamped at the edge.

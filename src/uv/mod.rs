@@ -8,6 +8,7 @@ mod chart;
 mod distance_transform;
 mod raster;
 
+pub(crate) use body_maps::planar;
 pub use body_maps::{
     BodyMaps, BodyUvRaster, MapResolution, POSITION_CHANNELS, normal_map_rgb, position_channels,
     sample_bilinear,

@@ -29,18 +29,32 @@ pub enum MotionSource {
         path: std::path::PathBuf,
         /// First source frame of the window (at least 1: cgspeed frame 0 is a T-pose).
         start: usize,
+        /// Whether the window is played mirrored left to right (more motion from few clips).
+        mirrored: bool,
     },
     /// The k-th random pose sequence (seeded key poses every half second, slerped).
     Random(usize),
 }
 
 impl MotionSource {
-    /// The motion's name in the manifest: `01_01` (a window from frame 1), `01_01@600`, or
-    /// `random:3`.
+    /// The motion's name in the manifest: `01_01` (a window from frame 1), `01_01@600`,
+    /// `01_01~mirror@600` (mirrored), or `random:3`.
     pub fn name(&self) -> String {
         match self {
-            MotionSource::Clip { name, start, .. } if *start > 1 => format!("{name}@{start}"),
-            MotionSource::Clip { name, .. } => name.clone(),
+            MotionSource::Clip {
+                name,
+                start,
+                mirrored,
+                ..
+            } => {
+                let side = if *mirrored { "~mirror" } else { "" };
+                let at = if *start > 1 {
+                    format!("@{start}")
+                } else {
+                    String::new()
+                };
+                format!("{name}{side}{at}")
+            }
             MotionSource::Random(k) => format!("random:{k}"),
         }
     }
@@ -236,6 +250,10 @@ pub fn generate_until(
             "samples": s.samples, "test_samples": s.test_samples, "random_share": s.random_share,
             "train_clips": s.train_clips, "test_clips": s.test_clips,
         });
+        // Only when used, so that the manifests of recipes made before it stay as they were.
+        if s.mirror_share > 0.0 {
+            recipe_json["sampling"]["mirror_share"] = serde_json::json!(s.mirror_share);
+        }
     }
     let mut manifest = DatasetManifest {
         format_version: FORMAT_VERSION,
@@ -316,7 +334,12 @@ pub fn generate_until(
             Default::default();
         for m in &motions {
             let clip = match m {
-                MotionSource::Clip { path, start, .. } => {
+                MotionSource::Clip {
+                    path,
+                    start,
+                    mirrored,
+                    ..
+                } => {
                     if !retargeted.contains_key(path.as_path()) {
                         let bvh = Bvh::read(path)?;
                         let rt = Retargeter::new(&bvh, JointMap::detect(&bvh), &body.skeleton)?;
@@ -326,7 +349,11 @@ pub fn generate_until(
                     // cgspeed frame 0 is a T-pose: windows start at frame 1 or later.
                     c.poses
                         .drain(..(*start).max(1).min(c.poses.len().saturating_sub(1)));
-                    c
+                    if *mirrored {
+                        c.mirrored(&body.skeleton)?
+                    } else {
+                        c
+                    }
                 }
                 MotionSource::Random(k) => {
                     random_pose_clip(&body.skeleton, recipe.seed, *k, recipe.frames)
@@ -525,9 +552,28 @@ mod tests {
             name: name.into(),
             path: "x.bvh".into(),
             start,
+            mirrored: false,
         };
         assert_eq!(clip("01_01", 1).name(), "01_01");
         assert_eq!(clip("01_01", 877).name(), "01_01@877");
+        let mirrored = |start| MotionSource::Clip {
+            name: "01_01".into(),
+            path: "x.bvh".into(),
+            start,
+            mirrored: true,
+        };
+        assert_eq!(mirrored(1).name(), "01_01~mirror");
+        assert_eq!(mirrored(877).name(), "01_01~mirror@877");
+        // A mirrored window of the test clip is still the test clip.
+        assert!(
+            MotionSource::Clip {
+                name: "01_03".into(),
+                path: "x.bvh".into(),
+                start: 5,
+                mirrored: true,
+            }
+            .is_evaluation_clip()
+        );
         assert_eq!(MotionSource::Random(3).name(), "random:3");
         assert!(clip("01_03", 877).is_evaluation_clip());
         assert!(!clip("01_01", 1).is_evaluation_clip());
@@ -546,6 +592,7 @@ mod tests {
             name: name.into(),
             path: path.into(),
             start: 1,
+            mirrored: false,
         };
         assert!(clip("walk_renamed", &copy).is_evaluation_clip());
         assert!(!clip("other", &other).is_evaluation_clip());

@@ -56,6 +56,10 @@ pub struct Sampling {
     pub test_clips: Vec<ClipSource>,
     /// Share of training sequences on random poses instead of a clip.
     pub random_share: f32,
+    /// Share of training clip windows played mirrored left to right. Drawn from a stream of
+    /// its own, so that a recipe with mirroring holds the same garments, shapes and windows
+    /// (and the same test split) as the one without: the two differ in the mirroring alone.
+    pub mirror_share: f32,
 }
 
 /// One sequence of the sampled recipe.
@@ -111,7 +115,14 @@ impl Sampling {
                 "test samples asked for, but no test clip given".into(),
             ));
         }
+        if !(0.0..=1.0).contains(&self.mirror_share) {
+            return Err(Error::InvalidArgument(format!(
+                "the mirror share is {}, not in 0..1",
+                self.mirror_share
+            )));
+        }
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5A3D_1E5B);
+        let mut mirror_rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x3D1B_0A77);
         let window = |rng: &mut rand_chacha::ChaCha8Rng, c: &ClipSource| {
             let need = ((frames as f32 / 30.0) / c.frame_time.max(1e-6)).ceil() as usize + 1;
             let last = c.frames.saturating_sub(need).max(1);
@@ -119,6 +130,7 @@ impl Sampling {
                 name: c.name.clone(),
                 path: c.path.clone(),
                 start: rng.random_range(1..=last),
+                mirrored: false,
             }
         };
         let mut plan = Vec::with_capacity(self.samples + self.test_samples);
@@ -129,7 +141,11 @@ impl Sampling {
                 MotionSource::Random(k)
             } else {
                 let c = &self.train_clips[rng.random_range(0..self.train_clips.len())];
-                window(&mut rng, c)
+                let mut w = window(&mut rng, c);
+                if let MotionSource::Clip { mirrored, .. } = &mut w {
+                    *mirrored = mirror_rng.random::<f32>() < self.mirror_share;
+                }
+                w
             };
             let split = if k % 10 == 9 {
                 Split::Val
@@ -217,6 +233,7 @@ mod tests {
             train_clips: vec![clip("a", 500, "1"), clip("b", 70, "2")],
             test_clips: vec![clip("t", 300, "3")],
             random_share: 0.2,
+            mirror_share: 0.0,
         };
         let plan = s.plan(7, 8, 30, 1).unwrap();
         assert_eq!(plan, s.plan(7, 8, 30, 1).unwrap());
@@ -264,8 +281,50 @@ mod tests {
             train_clips: vec![clip("a", 500, "same")],
             test_clips: vec![clip("t", 300, "same")],
             random_share: 0.0,
+            mirror_share: 0.0,
         };
         assert!(s.check_disjoint().is_err());
+    }
+
+    #[test]
+    fn mirroring_changes_nothing_but_the_mirror_flag_of_training_windows() {
+        let mut s = Sampling {
+            samples: 300,
+            test_samples: 30,
+            train_clips: vec![clip("a", 500, "1"), clip("b", 900, "2")],
+            test_clips: vec![clip("t", 300, "3")],
+            random_share: 0.15,
+            mirror_share: 0.0,
+        };
+        let plain = s.plan(5, 4, 30, 7).unwrap();
+        s.mirror_share = 0.5;
+        let mirrored = s.plan(5, 4, 30, 7).unwrap();
+        let unflag = |p: &PlannedSequence| {
+            let mut p = p.clone();
+            if let MotionSource::Clip { mirrored, .. } = &mut p.motion {
+                *mirrored = false;
+            }
+            p
+        };
+        let flagged =
+            |p: &PlannedSequence| matches!(p.motion, MotionSource::Clip { mirrored: true, .. });
+        assert_eq!(plain, mirrored.iter().map(unflag).collect::<Vec<_>>());
+        assert!(plain.iter().all(|p| !flagged(p)));
+        assert!(
+            mirrored[300..].iter().all(|p| !flagged(p)),
+            "test windows stay as they are"
+        );
+        let clips = plain[..300]
+            .iter()
+            .filter(|p| matches!(p.motion, MotionSource::Clip { .. }))
+            .count();
+        let n = mirrored.iter().filter(|p| flagged(p)).count();
+        assert!(
+            (clips * 4 / 10..clips * 6 / 10).contains(&n),
+            "{n} of {clips} clip windows mirrored"
+        );
+        s.mirror_share = 1.5;
+        assert!(s.plan(5, 4, 30, 7).is_err());
     }
 
     #[test]

@@ -7,7 +7,8 @@
 
 use crate::dataset::BodyAnchor;
 use crate::garment::{BodySurface, CylinderFrame, GarmentUvMap, PositionMap};
-use crate::uv::{MapResolution, bi_distance_transform, uv_to_texel};
+use crate::garment::{GarmentMapping, MapTensor, RestMapper};
+use crate::uv::{MapResolution, MaskEncoding, bi_distance_transform, uv_to_texel};
 use glam::{Vec2, Vec3};
 use std::ops::{Add, Mul};
 
@@ -50,6 +51,29 @@ pub fn project_scan(
         distance,
         mask,
         inner_distance: None,
+    }
+}
+
+/// A scan projected as a network tensor on `mapper`'s body, on the chart `mapping` names (as
+/// [`RestMapper::tensor`] maps a garment): the body chart, or the body's skirt cylinder with
+/// the points placed about `rest_root`, the rest root joint.
+pub fn project_scan_tensor(
+    mapper: &RestMapper,
+    mapping: &GarmentMapping,
+    rest_root: Vec3,
+    anchors: &[BodyAnchor],
+    encoding: MaskEncoding,
+) -> MapTensor {
+    match mapping {
+        GarmentMapping::Body => MapTensor::from_rest_map(
+            &project_scan(&mapper.surface, anchors, mapper.res),
+            encoding,
+        ),
+        GarmentMapping::Cylinder(_) => MapTensor::from_position_map(
+            &project_skirt_scan(&mapper.skirt_frame, rest_root, anchors, mapper.res),
+            &mapper.skirt_frame,
+            encoding,
+        ),
     }
 }
 

@@ -35,6 +35,11 @@ pub struct DatasetArgs {
     /// With `--sample`: share of training sequences on random poses.
     #[arg(long, default_value_t = 0.15)]
     pub random_share: f32,
+    /// With `--sample`: share of training clip windows played mirrored left to right (drawn
+    /// apart from the rest of the plan, so the same seed keeps the same garments, shapes and
+    /// windows; test windows are never mirrored).
+    #[arg(long, default_value_t = 0.0)]
+    pub mirror_share: f32,
     /// Windows of `--frames` frames taken from each clip, spread evenly over it (1: its start).
     #[arg(long, default_value_t = 1)]
     pub windows: usize,
@@ -118,6 +123,7 @@ pub fn run(a: DatasetArgs) -> Result<()> {
                 train_clips,
                 test_clips,
                 random_share: a.random_share,
+                mirror_share: a.mirror_share,
             })
         }
         None => None,
@@ -144,6 +150,7 @@ pub fn run(a: DatasetArgs) -> Result<()> {
                 name: name.clone(),
                 path: path.clone(),
                 start,
+                mirrored: false,
             });
         }
     }

@@ -13,8 +13,8 @@ use clap::Args;
 use deepcloth::Result;
 use deepcloth::dataset::AnimDataset;
 use deepcloth::dataset::ScanSpec;
-use deepcloth::dataset::{project_scan, project_skirt_scan};
-use deepcloth::garment::{GarmentMapping, MapTensor, RestMapper};
+use deepcloth::dataset::project_scan_tensor;
+use deepcloth::garment::RestMapper;
 use deepcloth::uv::MapResolution;
 use deepcloth_nets::StyleModel;
 use deepcloth_nets::animnet_train::AnimDataRecipe;
@@ -297,11 +297,13 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
     // What a scan is measured against: the garment as worn, or its style on the default body
     // (the run's targets). The worn one is prepared either way: the scans are made of it.
     let target_body = run.target_body();
-    let reference = |set: &mut AnimDataset, seq: &deepcloth::dataset::Sequence| {
-        let worn = set.garment(seq.garment, &seq.shape)?;
+    let reference = |set: &mut AnimDataset, i: usize| {
+        // The manifest's record names the garment and shape: no need to read the frames.
+        let rec = set.manifest.sequences[i].clone();
+        let worn = set.garment(rec.garment, &rec.shape)?;
         match target_body {
             TargetBody::Worn => Ok::<_, deepcloth::Error>(worn.clone()),
-            TargetBody::Default => set.garment_on(seq.garment, &Default::default()),
+            TargetBody::Default => set.garment_on(rec.garment, &Default::default()),
         }
     };
     // The baseline a scan must beat: one latent for every scan, the mean of the evaluated
@@ -309,8 +311,7 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
     let mut references = Vec::with_capacity(seqs.len());
     let mut mean = vec![0f32; style.run.net.latent];
     for &(d, i) in &seqs {
-        let seq = sets[d].read(i)?;
-        let garment = reference(&mut sets[d], &seq)?;
+        let garment = reference(&mut sets[d], i)?;
         let z = style.encode(&[&garment.rest])?.remove(0);
         references.push(garment);
         for (m, v) in mean.iter_mut().zip(z) {
@@ -360,22 +361,13 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
                     skinned: a.skinned,
                 };
                 let scan = sets[d].scan_sample(&seq, f, &spec)?;
-                let direct = match garment.prep.mapping {
-                    GarmentMapping::Body => MapTensor::from_rest_map(
-                        &project_scan(&mapper.surface, &scan.anchors, mapper.res),
-                        style.encoding,
-                    ),
-                    GarmentMapping::Cylinder(_) => MapTensor::from_position_map(
-                        &project_skirt_scan(
-                            &mapper.skirt_frame,
-                            scan_root,
-                            &scan.anchors,
-                            mapper.res,
-                        ),
-                        &mapper.skirt_frame,
-                        style.encoding,
-                    ),
-                };
+                let direct = project_scan_tensor(
+                    &mapper,
+                    &garment.prep.mapping,
+                    scan_root,
+                    &scan.anchors,
+                    style.encoding,
+                );
                 add(format!("direct_projection/{occ}"), &direct)?;
                 let z = infer.latents(&[scan], &style)?;
                 let r = add(format!("infernet/{occ}"), &style.decode(&z)?[0])?;

@@ -225,16 +225,26 @@ mod tests {
         }
     }
 
+    /// A recipe with test clip `t` and no mirroring.
+    fn sampling(
+        samples: usize,
+        test_samples: usize,
+        train: Vec<ClipSource>,
+        random: f32,
+    ) -> Sampling {
+        Sampling {
+            samples,
+            test_samples,
+            train_clips: train,
+            test_clips: vec![clip("t", 300, "3")],
+            random_share: random,
+            mirror_share: 0.0,
+        }
+    }
+
     #[test]
     fn the_plan_is_seeded_keeps_windows_inside_clips_and_tests_on_test_clips_only() {
-        let s = Sampling {
-            samples: 200,
-            test_samples: 20,
-            train_clips: vec![clip("a", 500, "1"), clip("b", 70, "2")],
-            test_clips: vec![clip("t", 300, "3")],
-            random_share: 0.2,
-            mirror_share: 0.0,
-        };
+        let s = sampling(200, 20, vec![clip("a", 500, "1"), clip("b", 70, "2")], 0.2);
         let plan = s.plan(7, 8, 30, 1).unwrap();
         assert_eq!(plan, s.plan(7, 8, 30, 1).unwrap());
         assert_ne!(plan, s.plan(7, 8, 30, 2).unwrap());
@@ -275,27 +285,19 @@ mod tests {
 
     #[test]
     fn a_test_clip_with_a_training_clips_content_is_refused() {
-        let s = Sampling {
-            samples: 1,
-            test_samples: 1,
-            train_clips: vec![clip("a", 500, "same")],
-            test_clips: vec![clip("t", 300, "same")],
-            random_share: 0.0,
-            mirror_share: 0.0,
-        };
+        let mut s = sampling(1, 1, vec![clip("a", 500, "same")], 0.0);
+        s.test_clips = vec![clip("t", 300, "same")];
         assert!(s.check_disjoint().is_err());
     }
 
     #[test]
     fn mirroring_changes_nothing_but_the_mirror_flag_of_training_windows() {
-        let mut s = Sampling {
-            samples: 300,
-            test_samples: 30,
-            train_clips: vec![clip("a", 500, "1"), clip("b", 900, "2")],
-            test_clips: vec![clip("t", 300, "3")],
-            random_share: 0.15,
-            mirror_share: 0.0,
-        };
+        let mut s = sampling(
+            300,
+            30,
+            vec![clip("a", 500, "1"), clip("b", 900, "2")],
+            0.15,
+        );
         let plain = s.plan(5, 4, 30, 7).unwrap();
         s.mirror_share = 0.5;
         let mirrored = s.plan(5, 4, 30, 7).unwrap();

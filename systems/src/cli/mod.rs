@@ -107,16 +107,17 @@ pub fn run(cli: Cli) -> Result<()> {
     }
 }
 
-/// The main job with embedded defaults: a small crowd (4 characters, 2 s), written to
-/// `out/crowd`.
+/// The main job with embedded defaults: a small crowd (4 characters, 2 s) dressed by the
+/// shipped AnimNet models, written to `out/crowd`.
 fn default_job() -> Result<()> {
     crowd::run(crowd::CrowdArgs {
         characters: 4,
         frames: 60,
         out: "out/crowd".into(),
-        deform: crate::crowd::DeformKind::Skin,
+        deform: crate::crowd::DeformKind::Neural,
         anim_model: crate::crowd::default_anim_models(),
-        res: Some(128),
+        // The models' own resolution (another is refused).
+        res: None,
         outfits: Vec::new(),
         styles: None,
         style_models: "assets/models".into(),

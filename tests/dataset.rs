@@ -20,6 +20,7 @@ fn a_tiny_dataset_writes_reads_back_and_resumes() {
                 name: "01_03".into(),
                 path: deepcloth::assets::pose_clip_path("01_03"),
                 start: 900,
+                mirrored: false,
             },
             MotionSource::Random(0),
         ],

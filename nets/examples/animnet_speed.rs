@@ -1,8 +1,10 @@
-//! Times AnimNet's forward pass on flex for a few configurations beside one large convolution.
+//! Times AnimNet's forward pass on flex for a few configurations beside one large convolution,
+//! whole and split into one shard a thread.
 
 use burn::prelude::*;
+use deepcloth::dataset::AnimInput;
 use deepcloth_nets::AnimNetConfig;
-use deepcloth_nets::animnet_eval::conv_reference_gflops;
+use deepcloth_nets::animnet_eval::{AnimModel, conv_reference_gflops, read_run};
 use std::time::Instant;
 
 fn time<T>(reps: usize, mut f: impl FnMut() -> T) -> f64 {
@@ -69,5 +71,39 @@ fn main() {
             cfg.flops() * batch as f64 / t / 1e9,
             batch as f64 / t
         );
+        let mut run = read_run(RUN).expect("the run below reads");
+        run.net = cfg.clone();
+        let model = AnimModel::from_parts(run, net, &device);
+        let texels = r * r;
+        let sample = [
+            vec![0.5; 2 * texels],
+            vec![0.1; cfg.body_channels() * texels],
+            vec![0.0; 3 * texels],
+        ];
+        let inputs: Vec<AnimInput<'_>> = (0..batch)
+            .map(|_| AnimInput {
+                rest: &sample[0],
+                body: &sample[1],
+                skinned: &sample[2],
+            })
+            .collect();
+        let threads = rayon::current_num_threads();
+        let mut model = model;
+        for shards in [1, threads] {
+            model = model.with_shards(shards);
+            let t = time(3, || model.predict(&inputs).expect("predicts"));
+            println!(
+                "  predict, {shards} shard(s): {:.2} ms a sample ({:.0} a second)",
+                t * 1e3 / batch as f64,
+                batch as f64 / t
+            );
+        }
     }
 }
+
+/// A run around the configurations above.
+const RUN: &[u8] = br#"{"net": {"garment_channels": 2},
+    "train": {"steps": 1, "batch": 1, "lr": 0.001, "lr_min": 1e-05, "warmup": 1,
+        "seed": 1, "val_every": 1, "val_samples": 1, "checkpoint_minutes": 5.0},
+    "data": {"dir": "x", "manifest_sha256": "ab", "kind": "all",
+        "encoding": "bidistance", "tau": 8.0}}"#;

@@ -49,6 +49,11 @@ pub struct AnimModel {
     pub net: AnimNet,
     /// The device it runs on.
     pub device: Device,
+    /// How many parts of a batch run at once on the CPU, each on one thread of its own
+    /// (1: one forward pass that burn spreads over the threads itself).
+    pub shards: usize,
+    /// One single-thread pool a shard, made on first use.
+    pools: std::sync::OnceLock<Vec<rayon::ThreadPool>>,
 }
 
 impl AnimModel {
@@ -67,11 +72,29 @@ impl AnimModel {
         let run = read_run(&bytes).map_err(|e| NetError::run(&run_path, e))?;
         run.net.validate().map_err(|e| NetError::run(dir, e))?;
         let net = crate::train_loop::load_weights(run.net.init(device), &path)?;
-        Ok(AnimModel {
+        Ok(Self::from_parts(run, net, device))
+    }
+
+    /// A model of `net`, made by `run`, on `device`.
+    pub fn from_parts(run: AnimNetRun, net: AnimNet, device: &Device) -> Self {
+        AnimModel {
             run,
             net,
             device: device.clone(),
-        })
+            shards: 1,
+            pools: std::sync::OnceLock::new(),
+        }
+    }
+
+    /// The model running `shards` parts of a batch at once on the CPU (see [`Self::shards`]);
+    /// on a GPU device the batch always runs whole.
+    ///
+    /// Why: AnimNet's layers are small, and flex spreads each over the cores with poor
+    /// efficiency (BENCHMARKS.md); whole samples a thread waste less.
+    pub fn with_shards(mut self, shards: usize) -> Self {
+        self.shards = shards.max(1);
+        self.pools = std::sync::OnceLock::new();
+        self
     }
 
     /// The network's shift maps for `inputs` (`[3, R, R]` each).
@@ -85,6 +108,44 @@ impl AnimModel {
                 bad.body.len()
             )));
         }
+        let shards = if self.device == Device::flex() {
+            self.shards.min(inputs.len() / MIN_SHARD).max(1)
+        } else {
+            1
+        };
+        if shards == 1 {
+            return self.predict_whole(inputs);
+        }
+        let pools = self.pools.get_or_init(|| {
+            (0..self.shards)
+                .filter_map(|_| rayon::ThreadPoolBuilder::new().num_threads(1).build().ok())
+                .collect()
+        });
+        if pools.len() < shards {
+            return self.predict_whole(inputs);
+        }
+        let per = inputs.len().div_ceil(shards);
+        let parts: Vec<Result<Vec<Vec<f32>>>> = std::thread::scope(|scope| {
+            let handles: Vec<_> = inputs
+                .chunks(per)
+                .zip(pools)
+                .map(|(part, pool)| scope.spawn(move || pool.install(|| self.predict_whole(part))))
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+                .collect()
+        });
+        let mut out = Vec::with_capacity(inputs.len());
+        for part in parts {
+            out.extend(part?);
+        }
+        Ok(out)
+    }
+
+    /// [`Self::predict`] in batches of up to 32 on the calling thread's pool.
+    fn predict_whole(&self, inputs: &[AnimInput<'_>]) -> Result<Vec<Vec<f32>>> {
+        let res = self.run.net.res;
         let mut out = Vec::with_capacity(inputs.len());
         for chunk in inputs.chunks(32) {
             let (rest, body, skinned) = stack_inputs(chunk, res, &self.device)?;
@@ -99,6 +160,9 @@ impl AnimModel {
         Ok(out)
     }
 }
+
+/// The fewest samples a shard takes: below it, splitting a batch costs more than it saves.
+const MIN_SHARD: usize = 4;
 
 /// GFLOP/s of burn on `device` for one large convolution (3×3, 64 to 64 channels, 64², a
 /// batch of 32: about 4.8 GFLOP), the best of a few runs after a warm-up: the ceiling
@@ -322,6 +386,59 @@ mod tests {
         assert_eq!(run.data.dirs, vec![std::path::PathBuf::from("runs/anim_a")]);
         assert_eq!(run.data.manifest_sha256s, vec!["ab".to_string()]);
         assert!(read_run(br#"{"net": {}}"#).is_err());
+    }
+
+    #[test]
+    fn a_sharded_batch_predicts_what_the_whole_batch_does() {
+        let mut run = read_run(
+            br#"{"net": {"garment_channels": 2, "res": 16, "stem": 4, "widths": [8, 16],
+            "residual": false, "norm": true},
+            "train": {"steps": 1, "batch": 1, "lr": 0.001, "lr_min": 1e-05, "warmup": 1,
+                "seed": 1, "val_every": 1, "val_samples": 1, "checkpoint_minutes": 5.0},
+            "data": {"dir": "x", "manifest_sha256": "ab", "kind": "all",
+                "encoding": "bidistance", "tau": 8.0}}"#,
+        )
+        .unwrap();
+        run.net.positions = true;
+        let device = Device::flex();
+        let model = AnimModel::from_parts(run.clone(), run.net.init(&device), &device);
+        let texels = 16 * 16;
+        let value = |i: usize| ((i * 7919) % 101) as f32 / 50.0 - 1.0;
+        let samples: Vec<[Vec<f32>; 3]> = (0..9)
+            .map(|k| {
+                let fill = |c: usize, o: usize| (0..c * texels).map(|i| value(i + o)).collect();
+                [
+                    fill(2, k),
+                    fill(run.net.body_channels(), 3 * k),
+                    fill(3, 5 * k),
+                ]
+            })
+            .collect();
+        let inputs: Vec<AnimInput<'_>> = samples
+            .iter()
+            .map(|[rest, body, skinned]| AnimInput {
+                rest,
+                body,
+                skinned,
+            })
+            .collect();
+        let whole = model.predict(&inputs).unwrap();
+        let sharded = AnimModel::from_parts(run.clone(), model.net.clone(), &device)
+            .with_shards(2)
+            .predict(&inputs)
+            .unwrap();
+        assert_eq!(whole.len(), 9);
+        assert_eq!(sharded.len(), 9);
+        for (a, b) in whole.iter().zip(&sharded) {
+            assert_eq!(a.len(), 3 * texels);
+            let gap = a
+                .iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f32::max);
+            assert!(gap < 1e-5, "a shard's sample differs by {gap}");
+        }
+        assert!(whole[0] != whole[1], "distinct samples give distinct maps");
     }
 
     #[test]

@@ -73,16 +73,29 @@ pub fn default_anim_models() -> Vec<std::path::PathBuf> {
 }
 
 impl DeformKind {
-    /// The deformer of this kind; the neural one loads its models from `anim_models` (flex).
-    pub fn deformer(self, anim_models: &[std::path::PathBuf]) -> Result<ActiveDeformer> {
+    /// The deformer of this kind; the neural one loads its models from `anim_models` (flex)
+    /// and runs a batch in `shards` parts at once (0: one a thread of the pool).
+    pub fn deformer(
+        self,
+        anim_models: &[std::path::PathBuf],
+        shards: usize,
+    ) -> Result<ActiveDeformer> {
         Ok(match self {
             DeformKind::Skin => ActiveDeformer(Box::new(SkinnedDeformer)),
             DeformKind::Sim => ActiveDeformer(Box::new(SimulatedDeformer::new())),
             DeformKind::Neural => {
                 let flex = burn::tensor::Device::flex();
+                let shards = if shards == 0 {
+                    rayon::current_num_threads()
+                } else {
+                    shards
+                };
                 let models = anim_models
                     .iter()
-                    .map(|p| deepcloth_nets::animnet_eval::AnimModel::load(p, &flex))
+                    .map(|p| {
+                        deepcloth_nets::animnet_eval::AnimModel::load(p, &flex)
+                            .map(|m| m.with_shards(shards))
+                    })
                     .collect::<std::result::Result<Vec<_>, _>>()?;
                 ActiveDeformer(Box::new(crate::neural_deform::NeuralDeformer::with_models(
                     models,

@@ -32,6 +32,10 @@ pub struct BenchArgs {
     /// say), for `--deform neural`.
     #[arg(long, value_delimiter = ',', default_value = crate::crowd::DEFAULT_ANIM_MODEL)]
     pub anim_model: Vec<PathBuf>,
+    /// Parts of AnimNet's batch run at once, one a thread (0: one a thread of the pool; 1: one
+    /// forward pass that burn spreads over the threads).
+    #[arg(long, default_value_t = 0)]
+    pub anim_shards: usize,
     /// Body map resolution (64, 128, 256; default 128, or the model's for `neural`).
     #[arg(long)]
     pub res: Option<usize>,
@@ -51,7 +55,7 @@ pub struct BenchArgs {
 }
 
 fn one(n: usize, deform: DeformKind, a: &BenchArgs) -> Result<Value> {
-    let deformer = deform.deformer(&a.anim_model)?;
+    let deformer = deform.deformer(&a.anim_model, a.anim_shards)?;
     let res_texels = crate::crowd::map_resolution(deform, a.res, &a.anim_model)?;
     let res = MapResolution::from_texels(res_texels)?;
     let t0 = Instant::now();
@@ -128,6 +132,11 @@ fn decode_phases(
             .count();
         let achieved = model.run.net.flops() * batch as f64 / forward_s.max(1e-12) / 1e9;
         out.insert("batch".into(), json!(batch));
+        let shards = match a.anim_shards {
+            0 => rayon::current_num_threads(),
+            s => s,
+        };
+        out.insert("shards".into(), json!(shards));
         out.insert("forward_gflops_per_s".into(), json!(achieved));
         out.insert(
             "conv_reference_gflops_per_s".into(),
@@ -191,6 +200,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
                             .join(","),
                     )
                     .args(["--seed", &a.seed.to_string()])
+                    .args(["--anim-shards", &a.anim_shards.to_string()])
                     .output()
                     .map_err(|e| Error::io(&exe, e))?;
                 if !out.status.success() {

@@ -88,7 +88,7 @@ pub fn run(a: CrowdArgs) -> Result<()> {
     if a.frames == 0 {
         return Err(Error::InvalidArgument("--frames must be at least 1".into()));
     }
-    let deformer = a.deform.deformer(&a.anim_model)?;
+    let deformer = a.deform.deformer(&a.anim_model, 0)?;
     let res = MapResolution::from_texels(crate::crowd::map_resolution(
         a.deform,
         a.res,

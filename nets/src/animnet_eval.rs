@@ -196,8 +196,11 @@ pub struct SequenceFigures {
     pub skinned_sum: f64,
     /// Sum of the simulated map read back's errors (what a perfect network would leave).
     pub ceiling_sum: f64,
-    /// Sums of |a − a_sim| per vertex and inner frame, metres per frame², network and skinned.
+    /// Sums of |a − a_sim| per vertex and inner frame, metres per frame², network and skinned,
+    /// each after the collision resolve, as the runtime shows them.
     pub noise_sum: (f64, f64),
+    /// The same sums before the collision resolve (the deformers' own output).
+    pub noise_raw_sum: (f64, f64),
     /// Vertex-frames the noise sums count.
     pub noise_count: usize,
     /// Vertices inside the body before and after the resolve (counts).
@@ -219,6 +222,8 @@ impl SequenceFigures {
         self.ceiling_sum += other.ceiling_sum;
         self.noise_sum.0 += other.noise_sum.0;
         self.noise_sum.1 += other.noise_sum.1;
+        self.noise_raw_sum.0 += other.noise_raw_sum.0;
+        self.noise_raw_sum.1 += other.noise_raw_sum.1;
         self.noise_count += other.noise_count;
         self.inside.0 += other.inside.0;
         self.inside.1 += other.inside.1;
@@ -261,12 +266,45 @@ impl SequenceFigures {
             "map_ceiling_mm": self.ceiling_sum / n * 1e3,
             "temporal_noise_mm": self.noise_sum.0 / nc * 1e3,
             "skinned_temporal_noise_mm": self.noise_sum.1 / nc * 1e3,
+            "temporal_noise_raw_mm": self.noise_raw_sum.0 / nc * 1e3,
+            "skinned_temporal_noise_raw_mm": self.noise_raw_sum.1 / nc * 1e3,
             "penetration_before": self.inside.0 as f64 / n,
             "penetration_after": self.inside.1 as f64 / n,
             "pointnet_mean_mm": (self.pointnet.1 > 0)
                 .then(|| self.pointnet.0 / self.pointnet.1 as f64 * 1e3),
         })
     }
+}
+
+/// Smooths a predicted shift map over time, in place: its residual over the skinned shift map
+/// becomes `(1 − keep)·residual + keep·previous`, where `previous` is the last frame's smoothed
+/// residual (none on a garment's first frame). Returns this frame's smoothed residual, the
+/// next frame's `previous`. `keep` 0 changes nothing.
+///
+/// Why: AnimNet sees one frame at a time, so its correction jitters from frame to frame a
+/// little more than the simulation's motion does (temporal noise above skinning's); the
+/// skinned part, which follows the body exactly, is left alone.
+///
+/// # Shapes
+/// - pred, skinned, previous: `[3, R, R]`, flattened
+pub fn smooth_residual(
+    pred: &mut [f32],
+    skinned: &[f32],
+    previous: Option<&[f32]>,
+    keep: f32,
+) -> Vec<f32> {
+    let mut residual: Vec<f32> = pred.iter().zip(skinned).map(|(p, s)| p - s).collect();
+    if let Some(prev) = previous.filter(|p| p.len() == residual.len() && keep > 0.0) {
+        for ((r, p), (out, s)) in residual
+            .iter_mut()
+            .zip(prev)
+            .zip(pred.iter_mut().zip(skinned))
+        {
+            *r = (1.0 - keep) * *r + keep * p;
+            *out = s + *r;
+        }
+    }
+    residual
 }
 
 /// Mean over vertices and inner frames of |a − a_sim|, a the second difference of positions.
@@ -285,11 +323,15 @@ fn acceleration_gap(a: &[Vec<Vec3>], sim: &[Vec<Vec3>]) -> (f64, usize) {
 
 /// Evaluates `model` on sequence `seq` of `data` (its garment prepared on first use), and the
 /// PointNet baseline `pointnet` beside it when given.
+///
+/// `keep` smooths the network's residual over the sequence's frames ([`smooth_residual`]; 0:
+/// none), as the runtime does.
 pub fn evaluate_sequence(
     model: &AnimModel,
     pointnet: Option<&PointModel>,
     data: &mut AnimDataset<'_>,
     seq: &Sequence,
+    keep: f32,
 ) -> Result<SequenceFigures> {
     if let Some(why) = model.run.net.body_inputs_mismatch(data) {
         return Err(NetError::Input(why));
@@ -305,7 +347,11 @@ pub fn evaluate_sequence(
             .collect::<Result<Vec<_>>>()?
     };
     let inputs: Vec<AnimInput<'_>> = rendered.iter().map(|r| r.sample.input()).collect();
-    let pred = model.predict(&inputs)?;
+    let mut pred = model.predict(&inputs)?;
+    let mut previous: Option<Vec<f32>> = None;
+    for (p, i) in pred.iter_mut().zip(&inputs) {
+        previous = Some(smooth_residual(p, i.skinned, previous.as_deref(), keep));
+    }
     let garment = data.prepared(seq.garment).expect("prepared above");
     let prep = &garment.prep;
     let layout = garment.maps.layout();
@@ -351,19 +397,33 @@ pub fn evaluate_sequence(
         }
         fig.skinned_sum += this_frame.1;
         fig.per_frame.push(this_frame);
-        let mut mine = layout.world(body_model, &posed, prep, &offsets);
+        let raw = layout.world(body_model, &posed, prep, &offsets);
         let collider = MeshCollider::new(posed.mesh_positions(body_model, MeshId::Body), tris);
+        let mut mine = raw.clone();
         let report = resolve_body_collisions(&mut mine, &collider, DEFAULT_EPSILON_M);
         let n = mine.len() as f32;
         fig.inside.0 += (report.inside_before * n).round() as usize;
         fig.inside.1 += (report.inside_after * n).round() as usize;
-        net_world.push(mine);
-        skin_world.push(layout.world(body_model, &posed, prep, &inputs.skinned));
+        // The skinned baseline goes through the same resolve, as the runtime's skinned
+        // deformer does, so that both noises measure the pipeline's output.
+        let skin_raw = layout.world(body_model, &posed, prep, &inputs.skinned);
+        let mut skin = skin_raw.clone();
+        resolve_body_collisions(&mut skin, &collider, DEFAULT_EPSILON_M);
+        net_world.push((mine, raw));
+        skin_world.push((skin, skin_raw));
         sim_world.push(layout.world(body_model, &posed, prep, truth));
     }
-    let (a, n) = acceleration_gap(&net_world, &sim_world);
-    let (b, _) = acceleration_gap(&skin_world, &sim_world);
+    let gap = |w: &[(Vec<Vec3>, Vec<Vec3>)], raw: bool| {
+        let frames: Vec<Vec<Vec3>> = w
+            .iter()
+            .map(|(r, b)| if raw { b.clone() } else { r.clone() })
+            .collect();
+        acceleration_gap(&frames, &sim_world)
+    };
+    let (a, n) = gap(&net_world, false);
+    let (b, _) = gap(&skin_world, false);
     fig.noise_sum = (a, b);
+    fig.noise_raw_sum = (gap(&net_world, true).0, gap(&skin_world, true).0);
     fig.noise_count = n;
     Ok(fig)
 }
@@ -439,6 +499,25 @@ mod tests {
             assert!(gap < 1e-5, "a shard's sample differs by {gap}");
         }
         assert!(whole[0] != whole[1], "distinct samples give distinct maps");
+    }
+
+    #[test]
+    fn smoothing_blends_the_residual_and_leaves_the_skinned_map() {
+        let skinned = [1.0, 2.0];
+        let mut first = [1.5, 2.0];
+        let r0 = smooth_residual(&mut first, &skinned, None, 0.5);
+        assert_eq!(
+            (first, r0.clone()),
+            ([1.5, 2.0], vec![0.5, 0.0]),
+            "first frame as is"
+        );
+        let mut second = [1.0, 3.0];
+        let r1 = smooth_residual(&mut second, &skinned, Some(&r0), 0.5);
+        assert_eq!(r1, vec![0.25, 0.5]);
+        assert_eq!(second, [1.25, 2.5]);
+        let mut off = [1.0, 3.0];
+        smooth_residual(&mut off, &skinned, Some(&r0), 0.0);
+        assert_eq!(off, [1.0, 3.0], "keep 0 changes nothing");
     }
 
     #[test]

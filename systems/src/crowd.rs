@@ -72,24 +72,53 @@ pub fn default_anim_models() -> Vec<std::path::PathBuf> {
     DEFAULT_ANIM_MODEL.split(',').map(Into::into).collect()
 }
 
+/// The share of a garment's last AnimNet residual the runtime keeps each frame by default
+/// (`--anim-smooth`): it brings AnimNet's temporal noise down at no cost in its error
+/// (BENCHMARKS.md, "Residual smoothing").
+pub const DEFAULT_ANIM_SMOOTH: f32 = 0.3;
+
+/// How the neural deformer runs its models.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NeuralOptions {
+    /// Parts of a batch run at once on the CPU, one a thread (0: one a thread of the pool).
+    pub shards: usize,
+    /// The share of a garment's last residual kept each frame (0: none).
+    pub smooth: f32,
+}
+
+impl Default for NeuralOptions {
+    fn default() -> Self {
+        NeuralOptions {
+            shards: 0,
+            smooth: DEFAULT_ANIM_SMOOTH,
+        }
+    }
+}
+
+impl NeuralOptions {
+    /// The shards a batch runs in.
+    pub fn shards(&self) -> usize {
+        match self.shards {
+            0 => rayon::current_num_threads(),
+            s => s,
+        }
+    }
+}
+
 impl DeformKind {
     /// The deformer of this kind; the neural one loads its models from `anim_models` (flex)
-    /// and runs a batch in `shards` parts at once (0: one a thread of the pool).
+    /// and runs them as `neural` says.
     pub fn deformer(
         self,
         anim_models: &[std::path::PathBuf],
-        shards: usize,
+        neural: NeuralOptions,
     ) -> Result<ActiveDeformer> {
         Ok(match self {
             DeformKind::Skin => ActiveDeformer(Box::new(SkinnedDeformer)),
             DeformKind::Sim => ActiveDeformer(Box::new(SimulatedDeformer::new())),
             DeformKind::Neural => {
                 let flex = burn::tensor::Device::flex();
-                let shards = if shards == 0 {
-                    rayon::current_num_threads()
-                } else {
-                    shards
-                };
+                let shards = neural.shards();
                 let models = anim_models
                     .iter()
                     .map(|p| {
@@ -97,9 +126,10 @@ impl DeformKind {
                             .map(|m| m.with_shards(shards))
                     })
                     .collect::<std::result::Result<Vec<_>, _>>()?;
-                ActiveDeformer(Box::new(crate::neural_deform::NeuralDeformer::with_models(
-                    models,
-                )?))
+                ActiveDeformer(Box::new(
+                    crate::neural_deform::NeuralDeformer::with_models(models)?
+                        .with_smoothing(neural.smooth)?,
+                ))
             }
         })
     }

@@ -6,6 +6,9 @@
 //! alone. Garments no model takes (or without a map plan at the models' resolution) are
 //! skinned.
 //!
+//! The network's residual over the skinned map may be smoothed over frames
+//! ([`smooth_residual`]): each garment keeps its last frame's residual.
+//!
 //! A model that reads the body's motion gets it from a short history of each body kept here
 //! (its surface over the last few frames, by the frames' `dt`), as training gets it from the
 //! stored poses before a frame.
@@ -19,7 +22,7 @@ use deepcloth::garment::GarmentKind;
 use deepcloth::garment::GarmentMapping;
 use deepcloth::garment::{CylinderFrame, CylinderMapPlan};
 use deepcloth::uv::{BodyHistory, BodyUvRaster, MapResolution, MaskEncoding, position_channels};
-use deepcloth_nets::animnet_eval::AnimModel;
+use deepcloth_nets::animnet_eval::{AnimModel, smooth_residual};
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -27,6 +30,8 @@ use std::sync::Arc;
 struct GarmentCache {
     rest: Arc<Vec<f32>>,
     cylinder: Option<(CylinderFrame, CylinderMapPlan)>,
+    /// The network's residual over the skinned map last frame, smoothed.
+    residual: Option<Vec<f32>>,
 }
 
 /// AnimNet behind the [`GarmentDeformer`] interface.
@@ -36,6 +41,8 @@ pub struct NeuralDeformer {
     /// Each body's clock and recent surface, when a model reads motion.
     history: HashMap<Entity, (f64, BodyHistory)>,
     raster: Option<BodyUvRaster>,
+    /// The share of a garment's last residual kept each frame (0: none).
+    smooth: f32,
     /// Seconds a frame: building the inputs, the forward passes, reading vertices back.
     phases: [Vec<f64>; 3],
 }
@@ -82,8 +89,21 @@ impl NeuralDeformer {
             garments: HashMap::new(),
             history: HashMap::new(),
             raster: None,
+            smooth: 0.0,
             phases: Default::default(),
         })
+    }
+
+    /// The deformer smoothing each garment's residual over frames, keeping the share `keep`
+    /// of the last one ([`smooth_residual`]); `keep` must lie in [0, 1).
+    pub fn with_smoothing(mut self, keep: f32) -> deepcloth::Result<Self> {
+        if !(0.0..1.0).contains(&keep) {
+            return Err(deepcloth::Error::InvalidArgument(format!(
+                "residual smoothing {keep}: the share of the last frame's residual kept is in [0, 1)"
+            )));
+        }
+        self.smooth = keep;
+        Ok(self)
     }
 
     /// Texels per side of the maps the models read: the runtime must render body maps at it.
@@ -130,6 +150,7 @@ impl NeuralDeformer {
             GarmentCache {
                 rest: Arc::new(layout.rest_tensor(f.garment, encoding).data),
                 cylinder,
+                residual: None,
             }
         });
     }
@@ -161,7 +182,8 @@ impl NeuralDeformer {
         seen
     }
 
-    /// Runs model `m` on the garments `picked` (all of its kind), writing `out`.
+    /// Runs model `m` on the garments `picked` (all of its kind), writing `out`; returns each
+    /// garment's smoothed residual, to keep for the next frame.
     fn run_model(
         &self,
         m: usize,
@@ -169,7 +191,7 @@ impl NeuralDeformer {
         motion: &HashMap<Entity, Vec<f32>>,
         out: &mut [Option<DeformResult>],
         timing: &mut [f64; 3],
-    ) {
+    ) -> Vec<(Entity, Vec<f32>)> {
         let (model, _, _) = &self.models[m];
         let t0 = std::time::Instant::now();
         let frames: Vec<DeformInput<'_>> = picked.iter().map(|(_, f)| *f).collect();
@@ -206,12 +228,23 @@ impl NeuralDeformer {
         let t1 = std::time::Instant::now();
         let preds = model.predict(&batch);
         let t2 = std::time::Instant::now();
+        let mut kept = Vec::new();
         match preds {
-            Ok(preds) => {
+            Ok(mut preds) => {
                 let residual = model.run.net.residual;
-                for (((i, f), x), pred) in picked.iter().zip(&inputs).zip(&preds) {
-                    let layout = layout_of(f, &self.garments[&f.entity].cylinder);
+                for (((i, f), x), pred) in picked.iter().zip(&inputs).zip(&mut preds) {
+                    let cache = &self.garments[&f.entity];
+                    let layout = layout_of(f, &cache.cylinder);
                     out[*i] = Some(if pred.iter().all(|v| v.is_finite()) {
+                        if self.smooth > 0.0 {
+                            let r = smooth_residual(
+                                pred,
+                                &x.skinned_map,
+                                cache.residual.as_deref(),
+                                self.smooth,
+                            );
+                            kept.push((f.entity, r));
+                        }
                         let values = predicted_offsets(f.garment, layout, pred, x, residual);
                         Ok(layout.world(f.model, f.posed, f.garment, &values))
                     } else {
@@ -231,6 +264,7 @@ impl NeuralDeformer {
         timing[0] += (t1 - t0).as_secs_f64();
         timing[1] += (t2 - t1).as_secs_f64();
         timing[2] += t2.elapsed().as_secs_f64();
+        kept
     }
 }
 
@@ -276,7 +310,11 @@ impl GarmentDeformer for NeuralDeformer {
                 .map(|i| (i, frame[i]))
                 .collect();
             if !picked.is_empty() {
-                self.run_model(m, &picked, &motion, &mut out, &mut timing);
+                for (g, r) in self.run_model(m, &picked, &motion, &mut out, &mut timing) {
+                    if let Some(c) = self.garments.get_mut(&g) {
+                        c.residual = Some(r);
+                    }
+                }
             }
         }
         for (log, t) in self.phases.iter_mut().zip(timing) {

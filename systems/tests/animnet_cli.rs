@@ -31,6 +31,16 @@ fn eval_lines(data: &str, model: &str, extra: &[&str]) -> Vec<serde_json::Value>
 /// Every garment's deformed vertices after three frames of a two-character crowd at 64²,
 /// deformed by the AnimNet in `model` or by skinning.
 fn neural_vertices(model: &Path, neural: bool) -> Vec<Vec<glam::Vec3>> {
+    neural_vertices_smoothed(model, neural, 0.0, 3)
+}
+
+/// The same with the residual smoothed (`keep`), after `frames` frames.
+fn neural_vertices_smoothed(
+    model: &Path,
+    neural: bool,
+    keep: f32,
+    frames: usize,
+) -> Vec<Vec<glam::Vec3>> {
     use deepcloth_systems::crowd::{CrowdAssets, crowd_app, plan_crowd, spawn_crowd};
     use deepcloth_systems::neural_deform::NeuralDeformer;
     use deepcloth_systems::*;
@@ -45,13 +55,18 @@ fn neural_vertices(model: &Path, neural: bool) -> Vec<Vec<glam::Vec3>> {
     let deformer: Box<dyn GarmentDeformer> = if neural {
         let m = deepcloth_nets::animnet_eval::AnimModel::load(model, &burn::tensor::Device::flex())
             .unwrap();
-        Box::new(NeuralDeformer::new(m).unwrap())
+        Box::new(
+            NeuralDeformer::new(m)
+                .unwrap()
+                .with_smoothing(keep)
+                .unwrap(),
+        )
     } else {
         Box::new(SkinnedDeformer)
     };
     let mut app = crowd_app(&body_model, config, ActiveDeformer(deformer));
     let entities = spawn_crowd(app.world_mut(), &plan, &assets).unwrap();
-    deepcloth_systems::crowd_run::run_crowd(&mut app, &entities, 0, 3, None, &[], |_| {});
+    deepcloth_systems::crowd_run::run_crowd(&mut app, &entities, 0, frames, None, &[], |_| {});
     let w = app.world();
     entities
         .characters
@@ -234,10 +249,21 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
             "skinned_mean_mm",
             "temporal_noise_mm",
             "skinned_temporal_noise_mm",
+            "temporal_noise_raw_mm",
+            "skinned_temporal_noise_raw_mm",
             "penetration_before",
             "penetration_after",
         ] {
             assert!(l.get(key).is_some(), "{key} missing in {l}");
+        }
+        // The untrained residual net is the skinned garment, so the two noises are one, both
+        // after the collision resolve and before it.
+        for (net, skin) in [
+            ("temporal_noise_mm", "skinned_temporal_noise_mm"),
+            ("temporal_noise_raw_mm", "skinned_temporal_noise_raw_mm"),
+        ] {
+            let (n, s) = (l[net].as_f64().unwrap(), l[skin].as_f64().unwrap());
+            assert!((n - s).abs() < 1e-6, "{net} {n} against {skin} {s}: {l}");
         }
         let (a, s) = (
             l["animnet_mean_mm"].as_f64().unwrap(),
@@ -554,6 +580,44 @@ fn the_shipped_animnet_animates_a_crowd_without_faults() {
             .fold(0.0f32, f32::max);
         assert!(far < 0.5, "a vertex {far} m from its skinned place");
     }
+}
+
+#[test]
+fn residual_smoothing_leaves_a_garments_first_frame_and_blends_the_next() {
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models/animnet");
+    let gap = |a: &[Vec<glam::Vec3>], b: &[Vec<glam::Vec3>]| {
+        a.iter()
+            .flatten()
+            .zip(b.iter().flatten())
+            .map(|(x, y)| x.distance(*y))
+            .fold(0.0f32, f32::max)
+    };
+    let first = gap(
+        &neural_vertices_smoothed(&shipped, true, 0.0, 1),
+        &neural_vertices_smoothed(&shipped, true, 0.5, 1),
+    );
+    assert_eq!(
+        first, 0.0,
+        "nothing to blend with on a garment's first frame"
+    );
+    let later = gap(
+        &neural_vertices_smoothed(&shipped, true, 0.0, 3),
+        &neural_vertices_smoothed(&shipped, true, 0.5, 3),
+    );
+    assert!(
+        later > 1e-5 && later < 0.2,
+        "smoothing moved a vertex {later} m"
+    );
+    let shipped_model =
+        deepcloth_nets::animnet_eval::AnimModel::load(&shipped, &burn::tensor::Device::flex())
+            .unwrap();
+    let refused = deepcloth_systems::neural_deform::NeuralDeformer::new(shipped_model)
+        .unwrap()
+        .with_smoothing(1.0);
+    assert!(
+        refused.is_err(),
+        "keeping all of the last residual would freeze it"
+    );
 }
 
 #[test]

@@ -36,6 +36,9 @@ pub struct BenchArgs {
     /// forward pass that burn spreads over the threads).
     #[arg(long, default_value_t = 0)]
     pub anim_shards: usize,
+    /// The share of a garment's last AnimNet residual kept each frame (0: none).
+    #[arg(long, default_value_t = crate::crowd::DEFAULT_ANIM_SMOOTH)]
+    pub anim_smooth: f32,
     /// Body map resolution (64, 128, 256; default 128, or the model's for `neural`).
     #[arg(long)]
     pub res: Option<usize>,
@@ -54,8 +57,18 @@ pub struct BenchArgs {
     pub plot: Option<PathBuf>,
 }
 
+impl BenchArgs {
+    /// How the neural deformer runs.
+    fn neural(&self) -> crate::crowd::NeuralOptions {
+        crate::crowd::NeuralOptions {
+            shards: self.anim_shards,
+            smooth: self.anim_smooth,
+        }
+    }
+}
+
 fn one(n: usize, deform: DeformKind, a: &BenchArgs) -> Result<Value> {
-    let deformer = deform.deformer(&a.anim_model, a.anim_shards)?;
+    let deformer = deform.deformer(&a.anim_model, a.neural())?;
     let res_texels = crate::crowd::map_resolution(deform, a.res, &a.anim_model)?;
     let res = MapResolution::from_texels(res_texels)?;
     let t0 = Instant::now();
@@ -132,11 +145,11 @@ fn decode_phases(
             .count();
         let achieved = model.run.net.flops() * batch as f64 / forward_s.max(1e-12) / 1e9;
         out.insert("batch".into(), json!(batch));
-        let shards = match a.anim_shards {
-            0 => rayon::current_num_threads(),
-            s => s,
-        };
-        out.insert("shards".into(), json!(shards));
+        out.insert("shards".into(), json!(a.neural().shards()));
+        out.insert(
+            "smooth".into(),
+            json!(crate::cli::crowd::json_f32(a.anim_smooth)),
+        );
         out.insert("forward_gflops_per_s".into(), json!(achieved));
         out.insert(
             "conv_reference_gflops_per_s".into(),
@@ -201,6 +214,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
                     )
                     .args(["--seed", &a.seed.to_string()])
                     .args(["--anim-shards", &a.anim_shards.to_string()])
+                    .args(["--anim-smooth", &a.anim_smooth.to_string()])
                     .output()
                     .map_err(|e| Error::io(&exe, e))?;
                 if !out.status.success() {

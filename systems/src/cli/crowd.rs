@@ -36,6 +36,10 @@ pub struct CrowdArgs {
     /// say), for `--deform neural`.
     #[arg(long, value_delimiter = ',', default_value = crate::crowd::DEFAULT_ANIM_MODEL)]
     pub anim_model: Vec<PathBuf>,
+    /// With `--deform neural`: the share of a garment's last AnimNet residual kept each frame
+    /// (0: none; smoothing lowers the temporal noise).
+    #[arg(long, default_value_t = crate::crowd::DEFAULT_ANIM_SMOOTH)]
+    pub anim_smooth: f32,
     /// Body map resolution (64, 128, 256; default 128, or the model's with `--deform neural`,
     /// which refuses another).
     #[arg(long)]
@@ -83,12 +87,21 @@ fn load_style_models(dir: &std::path::Path) -> Result<StyleModels> {
     Ok(models)
 }
 
+/// An `f32` option as the JSON number it was typed as (0.3, not 0.30000001192092896).
+pub fn json_f32(x: f32) -> f64 {
+    x.to_string().parse().unwrap_or(x as f64)
+}
+
 /// Runs `crowd`.
 pub fn run(a: CrowdArgs) -> Result<()> {
     if a.frames == 0 {
         return Err(Error::InvalidArgument("--frames must be at least 1".into()));
     }
-    let deformer = a.deform.deformer(&a.anim_model, 0)?;
+    let neural = crate::crowd::NeuralOptions {
+        smooth: a.anim_smooth,
+        ..Default::default()
+    };
+    let deformer = a.deform.deformer(&a.anim_model, neural)?;
     let res = MapResolution::from_texels(crate::crowd::map_resolution(
         a.deform,
         a.res,
@@ -201,6 +214,7 @@ pub fn run(a: CrowdArgs) -> Result<()> {
         "garments": stats.garments,
         "frames": a.frames,
         "deform": a.deform,
+        "anim_smooth": (a.deform == crate::crowd::DeformKind::Neural).then(|| json_f32(a.anim_smooth)),
         "res": a.res,
         "seed": a.seed,
         "setup_s": setup_s,

@@ -33,6 +33,10 @@ pub struct EvalAnimNetArgs {
     /// At most this many sequences (spread over the split), for a quick look.
     #[arg(long)]
     pub max_sequences: Option<usize>,
+    /// Smooth AnimNet's residual over each sequence's frames, as `crowd --anim-smooth` does:
+    /// the share of the last frame's residual kept (0: none).
+    #[arg(long, default_value_t = 0.0)]
+    pub anim_smooth: f32,
     /// Print JSON lines (the default output; kept for symmetry with other commands).
     #[arg(long)]
     pub json: bool,
@@ -51,7 +55,13 @@ fn motion_of(name: &str) -> &str {
 pub fn run(a: EvalAnimNetArgs) -> Result<()> {
     let split = deepcloth::dataset::Split::parse_or_all(&a.split)?;
     let device = crate::cli::train::device(&a.device)?;
-    let model = AnimModel::load(&a.model, &device)?;
+    if !(0.0..1.0).contains(&a.anim_smooth) {
+        return Err(deepcloth::Error::InvalidArgument(format!(
+            "--anim-smooth {}: the share of the last frame's residual kept is in [0, 1)",
+            a.anim_smooth
+        )));
+    }
+    let model = AnimModel::load(&a.model, &device)?.with_shards(rayon::current_num_threads());
     let pointnet = match &a.pointnet {
         Some(dir) => Some(PointModel::load(dir, &device)?),
         None => None,
@@ -94,7 +104,7 @@ pub fn run(a: EvalAnimNetArgs) -> Result<()> {
         let rec = data.manifest.sequences[i].clone();
         let kind = data.manifest.garments[rec.garment].kind.name().to_string();
         let seq = data.read(i)?;
-        let fig = evaluate_sequence(&model, pointnet.as_ref(), data, &seq)?;
+        let fig = evaluate_sequence(&model, pointnet.as_ref(), data, &seq, a.anim_smooth)?;
         for key in [
             (kind.clone(), motion_of(&rec.motion).to_string()),
             (kind, "all".to_string()),

@@ -112,7 +112,7 @@ pub fn animate(
         clips: BTreeMap::from([((0, req.clip.to_string(), false), Arc::new(clip))]),
         res,
     };
-    let mut app = crowd_app(model, config, deform.deformer(&models, 0)?);
+    let mut app = crowd_app(model, config, deform.deformer(&models, Default::default())?);
     let crowd = spawn_crowd(app.world_mut(), &plan, &assets)?;
     let mut record = CrowdRecord::default();
     let stats = run_crowd(&mut app, &crowd, 0, frames, Some(&mut record), &[0], |_| ());

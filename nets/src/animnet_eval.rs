@@ -276,6 +276,18 @@ impl SequenceFigures {
     }
 }
 
+/// Checks a smoothing share for [`smooth_residual`]: it must lie in [0, 1) (1 would freeze the
+/// residual at its first frame).
+pub fn check_smoothing(keep: f32) -> deepcloth::Result<f32> {
+    if (0.0..1.0).contains(&keep) {
+        Ok(keep)
+    } else {
+        Err(deepcloth::Error::InvalidArgument(format!(
+            "residual smoothing {keep}: the share of the last frame's residual kept is in [0, 1)"
+        )))
+    }
+}
+
 /// Smooths a predicted shift map over time, in place: its residual over the skinned shift map
 /// becomes `(1 − keep)·residual + keep·previous`, where `previous` is the last frame's smoothed
 /// residual (none on a garment's first frame). Returns this frame's smoothed residual, the
@@ -373,6 +385,8 @@ pub fn evaluate_sequence(
         }
     }
     let (mut net_world, mut skin_world, mut sim_world) = (Vec::new(), Vec::new(), Vec::new());
+    // The same before the collision resolve.
+    let (mut net_raw, mut skin_raw_world) = (Vec::new(), Vec::new());
     for (f, frame) in rendered.into_iter().enumerate() {
         let RenderedFrame {
             sample,
@@ -409,21 +423,19 @@ pub fn evaluate_sequence(
         let skin_raw = layout.world(body_model, &posed, prep, &inputs.skinned);
         let mut skin = skin_raw.clone();
         resolve_body_collisions(&mut skin, &collider, DEFAULT_EPSILON_M);
-        net_world.push((mine, raw));
-        skin_world.push((skin, skin_raw));
+        net_world.push(mine);
+        net_raw.push(raw);
+        skin_world.push(skin);
+        skin_raw_world.push(skin_raw);
         sim_world.push(layout.world(body_model, &posed, prep, truth));
     }
-    let gap = |w: &[(Vec<Vec3>, Vec<Vec3>)], raw: bool| {
-        let frames: Vec<Vec<Vec3>> = w
-            .iter()
-            .map(|(r, b)| if raw { b.clone() } else { r.clone() })
-            .collect();
-        acceleration_gap(&frames, &sim_world)
-    };
-    let (a, n) = gap(&net_world, false);
-    let (b, _) = gap(&skin_world, false);
+    let (a, n) = acceleration_gap(&net_world, &sim_world);
+    let (b, _) = acceleration_gap(&skin_world, &sim_world);
     fig.noise_sum = (a, b);
-    fig.noise_raw_sum = (gap(&net_world, true).0, gap(&skin_world, true).0);
+    fig.noise_raw_sum = (
+        acceleration_gap(&net_raw, &sim_world).0,
+        acceleration_gap(&skin_raw_world, &sim_world).0,
+    );
     fig.noise_count = n;
     Ok(fig)
 }

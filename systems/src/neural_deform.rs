@@ -22,7 +22,7 @@ use deepcloth::garment::GarmentKind;
 use deepcloth::garment::GarmentMapping;
 use deepcloth::garment::{CylinderFrame, CylinderMapPlan};
 use deepcloth::uv::{BodyHistory, BodyUvRaster, MapResolution, MaskEncoding, position_channels};
-use deepcloth_nets::animnet_eval::{AnimModel, smooth_residual};
+use deepcloth_nets::animnet_eval::{AnimModel, check_smoothing, smooth_residual};
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -97,12 +97,7 @@ impl NeuralDeformer {
     /// The deformer smoothing each garment's residual over frames, keeping the share `keep`
     /// of the last one ([`smooth_residual`]); `keep` must lie in [0, 1).
     pub fn with_smoothing(mut self, keep: f32) -> deepcloth::Result<Self> {
-        if !(0.0..1.0).contains(&keep) {
-            return Err(deepcloth::Error::InvalidArgument(format!(
-                "residual smoothing {keep}: the share of the last frame's residual kept is in [0, 1)"
-            )));
-        }
-        self.smooth = keep;
+        self.smooth = check_smoothing(keep)?;
         Ok(self)
     }
 

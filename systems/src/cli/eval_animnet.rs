@@ -55,12 +55,7 @@ fn motion_of(name: &str) -> &str {
 pub fn run(a: EvalAnimNetArgs) -> Result<()> {
     let split = deepcloth::dataset::Split::parse_or_all(&a.split)?;
     let device = crate::cli::train::device(&a.device)?;
-    if !(0.0..1.0).contains(&a.anim_smooth) {
-        return Err(deepcloth::Error::InvalidArgument(format!(
-            "--anim-smooth {}: the share of the last frame's residual kept is in [0, 1)",
-            a.anim_smooth
-        )));
-    }
+    deepcloth_nets::animnet_eval::check_smoothing(a.anim_smooth)?;
     let model = AnimModel::load(&a.model, &device)?.with_shards(rayon::current_num_threads());
     let pointnet = match &a.pointnet {
         Some(dir) => Some(PointModel::load(dir, &device)?),

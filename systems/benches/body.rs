@@ -1,9 +1,12 @@
-//! Criterion benchmarks of the foundation stages: skinning, body maps, BVH parse + retarget.
+//! Criterion benchmarks of the foundation stages: skinning, body maps, the collision resolve's
+//! closest-point queries, BVH parse + retarget.
 //! Run single-threaded figures with `RAYON_NUM_THREADS=1 cargo bench -p deepcloth-systems`.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use deepcloth::body::{BodyModel, MacroParams, SkinningMethod};
+use deepcloth::body::{BodyModel, MacroParams, MeshId, SkinningMethod};
+use deepcloth::garment::{BodySurface, prepare};
 use deepcloth::motion::{Bvh, JointMap, Retargeter};
+use deepcloth::sim::{MeshCollider, resolve_body_collisions_into};
 use deepcloth::uv::{BodyMaps, BodyUvRaster, MapResolution};
 use std::hint::black_box;
 
@@ -48,6 +51,42 @@ fn body_maps(c: &mut Criterion) {
     g.finish();
 }
 
+/// The collision resolve of one real T-shirt skinned onto a posed body: every vertex's closest
+/// body point (hinted by its binding triangle, as the runtime does), and the pushes.
+fn collision(c: &mut Criterion) {
+    let (m, body, pose) = setup();
+    let posed = body.pose(&pose, SkinningMethod::Linear).unwrap();
+    let surface = BodySurface::new(&m, &body);
+    let prep = prepare("male_casualsuit04/upper", &m, &body, &surface)
+        .unwrap()
+        .remove(0);
+    let skinned = prep.skinned(&body, &posed.skeleton);
+    let positions = posed.mesh_positions(&m, MeshId::Body);
+    let tris = &m.mesh(MeshId::Body).triangles;
+    let groups = m.triangle_bones(MeshId::Body);
+    let mut collider = MeshCollider::new_grouped(positions, tris, &groups);
+    let mut g = c.benchmark_group("collision");
+    g.throughput(Throughput::Elements(skinned.len() as u64));
+    g.bench_function("refit_body", |b| {
+        b.iter(|| collider.refit(black_box(positions), &posed.body_normals))
+    });
+    let corrs = &prep.correspondences;
+    let (mut points, mut contacts) = (skinned.clone(), Vec::new());
+    g.bench_function("resolve_tshirt", |b| {
+        b.iter(|| {
+            points.copy_from_slice(&skinned);
+            resolve_body_collisions_into(
+                &mut points,
+                &collider,
+                0.003,
+                |i| Some(corrs[i].triangle),
+                &mut contacts,
+            )
+        })
+    });
+    g.finish();
+}
+
 fn bvh(c: &mut Criterion) {
     let (_, body, _) = setup();
     let path = deepcloth::assets::pose_clip_path("01_01");
@@ -69,5 +108,5 @@ fn bvh(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, skinning, body_maps, bvh);
+criterion_group!(benches, skinning, body_maps, collision, bvh);
 criterion_main!(benches);

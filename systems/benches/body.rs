@@ -66,10 +66,12 @@ fn collision(c: &mut Criterion) {
     let groups = m.triangle_bones(MeshId::Body);
     let mut collider = MeshCollider::new_grouped(positions, tris, &groups);
     let mut g = c.benchmark_group("collision");
-    g.throughput(Throughput::Elements(skinned.len() as u64));
     g.bench_function("refit_body", |b| {
         b.iter(|| collider.refit(black_box(positions), &posed.body_normals))
     });
+    // Throughput in garment vertices.
+    g.throughput(Throughput::Elements(skinned.len() as u64));
+    let eps = deepcloth_systems::RuntimeConfig::default().collision_epsilon;
     let corrs = &prep.correspondences;
     let (mut points, mut contacts) = (skinned.clone(), Vec::new());
     g.bench_function("resolve_tshirt", |b| {
@@ -78,7 +80,7 @@ fn collision(c: &mut Criterion) {
             resolve_body_collisions_into(
                 &mut points,
                 &collider,
-                0.003,
+                eps,
                 |i| Some(corrs[i].triangle),
                 &mut contacts,
             )

@@ -5,16 +5,10 @@ use burn::prelude::*;
 use deepcloth::dataset::AnimInput;
 use deepcloth_nets::AnimNetConfig;
 use deepcloth_nets::animnet_eval::{AnimModel, conv_reference_gflops, read_run};
-use std::time::Instant;
 
-fn time<T>(reps: usize, mut f: impl FnMut() -> T) -> f64 {
-    let _ = f();
-    let t0 = Instant::now();
-    for _ in 0..reps {
-        let _ = f();
-    }
-    t0.elapsed().as_secs_f64() / reps as f64
-}
+#[path = "common/timing.rs"]
+mod timing;
+use timing::mean_seconds as time;
 
 fn main() {
     let device = Device::flex();

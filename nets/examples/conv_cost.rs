@@ -4,14 +4,12 @@ use burn::nn::conv::Conv2dConfig;
 use burn::nn::interpolate::{Interpolate2dConfig, InterpolateMode};
 use burn::nn::{GroupNormConfig, PaddingConfig2d};
 use burn::prelude::*;
-use std::time::Instant;
-fn time<T>(reps: usize, mut f: impl FnMut() -> T) -> f64 {
-    let _ = f();
-    let t0 = Instant::now();
-    for _ in 0..reps {
-        let _ = f();
-    }
-    t0.elapsed().as_secs_f64() / reps as f64 * 1e3
+#[path = "common/timing.rs"]
+mod timing;
+
+/// Mean milliseconds of `f` over `reps` runs after one warm-up.
+fn time<T>(reps: usize, f: impl FnMut() -> T) -> f64 {
+    timing::mean_seconds(reps, f) * 1e3
 }
 fn main() {
     let d = Device::flex();

@@ -8,16 +8,13 @@ use burn::nn::PaddingConfig2d;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::prelude::*;
 use burn::tensor::s;
-use std::time::Instant;
+
+#[path = "common/timing.rs"]
+mod timing;
 
 /// Mean milliseconds of `f` over `reps` runs after one warm-up.
-fn time<T>(reps: usize, mut f: impl FnMut() -> T) -> f64 {
-    let _ = f();
-    let t0 = Instant::now();
-    for _ in 0..reps {
-        let _ = f();
-    }
-    t0.elapsed().as_secs_f64() / reps as f64 * 1e3
+fn time<T>(reps: usize, f: impl FnMut() -> T) -> f64 {
+    timing::mean_seconds(reps, f) * 1e3
 }
 
 /// A 3×3 convolution (padding 1) on NHWC activations: the weights flattened once to

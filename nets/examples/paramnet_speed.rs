@@ -3,16 +3,10 @@
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
 use deepcloth_nets::{ParamNetConfig, paramnet_loss};
-use std::time::Instant;
 
-fn time<T>(reps: usize, mut f: impl FnMut() -> T) -> f64 {
-    let _ = f();
-    let t0 = Instant::now();
-    for _ in 0..reps {
-        let _ = f();
-    }
-    t0.elapsed().as_secs_f64() / reps as f64
-}
+#[path = "common/timing.rs"]
+mod timing;
+use timing::mean_seconds as time;
 
 fn main() {
     let device = Device::flex();

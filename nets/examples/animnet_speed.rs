@@ -1,5 +1,5 @@
-//! Times AnimNet's forward pass on flex for a few configurations beside one large convolution,
-//! whole and split into one shard a thread.
+//! Times AnimNet's forward pass for a few configurations beside one large convolution: burn's
+//! on flex (whole, and one shard a thread) against the CPU kernels of `animnet_cpu`.
 
 use burn::prelude::*;
 use deepcloth::dataset::AnimInput;
@@ -67,7 +67,12 @@ fn main() {
         );
         let mut run = read_run(RUN).expect("the run below reads");
         run.net = cfg.clone();
-        let model = AnimModel::from_parts(run, net, &device);
+        let kernels = AnimModel::from_parts(run.clone(), net.clone(), &device);
+        assert!(
+            kernels.on_cpu_kernels(),
+            "the CPU kernels take every AnimNet"
+        );
+        let mut model = AnimModel::from_parts(run, net, &device).with_burn_cpu();
         let texels = r * r;
         let sample = [
             vec![0.5; 2 * texels],
@@ -82,16 +87,25 @@ fn main() {
             })
             .collect();
         let threads = rayon::current_num_threads();
-        let mut model = model;
+        let mut best = f64::INFINITY;
         for shards in [1, threads] {
             model = model.with_shards(shards);
             let t = time(3, || model.predict(&inputs).expect("predicts"));
+            best = best.min(t);
             println!(
-                "  predict, {shards} shard(s): {:.2} ms a sample ({:.0} a second)",
+                "  burn predict, {shards} shard(s): {:.2} ms a sample ({:.0} a second)",
                 t * 1e3 / batch as f64,
                 batch as f64 / t
             );
         }
+        let t = time(3, || kernels.predict(&inputs).expect("predicts"));
+        println!(
+            "  CPU kernels predict, {threads} parts: {:.2} ms a sample ({:.0} a second, {:.1} GFLOP/s, {:.2}× burn's best)",
+            t * 1e3 / batch as f64,
+            batch as f64 / t,
+            cfg.flops() * batch as f64 / t / 1e9,
+            best / t
+        );
     }
 }
 

@@ -192,8 +192,8 @@ impl AnimNetConfig {
 #[derive(Module, Debug)]
 pub struct SkipUp {
     up: Interpolate2d,
-    conv: Conv2d,
-    norm: Option<GroupNorm>,
+    pub(crate) conv: Conv2d,
+    pub(crate) norm: Option<GroupNorm>,
 }
 
 impl SkipUp {
@@ -221,13 +221,13 @@ impl SkipUp {
 /// The network. Build it with [`AnimNetConfig::init`].
 #[derive(Module, Debug)]
 pub struct AnimNet {
-    stem: Conv2d,
-    stem_norm: Option<GroupNorm>,
-    down: Vec<ResDown>,
-    up: Vec<SkipUp>,
-    head: Conv2d,
-    up_out: Option<Interpolate2d>,
-    residual: bool,
+    pub(crate) stem: Conv2d,
+    pub(crate) stem_norm: Option<GroupNorm>,
+    pub(crate) down: Vec<ResDown>,
+    pub(crate) up: Vec<SkipUp>,
+    pub(crate) head: Conv2d,
+    pub(crate) up_out: Option<Interpolate2d>,
+    pub(crate) residual: bool,
 }
 
 impl AnimNet {

@@ -8,6 +8,7 @@
 //! ([`predicted_offsets`](deepcloth::dataset::predicted_offsets)).
 
 use crate::animnet::AnimNet;
+use crate::animnet_cpu::AnimNetCpu;
 use crate::animnet_train::{AnimNetRun, stack_inputs};
 use crate::error::{NetError, Result};
 use crate::pointnet_train::PointModel;
@@ -49,11 +50,14 @@ pub struct AnimModel {
     pub net: AnimNet,
     /// The device it runs on.
     pub device: Device,
-    /// How many parts of a batch run at once on the CPU, each on one thread of its own
-    /// (1: one forward pass that burn spreads over the threads itself).
+    /// How many parts of a batch burn runs at once on the CPU, each on one thread of its own
+    /// (1: one forward pass that burn spreads over the threads itself). The CPU kernels split
+    /// a batch over rayon's threads instead.
     pub shards: usize,
     /// One single-thread pool a shard, made on first use.
     pools: std::sync::OnceLock<Vec<rayon::ThreadPool>>,
+    /// The network on the CPU kernels, used on the flex device (see [`Self::with_burn_cpu`]).
+    cpu: Option<AnimNetCpu>,
 }
 
 impl AnimModel {
@@ -76,14 +80,32 @@ impl AnimModel {
     }
 
     /// A model of `net`, made by `run`, on `device`.
+    /// On the flex device it runs on the CPU kernels of [`AnimNetCpu`] when they take the
+    /// network (they take every AnimNet this crate builds).
     pub fn from_parts(run: AnimNetRun, net: AnimNet, device: &Device) -> Self {
+        let cpu = (*device == Device::flex())
+            .then(|| AnimNetCpu::new(&net, &run.net).ok())
+            .flatten();
         AnimModel {
             run,
             net,
             device: device.clone(),
             shards: 1,
             pools: std::sync::OnceLock::new(),
+            cpu,
         }
+    }
+
+    /// The model running burn's own forward pass on the CPU too, not the CPU kernels: for
+    /// comparisons of the two.
+    pub fn with_burn_cpu(mut self) -> Self {
+        self.cpu = None;
+        self
+    }
+
+    /// Whether the forward pass runs on the CPU kernels.
+    pub fn on_cpu_kernels(&self) -> bool {
+        self.cpu.is_some()
     }
 
     /// The model running `shards` parts of a batch at once on the CPU (see [`Self::shards`]);
@@ -107,6 +129,22 @@ impl AnimModel {
                 self.run.net.body_channels(),
                 bad.body.len()
             )));
+        }
+        if self.cpu.is_some() && !inputs.is_empty() {
+            // The kernels run on the calling thread: parts of the batch go to rayon's threads.
+            use rayon::prelude::*;
+            let parts = rayon::current_num_threads()
+                .min(inputs.len().div_ceil(MIN_SHARD))
+                .max(1);
+            let parts: Vec<Result<Vec<Vec<f32>>>> = inputs
+                .par_chunks(inputs.len().div_ceil(parts))
+                .map(|part| self.predict_whole(part))
+                .collect();
+            let mut out = Vec::with_capacity(inputs.len());
+            for part in parts {
+                out.extend(part?);
+            }
+            return Ok(out);
         }
         let shards = if self.device == Device::flex() {
             self.shards.min(inputs.len() / MIN_SHARD).max(1)
@@ -143,11 +181,16 @@ impl AnimModel {
         Ok(out)
     }
 
-    /// [`Self::predict`] in batches of up to 32 on the calling thread's pool.
+    /// [`Self::predict`] in batches of up to 32 on the calling thread's pool (the CPU kernels:
+    /// on the calling thread).
     fn predict_whole(&self, inputs: &[AnimInput<'_>]) -> Result<Vec<Vec<f32>>> {
         let res = self.run.net.res;
         let mut out = Vec::with_capacity(inputs.len());
         for chunk in inputs.chunks(32) {
+            if let Some(cpu) = &self.cpu {
+                out.extend(cpu.predict(chunk)?);
+                continue;
+            }
             let (rest, body, skinned) = stack_inputs(chunk, res, &self.device)?;
             let pred = self.net.forward(rest, body, skinned);
             let data: Vec<f32> = pred

@@ -41,11 +41,11 @@ pub fn apply(norm: &Option<GroupNorm>, x: Tensor<4>) -> Tensor<4> {
 /// strided 1×1 projection of the input, then ReLU.
 #[derive(Module, Debug)]
 pub struct ResDown {
-    conv1: Conv2d,
-    norm1: Option<GroupNorm>,
-    conv2: Conv2d,
-    norm2: Option<GroupNorm>,
-    skip: Conv2d,
+    pub(crate) conv1: Conv2d,
+    pub(crate) norm1: Option<GroupNorm>,
+    pub(crate) conv2: Conv2d,
+    pub(crate) norm2: Option<GroupNorm>,
+    pub(crate) skip: Conv2d,
 }
 
 impl ResDown {

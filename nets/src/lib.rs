@@ -4,6 +4,7 @@
 //! (`Device::flex()` on CPU, wgpu on GPU).
 
 pub mod animnet;
+pub mod animnet_cpu;
 pub mod animnet_eval;
 pub mod animnet_train;
 pub mod batch;
@@ -12,6 +13,7 @@ pub mod checkpoint;
 pub mod error;
 pub mod infernet;
 pub mod infernet_train;
+pub mod nhwc;
 pub mod paramnet;
 pub mod paramnet_train;
 pub mod pca;
@@ -19,6 +21,7 @@ pub mod pointnet;
 pub mod pointnet_train;
 pub mod style_model;
 pub mod train_loop;
+pub mod up_cat_conv;
 
 pub use animnet::{AnimNet, AnimNetConfig, animnet_loss};
 pub use error::{NetError, Result};

@@ -80,10 +80,14 @@ pub const DEFAULT_ANIM_SMOOTH: f32 = 0.3;
 /// How the neural deformer runs its models.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NeuralOptions {
-    /// Parts of a batch run at once on the CPU, one a thread (0: one a thread of the pool).
+    /// Parts of a batch burn's forward runs at once on the CPU, one a thread (0: one a thread
+    /// of the pool), with `burn_forward`; the CPU kernels split a batch over rayon's threads.
     pub shards: usize,
     /// The share of a garment's last residual kept each frame (0: none).
     pub smooth: f32,
+    /// Run burn's forward pass instead of the CPU kernels (`deepcloth_nets::animnet_cpu`),
+    /// which compute the same maps about twice as fast: for comparisons.
+    pub burn_forward: bool,
 }
 
 impl Default for NeuralOptions {
@@ -91,6 +95,7 @@ impl Default for NeuralOptions {
         NeuralOptions {
             shards: 0,
             smooth: DEFAULT_ANIM_SMOOTH,
+            burn_forward: false,
         }
     }
 }
@@ -122,8 +127,14 @@ impl DeformKind {
                 let models = anim_models
                     .iter()
                     .map(|p| {
-                        deepcloth_nets::animnet_eval::AnimModel::load(p, &flex)
-                            .map(|m| m.with_shards(shards))
+                        deepcloth_nets::animnet_eval::AnimModel::load(p, &flex).map(|m| {
+                            let m = m.with_shards(shards);
+                            if neural.burn_forward {
+                                m.with_burn_cpu()
+                            } else {
+                                m
+                            }
+                        })
                     })
                     .collect::<std::result::Result<Vec<_>, _>>()?;
                 ActiveDeformer(Box::new(

@@ -32,10 +32,13 @@ pub struct BenchArgs {
     /// say), for `--deform neural`.
     #[arg(long, value_delimiter = ',', default_value = crate::crowd::DEFAULT_ANIM_MODEL)]
     pub anim_model: Vec<PathBuf>,
-    /// Parts of AnimNet's batch run at once, one a thread (0: one a thread of the pool; 1: one
-    /// forward pass that burn spreads over the threads).
+    /// Parts of AnimNet's batch burn runs at once, one a thread (0: one a thread of the pool;
+    /// 1: one forward pass that burn spreads over the threads), with `--anim-burn`.
     #[arg(long, default_value_t = 0)]
     pub anim_shards: usize,
+    /// Run AnimNet on burn's forward pass, not the CPU kernels (same maps, for comparisons).
+    #[arg(long)]
+    pub anim_burn: bool,
     /// The share of a garment's last AnimNet residual kept each frame (0: none).
     #[arg(long, default_value_t = crate::crowd::DEFAULT_ANIM_SMOOTH)]
     pub anim_smooth: f32,
@@ -63,6 +66,7 @@ impl BenchArgs {
         crate::crowd::NeuralOptions {
             shards: self.anim_shards,
             smooth: self.anim_smooth,
+            burn_forward: self.anim_burn,
         }
     }
 }
@@ -147,6 +151,10 @@ fn decode_phases(
         out.insert("batch".into(), json!(batch));
         out.insert("shards".into(), json!(a.neural().shards()));
         out.insert(
+            "forward".into(),
+            json!(if a.anim_burn { "burn" } else { "cpu_kernels" }),
+        );
+        out.insert(
             "smooth".into(),
             json!(crate::cli::crowd::json_f32(a.anim_smooth)),
         );
@@ -215,6 +223,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
                     .args(["--seed", &a.seed.to_string()])
                     .args(["--anim-shards", &a.anim_shards.to_string()])
                     .args(["--anim-smooth", &a.anim_smooth.to_string()])
+                    .args(a.anim_burn.then_some("--anim-burn"))
                     .output()
                     .map_err(|e| Error::io(&exe, e))?;
                 if !out.status.success() {

@@ -41,6 +41,17 @@ fn neural_vertices_smoothed(
     keep: f32,
     frames: usize,
 ) -> Vec<Vec<glam::Vec3>> {
+    crowd_vertices(model, neural, keep, frames, false)
+}
+
+/// The same on burn's forward pass instead of the CPU kernels when `burn_forward`.
+fn crowd_vertices(
+    model: &Path,
+    neural: bool,
+    keep: f32,
+    frames: usize,
+    burn_forward: bool,
+) -> Vec<Vec<glam::Vec3>> {
     use deepcloth_systems::crowd::{CrowdAssets, crowd_app, plan_crowd, spawn_crowd};
     use deepcloth_systems::neural_deform::NeuralDeformer;
     use deepcloth_systems::*;
@@ -55,6 +66,8 @@ fn neural_vertices_smoothed(
     let deformer: Box<dyn GarmentDeformer> = if neural {
         let m = deepcloth_nets::animnet_eval::AnimModel::load(model, &burn::tensor::Device::flex())
             .unwrap();
+        assert!(m.on_cpu_kernels(), "flex runs AnimNet on the CPU kernels");
+        let m = if burn_forward { m.with_burn_cpu() } else { m };
         Box::new(
             NeuralDeformer::new(m)
                 .unwrap()
@@ -580,6 +593,25 @@ fn the_shipped_animnet_animates_a_crowd_without_faults() {
             .fold(0.0f32, f32::max);
         assert!(far < 0.5, "a vertex {far} m from its skinned place");
     }
+}
+
+#[test]
+fn the_cpu_kernels_animate_the_shipped_crowd_as_burns_forward_does() {
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models/animnet");
+    let kernels = crowd_vertices(&shipped, true, 0.3, 3, false);
+    let burn = crowd_vertices(&shipped, true, 0.3, 3, true);
+    let gap = kernels
+        .iter()
+        .flatten()
+        .zip(burn.iter().flatten())
+        .map(|(x, y)| x.distance(*y))
+        .fold(0.0f32, f32::max);
+    println!("kernels against burn: {gap} m at most");
+    assert_eq!(
+        kernels.iter().flatten().count(),
+        burn.iter().flatten().count()
+    );
+    assert!(gap < 1e-5, "a vertex {gap} m apart");
 }
 
 #[test]

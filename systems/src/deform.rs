@@ -7,7 +7,7 @@ use crate::resources::{BodyModelResource, RuntimeConfig};
 use crate::{BodyMapsState, BodyShape, CurrentPose, PosedBodyState};
 use crate::{GarmentFault, GarmentLayer, GarmentModel, GarmentOf, GarmentVertices, RuntimeFault};
 use bevy_ecs::prelude::*;
-use bevy_tasks::{ComputeTaskPool, ParallelSlice};
+use bevy_tasks::{ComputeTaskPool, ParallelSlice, ParallelSliceMut};
 use deepcloth::body::{BodyModel, PosedBody, ShapedBody};
 use deepcloth::garment::GarmentMapPlan;
 use deepcloth::garment::PreparedGarment;
@@ -82,6 +82,20 @@ pub(crate) fn par_garments<T: Send + 'static>(
     let chunk = frame.len().div_ceil(pool.thread_num().max(1) * 4).max(1);
     frame
         .par_chunk_map(pool, chunk, |_, c| c.iter().map(&f).collect::<Vec<_>>())
+        .into_iter()
+        .flatten()
+        .collect()
+}
+
+/// `f` on every item, in parallel on the compute pool; the results in the items' order.
+pub(crate) fn par_map_mut<T: Send, U: Send + 'static>(
+    mut items: &mut [T],
+    f: impl Fn(&mut T) -> U + Send + Sync,
+) -> Vec<U> {
+    let pool = ComputeTaskPool::get_or_init(Default::default);
+    let chunk = items.len().div_ceil(pool.thread_num().max(1) * 4).max(1);
+    items
+        .par_chunk_map_mut(pool, chunk, |_, c| c.iter_mut().map(&f).collect::<Vec<_>>())
         .into_iter()
         .flatten()
         .collect()

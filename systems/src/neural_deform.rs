@@ -14,7 +14,7 @@
 //! stored poses before a frame.
 
 use crate::RuntimeFault;
-use crate::deform::{DeformInput, DeformResult, GarmentDeformer, par_garments};
+use crate::deform::{DeformInput, DeformResult, GarmentDeformer, par_garments, par_map_mut};
 use bevy_ecs::entity::Entity;
 use deepcloth::body::MeshId;
 use deepcloth::dataset::{AnimInput, AnimLayout, FrameInputs, frame_inputs, predicted_offsets};
@@ -225,26 +225,37 @@ impl NeuralDeformer {
         let t2 = std::time::Instant::now();
         let mut kept = Vec::new();
         match preds {
-            Ok(mut preds) => {
+            Ok(preds) => {
                 let residual = model.run.net.residual;
-                for (((i, f), x), pred) in picked.iter().zip(&inputs).zip(&mut preds) {
+                // Read back in parallel: each garment's map to vertices (and its smoothed
+                // residual, to keep).
+                let mut work: Vec<(&DeformInput<'_>, &FrameInputs, Vec<f32>)> = frames
+                    .iter()
+                    .zip(&inputs)
+                    .zip(preds)
+                    .map(|((f, x), p)| (f, x, p))
+                    .collect();
+                let results = par_map_mut(&mut work, |(f, x, pred)| {
                     let cache = &self.garments[&f.entity];
-                    let layout = layout_of(f, &cache.cylinder);
-                    out[*i] = Some(if pred.iter().all(|v| v.is_finite()) {
-                        if self.smooth > 0.0 {
-                            let r = smooth_residual(
-                                pred,
-                                &x.skinned_map,
-                                cache.residual.as_deref(),
-                                self.smooth,
-                            );
-                            kept.push((f.entity, r));
-                        }
-                        let values = predicted_offsets(f.garment, layout, pred, x, residual);
-                        Ok(layout.world(f.model, f.posed, f.garment, &values))
-                    } else {
-                        Err(RuntimeFault::NotFinite { network: "AnimNet" })
+                    if !pred.iter().all(|v| v.is_finite()) {
+                        return (Err(RuntimeFault::NotFinite { network: "AnimNet" }), None);
+                    }
+                    let keep = (self.smooth > 0.0).then(|| {
+                        let r = smooth_residual(
+                            pred,
+                            &x.skinned_map,
+                            cache.residual.as_deref(),
+                            self.smooth,
+                        );
+                        (f.entity, r)
                     });
+                    let layout = layout_of(f, &cache.cylinder);
+                    let values = predicted_offsets(f.garment, layout, pred, x, residual);
+                    (Ok(layout.world(f.model, f.posed, f.garment, &values)), keep)
+                });
+                for ((i, _), (result, keep)) in picked.iter().zip(results) {
+                    out[*i] = Some(result);
+                    kept.extend(keep);
                 }
             }
             Err(e) => {

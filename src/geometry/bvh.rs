@@ -1,7 +1,11 @@
-//! A bounding-volume hierarchy over triangles for closest-point queries.
+//! A bounding-volume hierarchy over triangles for closest-point queries: a 4-wide tree whose
+//! nodes keep their children's boxes in SIMD lanes and whose leaves are SIMD packets of up to
+//! four triangles, so a query measures four boxes, or four triangles, at a time.
 
+use crate::geometry::bvh_build::{BinaryKind, BinaryTree, build_binary};
 use crate::geometry::closest_point_on_triangle;
-use glam::{Vec3, Vec3A};
+use crate::geometry::triangle_packet::TrianglePacket;
+use glam::{Vec3, Vec4};
 
 /// The closest point of a mesh to a query point.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -16,27 +20,74 @@ pub struct ClosestHit {
     pub distance: f32,
 }
 
+/// A child slot: an inner node's index, a leaf's packet with [`LEAF_BIT`] set, or [`EMPTY`].
+type Child = u32;
+const LEAF_BIT: u32 = 1 << 31;
+const EMPTY: u32 = u32::MAX;
+
+/// Four children's boxes, a lane each (an empty slot's box is inverted, so it is never near).
 #[derive(Debug, Clone, Copy)]
-struct Node {
-    // SIMD-aligned: box distances are most of a query's work.
-    min: Vec3A,
-    max: Vec3A,
-    /// Leaf: first triangle in `order`; inner: index of the left child (right is left + 1).
-    start: u32,
-    /// Leaf: triangle count; inner: 0.
-    count: u32,
+struct WideNode {
+    min: [Vec4; 3],
+    max: [Vec4; 3],
+    child: [Child; 4],
 }
 
-/// An AABB tree over a triangle mesh (median split on the longest axis, leaves of up to 4).
+impl WideNode {
+    const EMPTY: WideNode = WideNode {
+        min: [Vec4::INFINITY; 3],
+        max: [Vec4::NEG_INFINITY; 3],
+        child: [EMPTY; 4],
+    };
+
+    fn set_box(&mut self, slot: usize, lo: Vec3, hi: Vec3) {
+        for k in 0..3 {
+            self.min[k][slot] = lo[k];
+            self.max[k][slot] = hi[k];
+        }
+    }
+
+    /// Sets all four boxes at once (empty slots inverted).
+    fn set_boxes(&mut self, b: &[(Vec3, Vec3); 4]) {
+        for k in 0..3 {
+            self.min[k] = Vec4::new(b[0].0[k], b[1].0[k], b[2].0[k], b[3].0[k]);
+            self.max[k] = Vec4::new(b[0].1[k], b[1].1[k], b[2].1[k], b[3].1[k]);
+        }
+    }
+
+    /// The box around all four children.
+    fn bounds(&self) -> (Vec3, Vec3) {
+        let [x, y, z] = &self.min;
+        let [u, v, w] = &self.max;
+        (
+            Vec3::new(x.min_element(), y.min_element(), z.min_element()),
+            Vec3::new(u.max_element(), v.max_element(), w.max_element()),
+        )
+    }
+
+    /// Squared distances from `p` (splatted, x y z) to the four boxes.
+    fn distances_sq(&self, p: &[Vec4; 3]) -> Vec4 {
+        let mut d2 = Vec4::ZERO;
+        for ((&lo, &hi), &q) in self.min.iter().zip(&self.max).zip(p) {
+            let d = (lo - q).max(q - hi).max(Vec4::ZERO);
+            d2 += d * d;
+        }
+        d2
+    }
+}
+
+/// An AABB tree over a triangle mesh (built as a binary median-split tree, see
+/// `bvh_build`, then collapsed two levels a node into a 4-wide one).
 #[derive(Debug, Clone)]
 pub struct TriangleBvh {
-    nodes: Vec<Node>,
-    order: Vec<u32>,
+    /// Node 0 is the root; children come after their parents.
+    nodes: Vec<WideNode>,
+    packets: Vec<TrianglePacket>,
+    /// Each triangle's packet (where a hinted query starts).
+    packet_of: Vec<u32>,
     positions: Vec<Vec3>,
     triangles: Vec<[u32; 3]>,
 }
-
-const LEAF: usize = 4;
 
 impl TriangleBvh {
     /// Builds the tree.
@@ -49,136 +100,56 @@ impl TriangleBvh {
     /// a tree to be refitted as the groups move rigidly-ish then keeps tight boxes, where a
     /// plain median split would mix an arm's and the torso's triangles in one box.
     pub fn new_grouped(positions: &[Vec3], triangles: &[[u32; 3]], groups: Option<&[u32]>) -> Self {
-        let centroids: Vec<Vec3> = triangles
-            .iter()
-            .map(|t| {
-                (positions[t[0] as usize] + positions[t[1] as usize] + positions[t[2] as usize])
-                    / 3.0
-            })
-            .collect();
         let mut bvh = TriangleBvh {
-            nodes: Vec::with_capacity(2 * triangles.len() / LEAF + 1),
-            order: (0..triangles.len() as u32).collect(),
+            nodes: Vec::new(),
+            packets: Vec::with_capacity(triangles.len() / 3 + 1),
+            packet_of: vec![0; triangles.len()],
             positions: positions.to_vec(),
             triangles: triangles.to_vec(),
         };
-        bvh.nodes.push(Node {
-            min: Vec3A::ZERO,
-            max: Vec3A::ZERO,
-            start: 0,
-            count: 0,
-        });
-        let groups = groups.filter(|g| g.len() == triangles.len());
-        bvh.build(0, 0, triangles.len(), &centroids, groups);
+        if !triangles.is_empty() {
+            let tree = build_binary(positions, triangles, groups);
+            bvh.collapse(&tree, 0);
+        }
         bvh
     }
 
-    /// Splits `order[start..end]`, which holds several groups, between two sets of whole
-    /// groups (ordered by their centroids along the axis they spread most on, cut near half
-    /// the triangles). `None` if the range holds a single group.
-    fn split_groups(
-        &mut self,
-        start: usize,
-        end: usize,
-        centroids: &[Vec3],
-        groups: &[u32],
-    ) -> Option<usize> {
-        let mut sums: std::collections::BTreeMap<u32, (Vec3, usize)> = Default::default();
-        for &t in &self.order[start..end] {
-            let e = sums.entry(groups[t as usize]).or_insert((Vec3::ZERO, 0));
-            e.0 += centroids[t as usize];
-            e.1 += 1;
-        }
-        if sums.len() < 2 {
-            return None;
-        }
-        let mut gs: Vec<(u32, Vec3, usize)> = sums
-            .into_iter()
-            .map(|(g, (s, n))| (g, s / n as f32, n))
-            .collect();
-        let (lo, hi) = gs.iter().fold(
-            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-            |(l, h), g| (l.min(g.1), h.max(g.1)),
-        );
-        let axis = (hi - lo).max_position();
-        gs.sort_by(|a, b| a.1[axis].total_cmp(&b.1[axis]).then(a.0.cmp(&b.0)));
-        let half = (end - start) / 2;
-        let (mut taken, mut cut) = (0usize, 1usize);
-        for (k, g) in gs.iter().enumerate().take(gs.len() - 1) {
-            taken += g.2;
-            cut = k + 1;
-            if taken >= half {
-                break;
+    /// Makes the wide node over binary node `b` (its children, or their children where they
+    /// are inner nodes: up to four slots) and returns its index.
+    fn collapse(&mut self, tree: &BinaryTree, b: u32) -> u32 {
+        let index = self.nodes.len();
+        self.nodes.push(WideNode::EMPTY);
+        let mut kids = Vec::with_capacity(4);
+        match tree.nodes[b as usize].kind {
+            BinaryKind::Leaf { .. } => kids.push(b),
+            BinaryKind::Inner { left, right } => {
+                for c in [left, right] {
+                    match tree.nodes[c as usize].kind {
+                        BinaryKind::Inner { left, right } => kids.extend([left, right]),
+                        BinaryKind::Leaf { .. } => kids.push(c),
+                    }
+                }
             }
         }
-        let first: std::collections::HashSet<u32> = gs[..cut].iter().map(|g| g.0).collect();
-        self.order[start..end].sort_by_key(|&t| !first.contains(&groups[t as usize]));
-        Some(start + gs[..cut].iter().map(|g| g.2).sum::<usize>())
-    }
-
-    fn bounds(&self, range: &[u32]) -> (Vec3, Vec3) {
-        let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-        for &t in range {
-            for &v in &self.triangles[t as usize] {
-                lo = lo.min(self.positions[v as usize]);
-                hi = hi.max(self.positions[v as usize]);
-            }
+        for (slot, &k) in kids.iter().enumerate() {
+            let node = tree.nodes[k as usize];
+            let child = match node.kind {
+                BinaryKind::Leaf { start, end } => {
+                    let ids = &tree.order[start as usize..end as usize];
+                    let packet = self.packets.len() as u32;
+                    self.packets
+                        .push(TrianglePacket::new(&self.positions, &self.triangles, ids));
+                    for &t in ids {
+                        self.packet_of[t as usize] = packet;
+                    }
+                    packet | LEAF_BIT
+                }
+                BinaryKind::Inner { .. } => self.collapse(tree, k),
+            };
+            self.nodes[index].child[slot] = child;
+            self.nodes[index].set_box(slot, node.lo, node.hi);
         }
-        (lo, hi)
-    }
-
-    fn build(
-        &mut self,
-        node: usize,
-        start: usize,
-        end: usize,
-        centroids: &[Vec3],
-        groups: Option<&[u32]>,
-    ) {
-        let (lo, hi) = self.bounds(&self.order[start..end]);
-        self.nodes[node].min = lo.into();
-        self.nodes[node].max = hi.into();
-        if end - start <= LEAF {
-            self.nodes[node].start = start as u32;
-            self.nodes[node].count = (end - start) as u32;
-            return;
-        }
-        let ext = hi - lo;
-        let axis = if ext.x >= ext.y && ext.x >= ext.z {
-            0
-        } else if ext.y >= ext.z {
-            1
-        } else {
-            2
-        };
-        let mid = match groups.and_then(|g| self.split_groups(start, end, centroids, g)) {
-            Some(mid) => mid,
-            None => {
-                let mid = (start + end) / 2;
-                self.order[start..end].select_nth_unstable_by(mid - start, |a, b| {
-                    centroids[*a as usize][axis].total_cmp(&centroids[*b as usize][axis])
-                });
-                mid
-            }
-        };
-        let left = self.nodes.len();
-        let blank = Node {
-            min: Vec3A::ZERO,
-            max: Vec3A::ZERO,
-            start: 0,
-            count: 0,
-        };
-        self.nodes.push(blank);
-        self.nodes.push(blank);
-        self.nodes[node].start = left as u32;
-        self.nodes[node].count = 0;
-        self.build(left, start, mid, centroids, groups);
-        self.build(left + 1, mid, end, centroids, groups);
-    }
-
-    fn box_distance_sq(n: &Node, p: Vec3A) -> f32 {
-        let d = (n.min - p).max(p - n.max).max(Vec3A::ZERO);
-        d.length_squared()
+        index as u32
     }
 
     /// The closest point of the mesh to `p` (`None` for an empty mesh).
@@ -204,61 +175,83 @@ impl TriangleBvh {
         if self.triangles.is_empty() {
             return None;
         }
-        // `distance` holds the squared distance until the end.
-        let mut best: Option<ClosestHit> = hint
+        // The hint's whole packet first: its four triangles cost one test.
+        let hinted = hint
             .filter(|&t| (t as usize) < self.triangles.len())
-            .map(|t| self.hit(p, t));
-        let mut best_d2 = best.map_or(f32::INFINITY, |h| h.distance);
-        let pa = Vec3A::from(p);
-        // Depth is at most about log2(n / LEAF) + a few for a median split: 64 is ample. Each
-        // entry keeps its box distance, so a popped node is not measured twice.
-        let mut stack = [(0u32, 0f32); 64];
+            .map(|t| self.packet_of[t as usize] | LEAF_BIT);
+        // The nearest triangle so far, with its closest point's weights of b and c.
+        let (mut best, mut best_d2) = (None, f32::INFINITY);
+        let test = |child: Child, best: &mut Option<(u32, f32, f32)>, best_d2: &mut f32| {
+            let packet = &self.packets[(child & !LEAF_BIT) as usize];
+            let d = packet.closest(p);
+            let (lane, d2) = d.nearest();
+            if d2 < *best_d2 {
+                *best = Some((packet.triangles[lane], d.v[lane], d.w[lane]));
+                *best_d2 = d2;
+            }
+        };
+        if let Some(h) = hinted {
+            test(h, &mut best, &mut best_d2);
+        }
+        let splat = [Vec4::splat(p.x), Vec4::splat(p.y), Vec4::splat(p.z)];
+        // A wide tree over a median split is about log4(n / 4) deep and each level leaves at
+        // most three entries behind: 64 is ample. Entries keep their box distance, so a popped
+        // entry that a closer hit has since ruled out costs no box test.
+        let mut stack = [(0 as Child, 0f32); 64];
         let mut top = 1usize;
         while top > 0 {
             top -= 1;
-            let (i, box_d2) = stack[top];
+            let (child, box_d2) = stack[top];
             if box_d2 >= best_d2 {
                 continue;
             }
-            let n = self.nodes[i as usize];
-            if n.count > 0 {
-                for &t in &self.order[n.start as usize..(n.start + n.count) as usize] {
-                    let h = self.hit(p, t);
-                    if h.distance < best_d2 {
-                        best_d2 = h.distance;
-                        best = Some(h);
+            if child & LEAF_BIT != 0 {
+                if Some(child) != hinted {
+                    test(child, &mut best, &mut best_d2);
+                }
+                continue;
+            }
+            let node = &self.nodes[child as usize];
+            let d2 = node.distances_sq(&splat).to_array();
+            // The slots still in reach, farthest first so the nearest is popped next.
+            let mut near = [(EMPTY, 0f32); 4];
+            let mut count = 0;
+            for (slot, &d) in d2.iter().enumerate() {
+                if d < best_d2 {
+                    let mut j = count;
+                    while j > 0 && near[j - 1].1 < d {
+                        near[j] = near[j - 1];
+                        j -= 1;
                     }
-                }
-            } else {
-                let (l, r) = (n.start, n.start + 1);
-                let (dl, dr) = (
-                    Self::box_distance_sq(&self.nodes[l as usize], pa),
-                    Self::box_distance_sq(&self.nodes[r as usize], pa),
-                );
-                // Visit the nearer child first.
-                let (near, far) = if dl < dr {
-                    ((l, dl), (r, dr))
-                } else {
-                    ((r, dr), (l, dl))
-                };
-                if top + 2 > stack.len() {
-                    // Never for trees built here; fall back to the exhaustive answer.
-                    return self.closest_brute(p);
-                }
-                if far.1 < best_d2 {
-                    stack[top] = far;
-                    top += 1;
-                }
-                if near.1 < best_d2 {
-                    stack[top] = near;
-                    top += 1;
+                    near[j] = (node.child[slot], d);
+                    count += 1;
                 }
             }
+            if top + count > stack.len() {
+                // Never for trees built here; fall back to the exhaustive answer.
+                return self.closest_brute(p);
+            }
+            stack[top..top + count].copy_from_slice(&near[..count]);
+            top += count;
         }
-        best.map(|mut h| {
-            h.distance = h.distance.sqrt();
-            h
-        })
+        // The winner measured again by the scalar test, so an answer does not depend on the
+        // lanes' rounding (nor on the tree at all, for a given triangle); the lanes' own answer
+        // where the scalar walk fails (it divides by zero on a degenerate triangle).
+        match best {
+            Some((t, v, w)) if best_d2.is_finite() => {
+                let mut h = self.hit(p, t);
+                if !h.distance.is_finite() {
+                    let [a, b, c] = self.triangles[t as usize].map(|i| self.positions[i as usize]);
+                    h.bary = Vec3::new(1.0 - v - w, v, w);
+                    h.point = a * h.bary.x + b * h.bary.y + c * h.bary.z;
+                    h.distance = h.point.distance_squared(p);
+                }
+                h.distance = h.distance.sqrt();
+                Some(h)
+            }
+            // A NaN or infinite query point: the exhaustive answer says what it can.
+            _ => self.closest_brute(p),
+        }
     }
 
     fn closest_brute(&self, p: Vec3) -> Option<ClosestHit> {
@@ -282,22 +275,23 @@ impl TriangleBvh {
             "refit keeps the vertex count"
         );
         self.positions.copy_from_slice(positions);
-        // Children are allocated after their parents, so a reverse sweep sees children first.
+        // Children come after their parents, so a reverse sweep sees children first.
+        let inverted = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
         for i in (0..self.nodes.len()).rev() {
-            let n = self.nodes[i];
-            let (lo, hi) = if n.count > 0 {
-                let (lo, hi) =
-                    self.bounds(&self.order[n.start as usize..(n.start + n.count) as usize]);
-                (lo.into(), hi.into())
-            } else {
-                let (a, b) = (
-                    self.nodes[n.start as usize],
-                    self.nodes[n.start as usize + 1],
-                );
-                (a.min.min(b.min), a.max.max(b.max))
-            };
-            self.nodes[i].min = lo;
-            self.nodes[i].max = hi;
+            let mut boxes = [inverted; 4];
+            for (slot, b) in boxes.iter_mut().enumerate() {
+                let child = self.nodes[i].child[slot];
+                if child == EMPTY {
+                    continue;
+                }
+                *b = if child & LEAF_BIT != 0 {
+                    let packet = &mut self.packets[(child & !LEAF_BIT) as usize];
+                    packet.refit(&self.positions, &self.triangles)
+                } else {
+                    self.nodes[child as usize].bounds()
+                };
+            }
+            self.nodes[i].set_boxes(&boxes);
         }
     }
 
@@ -395,5 +389,25 @@ mod tests {
             assert!((hinted.distance - brute).abs() < 1e-6);
             assert!((grouped.closest(p).unwrap().distance - brute).abs() < 1e-6);
         }
+    }
+
+    #[test]
+    fn a_degenerate_triangle_nearest_gives_a_finite_answer() {
+        // Triangle 0 has two equal corners (a segment along x); triangle 1 is far below.
+        let positions = [
+            Vec3::ZERO,
+            Vec3::X,
+            Vec3::new(0.0, -5.0, 0.0),
+            Vec3::new(1.0, -5.0, 0.0),
+            Vec3::new(0.0, -5.0, 1.0),
+        ];
+        let bvh = TriangleBvh::new(&positions, &[[0, 0, 1], [2, 3, 4]]);
+        let hit = bvh.closest(Vec3::new(0.5, 0.2, 0.0)).unwrap();
+        assert_eq!(hit.triangle, 0);
+        assert!((hit.distance - 0.2).abs() < 1e-6, "{hit:?}");
+        assert!(
+            hit.point.distance(Vec3::new(0.5, 0.0, 0.0)) < 1e-6,
+            "{hit:?}"
+        );
     }
 }

@@ -24,6 +24,8 @@ pub struct ClosestHit {
 type Child = u32;
 const LEAF_BIT: u32 = 1 << 31;
 const EMPTY: u32 = u32::MAX;
+/// An empty slot's box: never near anything.
+const INVERTED: (Vec3, Vec3) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
 
 /// Four children's boxes, a lane each (an empty slot's box is inverted, so it is never near).
 #[derive(Debug, Clone, Copy)]
@@ -39,13 +41,6 @@ impl WideNode {
         max: [Vec4::NEG_INFINITY; 3],
         child: [EMPTY; 4],
     };
-
-    fn set_box(&mut self, slot: usize, lo: Vec3, hi: Vec3) {
-        for k in 0..3 {
-            self.min[k][slot] = lo[k];
-            self.max[k][slot] = hi[k];
-        }
-    }
 
     /// Sets all four boxes at once (empty slots inverted).
     fn set_boxes(&mut self, b: &[(Vec3, Vec3); 4]) {
@@ -131,6 +126,7 @@ impl TriangleBvh {
                 }
             }
         }
+        let mut boxes = [INVERTED; 4];
         for (slot, &k) in kids.iter().enumerate() {
             let node = tree.nodes[k as usize];
             let child = match node.kind {
@@ -147,8 +143,9 @@ impl TriangleBvh {
                 BinaryKind::Inner { .. } => self.collapse(tree, k),
             };
             self.nodes[index].child[slot] = child;
-            self.nodes[index].set_box(slot, node.lo, node.hi);
+            boxes[slot] = (node.lo, node.hi);
         }
+        self.nodes[index].set_boxes(&boxes);
         index as u32
     }
 
@@ -157,9 +154,15 @@ impl TriangleBvh {
         self.closest_near(p, None)
     }
 
+    /// Triangle `t`'s closest point to `p` by the scalar walk (`distance` squared).
     fn hit(&self, p: Vec3, t: u32) -> ClosestHit {
-        let [a, b, c] = self.triangles[t as usize].map(|v| self.positions[v as usize]);
-        let w = closest_point_on_triangle(p, a, b, c);
+        let [a, b, c] = self.corners(t);
+        self.hit_at(p, t, closest_point_on_triangle(p, a, b, c))
+    }
+
+    /// The point of triangle `t` with barycentric weights `w` (`distance` squared).
+    fn hit_at(&self, p: Vec3, t: u32, w: Vec3) -> ClosestHit {
+        let [a, b, c] = self.corners(t);
         let q = a * w.x + b * w.y + c * w.z;
         ClosestHit {
             triangle: t,
@@ -167,6 +170,10 @@ impl TriangleBvh {
             point: q,
             distance: q.distance_squared(p),
         }
+    }
+
+    fn corners(&self, t: u32) -> [Vec3; 3] {
+        self.triangles[t as usize].map(|v| self.positions[v as usize])
     }
 
     /// [`TriangleBvh::closest`] starting from triangle `hint` (a good guess, such as last
@@ -241,10 +248,7 @@ impl TriangleBvh {
             Some((t, v, w)) if best_d2.is_finite() => {
                 let mut h = self.hit(p, t);
                 if !h.distance.is_finite() {
-                    let [a, b, c] = self.triangles[t as usize].map(|i| self.positions[i as usize]);
-                    h.bary = Vec3::new(1.0 - v - w, v, w);
-                    h.point = a * h.bary.x + b * h.bary.y + c * h.bary.z;
-                    h.distance = h.point.distance_squared(p);
+                    h = self.hit_at(p, t, Vec3::new(1.0 - v - w, v, w));
                 }
                 h.distance = h.distance.sqrt();
                 Some(h)
@@ -276,9 +280,8 @@ impl TriangleBvh {
         );
         self.positions.copy_from_slice(positions);
         // Children come after their parents, so a reverse sweep sees children first.
-        let inverted = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
         for i in (0..self.nodes.len()).rev() {
-            let mut boxes = [inverted; 4];
+            let mut boxes = [INVERTED; 4];
             for (slot, b) in boxes.iter_mut().enumerate() {
                 let child = self.nodes[i].child[slot];
                 if child == EMPTY {

@@ -155,7 +155,7 @@ fn a_tiny_dataset_writes_reads_back_and_resumes() {
 
 #[test]
 fn a_run_past_its_deadline_leaves_pending_sequences_that_the_next_run_makes() {
-    use deepcloth::dataset::{PENDING, generate_until};
+    use deepcloth::dataset::{GenerateLimits, PENDING, generate_within};
     let model = BodyModel::load_default().unwrap();
     let out = std::env::temp_dir().join(format!("dc-dataset-deadline-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
@@ -169,9 +169,12 @@ fn a_run_past_its_deadline_leaves_pending_sequences_that_the_next_run_makes() {
         sampling: None,
     };
     // A deadline already past: nothing is simulated, and the manifest says so.
-    let past = std::time::Instant::now();
+    let past = GenerateLimits {
+        deadline: Some(std::time::Instant::now()),
+        splits: None,
+    };
     let (manifest, stats) =
-        generate_until(&recipe, &model, &out, &mut |_, _, _| {}, Some(past)).unwrap();
+        generate_within(&recipe, &model, &out, &mut |_, _, _| {}, &past).unwrap();
     assert_eq!((stats.simulated, stats.pending), (0, 2));
     assert!(
         manifest
@@ -182,4 +185,56 @@ fn a_run_past_its_deadline_leaves_pending_sequences_that_the_next_run_makes() {
     let (_, again) = generate(&recipe, &model, &out, &mut |_, _, _| {}).unwrap();
     assert_eq!((again.simulated, again.reused, again.pending), (2, 0, 0));
     std::fs::remove_dir_all(out).ok();
+}
+
+#[test]
+fn a_run_of_one_split_leaves_the_others_pending_and_the_next_run_makes_them_alike() {
+    use deepcloth::dataset::{GenerateLimits, PENDING, generate_within};
+    let model = BodyModel::load_default().unwrap();
+    let out = std::env::temp_dir().join(format!("dc-dataset-splits-{}", std::process::id()));
+    let whole = std::env::temp_dir().join(format!("dc-dataset-whole-{}", std::process::id()));
+    for d in [&out, &whole] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+    // Of two garments the last is held out for validation: one train, one val sequence.
+    let recipe = DatasetRecipe {
+        garments: "procedural/pants_000,procedural/skirt_001".into(),
+        motions: vec![MotionSource::Random(0)],
+        frames: 2,
+        shapes: 1,
+        seed: 4,
+        command: "test".into(),
+        sampling: None,
+    };
+    let val_only = GenerateLimits {
+        deadline: None,
+        splits: Some(vec![Split::Val]),
+    };
+    let (manifest, stats) =
+        generate_within(&recipe, &model, &out, &mut |_, _, _| {}, &val_only).unwrap();
+    assert_eq!((stats.simulated, stats.pending), (1, 1));
+    for s in &manifest.sequences {
+        match s.split {
+            Split::Val => assert!(s.file.is_some(), "the val sequence is made"),
+            _ => assert_eq!(
+                (s.file.as_ref(), s.skipped.as_deref()),
+                (None, Some(PENDING)),
+                "the train sequence waits"
+            ),
+        }
+    }
+    // The rest, then the same recipe in one run: the same files, byte for byte.
+    let (resumed, again) = generate(&recipe, &model, &out, &mut |_, _, _| {}).unwrap();
+    assert_eq!((again.simulated, again.reused, again.pending), (1, 1, 0));
+    let (one_run, _) = generate(&recipe, &model, &whole, &mut |_, _, _| {}).unwrap();
+    let hashes = |m: &deepcloth::dataset::DatasetManifest| {
+        m.sequences
+            .iter()
+            .map(|s| s.sha256.clone())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(hashes(&resumed), hashes(&one_run));
+    for d in [out, whole] {
+        std::fs::remove_dir_all(d).ok();
+    }
 }

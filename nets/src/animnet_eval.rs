@@ -331,6 +331,46 @@ pub fn check_smoothing(keep: f32) -> deepcloth::Result<f32> {
     }
 }
 
+/// The share of a garment's last residual the runtime keeps each frame ([`smooth_residual`]),
+/// by map family: skirts swing, so their network's correction jitters more and takes more
+/// smoothing for the same cost in error (BENCHMARKS.md, "Residual smoothing by family").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ResidualSmoothing {
+    /// For garments on the body's UV layout.
+    pub body_uv: f32,
+    /// For skirts and dresses, on the cylinder.
+    pub skirt: f32,
+}
+
+impl ResidualSmoothing {
+    /// The runtime's default, chosen on the validation split of the AnimNet data: 0.3 for the
+    /// body-UV kinds (more costs trousers error), 0.7 for skirts.
+    pub const DEFAULT: ResidualSmoothing = ResidualSmoothing {
+        body_uv: 0.3,
+        skirt: 0.7,
+    };
+
+    /// The same share for every garment (0: no smoothing).
+    pub fn uniform(keep: f32) -> Self {
+        ResidualSmoothing {
+            body_uv: keep,
+            skirt: keep,
+        }
+    }
+
+    /// Both shares checked with [`check_smoothing`].
+    pub fn checked(self) -> deepcloth::Result<Self> {
+        check_smoothing(self.body_uv)?;
+        check_smoothing(self.skirt)?;
+        Ok(self)
+    }
+
+    /// The share for a garment on the cylinder (`true`) or the body's UV layout.
+    pub fn share(&self, cylinder: bool) -> f32 {
+        if cylinder { self.skirt } else { self.body_uv }
+    }
+}
+
 /// Smooths a predicted shift map over time, in place: its residual over the skinned shift map
 /// becomes `(1 − keep)·residual + keep·previous`, where `previous` is the last frame's smoothed
 /// residual (none on a garment's first frame). Returns this frame's smoothed residual, the

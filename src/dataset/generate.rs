@@ -132,7 +132,8 @@ pub struct GenerateStats {
     pub reused: usize,
     /// Sequences skipped (with a record of why).
     pub skipped: usize,
-    /// Sequences left for a later run (the deadline passed before they started).
+    /// Sequences left for a later run (the deadline passed before they started, or their
+    /// split was left out).
     pub pending: usize,
 }
 
@@ -144,8 +145,7 @@ enum Outcome {
 }
 
 /// The `skipped` text of a sequence left for a later run.
-pub const PENDING: &str =
-    "pending: the run stopped at its deadline; run the same command again to go on";
+pub const PENDING: &str = "pending: not made in this run (past its deadline, or its split left out by --splits); run the command again, without --splits, to go on";
 
 pub(crate) fn sha256_hex(bytes: &[u8]) -> String {
     use sha2::Digest;
@@ -206,17 +206,41 @@ pub fn generate(
     out: &Path,
     progress: &mut dyn FnMut(usize, usize, &str),
 ) -> Result<(DatasetManifest, GenerateStats)> {
-    generate_until(recipe, model, out, progress, None)
+    generate_within(recipe, model, out, progress, &GenerateLimits::default())
 }
 
-/// [`generate`], starting no simulation after `deadline`: the manifest then lists the
-/// sequences not made as skipped with [`PENDING`] (no file), and a later run makes them.
-pub fn generate_until(
+/// What one run of the generator makes of its recipe's plan; the rest is left pending.
+#[derive(Debug, Clone, Default)]
+pub struct GenerateLimits {
+    /// Start no simulation after this instant.
+    pub deadline: Option<std::time::Instant>,
+    /// Simulate only sequences of these splits (`None`: every split). The plan, its seeds and
+    /// its indices are the recipe's whole plan either way, so a later run without the filter
+    /// makes the rest and the folder ends up as one full run would have made it.
+    pub splits: Option<Vec<Split>>,
+}
+
+impl GenerateLimits {
+    /// Whether a job of sequences in these splits waits for a later run. An outfit's garments
+    /// are simulated together, so a job is made when any of its splits is asked for.
+    fn leaves(&self, mut splits: impl Iterator<Item = Split>) -> bool {
+        self.deadline
+            .is_some_and(|d| std::time::Instant::now() >= d)
+            || self
+                .splits
+                .as_ref()
+                .is_some_and(|wanted| !splits.any(|s| wanted.contains(&s)))
+    }
+}
+
+/// [`generate`] within `limits`: the manifest lists the sequences not made as skipped with
+/// [`PENDING`] (no file), and a later run makes them.
+pub fn generate_within(
     recipe: &DatasetRecipe,
     model: &BodyModel,
     out: &Path,
     progress: &mut dyn FnMut(usize, usize, &str),
-    deadline: Option<std::time::Instant>,
+    limits: &GenerateLimits,
 ) -> Result<(DatasetManifest, GenerateStats)> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(recipe.seed);
     let shapes: Vec<MacroParams> = match &recipe.sampling {
@@ -475,8 +499,9 @@ pub fn generate_until(
             let worker = scope.spawn(|| {
                 use rayon::prelude::*;
                 pending.into_par_iter().for_each_with(tx, |tx, job| {
-                    // Past the deadline, a job is left for the next run: no file, no record.
-                    if deadline.is_some_and(|d| std::time::Instant::now() >= d) {
+                    // Past the deadline or outside the splits asked for, a job is left for a
+                    // later run: no file, no record.
+                    if limits.leaves(job.iter().map(|s| s.record.split)) {
                         let _ = tx.send(Ok(job
                             .into_iter()
                             .map(|s| {

@@ -26,8 +26,8 @@ pub use format::{
     read_sequence,
 };
 pub use generate::{
-    DatasetRecipe, GenerateStats, MotionSource, PENDING, clip_windows, generate, generate_until,
-    random_pose_clip,
+    DatasetRecipe, GenerateLimits, GenerateStats, MotionSource, PENDING, clip_windows, generate,
+    generate_within, random_pose_clip,
 };
 pub use point_samples::{
     BODY_POINT_FEATURES, BODY_POINTS, GARMENT_POINT_FEATURES, PointSample, body_point_vertices,

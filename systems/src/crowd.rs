@@ -17,6 +17,7 @@ use deepcloth::garment::{GarmentMapping, PreparedGarment, layer_ranks, prepare};
 use deepcloth::motion::{Bvh, JointMap, RetargetedClip, Retargeter};
 use deepcloth::uv::MapResolution;
 use deepcloth::{Error, Result};
+use deepcloth_nets::animnet_eval::ResidualSmoothing;
 use glam::Vec3;
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
@@ -72,10 +73,11 @@ pub fn default_anim_models() -> Vec<std::path::PathBuf> {
     DEFAULT_ANIM_MODEL.split(',').map(Into::into).collect()
 }
 
-/// The share of a garment's last AnimNet residual the runtime keeps each frame by default
-/// (`--anim-smooth`): it brings AnimNet's temporal noise down at no cost in its error
-/// (BENCHMARKS.md, "Residual smoothing").
-pub const DEFAULT_ANIM_SMOOTH: f32 = 0.3;
+/// The share of a garment's last AnimNet residual the runtime keeps each frame by default,
+/// for body-UV garments (`--anim-smooth`) and skirts (`--anim-smooth-skirt`): it brings
+/// AnimNet's temporal noise down at little cost in its error (BENCHMARKS.md, "Residual
+/// smoothing" and "Residual smoothing by family").
+pub const DEFAULT_ANIM_SMOOTH: ResidualSmoothing = ResidualSmoothing::DEFAULT;
 
 /// How the neural deformer runs its models.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -83,8 +85,8 @@ pub struct NeuralOptions {
     /// Parts of a batch burn's forward runs at once on the CPU, one a thread (0: one a thread
     /// of the pool), with `burn_forward`; the CPU kernels split a batch over rayon's threads.
     pub shards: usize,
-    /// The share of a garment's last residual kept each frame (0: none).
-    pub smooth: f32,
+    /// The share of a garment's last residual kept each frame, by map family (0: none).
+    pub smooth: ResidualSmoothing,
     /// Run burn's forward pass instead of the CPU kernels (`deepcloth_nets::animnet_cpu`),
     /// which compute the same maps about twice as fast: for comparisons.
     pub burn_forward: bool,

@@ -22,7 +22,7 @@ use deepcloth::garment::GarmentKind;
 use deepcloth::garment::GarmentMapping;
 use deepcloth::garment::{CylinderFrame, CylinderMapPlan};
 use deepcloth::uv::{BodyHistory, BodyUvRaster, MapResolution, MaskEncoding, position_channels};
-use deepcloth_nets::animnet_eval::{AnimModel, check_smoothing, smooth_residual};
+use deepcloth_nets::animnet_eval::{AnimModel, ResidualSmoothing, smooth_residual};
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -41,8 +41,8 @@ pub struct NeuralDeformer {
     /// Each body's clock and recent surface, when a model reads motion.
     history: HashMap<Entity, (f64, BodyHistory)>,
     raster: Option<BodyUvRaster>,
-    /// The share of a garment's last residual kept each frame (0: none).
-    smooth: f32,
+    /// The share of a garment's last residual kept each frame, by map family (0: none).
+    smooth: ResidualSmoothing,
     /// Seconds a frame: building the inputs, the forward passes, reading vertices back.
     phases: [Vec<f64>; 3],
 }
@@ -89,15 +89,15 @@ impl NeuralDeformer {
             garments: HashMap::new(),
             history: HashMap::new(),
             raster: None,
-            smooth: 0.0,
+            smooth: ResidualSmoothing::uniform(0.0),
             phases: Default::default(),
         })
     }
 
     /// The deformer smoothing each garment's residual over frames, keeping the share `keep`
-    /// of the last one ([`smooth_residual`]); `keep` must lie in [0, 1).
-    pub fn with_smoothing(mut self, keep: f32) -> deepcloth::Result<Self> {
-        self.smooth = check_smoothing(keep)?;
+    /// of its family of the last one ([`smooth_residual`]); each share must lie in [0, 1).
+    pub fn with_smoothing(mut self, keep: ResidualSmoothing) -> deepcloth::Result<Self> {
+        self.smooth = keep.checked()?;
         Ok(self)
     }
 
@@ -240,13 +240,10 @@ impl NeuralDeformer {
                     if !pred.iter().all(|v| v.is_finite()) {
                         return (Err(RuntimeFault::NotFinite { network: "AnimNet" }), None);
                     }
-                    let keep = (self.smooth > 0.0).then(|| {
-                        let r = smooth_residual(
-                            pred,
-                            &x.skinned_map,
-                            cache.residual.as_deref(),
-                            self.smooth,
-                        );
+                    let share = self.smooth.share(cache.cylinder.is_some());
+                    let keep = (share > 0.0).then(|| {
+                        let r =
+                            smooth_residual(pred, &x.skinned_map, cache.residual.as_deref(), share);
                         (f.entity, r)
                     });
                     let layout = layout_of(f, &cache.cylinder);

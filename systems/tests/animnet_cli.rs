@@ -2,6 +2,7 @@
 //! `train animnet`, `eval animnet`. An untrained residual network is exactly the skinning
 //! baseline (its head starts at zero), and a few steps of training lower the loss.
 
+use deepcloth_nets::animnet_eval::ResidualSmoothing;
 use std::path::Path;
 use std::process::Command;
 
@@ -31,14 +32,14 @@ fn eval_lines(data: &str, model: &str, extra: &[&str]) -> Vec<serde_json::Value>
 /// Every garment's deformed vertices after three frames of a two-character crowd at 64²,
 /// deformed by the AnimNet in `model` or by skinning.
 fn neural_vertices(model: &Path, neural: bool) -> Vec<Vec<glam::Vec3>> {
-    neural_vertices_smoothed(model, neural, 0.0, 3)
+    neural_vertices_smoothed(model, neural, ResidualSmoothing::uniform(0.0), 3)
 }
 
 /// The same with the residual smoothed (`keep`), after `frames` frames.
 fn neural_vertices_smoothed(
     model: &Path,
     neural: bool,
-    keep: f32,
+    keep: ResidualSmoothing,
     frames: usize,
 ) -> Vec<Vec<glam::Vec3>> {
     crowd_vertices(model, neural, keep, frames, false)
@@ -48,7 +49,7 @@ fn neural_vertices_smoothed(
 fn crowd_vertices(
     model: &Path,
     neural: bool,
-    keep: f32,
+    keep: ResidualSmoothing,
     frames: usize,
     burn_forward: bool,
 ) -> Vec<Vec<glam::Vec3>> {
@@ -598,8 +599,8 @@ fn the_shipped_animnet_animates_a_crowd_without_faults() {
 #[test]
 fn the_cpu_kernels_animate_the_shipped_crowd_as_burns_forward_does() {
     let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models/animnet");
-    let kernels = crowd_vertices(&shipped, true, 0.3, 3, false);
-    let burn = crowd_vertices(&shipped, true, 0.3, 3, true);
+    let kernels = crowd_vertices(&shipped, true, ResidualSmoothing::DEFAULT, 3, false);
+    let burn = crowd_vertices(&shipped, true, ResidualSmoothing::DEFAULT, 3, true);
     let gap = kernels
         .iter()
         .flatten()
@@ -624,28 +625,60 @@ fn residual_smoothing_leaves_a_garments_first_frame_and_blends_the_next() {
             .map(|(x, y)| x.distance(*y))
             .fold(0.0f32, f32::max)
     };
+    let none = ResidualSmoothing::uniform(0.0);
+    let half = ResidualSmoothing::uniform(0.5);
     let first = gap(
-        &neural_vertices_smoothed(&shipped, true, 0.0, 1),
-        &neural_vertices_smoothed(&shipped, true, 0.5, 1),
+        &neural_vertices_smoothed(&shipped, true, none, 1),
+        &neural_vertices_smoothed(&shipped, true, half, 1),
     );
     assert_eq!(
         first, 0.0,
         "nothing to blend with on a garment's first frame"
     );
+    let unsmoothed = neural_vertices_smoothed(&shipped, true, none, 3);
     let later = gap(
-        &neural_vertices_smoothed(&shipped, true, 0.0, 3),
-        &neural_vertices_smoothed(&shipped, true, 0.5, 3),
+        &unsmoothed,
+        &neural_vertices_smoothed(&shipped, true, half, 3),
     );
     assert!(
         later > 1e-5 && later < 0.2,
         "smoothing moved a vertex {later} m"
+    );
+    // The crowd wears no skirt: the skirts' share leaves every garment alone, and the
+    // body-UV share alone moves them as much as both do.
+    let skirts_only = ResidualSmoothing {
+        body_uv: 0.0,
+        skirt: 0.5,
+    };
+    assert_eq!(
+        gap(
+            &unsmoothed,
+            &neural_vertices_smoothed(&shipped, true, skirts_only, 3)
+        ),
+        0.0,
+        "the skirts' share reached a body-UV garment"
+    );
+    let body_only = ResidualSmoothing {
+        body_uv: 0.5,
+        skirt: 0.0,
+    };
+    assert_eq!(
+        gap(
+            &unsmoothed,
+            &neural_vertices_smoothed(&shipped, true, body_only, 3)
+        ),
+        later,
+        "the body-UV share is what smooths body-UV garments"
     );
     let shipped_model =
         deepcloth_nets::animnet_eval::AnimModel::load(&shipped, &burn::tensor::Device::flex())
             .unwrap();
     let refused = deepcloth_systems::neural_deform::NeuralDeformer::new(shipped_model)
         .unwrap()
-        .with_smoothing(1.0);
+        .with_smoothing(ResidualSmoothing {
+            body_uv: 0.3,
+            skirt: 1.0,
+        });
     assert!(
         refused.is_err(),
         "keeping all of the last residual would freeze it"

@@ -36,10 +36,13 @@ pub struct CrowdArgs {
     /// say), for `--deform neural`.
     #[arg(long, value_delimiter = ',', default_value = crate::crowd::DEFAULT_ANIM_MODEL)]
     pub anim_model: Vec<PathBuf>,
-    /// With `--deform neural`: the share of a garment's last AnimNet residual kept each frame
-    /// (0: none; smoothing lowers the temporal noise).
-    #[arg(long, default_value_t = crate::crowd::DEFAULT_ANIM_SMOOTH)]
+    /// With `--deform neural`: the share of a body-UV garment's last AnimNet residual kept
+    /// each frame (0: none; smoothing lowers the temporal noise).
+    #[arg(long, default_value_t = crate::crowd::DEFAULT_ANIM_SMOOTH.body_uv)]
     pub anim_smooth: f32,
+    /// With `--deform neural`: the same share for skirts.
+    #[arg(long, default_value_t = crate::crowd::DEFAULT_ANIM_SMOOTH.skirt)]
+    pub anim_smooth_skirt: f32,
     /// Body map resolution (64, 128, 256; default 128, or the model's with `--deform neural`,
     /// which refuses another).
     #[arg(long)]
@@ -92,13 +95,23 @@ pub fn json_f32(x: f32) -> f64 {
     x.to_string().parse().unwrap_or(x as f64)
 }
 
+impl CrowdArgs {
+    /// The residual smoothing `--anim-smooth` and `--anim-smooth-skirt` ask for.
+    fn smoothing(&self) -> deepcloth_nets::animnet_eval::ResidualSmoothing {
+        deepcloth_nets::animnet_eval::ResidualSmoothing {
+            body_uv: self.anim_smooth,
+            skirt: self.anim_smooth_skirt,
+        }
+    }
+}
+
 /// Runs `crowd`.
 pub fn run(a: CrowdArgs) -> Result<()> {
     if a.frames == 0 {
         return Err(Error::InvalidArgument("--frames must be at least 1".into()));
     }
     let neural = crate::crowd::NeuralOptions {
-        smooth: a.anim_smooth,
+        smooth: a.smoothing(),
         ..Default::default()
     };
     let deformer = a.deform.deformer(&a.anim_model, neural)?;
@@ -215,6 +228,7 @@ pub fn run(a: CrowdArgs) -> Result<()> {
         "frames": a.frames,
         "deform": a.deform,
         "anim_smooth": (a.deform == crate::crowd::DeformKind::Neural).then(|| json_f32(a.anim_smooth)),
+        "anim_smooth_skirt": (a.deform == crate::crowd::DeformKind::Neural).then(|| json_f32(a.anim_smooth_skirt)),
         "res": a.res,
         "seed": a.seed,
         "setup_s": setup_s,

@@ -4,7 +4,9 @@ use clap::Args;
 use deepcloth::Result;
 use deepcloth::body::BodyModel;
 use deepcloth::dataset::{ClipSource, Sampling};
-use deepcloth::dataset::{DatasetRecipe, MotionSource, clip_windows, generate_until};
+use deepcloth::dataset::{
+    DatasetRecipe, GenerateLimits, MotionSource, Split, clip_windows, generate_within,
+};
 use std::path::PathBuf;
 
 /// Arguments of `dataset`.
@@ -62,6 +64,28 @@ pub struct DatasetArgs {
     /// the same command goes on from there.
     #[arg(long)]
     pub minutes: Option<f64>,
+    /// Simulate only the sequences of these splits (`train`, `val`, `test`, comma-separated;
+    /// `all` by default), leaving the others pending: the plan is the whole recipe's, so the
+    /// same command without `--splits` later makes the rest.
+    #[arg(long, default_value = "all")]
+    pub splits: String,
+}
+
+/// The splits a `--splits` list names; `None` for every split.
+fn parse_splits(list: &str) -> Result<Option<Vec<Split>>> {
+    let mut out = Vec::new();
+    for name in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        match Split::parse_or_all(name)? {
+            None => return Ok(None),
+            Some(s) => out.push(s),
+        }
+    }
+    if out.is_empty() {
+        return Err(deepcloth::Error::InvalidArgument(
+            "--splits names no split: use train, val, test or all".into(),
+        ));
+    }
+    Ok(Some(out))
 }
 
 /// The .bvh files a comma-separated list names: clip names in assets/poses, paths, and folders
@@ -100,6 +124,7 @@ pub fn run(a: DatasetArgs) -> Result<()> {
         ));
     }
     deepcloth::uv::MapResolution::from_texels(a.res)?;
+    let splits = parse_splits(&a.splits)?;
     let model = BodyModel::load_default()?;
     let sampling = match a.sample {
         Some(samples) => {
@@ -177,10 +202,13 @@ pub fn run(a: DatasetArgs) -> Result<()> {
             "--minutes must be positive".into(),
         ));
     }
-    let deadline = a
-        .minutes
-        .map(|m| std::time::Instant::now() + std::time::Duration::from_secs_f64(m * 60.0));
-    let (manifest, stats) = generate_until(
+    let limits = GenerateLimits {
+        deadline: a
+            .minutes
+            .map(|m| std::time::Instant::now() + std::time::Duration::from_secs_f64(m * 60.0)),
+        splits,
+    };
+    let (manifest, stats) = generate_within(
         &recipe,
         &model,
         &a.out,
@@ -189,7 +217,7 @@ pub fn run(a: DatasetArgs) -> Result<()> {
             bar.set_position(done as u64);
             bar.set_message(msg.to_string());
         },
-        deadline,
+        &limits,
     )?;
     bar.finish_and_clear();
     say!(
@@ -204,7 +232,7 @@ pub fn run(a: DatasetArgs) -> Result<()> {
     );
     if stats.pending > 0 {
         say!(
-            "--minutes passed: run the same command again to make the {} pending sequences",
+            "{} sequences pending (--minutes passed, or --splits left their split out): run the command again, without --splits, to make them",
             stats.pending
         );
     }

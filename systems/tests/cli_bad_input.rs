@@ -87,4 +87,20 @@ fn crowd_and_bench_refuse_bad_arguments() {
     assert!(other.contains("not the run's style model"), "{other}");
     assert!(err(&["bench", "--characters", "4,x"]).contains("cannot read `x`"));
     assert!(err(&["bench", "--characters", "0"]).contains("--characters"));
+    let smooth = err(&[
+        "crowd",
+        "--deform",
+        "neural",
+        "--anim-smooth-skirt",
+        "1",
+        "--out",
+        o,
+    ]);
+    assert!(smooth.contains("residual smoothing 1"), "{smooth}");
+    let data = out.join("data");
+    let d = data.to_str().unwrap();
+    let splits = err(&["dataset", "--out", d, "--splits", "test,bogus"]);
+    assert!(splits.contains("split `bogus`"), "{splits}");
+    assert!(err(&["dataset", "--out", d, "--splits", ","]).contains("names no split"));
+    assert!(!data.exists(), "nothing written for a refused dataset");
 }

@@ -19,6 +19,7 @@ use deepcloth::dataset::{
     AnimDataset, AnimInput, AnimLayout, FrameInputs, RenderedFrame, predicted_offsets,
 };
 use deepcloth::dataset::{PointSample, point_features, point_offsets};
+use deepcloth::garment::GarmentKind;
 use deepcloth::sim::MeshCollider;
 use deepcloth::sim::{DEFAULT_EPSILON_M, resolve_body_collisions};
 use glam::Vec3;
@@ -332,42 +333,86 @@ pub fn check_smoothing(keep: f32) -> deepcloth::Result<f32> {
 }
 
 /// The share of a garment's last residual the runtime keeps each frame ([`smooth_residual`]),
-/// by map family: skirts swing, so their network's correction jitters more and takes more
-/// smoothing for the same cost in error (BENCHMARKS.md, "Residual smoothing by family").
+/// by garment kind: a skirt swings and its network's correction jitters more, and a top's
+/// correction smooths at no cost in error, where a pair of trousers loses error at the same
+/// share (BENCHMARKS.md, "Residual smoothing by kind").
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ResidualSmoothing {
-    /// For garments on the body's UV layout.
-    pub body_uv: f32,
-    /// For skirts and dresses, on the cylinder.
-    pub skirt: f32,
+    /// A share for each kind, in [`GarmentKind::ALL`]'s order.
+    shares: [f32; 4],
 }
 
 impl ResidualSmoothing {
-    /// The runtime's default, chosen on the validation split of the AnimNet data: 0.3 for the
-    /// body-UV kinds (more costs trousers error), 0.7 for skirts.
+    /// The runtime's default, chosen on the validation split of the AnimNet data: tops and
+    /// skirts 0.7, trousers and jumpsuits 0.3.
     pub const DEFAULT: ResidualSmoothing = ResidualSmoothing {
-        body_uv: 0.3,
-        skirt: 0.7,
+        shares: [0.7, 0.3, 0.3, 0.7],
     };
 
-    /// The same share for every garment (0: no smoothing).
+    /// The same share for every kind (0: no smoothing).
     pub fn uniform(keep: f32) -> Self {
-        ResidualSmoothing {
-            body_uv: keep,
-            skirt: keep,
-        }
+        ResidualSmoothing { shares: [keep; 4] }
     }
 
-    /// Both shares checked with [`check_smoothing`].
+    /// This smoothing with `kind`'s share set to `keep`.
+    pub fn with(mut self, kind: GarmentKind, keep: f32) -> Self {
+        self.shares[Self::slot(kind)] = keep;
+        self
+    }
+
+    /// The share for a garment of `kind`.
+    pub fn share(&self, kind: GarmentKind) -> f32 {
+        self.shares[Self::slot(kind)]
+    }
+
+    fn slot(kind: GarmentKind) -> usize {
+        GarmentKind::ALL
+            .iter()
+            .position(|&k| k == kind)
+            .expect("every kind is in ALL")
+    }
+
+    /// Every share checked with [`check_smoothing`].
     pub fn checked(self) -> deepcloth::Result<Self> {
-        check_smoothing(self.body_uv)?;
-        check_smoothing(self.skirt)?;
+        for keep in self.shares {
+            check_smoothing(keep)?;
+        }
         Ok(self)
     }
 
-    /// The share for a garment on the cylinder (`true`) or the body's UV layout.
-    pub fn share(&self, cylinder: bool) -> f32 {
-        if cylinder { self.skirt } else { self.body_uv }
+    /// Parses `K` (one share for every kind) or `kind=K` pairs, comma-separated, over the
+    /// default (`upper=0.5,skirt=0.6`); each share is checked.
+    pub fn parse(text: &str) -> deepcloth::Result<Self> {
+        let bad =
+            |why: String| deepcloth::Error::InvalidArgument(format!("smoothing `{text}`: {why}"));
+        let number = |v: &str| {
+            v.trim()
+                .parse::<f32>()
+                .map_err(|_| bad(format!("cannot read `{}` as a share", v.trim())))
+        };
+        let text_t = text.trim();
+        if !text_t.contains('=') {
+            return Self::uniform(number(text_t)?).checked();
+        }
+        let mut out = Self::DEFAULT;
+        for pair in text_t.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+            let (kind, keep) = pair
+                .split_once('=')
+                .ok_or_else(|| bad(format!("`{pair}` is not kind=share")))?;
+            out = out.with(GarmentKind::parse(kind.trim())?, number(keep)?);
+        }
+        out.checked()
+    }
+}
+
+impl std::fmt::Display for ResidualSmoothing {
+    /// `upper=0.7,lower=0.3,jumpsuit=0.3,skirt=0.7`: what [`ResidualSmoothing::parse`] reads.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let pairs: Vec<String> = GarmentKind::ALL
+            .iter()
+            .map(|&k| format!("{}={}", k.name(), self.share(k)))
+            .collect();
+        f.write_str(&pairs.join(","))
     }
 }
 
@@ -526,6 +571,30 @@ pub fn evaluate_sequence(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn smoothing_reads_one_share_or_kind_pairs_over_the_default_and_prints_what_it_reads() {
+        let all = ResidualSmoothing::parse("0.5").unwrap();
+        assert!(GarmentKind::ALL.iter().all(|&k| all.share(k) == 0.5));
+        let some = ResidualSmoothing::parse("upper=0.2, skirt=0").unwrap();
+        assert_eq!(some.share(GarmentKind::Upper), 0.2);
+        assert_eq!(some.share(GarmentKind::Skirt), 0.0);
+        assert_eq!(
+            some.share(GarmentKind::Lower),
+            ResidualSmoothing::DEFAULT.share(GarmentKind::Lower)
+        );
+        assert_eq!(ResidualSmoothing::parse(&some.to_string()).unwrap(), some);
+        for bad in [
+            "1",
+            "x",
+            "upper=1",
+            "coat=0.2",
+            "upper:0.2,lower=0.1",
+            "upper=",
+        ] {
+            assert!(ResidualSmoothing::parse(bad).is_err(), "{bad} was read");
+        }
+    }
 
     #[test]
     fn a_run_json_from_before_the_newer_fields_reads_with_their_defaults() {

@@ -73,10 +73,9 @@ pub fn default_anim_models() -> Vec<std::path::PathBuf> {
     DEFAULT_ANIM_MODEL.split(',').map(Into::into).collect()
 }
 
-/// The share of a garment's last AnimNet residual the runtime keeps each frame by default,
-/// for body-UV garments (`--anim-smooth`) and skirts (`--anim-smooth-skirt`): it brings
-/// AnimNet's temporal noise down at little cost in its error (BENCHMARKS.md, "Residual
-/// smoothing" and "Residual smoothing by family").
+/// The share of a garment's last AnimNet residual the runtime keeps each frame by default, a
+/// garment kind each (`--anim-smooth`): it brings AnimNet's temporal noise down at little or no
+/// cost in its error (BENCHMARKS.md, "Residual smoothing" and "Residual smoothing by kind").
 pub const DEFAULT_ANIM_SMOOTH: ResidualSmoothing = ResidualSmoothing::DEFAULT;
 
 /// How the neural deformer runs its models.
@@ -85,7 +84,7 @@ pub struct NeuralOptions {
     /// Parts of a batch burn's forward runs at once on the CPU, one a thread (0: one a thread
     /// of the pool), with `burn_forward`; the CPU kernels split a batch over rayon's threads.
     pub shards: usize,
-    /// The share of a garment's last residual kept each frame, by map family (0: none).
+    /// The share of a garment's last residual kept each frame, by garment kind (0: none).
     pub smooth: ResidualSmoothing,
     /// Run burn's forward pass instead of the CPU kernels (`deepcloth_nets::animnet_cpu`),
     /// which compute the same maps about twice as fast: for comparisons.

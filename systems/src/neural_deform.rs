@@ -41,7 +41,7 @@ pub struct NeuralDeformer {
     /// Each body's clock and recent surface, when a model reads motion.
     history: HashMap<Entity, (f64, BodyHistory)>,
     raster: Option<BodyUvRaster>,
-    /// The share of a garment's last residual kept each frame, by map family (0: none).
+    /// The share of a garment's last residual kept each frame, by garment kind (0: none).
     smooth: ResidualSmoothing,
     /// Seconds a frame: building the inputs, the forward passes, reading vertices back.
     phases: [Vec<f64>; 3],
@@ -95,7 +95,7 @@ impl NeuralDeformer {
     }
 
     /// The deformer smoothing each garment's residual over frames, keeping the share `keep`
-    /// of its family of the last one ([`smooth_residual`]); each share must lie in [0, 1).
+    /// of its kind of the last one ([`smooth_residual`]); each share must lie in [0, 1).
     pub fn with_smoothing(mut self, keep: ResidualSmoothing) -> deepcloth::Result<Self> {
         self.smooth = keep.checked()?;
         Ok(self)
@@ -240,7 +240,7 @@ impl NeuralDeformer {
                     if !pred.iter().all(|v| v.is_finite()) {
                         return (Err(RuntimeFault::NotFinite { network: "AnimNet" }), None);
                     }
-                    let share = self.smooth.share(cache.cylinder.is_some());
+                    let share = self.smooth.share(f.garment.garment.kind);
                     let keep = (share > 0.0).then(|| {
                         let r =
                             smooth_residual(pred, &x.skinned_map, cache.residual.as_deref(), share);

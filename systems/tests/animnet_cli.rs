@@ -644,41 +644,39 @@ fn residual_smoothing_leaves_a_garments_first_frame_and_blends_the_next() {
         later > 1e-5 && later < 0.2,
         "smoothing moved a vertex {later} m"
     );
-    // The crowd wears no skirt: the skirts' share leaves every garment alone, and the
-    // body-UV share alone moves them as much as both do.
-    let skirts_only = ResidualSmoothing {
-        body_uv: 0.0,
-        skirt: 0.5,
-    };
-    assert_eq!(
+    // Each kind's share reaches its own garments only. The crowd wears no skirt, so the skirts'
+    // share alone moves nothing and the other kinds' shares move as much as every share does;
+    // a top's share alone and a lower garment's alone each move something.
+    use deepcloth::garment::GarmentKind;
+    let moved = |keep: ResidualSmoothing| {
         gap(
             &unsmoothed,
-            &neural_vertices_smoothed(&shipped, true, skirts_only, 3)
-        ),
+            &neural_vertices_smoothed(&shipped, true, keep, 3),
+        )
+    };
+    let none_but = |kind: GarmentKind| none.with(kind, 0.5);
+    assert_eq!(
+        moved(none_but(GarmentKind::Skirt)),
         0.0,
-        "the skirts' share reached a body-UV garment"
+        "the skirts' share moved a garment"
     );
-    let body_only = ResidualSmoothing {
-        body_uv: 0.5,
-        skirt: 0.0,
-    };
     assert_eq!(
-        gap(
-            &unsmoothed,
-            &neural_vertices_smoothed(&shipped, true, body_only, 3)
-        ),
+        moved(half.with(GarmentKind::Skirt, 0.0)),
         later,
-        "the body-UV share is what smooths body-UV garments"
+        "the worn kinds' shares are what smooth their garments"
     );
+    for kind in [GarmentKind::Upper, GarmentKind::Lower] {
+        assert!(
+            moved(none_but(kind)) > 1e-5,
+            "{kind:?}'s share moved nothing"
+        );
+    }
     let shipped_model =
         deepcloth_nets::animnet_eval::AnimModel::load(&shipped, &burn::tensor::Device::flex())
             .unwrap();
     let refused = deepcloth_systems::neural_deform::NeuralDeformer::new(shipped_model)
         .unwrap()
-        .with_smoothing(ResidualSmoothing {
-            body_uv: 0.3,
-            skirt: 1.0,
-        });
+        .with_smoothing(ResidualSmoothing::DEFAULT.with(GarmentKind::Skirt, 1.0));
     assert!(
         refused.is_err(),
         "keeping all of the last residual would freeze it"

@@ -87,16 +87,9 @@ fn crowd_and_bench_refuse_bad_arguments() {
     assert!(other.contains("not the run's style model"), "{other}");
     assert!(err(&["bench", "--characters", "4,x"]).contains("cannot read `x`"));
     assert!(err(&["bench", "--characters", "0"]).contains("--characters"));
-    let smooth = err(&[
-        "crowd",
-        "--deform",
-        "neural",
-        "--anim-smooth-skirt",
-        "1",
-        "--out",
-        o,
-    ]);
+    let smooth = err(&["crowd", "--anim-smooth", "skirt=1", "--out", o]);
     assert!(smooth.contains("residual smoothing 1"), "{smooth}");
+    assert!(err(&["bench", "--anim-smooth", "coat=0.2"]).contains("garment kind `coat`"));
     let data = out.join("data");
     let d = data.to_str().unwrap();
     let splits = err(&["dataset", "--out", d, "--splits", "test,bogus"]);

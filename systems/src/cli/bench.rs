@@ -39,12 +39,10 @@ pub struct BenchArgs {
     /// Run AnimNet on burn's forward pass, not the CPU kernels (same maps, for comparisons).
     #[arg(long)]
     pub anim_burn: bool,
-    /// The share of a body-UV garment's last AnimNet residual kept each frame (0: none).
-    #[arg(long, default_value_t = crate::crowd::DEFAULT_ANIM_SMOOTH.body_uv)]
-    pub anim_smooth: f32,
-    /// The same share for skirts.
-    #[arg(long, default_value_t = crate::crowd::DEFAULT_ANIM_SMOOTH.skirt)]
-    pub anim_smooth_skirt: f32,
+    /// The share of a garment's last AnimNet residual kept each frame (0: none), one for every
+    /// kind or `kind=K` pairs over the default.
+    #[arg(long, default_value_t = crate::crowd::DEFAULT_ANIM_SMOOTH, value_parser = crate::cli::common::smoothing)]
+    pub anim_smooth: deepcloth_nets::animnet_eval::ResidualSmoothing,
     /// Body map resolution (64, 128, 256; default 128, or the model's for `neural`).
     #[arg(long)]
     pub res: Option<usize>,
@@ -68,10 +66,7 @@ impl BenchArgs {
     fn neural(&self) -> crate::crowd::NeuralOptions {
         crate::crowd::NeuralOptions {
             shards: self.anim_shards,
-            smooth: deepcloth_nets::animnet_eval::ResidualSmoothing {
-                body_uv: self.anim_smooth,
-                skirt: self.anim_smooth_skirt,
-            },
+            smooth: self.anim_smooth,
             burn_forward: self.anim_burn,
         }
     }
@@ -160,14 +155,7 @@ fn decode_phases(
             "forward".into(),
             json!(if a.anim_burn { "burn" } else { "cpu_kernels" }),
         );
-        out.insert(
-            "smooth".into(),
-            json!(crate::cli::crowd::json_f32(a.anim_smooth)),
-        );
-        out.insert(
-            "smooth_skirt".into(),
-            json!(crate::cli::crowd::json_f32(a.anim_smooth_skirt)),
-        );
+        out.insert("smooth".into(), json!(a.anim_smooth.to_string()));
         out.insert("forward_gflops_per_s".into(), json!(achieved));
         out.insert(
             "conv_reference_gflops_per_s".into(),
@@ -233,7 +221,6 @@ pub fn run(a: BenchArgs) -> Result<()> {
                     .args(["--seed", &a.seed.to_string()])
                     .args(["--anim-shards", &a.anim_shards.to_string()])
                     .args(["--anim-smooth", &a.anim_smooth.to_string()])
-                    .args(["--anim-smooth-skirt", &a.anim_smooth_skirt.to_string()])
                     .args(a.anim_burn.then_some("--anim-burn"))
                     .output()
                     .map_err(|e| Error::io(&exe, e))?;

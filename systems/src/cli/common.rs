@@ -7,6 +7,16 @@ use deepcloth::motion::{Bvh, JointMap, Retargeter};
 use deepcloth::rig::Pose;
 use std::path::PathBuf;
 
+/// `--anim-smooth`'s reader: one share for every garment kind, or `kind=K` pairs over the
+/// runtime's default ([`ResidualSmoothing::parse`]).
+///
+/// [`ResidualSmoothing::parse`]: deepcloth_nets::animnet_eval::ResidualSmoothing::parse
+pub fn smoothing(
+    text: &str,
+) -> std::result::Result<deepcloth_nets::animnet_eval::ResidualSmoothing, String> {
+    deepcloth_nets::animnet_eval::ResidualSmoothing::parse(text).map_err(|e| e.to_string())
+}
+
 /// A clip name in `assets/poses` (without `.bvh`) or a path.
 pub fn clip_path(name_or_path: &str) -> PathBuf {
     let p = PathBuf::from(name_or_path);

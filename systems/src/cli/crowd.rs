@@ -13,6 +13,7 @@ use deepcloth::garment::GarmentKind;
 use deepcloth::uv::MapResolution;
 use deepcloth::{Error, Result};
 use deepcloth_nets::StyleModel;
+use deepcloth_nets::animnet_eval::ResidualSmoothing;
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -36,13 +37,11 @@ pub struct CrowdArgs {
     /// say), for `--deform neural`.
     #[arg(long, value_delimiter = ',', default_value = crate::crowd::DEFAULT_ANIM_MODEL)]
     pub anim_model: Vec<PathBuf>,
-    /// With `--deform neural`: the share of a body-UV garment's last AnimNet residual kept
-    /// each frame (0: none; smoothing lowers the temporal noise).
-    #[arg(long, default_value_t = crate::crowd::DEFAULT_ANIM_SMOOTH.body_uv)]
-    pub anim_smooth: f32,
-    /// With `--deform neural`: the same share for skirts.
-    #[arg(long, default_value_t = crate::crowd::DEFAULT_ANIM_SMOOTH.skirt)]
-    pub anim_smooth_skirt: f32,
+    /// With `--deform neural`: the share of a garment's last AnimNet residual kept each frame
+    /// (0: none; smoothing lowers the temporal noise), one share for every kind or `kind=K`
+    /// pairs over the default.
+    #[arg(long, default_value_t = crate::crowd::DEFAULT_ANIM_SMOOTH, value_parser = crate::cli::common::smoothing)]
+    pub anim_smooth: ResidualSmoothing,
     /// Body map resolution (64, 128, 256; default 128, or the model's with `--deform neural`,
     /// which refuses another).
     #[arg(long)]
@@ -90,28 +89,13 @@ fn load_style_models(dir: &std::path::Path) -> Result<StyleModels> {
     Ok(models)
 }
 
-/// An `f32` option as the JSON number it was typed as (0.3, not 0.30000001192092896).
-pub fn json_f32(x: f32) -> f64 {
-    x.to_string().parse().unwrap_or(x as f64)
-}
-
-impl CrowdArgs {
-    /// The residual smoothing `--anim-smooth` and `--anim-smooth-skirt` ask for.
-    fn smoothing(&self) -> deepcloth_nets::animnet_eval::ResidualSmoothing {
-        deepcloth_nets::animnet_eval::ResidualSmoothing {
-            body_uv: self.anim_smooth,
-            skirt: self.anim_smooth_skirt,
-        }
-    }
-}
-
 /// Runs `crowd`.
 pub fn run(a: CrowdArgs) -> Result<()> {
     if a.frames == 0 {
         return Err(Error::InvalidArgument("--frames must be at least 1".into()));
     }
     let neural = crate::crowd::NeuralOptions {
-        smooth: a.smoothing(),
+        smooth: a.anim_smooth,
         ..Default::default()
     };
     let deformer = a.deform.deformer(&a.anim_model, neural)?;
@@ -227,8 +211,7 @@ pub fn run(a: CrowdArgs) -> Result<()> {
         "garments": stats.garments,
         "frames": a.frames,
         "deform": a.deform,
-        "anim_smooth": (a.deform == crate::crowd::DeformKind::Neural).then(|| json_f32(a.anim_smooth)),
-        "anim_smooth_skirt": (a.deform == crate::crowd::DeformKind::Neural).then(|| json_f32(a.anim_smooth_skirt)),
+        "anim_smooth": (a.deform == crate::crowd::DeformKind::Neural).then(|| a.anim_smooth.to_string()),
         "res": a.res,
         "seed": a.seed,
         "setup_s": setup_s,

@@ -34,9 +34,10 @@ pub struct EvalAnimNetArgs {
     #[arg(long)]
     pub max_sequences: Option<usize>,
     /// Smooth AnimNet's residual over each sequence's frames, as `crowd --anim-smooth` does:
-    /// the share of the last frame's residual kept (0: none).
-    #[arg(long, default_value_t = 0.0)]
-    pub anim_smooth: f32,
+    /// the share of the last frame's residual kept (0: none), one for every kind or `kind=K`
+    /// pairs over the runtime's default.
+    #[arg(long, default_value = "0", value_parser = crate::cli::common::smoothing)]
+    pub anim_smooth: deepcloth_nets::animnet_eval::ResidualSmoothing,
     /// Print JSON lines (the default output; kept for symmetry with other commands).
     #[arg(long)]
     pub json: bool,
@@ -55,7 +56,6 @@ fn motion_of(name: &str) -> &str {
 pub fn run(a: EvalAnimNetArgs) -> Result<()> {
     let split = deepcloth::dataset::Split::parse_or_all(&a.split)?;
     let device = crate::cli::train::device(&a.device)?;
-    deepcloth_nets::animnet_eval::check_smoothing(a.anim_smooth)?;
     let model = AnimModel::load(&a.model, &device)?.with_shards(rayon::current_num_threads());
     let pointnet = match &a.pointnet {
         Some(dir) => Some(PointModel::load(dir, &device)?),
@@ -97,9 +97,11 @@ pub fn run(a: EvalAnimNetArgs) -> Result<()> {
     for &(d, i) in &seqs {
         let data = &mut sets[d];
         let rec = data.manifest.sequences[i].clone();
-        let kind = data.manifest.garments[rec.garment].kind.name().to_string();
+        let garment_kind = data.manifest.garments[rec.garment].kind;
+        let kind = garment_kind.name().to_string();
         let seq = data.read(i)?;
-        let fig = evaluate_sequence(&model, pointnet.as_ref(), data, &seq, a.anim_smooth)?;
+        let keep = a.anim_smooth.share(garment_kind);
+        let fig = evaluate_sequence(&model, pointnet.as_ref(), data, &seq, keep)?;
         for key in [
             (kind.clone(), motion_of(&rec.motion).to_string()),
             (kind, "all".to_string()),

@@ -116,8 +116,7 @@ fn default_job() -> Result<()> {
         out: "out/crowd".into(),
         deform: crate::crowd::DeformKind::Neural,
         anim_model: crate::crowd::default_anim_models(),
-        anim_smooth: crate::crowd::DEFAULT_ANIM_SMOOTH.body_uv,
-        anim_smooth_skirt: crate::crowd::DEFAULT_ANIM_SMOOTH.skirt,
+        anim_smooth: crate::crowd::DEFAULT_ANIM_SMOOTH,
         // The models' own resolution (another is refused).
         res: None,
         outfits: Vec::new(),

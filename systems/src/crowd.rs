@@ -123,8 +123,6 @@ impl DeformKind {
             DeformKind::Skin => ActiveDeformer(Box::new(SkinnedDeformer)),
             DeformKind::Sim => ActiveDeformer(Box::new(SimulatedDeformer::new())),
             DeformKind::Neural => {
-                // Refused before the models load.
-                let smooth = neural.smooth.checked()?;
                 let flex = burn::tensor::Device::flex();
                 let shards = neural.shards();
                 let models = anim_models
@@ -142,7 +140,7 @@ impl DeformKind {
                     .collect::<std::result::Result<Vec<_>, _>>()?;
                 ActiveDeformer(Box::new(
                     crate::neural_deform::NeuralDeformer::with_models(models)?
-                        .with_smoothing(smooth)?,
+                        .with_smoothing(neural.smooth)?,
                 ))
             }
         })

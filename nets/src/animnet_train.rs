@@ -10,8 +10,9 @@ use crate::animnet::{AnimNet, AnimNetConfig, animnet_loss};
 use crate::batch::stack_channels;
 use crate::error::{NetError, Result};
 use crate::train_loop::{
-    CosineSchedule, RunPacing, StepReport, TrainState, TrainTask, open_run, run_steps,
+    CosineSchedule, RunPacing, StepReport, TrainState, TrainTask, load_weights, open_run, run_steps,
 };
+use crate::warm_start::WarmStart;
 use burn::prelude::*;
 use deepcloth::dataset::{AnimDataset, AnimInput, AnimSample, SHIFT_SCALE_M};
 use deepcloth::dataset::{Sequence, Split};
@@ -144,6 +145,37 @@ pub struct AnimNetRun {
     pub train: AnimNetTrainConfig,
     /// The data.
     pub data: AnimDataRecipe,
+    /// The trained AnimNet whose weights the run starts from (`None`: fresh weights).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub init_from: Option<WarmStart>,
+}
+
+/// `net` with the weights of `warm`, refused unless it is the file the run began from and the
+/// same network on maps of the same encoding. Its kinds may differ: a model of every body-UV
+/// kind may start one of a single kind.
+fn warm_start(warm: &WarmStart, run: &AnimNetRun, net: AnimNet) -> Result<AnimNet> {
+    let (from, path): (AnimNetRun, _) =
+        warm.open("give --init-from a finished `deepcloth train animnet` run folder")?;
+    if from.net != run.net {
+        return Err(NetError::run(
+            &warm.model,
+            format!(
+                "another network ({:?}) than the run's ({:?}): give the run the same network \
+                 flags",
+                from.net, run.net
+            ),
+        ));
+    }
+    if (from.data.encoding.as_str(), from.data.tau) != (run.data.encoding.as_str(), run.data.tau) {
+        return Err(NetError::run(
+            &warm.model,
+            format!(
+                "trained on {} rest maps (tau {}), the run reads {} (tau {})",
+                from.data.encoding, from.data.tau, run.data.encoding, run.data.tau
+            ),
+        ));
+    }
+    load_weights(net, &path)
 }
 
 /// One `metrics.jsonl` line.
@@ -472,7 +504,14 @@ pub fn train(
     let entries = AnimEntries::new(data, kind, run.train.val_samples, run.train.seed)?;
     let ad = device.clone().autodiff();
     ad.seed(run.train.seed);
-    let (net, optim, state) = open_run(dir, run, run.net.init(&ad), resume)?;
+    let mut init = run.net.init(&ad);
+    // A resume takes its weights from its checkpoint: the warm start's source is read only
+    // when the run begins (it may have moved or changed since).
+    let resuming = resume && crate::checkpoint::latest(dir)?.is_some();
+    if let (Some(warm), false) = (&run.init_from, resuming) {
+        init = warm_start(warm, run, init)?;
+    }
+    let (net, optim, state) = open_run(dir, run, init, resume)?;
     let mut task = AnimNetTask {
         run,
         val: Vec::new(),

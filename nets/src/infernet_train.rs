@@ -13,6 +13,7 @@ use crate::style_model::StyleModel;
 use crate::train_loop::{
     RunPacing, StepReport, TrainState, TrainTask, load_run, load_weights, open_run, run_steps,
 };
+use crate::warm_start::{WarmStart, file_sha256};
 use burn::prelude::*;
 use deepcloth::dataset::AnimDataset;
 use deepcloth::dataset::{ScanSample, ScanSpec};
@@ -131,15 +132,6 @@ pub struct InferNetRun {
     /// The trained InferNet whose weights the run starts from (`None`: fresh weights).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub init_from: Option<WarmStart>,
-}
-
-/// A trained InferNet a run starts from: the same network, targets of the same encoder.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct WarmStart {
-    /// Its run folder.
-    pub model: PathBuf,
-    /// sha256 of its `model.bpk` when the run began.
-    pub model_sha256: String,
 }
 
 /// Metres to the units the signed distance is fed in: garments sit centimetres off the body,
@@ -305,16 +297,8 @@ fn warm_start(
     style: &StyleModel,
     net: InferNet,
 ) -> Result<InferNet> {
-    let (from, path): (InferNetRun, _) = load_run(
-        &warm.model,
-        "give --init-from a finished `deepcloth train infernet` run folder",
-    )?;
-    if file_sha256(&path)? != warm.model_sha256 {
-        return Err(NetError::run(
-            &warm.model,
-            "its model.bpk is not the one the run started from",
-        ));
-    }
+    let (from, path): (InferNetRun, _) =
+        warm.open("give --init-from a finished `deepcloth train infernet` run folder")?;
     if from.net != run.net
         || from.target() != run.target()
         || from.target_body() != run.target_body()
@@ -343,16 +327,6 @@ fn warm_start(
 fn keeps_encoder_of(file: &str, decoder_of: Option<&DecoderFinetune>, wanted: &str) -> bool {
     file == wanted
         || decoder_of.is_some_and(|f| f.model_sha256 == wanted || f.encoder_origin() == wanted)
-}
-
-/// sha256 of a file, hex.
-pub fn file_sha256(path: &Path) -> Result<String> {
-    use sha2::Digest;
-    let bytes = std::fs::read(path).map_err(|e| deepcloth::Error::io(path, e))?;
-    Ok(sha2::Sha256::digest(&bytes)
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect())
 }
 
 /// The latent of every garment the entries use, keyed by (dataset, garment).

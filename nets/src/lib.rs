@@ -19,9 +19,11 @@ pub mod paramnet_train;
 pub mod pca;
 pub mod pointnet;
 pub mod pointnet_train;
+pub mod residual_smoothing;
 pub mod style_model;
 pub mod train_loop;
 pub mod up_cat_conv;
+pub mod warm_start;
 
 pub use animnet::{AnimNet, AnimNetConfig, animnet_loss};
 pub use error::{NetError, Result};

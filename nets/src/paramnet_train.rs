@@ -317,7 +317,7 @@ fn frozen_latents(
     device: &Device,
 ) -> Result<HashMap<usize, Vec<f32>>> {
     let weights = f.model.join("model.bpk");
-    if crate::infernet_train::file_sha256(&weights)? != f.model_sha256 {
+    if crate::warm_start::file_sha256(&weights)? != f.model_sha256 {
         return Err(NetError::run(
             dir,
             format!(

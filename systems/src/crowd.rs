@@ -17,7 +17,7 @@ use deepcloth::garment::{GarmentMapping, PreparedGarment, layer_ranks, prepare};
 use deepcloth::motion::{Bvh, JointMap, RetargetedClip, Retargeter};
 use deepcloth::uv::MapResolution;
 use deepcloth::{Error, Result};
-use deepcloth_nets::animnet_eval::ResidualSmoothing;
+use deepcloth_nets::residual_smoothing::ResidualSmoothing;
 use glam::Vec3;
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;

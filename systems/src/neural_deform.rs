@@ -22,7 +22,8 @@ use deepcloth::garment::GarmentKind;
 use deepcloth::garment::GarmentMapping;
 use deepcloth::garment::{CylinderFrame, CylinderMapPlan};
 use deepcloth::uv::{BodyHistory, BodyUvRaster, MapResolution, MaskEncoding, position_channels};
-use deepcloth_nets::animnet_eval::{AnimModel, ResidualSmoothing, smooth_residual};
+use deepcloth_nets::animnet_eval::AnimModel;
+use deepcloth_nets::residual_smoothing::{ResidualSmoothing, smooth_residual};
 use std::collections::HashMap;
 use std::sync::Arc;
 
@@ -63,8 +64,8 @@ impl NeuralDeformer {
         Self::with_models(vec![model])
     }
 
-    /// A deformer running several models of one resolution; a garment goes to the first whose
-    /// kind (`all`: every body-UV kind) it is.
+    /// A deformer running several models of one resolution; a garment goes to the first of its
+    /// own kind, else to the first of every body-UV kind (`all`), whatever their order.
     pub fn with_models(models: Vec<AnimModel>) -> deepcloth::Result<Self> {
         let Some(first) = models.first() else {
             return Err(deepcloth::Error::InvalidArgument(
@@ -116,11 +117,8 @@ impl NeuralDeformer {
         if !skirt && f.plan.is_none_or(|p| p.res != res) {
             return None;
         }
-        let kind = f.garment.garment.kind;
-        self.models.iter().position(|(_, _, k)| match k {
-            None => !skirt,
-            Some(k) => *k == kind && k.uses_cylinder() == skirt,
-        })
+        let kinds = self.models.iter().map(|m| m.2);
+        pick_model(kinds, f.garment.garment.kind, skirt)
     }
 
     /// Caches what a garment's batches need, on first sight.
@@ -355,5 +353,54 @@ impl GarmentDeformer for NeuralDeformer {
             ("forward", forward),
             ("read_back", read_back),
         ]
+    }
+}
+
+/// Which of the models of `kinds` (`None`: every body-UV kind) takes a garment of `kind` (on
+/// the skirt cylinder or not): the first of its own kind, else the first of every body-UV kind,
+/// whatever their order.
+fn pick_model(
+    kinds: impl Iterator<Item = Option<GarmentKind>> + Clone,
+    kind: GarmentKind,
+    skirt: bool,
+) -> Option<usize> {
+    let own = kinds
+        .clone()
+        .position(|k| k.is_some_and(|k| k == kind && k.uses_cylinder() == skirt));
+    own.or_else(|| {
+        (!skirt)
+            .then(|| kinds.clone().position(|k| k.is_none()))
+            .flatten()
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_garment_goes_to_a_model_of_its_own_kind_before_one_of_every_kind() {
+        use GarmentKind::{Jumpsuit, Lower, Skirt, Upper};
+        let pick = |kinds: &[Option<GarmentKind>], kind, skirt| {
+            pick_model(kinds.iter().copied(), kind, skirt)
+        };
+        let models = [None, Some(Lower), Some(Skirt)];
+        assert_eq!(
+            pick(&models, Lower, false),
+            Some(1),
+            "its own kind, though listed later"
+        );
+        assert_eq!(
+            pick(&models, Upper, false),
+            Some(0),
+            "else every body-UV kind"
+        );
+        assert_eq!(pick(&models, Skirt, true), Some(2));
+        assert_eq!(
+            pick(&[None], Skirt, true),
+            None,
+            "no body-UV model takes a skirt"
+        );
+        assert_eq!(pick(&[Some(Upper)], Jumpsuit, false), None);
     }
 }

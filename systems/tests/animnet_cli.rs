@@ -2,7 +2,7 @@
 //! `train animnet`, `eval animnet`. An untrained residual network is exactly the skinning
 //! baseline (its head starts at zero), and a few steps of training lower the loss.
 
-use deepcloth_nets::animnet_eval::ResidualSmoothing;
+use deepcloth_nets::residual_smoothing::ResidualSmoothing;
 use std::path::Path;
 use std::process::Command;
 
@@ -573,6 +573,70 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
     );
     assert!(last < first, "training loss {first} -> {last} mm");
     assert!(trained.join("loss.png").exists() && trained.join("model.bpk").exists());
+    // A model of one kind warm-started from the model of every kind: at a negligible rate it
+    // is the source on that kind, and `run.json` names the source's weights.
+    let lower = root.join("trained_lower");
+    let source = trained.to_str().unwrap();
+    train(
+        d,
+        &lower,
+        "1",
+        "1e-12",
+        &["--kind", "lower", "--init-from", source],
+    );
+    let named: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(lower.join("run.json")).unwrap()).unwrap();
+    assert_eq!(named["init_from"]["model"], source, "{named}");
+    assert_eq!(
+        named["init_from"]["model_sha256"].as_str().unwrap().len(),
+        64
+    );
+    let of_kind = |model: &Path| -> Vec<(String, f64)> {
+        eval_lines(d, model.to_str().unwrap(), &[])
+            .iter()
+            .filter(|l| l["kind"] == "lower")
+            .map(|l| {
+                (
+                    l["motion"].to_string(),
+                    l["animnet_mean_mm"].as_f64().unwrap(),
+                )
+            })
+            .collect()
+    };
+    let (from, warmed) = (of_kind(&trained), of_kind(&lower));
+    assert!(!from.is_empty() && from.len() == warmed.len());
+    for ((m, a), (_, b)) in from.iter().zip(&warmed) {
+        assert!(
+            (a - b).abs() < 0.01,
+            "{m}: source {a} mm, warm start {b} mm"
+        );
+    }
+    assert!(
+        eval_lines(d, lower.to_str().unwrap(), &[])
+            .iter()
+            .all(|l| l["kind"] == "lower"),
+        "a lower-garment model evaluates only trousers"
+    );
+    // Another network than the source's is refused, naming the source.
+    let refused = Command::new(BIN)
+        .args([
+            "train",
+            "animnet",
+            "--data",
+            d,
+            "--steps",
+            "1",
+            "--positions",
+        ])
+        .args(["--init-from", source, "--out"])
+        .arg(root.join("never_lower"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        !refused.status.success() && stderr.contains("another network") && stderr.contains(source),
+        "{stderr}"
+    );
     std::fs::remove_dir_all(root).ok();
 }
 

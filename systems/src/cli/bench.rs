@@ -42,7 +42,7 @@ pub struct BenchArgs {
     /// The share of a garment's last AnimNet residual kept each frame (0: none), one for every
     /// kind or `kind=K` pairs over the default.
     #[arg(long, default_value_t = crate::crowd::DEFAULT_ANIM_SMOOTH, value_parser = crate::cli::common::smoothing)]
-    pub anim_smooth: deepcloth_nets::animnet_eval::ResidualSmoothing,
+    pub anim_smooth: deepcloth_nets::residual_smoothing::ResidualSmoothing,
     /// Body map resolution (64, 128, 256; default 128, or the model's for `neural`).
     #[arg(long)]
     pub res: Option<usize>,

@@ -10,11 +10,11 @@ use std::path::PathBuf;
 /// `--anim-smooth`'s reader: one share for every garment kind, or `kind=K` pairs over the
 /// runtime's default ([`ResidualSmoothing::parse`]).
 ///
-/// [`ResidualSmoothing::parse`]: deepcloth_nets::animnet_eval::ResidualSmoothing::parse
+/// [`ResidualSmoothing::parse`]: deepcloth_nets::residual_smoothing::ResidualSmoothing::parse
 pub fn smoothing(
     text: &str,
-) -> std::result::Result<deepcloth_nets::animnet_eval::ResidualSmoothing, String> {
-    deepcloth_nets::animnet_eval::ResidualSmoothing::parse(text).map_err(|e| e.to_string())
+) -> std::result::Result<deepcloth_nets::residual_smoothing::ResidualSmoothing, String> {
+    deepcloth_nets::residual_smoothing::ResidualSmoothing::parse(text).map_err(|e| e.to_string())
 }
 
 /// A clip name in `assets/poses` (without `.bvh`) or a path.

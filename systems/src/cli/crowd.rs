@@ -13,7 +13,7 @@ use deepcloth::garment::GarmentKind;
 use deepcloth::uv::MapResolution;
 use deepcloth::{Error, Result};
 use deepcloth_nets::StyleModel;
-use deepcloth_nets::animnet_eval::ResidualSmoothing;
+use deepcloth_nets::residual_smoothing::ResidualSmoothing;
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;

@@ -37,7 +37,7 @@ pub struct EvalAnimNetArgs {
     /// the share of the last frame's residual kept (0: none), one for every kind or `kind=K`
     /// pairs over the runtime's default.
     #[arg(long, default_value = "0", value_parser = crate::cli::common::smoothing)]
-    pub anim_smooth: deepcloth_nets::animnet_eval::ResidualSmoothing,
+    pub anim_smooth: deepcloth_nets::residual_smoothing::ResidualSmoothing,
     /// Print JSON lines (the default output; kept for symmetry with other commands).
     #[arg(long)]
     pub json: bool,

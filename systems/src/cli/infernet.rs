@@ -20,10 +20,10 @@ use deepcloth_nets::StyleModel;
 use deepcloth_nets::animnet_train::AnimDataRecipe;
 use deepcloth_nets::infernet::{InferNetConfig, ScanFeatures};
 use deepcloth_nets::infernet_train::{
-    InferMetricsLine, InferModel, InferNetRun, InferTarget, ScanRecipe, TargetBody, WarmStart,
-    file_sha256, train,
+    InferMetricsLine, InferModel, InferNetRun, InferTarget, ScanRecipe, TargetBody, train,
 };
 use deepcloth_nets::train_loop::read_metrics;
+use deepcloth_nets::warm_start::{WarmStart, file_sha256};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -109,24 +109,6 @@ fn open_sets<'m>(
         .collect()
 }
 
-/// The warm start from the run folder `source`. A resume is compared with the stored run, so it
-/// takes the sha256 the run began with: the source may have changed or gone since.
-fn warm_start(source: &std::path::Path, out: &std::path::Path, resume: bool) -> Result<WarmStart> {
-    let stored = resume
-        .then(|| std::fs::read(out.join("run.json")).ok())
-        .flatten()
-        .and_then(|b| serde_json::from_slice::<InferNetRun>(&b).ok())
-        .and_then(|r| r.init_from)
-        .filter(|w| w.model == source);
-    match stored {
-        Some(w) => Ok(w),
-        None => Ok(WarmStart {
-            model: source.to_path_buf(),
-            model_sha256: file_sha256(&source.join("model.bpk"))?,
-        }),
-    }
-}
-
 /// Runs `train infernet`.
 pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
     a.training.check()?;
@@ -164,10 +146,11 @@ pub fn run_train(a: TrainInferNetArgs) -> Result<()> {
         data,
         style_model_sha256: file_sha256(&style_model.join("model.bpk"))?,
         style_model,
-        init_from: match &a.init_from {
-            Some(dir) => Some(warm_start(dir, &a.training.run.out, a.training.run.resume)?),
-            None => None,
-        },
+        init_from: a
+            .init_from
+            .as_deref()
+            .map(|dir| WarmStart::for_run(dir, &a.training.run.out, a.training.run.resume))
+            .transpose()?,
     };
     run.net
         .validate()

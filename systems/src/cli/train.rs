@@ -278,7 +278,7 @@ fn decoder_finetune(mut run: ParamNetRun, source: &Path, kind: GarmentKind) -> R
     run.train.pca_share = from.train.pca_share;
     run.decoder_of = Some(DecoderFinetune {
         model: source.to_path_buf(),
-        model_sha256: deepcloth_nets::infernet_train::file_sha256(&weights)?,
+        model_sha256: deepcloth_nets::warm_start::file_sha256(&weights)?,
         encoder_sha256,
     });
     Ok(run)

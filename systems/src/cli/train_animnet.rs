@@ -11,6 +11,8 @@ use deepcloth::dataset::AnimDataset;
 use deepcloth::uv::{MapResolution, MaskEncoding};
 use deepcloth_nets::AnimNetConfig;
 use deepcloth_nets::animnet_train::{AnimDataRecipe, AnimNetRun, train};
+use deepcloth_nets::warm_start::WarmStart;
+use std::path::PathBuf;
 
 /// Arguments of `train animnet`.
 #[derive(Debug, Args)]
@@ -52,6 +54,10 @@ pub struct AnimNetArgs {
     /// Saturation of the truncated and cosine encodings, texels.
     #[arg(long, default_value_t = 8.0)]
     pub tau: f32,
+    /// Start from this finished AnimNet run's weights (the same network flags) instead of
+    /// fresh ones: a longer schedule, new data, or one kind of a model of every kind.
+    #[arg(long)]
+    pub init_from: Option<PathBuf>,
 }
 
 /// Runs `train animnet`.
@@ -79,6 +85,11 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
             .with_widths(a.widths.clone()),
         train: a.training.train_config(),
         data,
+        init_from: a
+            .init_from
+            .as_deref()
+            .map(|dir| WarmStart::for_run(dir, &a.training.run.out, a.training.run.resume))
+            .transpose()?,
     };
     run.net
         .validate()
@@ -116,6 +127,13 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
         a.training.steps,
         a.training.batch
     );
+    if let Some(w) = &run.init_from {
+        say!(
+            "starting from {} (model.bpk sha256 {})",
+            w.model.display(),
+            &w.model_sha256[..16]
+        );
+    }
     let progress = a.training.progress();
     let outcome = train(
         &a.training.run.out,

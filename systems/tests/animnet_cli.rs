@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{BIN, run, tiny_dataset};
+use common::{BIN, fresh_dir, run, tiny_dataset};
 use deepcloth_nets::residual_smoothing::ResidualSmoothing;
 use std::path::Path;
 use std::process::Command;
@@ -87,8 +87,7 @@ fn crowd_vertices(
 
 #[test]
 fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
-    let root = std::env::temp_dir().join(format!("dc-animnet-cli-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&root);
+    let root = fresh_dir("dc-animnet-cli");
     let data = root.join("data");
     let d = data.to_str().unwrap();
     tiny_dataset(&data, "10", "3");
@@ -429,8 +428,7 @@ fn residual_smoothing_leaves_a_garments_first_frame_and_blends_the_next() {
 fn an_untrained_skirt_model_is_skinning_in_eval_and_in_the_deformer() {
     use deepcloth_systems::GarmentDeformer;
     use deepcloth_systems::neural_deform::NeuralDeformer;
-    let root = std::env::temp_dir().join(format!("dc-animnet-skirt-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&root);
+    let root = fresh_dir("dc-animnet-skirt");
     let data = root.join("data");
     let d = data.to_str().unwrap();
     let fixture =

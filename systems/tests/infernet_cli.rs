@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::{BIN, run, tiny_dataset};
+use common::{BIN, fresh_dir, run, tiny_dataset};
 use std::path::Path;
 use std::process::Command;
 
@@ -57,8 +57,7 @@ fn write_scan(path: &Path, name: &str, frame: usize) {
 
 #[test]
 fn a_tiny_infernet_trains_evaluates_and_infers_from_obj_and_glb_scans() {
-    let root = std::env::temp_dir().join(format!("dc-infernet-cli-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&root);
+    let root = fresh_dir("dc-infernet-cli");
     let data = root.join("data");
     let d = data.to_str().unwrap();
     tiny_dataset(&data, "10", "3");
@@ -324,8 +323,7 @@ fn the_shipped_infernets_give_unseen_styles_back_from_their_scans() {
 /// shipped AnimNet for it.
 fn shipped_infernet_gives_back(style: &str, kind: &str) {
     let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let root = std::env::temp_dir().join(format!("dc-shipped-infer-{kind}-{}", std::process::id()));
-    std::fs::create_dir_all(&root).unwrap();
+    let root = fresh_dir(&format!("dc-shipped-infer-{kind}"));
     let in_repo = |args: &[&str]| -> String {
         let out = Command::new(BIN)
             .current_dir(&repo)

@@ -1,6 +1,6 @@
 //! Helpers the command-line tests share: run the binary, make a tiny sampled dataset.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// The `deepcloth` binary under test.
@@ -15,6 +15,15 @@ pub fn run(args: &[&str]) -> String {
         String::from_utf8_lossy(&out.stderr)
     );
     String::from_utf8(out.stdout).unwrap()
+}
+
+/// An empty folder `name-PID` in the temporary directory (what an earlier run left there is
+/// removed first).
+pub fn fresh_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
 }
 
 /// A tiny sampled dataset in `out`: a top and a pair of trousers on two shapes, `samples`

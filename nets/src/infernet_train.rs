@@ -505,10 +505,7 @@ pub fn train(
     let ad = device.clone().autodiff();
     ad.seed(run.train.seed);
     let mut init = run.net.init(&ad);
-    // A resume takes its weights from its checkpoint: the warm start's source is read only
-    // when the run begins (it may have moved or changed since).
-    let resuming = resume && crate::checkpoint::latest(dir)?.is_some();
-    if let (Some(warm), false) = (&run.init_from, resuming) {
+    if let Some(warm) = crate::warm_start::to_load(run.init_from.as_ref(), dir, resume)? {
         init = warm_start(warm, run, style, init)?;
     }
     let (net, optim, state) = open_run(dir, run, init, resume)?;

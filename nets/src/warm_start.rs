@@ -51,6 +51,18 @@ impl WarmStart {
     }
 }
 
+/// The warm start whose weights a run in `dir` loads now: `start`, unless the run resumes
+/// from a checkpoint, which holds its weights (the source is read only when a run begins: it
+/// may have moved or changed since).
+pub fn to_load<'a>(
+    start: Option<&'a WarmStart>,
+    dir: &Path,
+    resume: bool,
+) -> Result<Option<&'a WarmStart>> {
+    let resuming = resume && crate::checkpoint::latest(dir)?.is_some();
+    Ok(start.filter(|_| !resuming))
+}
+
 /// sha256 of a file, hex.
 pub fn file_sha256(path: &Path) -> Result<String> {
     use sha2::Digest;

@@ -13,6 +13,7 @@ pub mod checkpoint;
 pub mod error;
 pub mod infernet;
 pub mod infernet_train;
+pub mod latent_fit;
 pub mod nhwc;
 pub mod paramnet;
 pub mod paramnet_train;

@@ -230,6 +230,11 @@ fn batch_entries(set: &StyleMapSet, cfg: &ParamNetTrainConfig, step: u64) -> Res
     Ok(order[pos * cfg.batch..(pos + 1) * cfg.batch].to_vec())
 }
 
+/// A map's loss region at `res`: its mask and the rasterizer's dilation rings past it.
+pub(crate) fn loss_region(m: &deepcloth::garment::MapTensor, res: usize) -> Vec<f32> {
+    m.loss_region(rings(res))
+}
+
 /// Inputs of entries `idx`: maps and loss regions on `device`.
 fn inputs(
     set: &StyleMapSet,
@@ -265,6 +270,35 @@ fn run_loss(
         loss.total = loss.total + band;
     }
     loss
+}
+
+/// The run's loss of each sample alone (what [`run_loss`]'s total is for a batch of one), for
+/// the latent fit, which moves each garment's latent on its own.
+///
+/// # Shapes
+/// - out, target: `[batch, channels, res, res]`; region: `[batch, 1, res, res]`; output: `[batch]`
+pub(crate) fn per_sample_loss(
+    cfg: &ParamNetTrainConfig,
+    out: Tensor<4>,
+    target: &Tensor<4>,
+    region: &Tensor<4>,
+) -> Tensor<1> {
+    let [batch, c, res, _] = target.dims();
+    let per = |t: Tensor<4>| t.flatten::<2>(1, 3).sum_dim(1).reshape([batch]);
+    let texels = (res * res) as f32;
+    let band = cfg.mask_band.map(|b| {
+        let half = b.tau / res as f32;
+        let clamp = |t: Tensor<4>| t.narrow(1, c - 1, 1).clamp(-half, half);
+        per((clamp(out.clone()) - clamp(target.clone())).abs()) * (b.weight / (half * texels))
+    });
+    let diff = (out - target.clone()).abs();
+    let covered = (per(region.clone()) * (c - 1) as f32).clamp_min(1.0);
+    let map = per(diff.clone().narrow(1, 0, c - 1) * region.clone()) / covered;
+    let total = map + per(diff.narrow(1, c - 1, 1)) * (cfg.mask_weight / texels);
+    match band {
+        Some(band) => total + band,
+        None => total,
+    }
 }
 
 /// Mean loss terms (total, map, mask) of `net` over entries `idx`, without gradients.
@@ -493,4 +527,60 @@ pub fn train(
         serde_json::to_vec_pretty(&pca).map_err(|e| NetError::run(dir, e.to_string()))?;
     deepcloth::io::write_atomic(&dir.join("pca.json"), &pca_json)?;
     Ok(Some(TrainOutcome { state, model, pca }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Random-looking but fixed values in [-1, 1).
+    fn values(n: usize, seed: u32) -> Vec<f32> {
+        (0..n as u32)
+            .map(|i| ((i.wrapping_mul(2_654_435_761) ^ seed) % 2000) as f32 / 1000.0 - 1.0)
+            .collect()
+    }
+
+    #[test]
+    fn each_samples_loss_is_the_runs_loss_of_it_alone() {
+        let device = Device::flex();
+        let (c, r) = (2, 8);
+        let tensor = |v: Vec<f32>, n: usize, ch: usize| {
+            Tensor::<4>::from_data(TensorData::new(v, [n, ch, r, r]), &device)
+        };
+        let out = values(2 * c * r * r, 7);
+        let target = values(2 * c * r * r, 11);
+        let region: Vec<f32> = (0..2 * r * r).map(|i| (i % 3 != 0) as u8 as f32).collect();
+        for band in [
+            None,
+            Some(MaskBand {
+                weight: 4.0,
+                tau: 2.0,
+            }),
+        ] {
+            let cfg = ParamNetTrainConfig {
+                mask_weight: 0.5,
+                mask_band: band,
+                ..Default::default()
+            };
+            let both = per_sample_loss(
+                &cfg,
+                tensor(out.clone(), 2, c),
+                &tensor(target.clone(), 2, c),
+                &tensor(region.clone(), 2, 1),
+            )
+            .into_data()
+            .to_vec::<f32>()
+            .unwrap();
+            for (k, &b) in both.iter().enumerate() {
+                let one = |v: &Vec<f32>, ch: usize| {
+                    let n = ch * r * r;
+                    tensor(v[k * n..(k + 1) * n].to_vec(), 1, ch)
+                };
+                let alone = run_loss(&cfg, one(&out, c), one(&target, c), one(&region, 1))
+                    .total
+                    .into_scalar::<f32>();
+                assert!((b - alone).abs() < 1e-5, "sample {k}: {b} against {alone}");
+            }
+        }
+    }
 }

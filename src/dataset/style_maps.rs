@@ -155,12 +155,7 @@ impl StyleMapSet {
 
     /// Entry `i`'s loss region: the mask and `rings` texels past it.
     pub fn region(&self, i: usize, rings: f32) -> Vec<f32> {
-        let t = &self.tensors[i];
-        MaskEncoding::BiDistance
-            .decode_texels(t.mask_channel(), t.res)
-            .iter()
-            .map(|&d| if d > -rings - 1e-3 { 1.0 } else { 0.0 })
-            .collect()
+        self.tensors[i].loss_region(rings)
     }
 
     /// Writes the set (atomically).

@@ -61,6 +61,16 @@ impl MapTensor {
         self.mask_channel().iter().map(|&t| t > 0.0).collect()
     }
 
+    /// The loss region of a bi-distance encoded tensor: 1 on the mask and `rings` texels past
+    /// it, where boundary vertices still read the map bilinearly; 0 elsewhere.
+    pub fn loss_region(&self, rings: f32) -> Vec<f32> {
+        MaskEncoding::BiDistance
+            .decode_texels(self.mask_channel(), self.res)
+            .iter()
+            .map(|&d| if d > -rings - 1e-3 { 1.0 } else { 0.0 })
+            .collect()
+    }
+
     /// A body-UV rest map: `[distance / DISTANCE_SCALE_M, encoded T]`.
     pub fn from_rest_map(m: &GarmentUvMap, encoding: MaskEncoding) -> Self {
         let mut data: Vec<f32> = m.distance.iter().map(|d| d / DISTANCE_SCALE_M).collect();

@@ -212,12 +212,13 @@ fn a_style_edit_of_zero_sigmas_is_the_garment_itself() {
             .collect();
         (v, f)
     };
-    // The same up to the encoder's rounding, which differs with the batch (one garment here,
-    // two in the interpolation): 10 µm.
+    // The same up to float rounding, which differs with the batch (one garment here, two in
+    // the interpolation) and which the latent fit's 100 Adam steps carry along (14 µm at
+    // most when measured): 0.1 mm.
     let same = |a: &(Vec<f64>, Vec<String>), b: &(Vec<f64>, Vec<String>)| {
         a.1 == b.1
             && a.0.len() == b.0.len()
-            && a.0.iter().zip(&b.0).all(|(x, y)| (x - y).abs() < 1e-5)
+            && a.0.iter().zip(&b.0).all(|(x, y)| (x - y).abs() < 1e-4)
     };
     let own = mesh(interp.join("interpolate_00.obj"));
     assert!(own.1.len() > 100);
@@ -230,6 +231,33 @@ fn a_style_edit_of_zero_sigmas_is_the_garment_itself() {
         "-1 sigma is another garment"
     );
     std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn an_encoding_by_optimisation_lowers_the_loss_and_zero_steps_is_the_encoder() {
+    let models = deepcloth::assets::assets_dir().join("models");
+    let encode = |steps: &str| -> serde_json::Value {
+        let out = run_ok(&[
+            "style",
+            "encode",
+            "--garment",
+            "style/upper_test_0001",
+            "--fit-steps",
+            steps,
+            "--models",
+            models.to_str().unwrap(),
+        ]);
+        serde_json::from_str(out.trim()).expect("one JSON line")
+    };
+    let (plain, fitted) = (encode("0"), encode("20"));
+    let loss = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+    assert_eq!(loss(&plain, "loss_encoded"), loss(&plain, "loss_fitted"));
+    assert_eq!(loss(&plain, "loss_encoded"), loss(&fitted, "loss_encoded"));
+    assert!(
+        loss(&fitted, "loss_fitted") < 0.98 * loss(&fitted, "loss_encoded"),
+        "{fitted}"
+    );
+    assert_ne!(plain["style"], fitted["style"]);
 }
 
 #[test]

@@ -168,10 +168,15 @@ fn decoder_finetune_keeps_the_encoder(dir: &Path, source: &Path, data: &Path) {
         String::from_utf8(out.stdout).unwrap()
     };
     let garment = ["--garment", "style/lower_train_0003"];
-    let encode = [&["style", "encode"][..], &garment].concat();
+    // The encoder alone (a latent fit would move with the decoder), and its style parameters
+    // only (the line's losses are the decoder's).
+    let encode = [&["style", "encode", "--fit-steps", "0"][..], &garment].concat();
+    let style = |args: &[&str], model: &Path| -> serde_json::Value {
+        serde_json::from_str::<serde_json::Value>(run(args, model).trim()).unwrap()["style"].clone()
+    };
     assert_eq!(
-        run(&encode, source),
-        run(&encode, &tuned),
+        style(&encode, source),
+        style(&encode, &tuned),
         "the encoder moved"
     );
     let eval = [&["eval", "paramnet"][..], &garment].concat();
@@ -187,8 +192,8 @@ fn decoder_finetune_keeps_the_encoder(dir: &Path, source: &Path, data: &Path) {
     b.extend(["--out".into(), again.clone().into()]);
     succeed(&b);
     assert_eq!(
-        run(&encode, source),
-        run(&encode, &again),
+        style(&encode, source),
+        style(&encode, &again),
         "the encoder moved"
     );
     let decoder_of = |model: &Path| -> serde_json::Value {

@@ -26,13 +26,14 @@ pub enum EvalCommand {
 /// Arguments of `eval paramnet`.
 #[derive(Debug, Args)]
 pub struct EvalParamNetArgs {
-    /// A garment, outfit, style or path; `test` (the held-out styles) or `real`.
+    /// A garment, outfit, style or path; `test` (the held-out styles), `val` (the model's
+    /// validation styles: drawn like its training styles, never trained on) or `real`.
     #[arg(long)]
     pub garment: String,
-    /// With `test`: the kinds (comma-separated; default every kind with a model).
+    /// With `test` or `val`: the kinds (comma-separated; default every kind with a model).
     #[arg(long, value_delimiter = ',')]
     pub kind: Vec<String>,
-    /// With `test`: styles a kind.
+    /// With `test` or `val`: styles a kind (at most).
     #[arg(long, default_value_t = 200)]
     pub count: usize,
     /// Print JSON lines (the default output; kept for symmetry with other commands).
@@ -73,6 +74,7 @@ fn paramnet(a: EvalParamNetArgs) -> Result<()> {
         ));
     }
     let test = a.garment == "test";
+    let val = a.garment == "val";
     // The kinds to evaluate: an explicit model's own; for `test` the asked kinds, or those with
     // a shipped model; otherwise the kinds of the garments named.
     let kinds: Vec<GarmentKind> = if let Some(dir) = &a.model.model {
@@ -83,7 +85,7 @@ fn paramnet(a: EvalParamNetArgs) -> Result<()> {
             .iter()
             .map(|k| GarmentKind::parse(k))
             .collect::<Result<_>>()?
-    } else if test {
+    } else if test || val {
         GarmentKind::ALL
             .into_iter()
             .filter(|k| {
@@ -108,8 +110,14 @@ fn paramnet(a: EvalParamNetArgs) -> Result<()> {
     for kind in kinds {
         let net = a.model.load(kind)?;
         let ctx = StyleContext::new(net.res())?;
-        let garments: Vec<PreparedGarment> = if test {
-            let names: Vec<String> = styles(kind, StyleSplit::Test, 0..a.count)
+        let garments: Vec<PreparedGarment> = if test || val {
+            let (split, range) = if test {
+                (StyleSplit::Test, 0..a.count)
+            } else {
+                let d = &net.run.data;
+                (StyleSplit::Train, d.train..d.train + d.val.min(a.count))
+            };
+            let names: Vec<String> = styles(kind, split, range)
                 .into_iter()
                 .map(|(n, _)| n)
                 .collect();
@@ -125,16 +133,21 @@ fn paramnet(a: EvalParamNetArgs) -> Result<()> {
         }
         any = true;
         let mut sums = [0f64; 6];
-        for g in &garments {
-            let own = ctx.tensor(g)?;
-            let z = net.encode(&[&own])?;
-            let decoded = net.decode(&z)?.remove(0);
+        let owns: Vec<_> = garments
+            .iter()
+            .map(|g| ctx.tensor(g))
+            .collect::<Result<_>>()?;
+        let refs: Vec<&PreparedGarment> = garments.iter().collect();
+        let fitted = a.model.latents(&net, &ctx, &refs)?;
+        let fit_steps = a.model.fit(kind).steps;
+        for ((g, own), fit) in garments.iter().zip(&owns).zip(fitted) {
+            let decoded = net.decode(&[fit.z])?.remove(0);
             let r = ctx
                 .mapper
                 .reconstruction(g, &decoded, MaskEncoding::BiDistance)?;
             let lossless = ctx
                 .mapper
-                .reconstruction(g, &own, MaskEncoding::BiDistance)?;
+                .reconstruction(g, own, MaskEncoding::BiDistance)?;
             for (s, x) in sums.iter_mut().zip([
                 r.v2v_mean_mm,
                 r.v2v_p95_mm,
@@ -157,6 +170,9 @@ fn paramnet(a: EvalParamNetArgs) -> Result<()> {
                     "mask_iou": r.mask_iou,
                     "lossless_v2v_mean_mm": lossless.v2v_mean_mm,
                     "lossless_chamfer_mm": lossless.chamfer_mm,
+                    "fit_steps": fit_steps,
+                    "loss_encoded": fit.loss_encoded,
+                    "loss_fitted": fit.loss_fitted,
                 })
             );
         }
@@ -167,6 +183,7 @@ fn paramnet(a: EvalParamNetArgs) -> Result<()> {
             serde_json::json!({
                 "summary": kind.name(),
                 "garments": garments.len(),
+                "fit_steps": fit_steps,
                 "v2v_mean_mm": m(0),
                 "v2v_p95_mm": m(1),
                 "chamfer_mm": m(2),

@@ -237,8 +237,9 @@ pub struct EvalInferNetArgs {
 }
 
 /// Runs `eval infernet`: one JSON line an occlusion for InferNet and for the direct projection
-/// (body-UV kinds), then the mean-latent baseline's, ParamNet's own and ParamNet's own through
-/// the kept PCA components (the bound of predicting the style parameters instead of the latent).
+/// (body-UV kinds), then the mean-latent baseline's, ParamNet's own, ParamNet's own through
+/// the kept PCA components (the bound of predicting the style parameters instead of the latent)
+/// and, for body-UV kinds, ParamNet's own with its latent fitted as `style encode` fits it.
 pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
     let device = device(&a.device)?;
     let infer = InferModel::load(&a.model, &device)?;
@@ -304,6 +305,13 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
         };
         let own = style.encode(&[&garment.rest])?;
         let own_figures = add("paramnet".into(), &style.decode(&own)?[0])?;
+        // ParamNet's own as `style encode` gives it: the latent fitted to the garment's map.
+        let fit = deepcloth_nets::latent_fit::LatentFit::chosen(style.kind()?);
+        if fit.steps > 0 {
+            let fitted = deepcloth_nets::latent_fit::fit_latents(&style, &[&garment.rest], fit)?;
+            let z: Vec<Vec<f32>> = fitted.into_iter().map(|f| f.z).collect();
+            add("paramnet_fitted".into(), &style.decode(&z)?[0])?;
+        }
         // The best any predictor of the style parameters alone could do: the true latent
         // through the kept PCA components and back.
         let truncated = style.latent(&style.style(&own[0]))?;
@@ -375,6 +383,7 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
             }
             None if key == "paramnet" => line["source"] = "paramnet_own".into(),
             None if key == "paramnet_pca" => line["source"] = "paramnet_own_pca_truncated".into(),
+            None if key == "paramnet_fitted" => line["source"] = "paramnet_own_fitted".into(),
             None => line["source"] = key.as_str().into(),
         }
         say!("{line}");

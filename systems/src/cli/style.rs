@@ -17,6 +17,8 @@ use deepcloth::render::{Canvas, OrthoView, SHEET_BACKGROUND};
 use deepcloth::uv::{MapResolution, MaskEncoding};
 use deepcloth::{Error, Result};
 use deepcloth_nets::StyleModel;
+use deepcloth_nets::latent_fit::{FittedLatent, LatentFit, fit_latents};
+use deepcloth_nets::paramnet_train::MaskBand;
 use std::path::{Path, PathBuf};
 
 /// Style-space commands.
@@ -43,9 +45,66 @@ pub struct ModelArgs {
     /// Backend: flex or wgpu.
     #[arg(long, default_value = "flex")]
     pub device: String,
+    /// Refine each garment's latent with this many Adam steps on ParamNet's loss against its
+    /// own map, the decoder frozen (encoding by optimisation; 0: the encoder's latent alone).
+    /// Default: 100 for body-UV garments, 0 for skirts.
+    #[arg(long)]
+    pub fit_steps: Option<usize>,
+    /// The latent fit's learning rate (default 0.05).
+    #[arg(long)]
+    pub fit_lr: Option<f64>,
+    /// The latent fit's boundary-band mask term, `weight,tau` (tau in texels; default `4,2`
+    /// for body-UV garments, the model's own loss for skirts).
+    #[arg(long, value_parser = parse_band)]
+    pub fit_band: Option<MaskBand>,
+}
+
+fn parse_band(s: &str) -> std::result::Result<MaskBand, String> {
+    let (w, t) = s
+        .split_once(',')
+        .ok_or_else(|| format!("`{s}`: give weight,tau"))?;
+    let num = |x: &str| x.trim().parse::<f32>().map_err(|e| format!("`{x}`: {e}"));
+    let (weight, tau) = (num(w)?, num(t)?);
+    if !(weight.is_finite() && weight >= 0.0 && tau.is_finite() && tau > 0.0) {
+        return Err(format!(
+            "`{s}`: the weight must be 0 or more and tau positive"
+        ));
+    }
+    Ok(MaskBand { weight, tau })
 }
 
 impl ModelArgs {
+    /// The latent fit for garments of `kind`: the kind's chosen one, with what was given over it.
+    pub fn fit(&self, kind: GarmentKind) -> LatentFit {
+        let chosen = LatentFit::chosen(kind);
+        let base = if chosen.steps == 0 {
+            LatentFit { lr: 0.05, ..chosen }
+        } else {
+            chosen
+        };
+        LatentFit {
+            steps: self.fit_steps.unwrap_or(base.steps),
+            lr: self.fit_lr.unwrap_or(base.lr),
+            band: self.fit_band.or(base.band),
+        }
+    }
+
+    /// The latents of `garments` (their lossless maps), encoded and fitted as [`Self::fit`]
+    /// says for `net`'s kind, with each one's loss before and after the fit.
+    pub fn latents(
+        &self,
+        net: &StyleModel,
+        ctx: &StyleContext,
+        garments: &[&PreparedGarment],
+    ) -> Result<Vec<FittedLatent>> {
+        let maps: Vec<MapTensor> = garments
+            .iter()
+            .map(|g| ctx.tensor(g))
+            .collect::<Result<_>>()?;
+        let refs: Vec<&MapTensor> = maps.iter().collect();
+        Ok(fit_latents(net, &refs, self.fit(net.kind()?))?)
+    }
+
     /// The model for garments of `kind`.
     pub fn load(&self, kind: GarmentKind) -> Result<StyleModel> {
         let dir = self
@@ -193,13 +252,17 @@ fn encode(a: EncodeArgs) -> Result<()> {
     let net = a.model.load(kind)?;
     let ctx = StyleContext::new(net.res())?;
     let g = ctx.prepare_one(&a.garment)?;
-    let z = net.encode(&[&ctx.tensor(&g)?])?.remove(0);
+    let fitted = a.model.latents(&net, &ctx, &[&g])?.remove(0);
+    let z = &fitted.z;
     let line = serde_json::json!({
         "garment": g.garment.name,
         "kind": kind.name(),
-        "style": net.style(&z),
+        "style": net.style(z),
         "explained": net.pca.explained,
         "spec": g.spec,
+        "fit_steps": a.model.fit(kind).steps,
+        "loss_encoded": fitted.loss_encoded,
+        "loss_fitted": fitted.loss_fitted,
     });
     say!("{line}");
     Ok(())
@@ -224,7 +287,7 @@ fn edit(a: EditArgs) -> Result<()> {
     let g = ctx.prepare_one(&a.garment)?;
     // Edited from the garment's own latent: at 0 sigmas the strip shows the garment itself,
     // not its truncation to the kept components.
-    let z = net.encode(&[&ctx.tensor(&g)?])?.remove(0);
+    let z = a.model.latents(&net, &ctx, &[&g])?.remove(0).z;
     let latents: Vec<Vec<f32>> = a
         .sigma
         .iter()
@@ -263,7 +326,12 @@ fn interpolate(a: InterpolateArgs) -> Result<()> {
             gb.garment.kind.name()
         )));
     }
-    let z = net.encode(&[&ctx.tensor(&ga)?, &ctx.tensor(&gb)?])?;
+    let z: Vec<Vec<f32>> = a
+        .model
+        .latents(&net, &ctx, &[&ga, &gb])?
+        .into_iter()
+        .map(|f| f.z)
+        .collect();
     let latents = interpolated(&z[0], &z[1], a.steps);
     let meshes = decode_meshes(&net, &ctx, &latents)?;
     let steps = step_chamfers(&meshes);

@@ -569,7 +569,7 @@ mod tests {
                 &tensor(region.clone(), 2, 1),
             )
             .into_data()
-            .to_vec::<f32>()
+            .try_into_vec::<f32>()
             .unwrap();
             for (k, &b) in both.iter().enumerate() {
                 let one = |v: &Vec<f32>, ch: usize| {

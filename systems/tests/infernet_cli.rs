@@ -116,9 +116,11 @@ fn a_tiny_infernet_trains_evaluates_and_infers_from_obj_and_glb_scans() {
         .collect()
     };
     let lines = eval_tiny(&infer);
-    // Each of the three occlusions for InferNet and for the direct projection, and the three
-    // references.
-    assert_eq!(lines.len(), 9, "{lines:?}");
+    // Each of the three occlusions for InferNet and for the direct projection, and the four
+    // references (ParamNet's own fitted: trousers are a body-UV kind).
+    let sources: Vec<&serde_json::Value> = lines.iter().map(|l| &l["source"]).collect();
+    assert_eq!(lines.len(), 10, "{sources:?}");
+    assert!(lines.iter().any(|l| l["source"] == "paramnet_own_fitted"));
     assert!(
         lines
             .iter()
@@ -218,8 +220,9 @@ fn a_tiny_infernet_trains_evaluates_and_infers_from_obj_and_glb_scans() {
     assert!(!run_json(&infer).contains("target_body"));
     let against = eval_tiny(&on_default);
     assert!(
-        against.len() == 9 && against.iter().all(|l| l["reference"] == "default_body"),
-        "{against:?}"
+        against.len() == 10 && against.iter().all(|l| l["reference"] == "default_body"),
+        "{} lines",
+        against.len()
     );
     // A resume reads its checkpoint, not the warm start's source, which may be gone.
     std::fs::remove_dir_all(&source).unwrap();

@@ -26,20 +26,18 @@ pub struct LatentFit {
 }
 
 impl LatentFit {
-    /// No fitting: the encoder's latent.
-    pub const NONE: LatentFit = LatentFit {
-        steps: 0,
-        lr: 0.0,
-        band: None,
-    };
-
     /// The fit chosen on the validation styles (BENCHMARKS.md, "Encoding by optimisation"):
     /// 100 steps at 0.05 with a band term of weight 4 and half-width 2 texels for body-UV
     /// garments, whose mask IoU it lifts from about 0.93 to 0.95 for tops; none for skirts,
     /// whose error is the decoder's (the fit moved their figures by under 0.1 mm).
     pub fn chosen(kind: GarmentKind) -> LatentFit {
         match kind {
-            GarmentKind::Skirt => LatentFit::NONE,
+            // No steps; the rate is what `--fit-steps` alone would run at.
+            GarmentKind::Skirt => LatentFit {
+                steps: 0,
+                lr: 0.05,
+                band: None,
+            },
             _ => LatentFit {
                 steps: 100,
                 lr: 0.05,
@@ -180,7 +178,10 @@ mod tests {
         };
         assert!(fit(5, 0.0).checked().is_err());
         assert!(fit(5, f64::NAN).checked().is_err());
-        assert!(LatentFit::NONE.checked().is_ok());
+        assert!(fit(0, 0.0).checked().is_ok());
+        for kind in GarmentKind::ALL {
+            assert!(LatentFit::chosen(kind).checked().is_ok());
+        }
         assert!(fit(5, 0.01).checked().is_ok());
     }
 }

@@ -7,8 +7,8 @@ use clap::{Args, Subcommand};
 use deepcloth::Result;
 use deepcloth::dataset::style_maps::HELD_OUT_OUTFITS;
 use deepcloth::garment::GarmentKind;
-use deepcloth::garment::PreparedGarment;
 use deepcloth::garment::style_space::{StyleSplit, parse_style_index, styles};
+use deepcloth::garment::{MapTensor, PreparedGarment};
 use deepcloth::uv::MaskEncoding;
 use deepcloth_nets::StyleModel;
 
@@ -137,8 +137,8 @@ fn paramnet(a: EvalParamNetArgs) -> Result<()> {
             .iter()
             .map(|g| ctx.tensor(g))
             .collect::<Result<_>>()?;
-        let refs: Vec<&PreparedGarment> = garments.iter().collect();
-        let fitted = a.model.latents(&net, &ctx, &refs)?;
+        let refs: Vec<&MapTensor> = owns.iter().collect();
+        let fitted = a.model.latents(&net, &refs)?;
         let fit_steps = a.model.fit(kind).steps;
         for ((g, own), fit) in garments.iter().zip(&owns).zip(fitted) {
             let decoded = net.decode(&[fit.z])?.remove(0);

@@ -77,32 +77,17 @@ impl ModelArgs {
     /// The latent fit for garments of `kind`: the kind's chosen one, with what was given over it.
     pub fn fit(&self, kind: GarmentKind) -> LatentFit {
         let chosen = LatentFit::chosen(kind);
-        let base = if chosen.steps == 0 {
-            LatentFit { lr: 0.05, ..chosen }
-        } else {
-            chosen
-        };
         LatentFit {
-            steps: self.fit_steps.unwrap_or(base.steps),
-            lr: self.fit_lr.unwrap_or(base.lr),
-            band: self.fit_band.or(base.band),
+            steps: self.fit_steps.unwrap_or(chosen.steps),
+            lr: self.fit_lr.unwrap_or(chosen.lr),
+            band: self.fit_band.or(chosen.band),
         }
     }
 
-    /// The latents of `garments` (their lossless maps), encoded and fitted as [`Self::fit`]
-    /// says for `net`'s kind, with each one's loss before and after the fit.
-    pub fn latents(
-        &self,
-        net: &StyleModel,
-        ctx: &StyleContext,
-        garments: &[&PreparedGarment],
-    ) -> Result<Vec<FittedLatent>> {
-        let maps: Vec<MapTensor> = garments
-            .iter()
-            .map(|g| ctx.tensor(g))
-            .collect::<Result<_>>()?;
-        let refs: Vec<&MapTensor> = maps.iter().collect();
-        Ok(fit_latents(net, &refs, self.fit(net.kind()?))?)
+    /// The latents of garments' lossless `maps`, encoded and fitted as [`Self::fit`] says for
+    /// `net`'s kind, with each one's loss before and after the fit.
+    pub fn latents(&self, net: &StyleModel, maps: &[&MapTensor]) -> Result<Vec<FittedLatent>> {
+        Ok(fit_latents(net, maps, self.fit(net.kind()?))?)
     }
 
     /// The model for garments of `kind`.
@@ -252,7 +237,7 @@ fn encode(a: EncodeArgs) -> Result<()> {
     let net = a.model.load(kind)?;
     let ctx = StyleContext::new(net.res())?;
     let g = ctx.prepare_one(&a.garment)?;
-    let fitted = a.model.latents(&net, &ctx, &[&g])?.remove(0);
+    let fitted = a.model.latents(&net, &[&ctx.tensor(&g)?])?.remove(0);
     let z = &fitted.z;
     let line = serde_json::json!({
         "garment": g.garment.name,
@@ -287,7 +272,7 @@ fn edit(a: EditArgs) -> Result<()> {
     let g = ctx.prepare_one(&a.garment)?;
     // Edited from the garment's own latent: at 0 sigmas the strip shows the garment itself,
     // not its truncation to the kept components.
-    let z = a.model.latents(&net, &ctx, &[&g])?.remove(0).z;
+    let z = a.model.latents(&net, &[&ctx.tensor(&g)?])?.remove(0).z;
     let latents: Vec<Vec<f32>> = a
         .sigma
         .iter()
@@ -328,7 +313,7 @@ fn interpolate(a: InterpolateArgs) -> Result<()> {
     }
     let z: Vec<Vec<f32>> = a
         .model
-        .latents(&net, &ctx, &[&ga, &gb])?
+        .latents(&net, &[&ctx.tensor(&ga)?, &ctx.tensor(&gb)?])?
         .into_iter()
         .map(|f| f.z)
         .collect();

@@ -1,6 +1,13 @@
 //! A BVH reader for any BVH: hierarchy, channels in any order and rotation order, offsets,
 //! frame time. A declared frame count that differs from the rows present is accepted with a
 //! warning (the rows win); a malformed row names its line and frame.
+//!
+//! Position channels mean one of two things in the wild: a displacement from the joint's
+//! OFFSET (CMU's and CC_Base's roots) or the whole local translation (exporters that key
+//! translation on every joint, whose values repeat the OFFSET). Read the second way as the
+//! first, every bone of such a file would be twice its length, so each joint below the root is
+//! decided from its own data ([`position_channels_replace_offset`]); the root's are always a
+//! displacement.
 
 use crate::error::Place;
 use crate::{Error, Result};
@@ -24,6 +31,68 @@ pub enum Channel {
     Zrotation,
 }
 
+impl Channel {
+    /// The axis (0, 1, 2) of a position channel; `None` for a rotation.
+    pub fn axis(self) -> Option<usize> {
+        match self {
+            Channel::Xposition => Some(0),
+            Channel::Yposition => Some(1),
+            Channel::Zposition => Some(2),
+            _ => None,
+        }
+    }
+}
+
+/// Whether a joint's position channels, whose mean over the clip is `mean`, hold its whole
+/// local translation rather than a displacement from `offset` (both on the channels' axes
+/// only): they do when they lie nearer the OFFSET than zero (a displacement averages near
+/// zero), that is, when their mean's projection on the OFFSET is over half its length. A zero
+/// OFFSET reads either way alike.
+pub fn position_channels_replace_offset(offset: Vec3, mean: Vec3) -> bool {
+    offset.length() > 0.0 && mean.distance(offset) < mean.length()
+}
+
+/// Sets [`BvhJoint::positions_replace_offset`] on each joint below the root whose position
+/// channels repeat its OFFSET, from the clip's `values` (`frames x channel_count`); returns
+/// their names, quoted.
+fn mark_position_channels_replacing_offsets(
+    joints: &mut [BvhJoint],
+    values: &[f32],
+    channel_count: usize,
+) -> Vec<String> {
+    let frames = values.len() / channel_count.max(1);
+    let mut replaced = Vec::new();
+    // The root stays a displacement: files differ there (CC_Base's 001_08 wanders over half
+    // its OFFSET's length along it), and a constant shift of the whole clip is harmless.
+    for joint in joints.iter_mut().filter(|j| j.parent.is_some()) {
+        let axes: Vec<(usize, usize)> = joint
+            .channels
+            .iter()
+            .enumerate()
+            .filter_map(|(k, c)| c.axis().map(|a| (joint.first_channel + k, a)))
+            .collect();
+        if axes.is_empty() {
+            continue;
+        }
+        let mut mean = Vec3::ZERO;
+        for f in 0..frames {
+            for &(column, axis) in &axes {
+                mean[axis] += values[f * channel_count + column] / frames as f32;
+            }
+        }
+        let on_axes = |v: Vec3| {
+            let mut m = Vec3::ZERO;
+            axes.iter().for_each(|&(_, a)| m[a] = v[a]);
+            m
+        };
+        if position_channels_replace_offset(on_axes(joint.offset), on_axes(mean)) {
+            joint.positions_replace_offset = true;
+            replaced.push(format!("`{}`", joint.name));
+        }
+    }
+    replaced
+}
+
 /// A joint of the hierarchy.
 #[derive(Debug, Clone, PartialEq)]
 pub struct BvhJoint {
@@ -39,6 +108,9 @@ pub struct BvhJoint {
     pub first_channel: usize,
     /// Offset of the End Site, if the joint has one.
     pub end_site: Option<Vec3>,
+    /// Its position channels hold the whole local translation (they replace the OFFSET's
+    /// components on their axes) rather than a displacement added to it.
+    pub positions_replace_offset: bool,
 }
 
 /// A parsed BVH clip.
@@ -141,6 +213,7 @@ impl Bvh {
                         channels: vec![],
                         first_channel: channel_count,
                         end_site: None,
+                        positions_replace_offset: false,
                     });
                     stack.push(Some(joints.len() - 1));
                     expect_open = true;
@@ -210,13 +283,14 @@ impl Bvh {
                         let (n2, c) = tok
                             .next()
                             .ok_or_else(|| err(no, "missing channel name".into()))?;
-                        chans.push(match c {
-                            "Xposition" => Channel::Xposition,
-                            "Yposition" => Channel::Yposition,
-                            "Zposition" => Channel::Zposition,
-                            "Xrotation" => Channel::Xrotation,
-                            "Yrotation" => Channel::Yrotation,
-                            "Zrotation" => Channel::Zrotation,
+                        // Some exporters write `XPOSITION` or `xRotation`.
+                        chans.push(match c.to_ascii_lowercase().as_str() {
+                            "xposition" => Channel::Xposition,
+                            "yposition" => Channel::Yposition,
+                            "zposition" => Channel::Zposition,
+                            "xrotation" => Channel::Xrotation,
+                            "yrotation" => Channel::Yrotation,
+                            "zrotation" => Channel::Zrotation,
                             other => return Err(err(n2, format!("unknown channel `{other}`"))),
                         });
                     }
@@ -313,6 +387,19 @@ impl Bvh {
         if frames == 0 {
             return Err(Error::parse(path, Place::Whole, "no frames"));
         }
+        let replaced =
+            mark_position_channels_replacing_offsets(&mut joints, &values, channel_count);
+        if !replaced.is_empty() {
+            warnings.push(format!(
+                "{}: the position channels of {} joint(s) ({}) repeat their OFFSET; read as whole local translations",
+                path.display(),
+                replaced.len(),
+                match replaced.len() {
+                    0..=4 => replaced.join(", "),
+                    n => format!("{}, and {} more", replaced[..3].join(", "), n - 3),
+                }
+            ));
+        }
         Ok(Bvh {
             path: path.to_path_buf(),
             joints,
@@ -346,9 +433,14 @@ impl Bvh {
                     for (k, c) in j.channels.iter().enumerate() {
                         let v = row[j.first_channel + k];
                         match c {
-                            Channel::Xposition => t.x += v,
-                            Channel::Yposition => t.y += v,
-                            Channel::Zposition => t.z += v,
+                            Channel::Xposition | Channel::Yposition | Channel::Zposition => {
+                                let a = c.axis().unwrap_or_default();
+                                t[a] = if j.positions_replace_offset {
+                                    v
+                                } else {
+                                    j.offset[a] + v
+                                };
+                            }
                             Channel::Xrotation => q *= Quat::from_rotation_x(v.to_radians()),
                             Channel::Yrotation => q *= Quat::from_rotation_y(v.to_radians()),
                             Channel::Zrotation => q *= Quat::from_rotation_z(v.to_radians()),
@@ -423,6 +515,83 @@ mod tests {
         assert!((a * v).distance(rz * rx * v) < 1e-5);
         assert!((b * v).distance(rx * rz * v) < 1e-5);
         assert!((a * v).distance(b * v) > 0.1, "the two orders must differ");
+        let shouted = Bvh::parse(
+            &zx.replace("Zrotation Xrotation", "ZROTATION xRotation"),
+            Path::new("c"),
+        )
+        .unwrap()
+        .local_transforms(Some(0))[0]
+            .0;
+        assert!(
+            (shouted * v).distance(a * v) < 1e-6,
+            "channel names are case-blind"
+        );
+    }
+
+    #[test]
+    fn position_channels_that_repeat_the_offset_replace_it() {
+        // SMALL with the leg's translation keyed on every frame, as exporters that key every
+        // joint write it: its values are the OFFSET, and the bone must keep its length.
+        let keyed = SMALL
+            .replace(
+                "CHANNELS 3 Xrotation Yrotation Zrotation",
+                "CHANNELS 6 Xposition Yposition Zposition Xrotation Yrotation Zrotation",
+            )
+            .replace("0 1 0 0 0 0 0 0 0\n", "0 1 0 0 0 0 0 -1 0 0 0 0\n")
+            .replace("1 1 0 0 0 0 90 0 0\n", "1 1 0 0 0 0 0 -1 0 90 0 0\n");
+        let plain = Bvh::parse(SMALL, Path::new("s.bvh")).unwrap();
+        let b = Bvh::parse(&keyed, Path::new("k.bvh")).unwrap();
+        assert!(b.joints[1].positions_replace_offset);
+        assert!(
+            !b.joints[0].positions_replace_offset,
+            "the root's are a displacement"
+        );
+        assert_eq!(b.warnings.len(), 1, "{:?}", b.warnings);
+        assert!(b.warnings[0].contains("`Leg`"), "{}", b.warnings[0]);
+        for f in [None, Some(0), Some(1)] {
+            let (_, p) = plain.world_transforms(f);
+            let (_, q) = b.world_transforms(f);
+            assert!(
+                p.iter().zip(&q).all(|(a, b)| a.distance(*b) < 1e-6),
+                "{f:?}"
+            );
+        }
+        // A displacement (values near zero) is still added to the OFFSET.
+        let nudged = keyed
+            .replace("0 -1 0 90 0 0\n", "0.1 0 0 90 0 0\n")
+            .replace("0 -1 0 0 0 0\n", "0 0.1 0 0 0 0\n");
+        let d = Bvh::parse(&nudged, Path::new("d.bvh")).unwrap();
+        assert!(!d.joints[1].positions_replace_offset);
+        assert!(
+            d.local_transforms(Some(0))[1]
+                .1
+                .distance(Vec3::new(0.0, -0.9, 0.0))
+                < 1e-6
+        );
+    }
+
+    #[test]
+    fn a_joints_channels_replace_its_offset_when_nearer_it_than_zero() {
+        let off = Vec3::new(0.0, -40.0, 3.0);
+        // A displacement of a few units about the OFFSET.
+        assert!(!position_channels_replace_offset(
+            off,
+            Vec3::new(0.1, 7.2, 0.2)
+        ));
+        // The OFFSET again, give or take.
+        assert!(position_channels_replace_offset(
+            off,
+            Vec3::new(0.5, -38.0, 2.0)
+        ));
+        // Far off it sideways but over half of it along it.
+        assert!(position_channels_replace_offset(
+            off,
+            Vec3::new(60.0, -25.0, 0.0)
+        ));
+        assert!(!position_channels_replace_offset(
+            Vec3::ZERO,
+            Vec3::new(1.0, 2.0, 3.0)
+        ));
     }
 
     #[test]

@@ -36,7 +36,7 @@ pub use point_samples::{
 pub use sampling::{ClipSource, PlannedSequence, Sampling, spread_shapes};
 pub use scan_projection::{project_scan, project_scan_tensor, project_skirt_scan};
 pub use scans::{
-    BodyAnchor, ScanSample, ScanSpec, add_noise, body_anchors, cut_holes, sample_surface,
-    scan_sample, synthetic_scan,
+    BodyAnchor, ScanSample, ScanSpec, add_noise, body_anchors, cut_holes, median_body_distance,
+    sample_surface, scan_sample, synthetic_scan,
 };
 pub use split::Split;

@@ -159,6 +159,19 @@ pub struct BodyAnchor {
     pub rest_point: Vec3,
 }
 
+/// The median of the scan points' distances from the body surface, metres (0 for no points):
+/// how well a scan sits on the body it is given. A garment worn on that body lies within a
+/// few centimetres of it for the most part, however loose its hems; a scan in other units or
+/// axes, or on a body posed otherwise, lies decimetres off.
+pub fn median_body_distance(anchors: &[BodyAnchor]) -> f32 {
+    let mut d: Vec<f32> = anchors.iter().map(|a| a.distance.abs()).collect();
+    if d.is_empty() {
+        return 0.0;
+    }
+    let mid = d.len() / 2;
+    *d.select_nth_unstable_by(mid, f32::total_cmp).1
+}
+
 /// A scan ready for InferNet: its points and the posed body's, both in the body's root frame
 /// about its root joint (so neither where the body stands nor its heading shows), with each
 /// point's place on the body.
@@ -279,6 +292,20 @@ mod tests {
             vec![Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y],
             vec![[0, 1, 2], [0, 2, 3]],
         )
+    }
+
+    #[test]
+    fn the_median_body_distance_ignores_the_side_and_a_minority_far_off() {
+        let at = |distance: f32| BodyAnchor {
+            triangle: 0,
+            bary: Vec3::X,
+            rest: Vec3::ZERO,
+            distance,
+            rest_point: Vec3::ZERO,
+        };
+        let anchors: Vec<BodyAnchor> = [0.01, -0.02, 0.03, 0.9, 1.2].map(at).into();
+        assert_eq!(median_body_distance(&anchors), 0.03);
+        assert_eq!(median_body_distance(&[]), 0.0);
     }
 
     #[test]

@@ -419,5 +419,40 @@ fn shipped_infernet_gives_back(style: &str, kind: &str) {
         "{line}"
     );
     assert_eq!(&std::fs::read(&glb).unwrap()[..4], b"glTF");
+    let off_body = line["median_body_distance_m"].as_f64().unwrap();
+    assert!(off_body < 0.1, "a worn {kind} sits on the body: {line}");
+    // The same scan turned Z up lies beside the body, within 1.5 m of its root: refused, with
+    // the reason.
+    let turned = root.join("turned.obj");
+    let text: String = std::fs::read_to_string(&scan)
+        .unwrap()
+        .lines()
+        .map(|l| match l.strip_prefix("v ") {
+            Some(xyz) => {
+                let v: Vec<f32> = xyz.split_whitespace().map(|x| x.parse().unwrap()).collect();
+                format!("v {} {} {}\n", v[0], -v[2], v[1])
+            }
+            None => format!("{l}\n"),
+        })
+        .collect();
+    std::fs::write(&turned, text).unwrap();
+    let refused = Command::new(BIN)
+        .current_dir(&repo)
+        .args([
+            "infer",
+            "--scan",
+            turned.to_str().unwrap(),
+            "--bvh",
+            "01_01",
+        ])
+        .args(["--frame", "30", "--out"])
+        .arg(root.join("never.obj"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        !refused.status.success() && err.contains("turned.obj") && err.contains("surface"),
+        "{err}"
+    );
     std::fs::remove_dir_all(root).ok();
 }

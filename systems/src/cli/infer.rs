@@ -9,7 +9,7 @@ use crate::cli::common::{clip_pose, read_clip, shaped_body};
 use crate::cli::train::device;
 use clap::Args;
 use deepcloth::body::{MeshId, PosedBody, ShapedBody, SkinningMethod};
-use deepcloth::dataset::scan_sample;
+use deepcloth::dataset::{median_body_distance, scan_sample};
 use deepcloth::error::Place;
 use deepcloth::garment::GarmentKind;
 use deepcloth::garment::RestMapper;
@@ -346,6 +346,11 @@ pub fn body_from_obj(path: &Path, shape: &str) -> Result<(ShapedBody, PosedBody)
     ))
 }
 
+/// The most the median scan point may lie from the body's surface, metres. Measured on the
+/// synthetic test scans and the real outfits (BENCHMARKS.md): well under this for every kind,
+/// flared skirts included.
+const MAX_MEDIAN_BODY_DISTANCE_M: f32 = 0.25;
+
 /// Runs `infer`.
 pub fn run(a: InferArgs) -> Result<()> {
     let device = device(&a.device)?;
@@ -376,6 +381,22 @@ pub fn run(a: InferArgs) -> Result<()> {
                 "{far} of {} scan points are over 1.5 m from the body's root: is the scan in \
                  metres, Y up, and is the body posed by the scan's clip frame?",
                 sample.scan.len()
+            ),
+        ));
+    }
+    // Nor is one that lies off the body's surface (a scan turned Z up lands beside the body,
+    // within 1.5 m of its root).
+    let off_body = median_body_distance(&sample.anchors);
+    if off_body > MAX_MEDIAN_BODY_DISTANCE_M {
+        return Err(Error::parse(
+            &a.scan,
+            Place::Whole,
+            format!(
+                "half of the scan's points lie over {:.0} cm from the body's surface (at most {:.0} \
+                 cm fits a garment worn on it): is the scan in metres, Y up, and is the body \
+                 posed by the scan's clip frame?",
+                off_body * 100.0,
+                MAX_MEDIAN_BODY_DISTANCE_M * 100.0
             ),
         ));
     }
@@ -471,6 +492,7 @@ pub fn run(a: InferArgs) -> Result<()> {
         "scan_points": scan_input.points.len(),
         "scan_triangles": scan_input.triangles.len(),
         "points_read": scan_world.len(),
+        "median_body_distance_m": off_body,
         "vertices": mesh.positions.len(),
         "triangles": mesh.triangles.len(),
         "out": a.out.display().to_string(),

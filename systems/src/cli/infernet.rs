@@ -332,6 +332,7 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
                     skinned: a.skinned,
                 };
                 let scan = sets[d].scan_sample(&seq, f, &spec)?;
+                let off_body = deepcloth::dataset::median_body_distance(&scan.anchors);
                 let direct = project_scan_tensor(
                     &mapper,
                     &garment.prep.mapping,
@@ -348,6 +349,7 @@ pub fn run_eval(a: EvalInferNetArgs) -> Result<()> {
                     "sequence": i,
                     "frame": f,
                     "occlusion": occ,
+                    "median_body_distance_m": off_body,
                     "v2v_mean_mm": r.v2v_mean_mm,
                     "chamfer_mm": r.chamfer_mm,
                     "paramnet_v2v_mean_mm": own_figures.v2v_mean_mm,

@@ -179,6 +179,111 @@ fn a_clip_renamed_as_other_rigs_name_their_joints_retargets_to_the_same_poses() 
     }
 }
 
+/// 01_01 with translation keyed on every joint below the root, as exporters that key every
+/// joint write it: `CHANNELS 6` with the OFFSET repeated in every frame.
+fn keyed_01_01() -> Bvh {
+    let text = std::fs::read_to_string(deepcloth::assets::pose_clip_path("01_01")).unwrap();
+    let (hierarchy, motion) = text.split_at(text.find("MOTION").unwrap());
+    let (mut out, mut offset, mut in_end) = (String::new(), String::new(), false);
+    // Each joint's channel count in the file, and the offset keyed before its rotations.
+    let mut joints: Vec<(usize, Option<String>)> = Vec::new();
+    for line in hierarchy.lines() {
+        let t = line.trim();
+        let indent = &line[..line.len() - line.trim_start().len()];
+        if t.starts_with("End Site") {
+            in_end = true;
+        } else if t == "}" {
+            in_end = false;
+        } else if let Some(o) = t.strip_prefix("OFFSET").filter(|_| !in_end) {
+            offset = o.trim().to_string();
+        } else if let Some(c) = t.strip_prefix("CHANNELS") {
+            let words: Vec<&str> = c.split_whitespace().collect();
+            let n: usize = words[0].parse().unwrap();
+            if !c.contains("position") {
+                joints.push((n, Some(offset.clone())));
+                out += &format!(
+                    "{indent}CHANNELS {} Xposition Yposition Zposition {}\n",
+                    n + 3,
+                    words[1..].join(" ")
+                );
+                continue;
+            }
+            joints.push((n, None));
+        }
+        out += &format!("{line}\n");
+    }
+    let mut lines = motion.lines();
+    for header in lines.by_ref().take(3) {
+        out += &format!("{header}\n");
+    }
+    for row in lines.filter(|l| !l.trim().is_empty()) {
+        let values: Vec<&str> = row.split_whitespace().collect();
+        let mut k = 0;
+        let mut keyed = Vec::new();
+        for (n, offset) in &joints {
+            keyed.extend(offset.as_deref());
+            keyed.extend(&values[k..k + n]);
+            k += n;
+        }
+        out += &keyed.join(" ");
+        out += "\n";
+    }
+    Bvh::parse(&out, std::path::Path::new("01_01_keyed.bvh")).unwrap()
+}
+
+#[test]
+fn a_clip_keying_every_joints_translation_retargets_to_the_same_poses() {
+    // Read as a displacement added to the OFFSET, every bone of such a file is twice its length
+    // in the source's own joint positions (what `retarget-check` measures against). The poses
+    // take only the source's rotations, and the target's toes set the floor, so they did not
+    // change; both are checked.
+    let s = skeleton();
+    let plain = Bvh::read(&deepcloth::assets::pose_clip_path("01_01")).unwrap();
+    let keyed = keyed_01_01();
+    assert_eq!(
+        keyed.channel_count,
+        plain.channel_count + 3 * 30,
+        "30 joints keyed"
+    );
+    // A joint at its parent (a zero OFFSET) reads the same either way and stays unmarked.
+    for j in &keyed.joints[1..] {
+        assert_eq!(
+            j.positions_replace_offset,
+            j.offset != glam::Vec3::ZERO,
+            "{}",
+            j.name
+        );
+    }
+    assert_eq!(keyed.warnings.len(), 1, "{:?}", keyed.warnings);
+    let (a, b) = (
+        Retargeter::for_clip(&plain, &s).unwrap(),
+        Retargeter::for_clip(&keyed, &s).unwrap(),
+    );
+    for f in (0..plain.frames()).step_by(131) {
+        let (_, wa) = plain.world_transforms(Some(f));
+        let (_, wb) = keyed.world_transforms(Some(f));
+        let gap = wa
+            .iter()
+            .zip(&wb)
+            .map(|(p, q)| p.distance(*q))
+            .fold(0.0, f32::max);
+        assert!(
+            gap < 1e-3,
+            "frame {f}: the source's joints {gap} units apart"
+        );
+        let (pa, pb) = (a.pose(&plain, f).unwrap(), b.pose(&keyed, f).unwrap());
+        assert!(
+            pa.root_translation.distance(pb.root_translation) < 1e-5,
+            "frame {f}: {} against {}",
+            pa.root_translation,
+            pb.root_translation
+        );
+        for (qa, qb) in pa.rotations.iter().zip(&pb.rotations) {
+            assert!(qa.dot(*qb).abs() > 1.0 - 1e-6, "frame {f}");
+        }
+    }
+}
+
 #[test]
 fn boxing_toes_matched_by_name_retargets_as_well_as_by_its_own_map() {
     let s = skeleton();

@@ -346,9 +346,9 @@ pub fn body_from_obj(path: &Path, shape: &str) -> Result<(ShapedBody, PosedBody)
     ))
 }
 
-/// The most the median scan point may lie from the body's surface, metres. Measured on the
-/// synthetic test scans and the real outfits (BENCHMARKS.md): well under this for every kind,
-/// flared skirts included.
+/// The most the median scan point may lie from the body's surface, metres. On the synthetic
+/// test scans of held-out styles and of the real outfits it is at most 9 cm, for the most
+/// flared skirt (BENCHMARKS.md).
 const MAX_MEDIAN_BODY_DISTANCE_M: f32 = 0.25;
 
 /// Runs `infer`.

@@ -41,6 +41,16 @@ impl Channel {
             _ => None,
         }
     }
+
+    /// The rotation a rotation channel's value (degrees) makes; the identity for a position.
+    pub fn rotation(self, degrees: f32) -> Quat {
+        match self {
+            Channel::Xrotation => Quat::from_rotation_x(degrees.to_radians()),
+            Channel::Yrotation => Quat::from_rotation_y(degrees.to_radians()),
+            Channel::Zrotation => Quat::from_rotation_z(degrees.to_radians()),
+            _ => Quat::IDENTITY,
+        }
+    }
 }
 
 /// Whether a joint's position channels, whose mean over the clip is `mean`, hold its whole
@@ -291,7 +301,7 @@ impl Bvh {
                             "xrotation" => Channel::Xrotation,
                             "yrotation" => Channel::Yrotation,
                             "zrotation" => Channel::Zrotation,
-                            other => return Err(err(n2, format!("unknown channel `{other}`"))),
+                            _ => return Err(err(n2, format!("unknown channel `{c}`"))),
                         });
                     }
                     joints[j].first_channel = channel_count;
@@ -432,18 +442,10 @@ impl Bvh {
                 if let Some(row) = row {
                     for (k, c) in j.channels.iter().enumerate() {
                         let v = row[j.first_channel + k];
-                        match c {
-                            Channel::Xposition | Channel::Yposition | Channel::Zposition => {
-                                let a = c.axis().unwrap_or_default();
-                                t[a] = if j.positions_replace_offset {
-                                    v
-                                } else {
-                                    j.offset[a] + v
-                                };
-                            }
-                            Channel::Xrotation => q *= Quat::from_rotation_x(v.to_radians()),
-                            Channel::Yrotation => q *= Quat::from_rotation_y(v.to_radians()),
-                            Channel::Zrotation => q *= Quat::from_rotation_z(v.to_radians()),
+                        match c.axis() {
+                            Some(a) if j.positions_replace_offset => t[a] = v,
+                            Some(a) => t[a] = j.offset[a] + v,
+                            None => q *= c.rotation(v),
                         }
                     }
                 }

@@ -5,13 +5,12 @@
 //! the decoder frozen. The encoder is amortised over thousands of garments; a few dozen steps
 //! on one garment close part of what it leaves.
 
-use crate::batch::{matrix, rows, stack, stack_planes};
+use crate::batch::{matrix, rows, stack_planes};
 use crate::error::{NetError, Result};
 use crate::paramnet_train::MaskBand;
 use crate::style_model::StyleModel;
 use burn::prelude::*;
 use deepcloth::garment::{GarmentKind, MapTensor};
-use deepcloth::uv::MaskEncoding;
 
 /// How a latent is fitted.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -92,15 +91,11 @@ pub fn fit_latents(
 }
 
 fn fit_batch(model: &StyleModel, maps: &[&MapTensor], fit: LatentFit) -> Result<Vec<FittedLatent>> {
-    let start = model.encode(maps)?;
+    // The maps as the encoder reads them are also what the decoded maps are fitted to.
+    let target = model.input(maps)?;
+    let start = rows(model.net.encode(target.clone()))?;
     let device = &model.device;
     let res = model.res();
-    let encoded: Vec<MapTensor> = maps
-        .iter()
-        .map(|m| m.reencoded(MaskEncoding::BiDistance, model.encoding))
-        .collect();
-    let refs: Vec<&MapTensor> = encoded.iter().collect();
-    let target = stack(&refs, device)?;
     let regions: Vec<Vec<f32>> = maps
         .iter()
         .map(|m| crate::paramnet_train::loss_region(m, res))

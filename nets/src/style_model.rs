@@ -91,6 +91,15 @@ impl StyleModel {
 
     /// Latents of maps (bi-distance encoded).
     pub fn encode(&self, maps: &[&MapTensor]) -> Result<Vec<Vec<f32>>> {
+        rows(self.net.encode(self.input(maps)?))
+    }
+
+    /// Maps (bi-distance encoded) as the network reads them: checked against its size,
+    /// re-encoded to its mask encoding, stacked on its device.
+    ///
+    /// # Shapes
+    /// - output: `[maps, channels, res, res]`
+    pub(crate) fn input(&self, maps: &[&MapTensor]) -> Result<Tensor<4>> {
         for m in maps {
             if m.res != self.res() || m.channels != self.run.net.channels {
                 return Err(NetError::Input(format!(
@@ -107,7 +116,7 @@ impl StyleModel {
             .map(|m| m.reencoded(MaskEncoding::BiDistance, self.encoding))
             .collect();
         let refs: Vec<&MapTensor> = encoded.iter().collect();
-        rows(self.net.encode(stack(&refs, &self.device)?))
+        stack(&refs, &self.device)
     }
 
     /// Maps (bi-distance encoded) of latents.

@@ -105,7 +105,8 @@ pub fn prepare(
 
 /// The units a garment spec names, in order: each a procedural or style name, an outfit
 /// (whose garments are simulated together), a garment of one, or a path. `real`, `all`,
-/// `procedural[:N]`, `styles:N`, `test-styles:N` and comma-separated lists are expanded.
+/// `procedural[:N]`, `styles:[KIND:]N`, `test-styles:[KIND:]N` and comma-separated lists are
+/// expanded.
 pub fn expand_spec(spec: &str) -> Result<Vec<String>> {
     let mut out = Vec::new();
     for s in spec.split(',').map(str::trim).filter(|s| !s.is_empty()) {
@@ -136,10 +137,19 @@ pub fn expand_spec(spec: &str) -> Result<Vec<String>> {
                     Some(n) => (StyleSplit::Test, n),
                     None => (StyleSplit::Train, &s["styles:".len()..]),
                 };
-                let n: usize = n.parse().map_err(|_| {
-                    Error::InvalidArgument(format!("`{s}`: expected styles:N or test-styles:N"))
-                })?;
-                for kind in GarmentKind::ALL {
+                // `styles:N` takes N styles of every kind, `styles:KIND:N` of one kind (a
+                // dataset part that adds sequences of the kind the others have fewest of).
+                let bad = || {
+                    Error::InvalidArgument(format!(
+                        "`{s}`: expected styles:N, styles:KIND:N, test-styles:N or test-styles:KIND:N"
+                    ))
+                };
+                let (kinds, n) = match n.split_once(':') {
+                    Some((kind, n)) => (vec![GarmentKind::parse(kind)?], n),
+                    None => (GarmentKind::ALL.to_vec(), n),
+                };
+                let n: usize = n.parse().map_err(|_| bad())?;
+                for kind in kinds {
                     out.extend((0..n).map(|i| style_name(kind, split, i)));
                 }
             }
@@ -505,5 +515,27 @@ mod tests {
         let test = expand_spec("test-styles:1,real").unwrap();
         assert!(test.iter().filter(|n| n.contains("_test_")).count() == GarmentKind::ALL.len());
         assert!(expand_spec("test-styles:x").is_err());
+    }
+
+    #[test]
+    fn a_kinded_style_spec_expands_to_that_kinds_styles_only() {
+        let skirts = expand_spec("styles:skirt:3").unwrap();
+        assert_eq!(
+            skirts,
+            [
+                "style/skirt_train_0000",
+                "style/skirt_train_0001",
+                "style/skirt_train_0002"
+            ]
+        );
+        // The same names as the skirts `styles:N` gives, so both recipes name the same garments.
+        let all = expand_spec("styles:3").unwrap();
+        assert!(skirts.iter().all(|n| all.contains(n)));
+        assert_eq!(
+            expand_spec("test-styles:upper:1").unwrap(),
+            ["style/upper_test_0000"]
+        );
+        assert!(expand_spec("styles:coat:3").is_err());
+        assert!(expand_spec("styles:skirt:x").is_err());
     }
 }

@@ -15,7 +15,8 @@ pub struct DatasetArgs {
     /// Output folder (an interrupted run in it resumes).
     #[arg(long)]
     pub out: PathBuf,
-    /// Garments: names, outfits, `real`, `procedural`, `procedural:N`, `all`, comma-separated.
+    /// Garments: names, outfits, `real`, `procedural`, `procedural:N`, `styles:[KIND:]N`,
+    /// `test-styles:[KIND:]N`, `all`, comma-separated.
     #[arg(long, default_value = "procedural:2")]
     pub garments: String,
     /// Clips in assets/poses without extension, paths, or folders of .bvh files,

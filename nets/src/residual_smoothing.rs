@@ -18,9 +18,9 @@ pub fn check_smoothing(keep: f32) -> deepcloth::Result<f32> {
 }
 
 /// The share of a garment's last residual the runtime keeps each frame ([`smooth_residual`]),
-/// by garment kind: a skirt swings and its network's correction jitters more, and a top's
-/// correction smooths at no cost in error, where a pair of trousers loses error at the same
-/// share (BENCHMARKS.md, "Residual smoothing by kind").
+/// by garment kind: a top's correction smooths at no cost in error, where a pair of trousers
+/// or a skirt loses error at the same share (BENCHMARKS.md, "Residual smoothing by kind" and
+/// "A skirt AnimNet on a skirt part of the data").
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ResidualSmoothing {
     /// A share for each kind, in [`GarmentKind::ALL`]'s order.
@@ -28,10 +28,11 @@ pub struct ResidualSmoothing {
 }
 
 impl ResidualSmoothing {
-    /// The runtime's default, chosen on the validation split of the AnimNet data: tops and
-    /// skirts 0.7, trousers and jumpsuits 0.3.
+    /// The runtime's default, chosen on the validation split of the AnimNet data for the
+    /// shipped models: tops 0.7, trousers, jumpsuits and skirts 0.3 (the skirt model trained on
+    /// the skirt part of the data jitters less than the first did, which wanted 0.7).
     pub const DEFAULT: ResidualSmoothing = ResidualSmoothing {
-        shares: [0.7, 0.3, 0.3, 0.7],
+        shares: [0.7, 0.3, 0.3, 0.3],
     };
 
     /// The same share for every kind (0: no smoothing).
@@ -91,7 +92,7 @@ impl ResidualSmoothing {
 }
 
 impl std::fmt::Display for ResidualSmoothing {
-    /// `upper=0.7,lower=0.3,jumpsuit=0.3,skirt=0.7`: what [`ResidualSmoothing::parse`] reads.
+    /// `upper=0.7,lower=0.3,jumpsuit=0.3,skirt=0.3`: what [`ResidualSmoothing::parse`] reads.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let pairs: Vec<String> = GarmentKind::ALL
             .iter()

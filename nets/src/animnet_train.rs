@@ -355,6 +355,12 @@ impl<'d, 'm> AnimEntries<'d, 'm> {
     }
 }
 
+/// The seed of batch `step`'s random draws (point subsets, scan views): distinct per step so
+/// a resumed run draws what an uninterrupted one would.
+pub(crate) fn step_seed(cfg: &AnimNetTrainConfig, step: u64) -> u64 {
+    cfg.seed ^ step.wrapping_mul(0xD1B5_4A32_D192_ED03)
+}
+
 /// The entries of batch `step`: epoch `step / per_epoch` shuffled by the seed.
 pub(crate) fn batch_entries<T: Copy>(train: &[T], cfg: &AnimNetTrainConfig, step: u64) -> Vec<T> {
     let per_epoch = (train.len() / cfg.batch).max(1) as u64;

@@ -5,7 +5,9 @@
 //! loop is [`train_loop`](crate::train_loop)'s; a run folder holds `run.json`,
 //! `metrics.jsonl`, `checkpoints/` and at the end `model.bpk`.
 
-use crate::animnet_train::{AnimDataRecipe, AnimEntries, AnimNetTrainConfig, Entry, batch_entries};
+use crate::animnet_train::{
+    AnimDataRecipe, AnimEntries, AnimNetTrainConfig, Entry, batch_entries, step_seed,
+};
 use crate::error::{NetError, Result};
 use crate::infernet::{InferNet, InferNetConfig, ScanFeatures, infernet_loss};
 use crate::paramnet_train::DecoderFinetune;
@@ -400,7 +402,7 @@ impl TrainTask for InferNetTask<'_, '_, '_> {
         device: &Device,
     ) -> Result<(Tensor<1>, Vec<f64>, usize)> {
         let idx = batch_entries(&self.entries.train, &self.run.train, step);
-        let seed = self.run.train.seed ^ step.wrapping_mul(0xD1B5_4A32_D192_ED03);
+        let seed = step_seed(&self.run.train, step);
         let (scans, z) = self.scans(&idx, seed)?;
         let (s, b) = stack_scans(&scans, self.run.net.point_features(), device)?;
         let loss = infernet_loss(net.forward(s, b), stack_latents(&z, device));

@@ -9,7 +9,7 @@
 
 use crate::animnet_train::{
     AnimDataRecipe, AnimEntries, AnimMetricsLine, AnimNetTrainConfig, Entry, batch_entries,
-    check_data,
+    check_data, step_seed,
 };
 use crate::error::{NetError, Result};
 use crate::pointnet::{PointNet, PointNetConfig, pointnet_loss};
@@ -210,7 +210,7 @@ impl TrainTask for PointNetTask<'_, '_, '_> {
         device: &Device,
     ) -> Result<(Tensor<1>, Vec<f64>, usize)> {
         let idx = batch_entries(&self.entries.train, &self.run.train, step);
-        let seed = self.run.train.seed ^ step.wrapping_mul(0xD1B5_4A32_D192_ED03);
+        let seed = step_seed(&self.run.train, step);
         let samples = point_frames(&mut self.entries, &idx, Some(self.run.points), seed)?;
         let (g, b, target, mask) = stack_points(&samples, device)?;
         let skinned = g.clone().slice([

@@ -147,6 +147,7 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
         "3",
     ]);
     let per_frame = root.join("per_frame.jsonl");
+    let per_sequence = root.join("per_sequence.jsonl");
     let lines = eval_lines(
         d,
         untrained.to_str().unwrap(),
@@ -155,9 +156,44 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
             pointnet.to_str().unwrap(),
             "--per-frame",
             per_frame.to_str().unwrap(),
+            "--per-sequence",
+            per_sequence.to_str().unwrap(),
         ],
     );
     assert!(!lines.is_empty());
+    // One line a sequence, which pool (weighted by their vertex-frames) into the kind's line.
+    let seqs: Vec<serde_json::Value> = std::fs::read_to_string(&per_sequence)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    for all in lines.iter().filter(|l| l["motion"] == "all") {
+        let mine: Vec<_> = seqs.iter().filter(|s| s["kind"] == all["kind"]).collect();
+        assert_eq!(
+            mine.len() as u64,
+            all["sequences"].as_u64().unwrap(),
+            "{all}"
+        );
+        for key in ["animnet_mean_mm", "skinned_mean_mm", "pointnet_mean_mm"] {
+            if all[key].is_null() {
+                continue; // no baseline for this kind
+            }
+            let (mut sum, mut n) = (0.0, 0.0);
+            for s in &mine {
+                assert!(s["garment"].is_string() && s["index"].is_u64(), "{s}");
+                assert!(s["motion"].is_string(), "{s}");
+                let w = s["vertex_frames"].as_f64().unwrap();
+                sum += s[key].as_f64().unwrap() * w;
+                n += w;
+            }
+            let pooled = all[key].as_f64().unwrap();
+            assert!(
+                (sum / n - pooled).abs() < 1e-6 * pooled.max(1.0),
+                "{key}: {} against {all}",
+                sum / n
+            );
+        }
+    }
     // By frame, too, the untrained network is the skinned garment.
     let rows: Vec<serde_json::Value> = std::fs::read_to_string(&per_frame)
         .unwrap()

@@ -45,6 +45,12 @@ pub struct EvalAnimNetArgs {
     /// (`kind`, `frame`, `vertices`, `animnet_mean_mm`, `skinned_mean_mm`), to this file.
     #[arg(long)]
     pub per_frame: Option<PathBuf>,
+    /// Also write each sequence's own figures, one JSON line a sequence (the keys of the
+    /// pooled lines, with `data`, `index`, `garment`, the window as `motion`, and
+    /// `vertex_frames`, the weight it pools with), to this file: which sequences a pooled
+    /// figure owes most to.
+    #[arg(long)]
+    pub per_sequence: Option<PathBuf>,
 }
 
 /// The motion a sequence's manifest name stands for: its clip without the window's start.
@@ -85,6 +91,7 @@ pub fn run(a: EvalAnimNetArgs) -> Result<()> {
     }
     let bar = indicatif::ProgressBar::new(seqs.len() as u64);
     let mut groups: BTreeMap<(String, String), (usize, SequenceFigures)> = BTreeMap::new();
+    let mut per_sequence = String::new();
     for &(d, i) in &seqs {
         let data = &mut sets[d];
         let rec = data.manifest.sequences[i].clone();
@@ -93,6 +100,16 @@ pub fn run(a: EvalAnimNetArgs) -> Result<()> {
         let seq = data.read(i)?;
         let keep = a.anim_smooth.share(garment_kind);
         let fig = evaluate_sequence(&model, pointnet.as_ref(), data, &seq, keep)?;
+        if a.per_sequence.is_some() {
+            let mut line = fig.summary();
+            line["data"] = a.data[d].display().to_string().into();
+            line["index"] = rec.index.into();
+            line["garment"] = data.manifest.garments[rec.garment].name.clone().into();
+            line["kind"] = kind.clone().into();
+            line["motion"] = rec.motion.clone().into();
+            line["vertex_frames"] = fig.errors.len().into();
+            per_sequence += &format!("{line}\n");
+        }
         for key in [
             (kind.clone(), motion_of(&rec.motion).to_string()),
             (kind, "all".to_string()),
@@ -123,6 +140,9 @@ pub fn run(a: EvalAnimNetArgs) -> Result<()> {
             }
         }
         deepcloth::io::write_atomic(path, text.as_bytes())?;
+    }
+    if let Some(path) = &a.per_sequence {
+        deepcloth::io::write_atomic(path, per_sequence.as_bytes())?;
     }
     Ok(())
 }

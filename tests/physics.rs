@@ -340,6 +340,8 @@ fn a_pose_jump_and_a_divergence_are_reported_with_their_frame() {
     let rough = DriveParams {
         drape_s: 0.0,
         blend_s: 0.0,
+        // One step a source frame, not 60 parts of 1/120 s each.
+        max_step_s: 1.0,
         cloth: ClothParams {
             substeps: 1,
             ..DriveParams::default().cloth
@@ -351,6 +353,59 @@ fn a_pose_jump_and_a_divergence_are_reported_with_their_frame() {
         frames
             .iter()
             .all(|f| f.garment.iter().all(|p| p.is_finite()))
+    );
+}
+
+/// A clip is simulated alike at any sampling rate: a 60 fps clip gives the frames of the
+/// 120 fps clip with a pose interpolated before each of its frames (each source frame is
+/// stepped in parts of `max_step_s`, drape and blend included), up to rounding (the first
+/// frame's interpolation with itself is not bit for bit itself).
+#[test]
+fn a_60_fps_clip_is_simulated_as_its_120_fps_interpolation() {
+    use deepcloth::sim::{DriveParams, simulate_clip};
+    let (m, body, mut preps, clip) = garments_on_clip("procedural/skirt_000", "01_01", 1);
+    let prep = preps.remove(0);
+    let mut at_60 = clip.clone();
+    at_60.poses = clip.poses.iter().step_by(2).take(12).cloned().collect();
+    at_60.frame_time = clip.frame_time * 2.0;
+    let mut at_120 = clip.clone();
+    let before = std::iter::once(&at_60.poses[0]).chain(&at_60.poses);
+    at_120.poses = before
+        .zip(&at_60.poses)
+        .flat_map(|(a, b)| [a.interpolate(b, 0.5), b.clone()])
+        .collect();
+    let params = DriveParams {
+        drape_s: 0.05,
+        blend_s: 0.05,
+        ..Default::default()
+    };
+    let farthest = |a: &[deepcloth::sim::SimFrame], b: &[deepcloth::sim::SimFrame]| {
+        assert_eq!((a.len(), b.len()), (5, 5));
+        a.iter()
+            .zip(b)
+            .flat_map(|(a, b)| {
+                a.garment
+                    .iter()
+                    .zip(&b.garment)
+                    .map(|(p, q)| p.distance(*q))
+            })
+            .fold(0f32, f32::max)
+    };
+    let b = simulate_clip(&prep, &m, &body, &at_120, 5, &params).unwrap();
+    let a = simulate_clip(&prep, &m, &body, &at_60, 5, &params).unwrap();
+    let alike = farthest(&a, &b);
+    assert!(alike < 1e-4, "{:.3} mm apart", alike * 1e3);
+    // Stepping whole 1/60 s frames, as before, is another simulation.
+    let whole = DriveParams {
+        max_step_s: 1.0 / 60.0,
+        ..params
+    };
+    let a = simulate_clip(&prep, &m, &body, &at_60, 5, &whole).unwrap();
+    let unlike = farthest(&a, &b);
+    assert!(
+        unlike > 10.0 * alike.max(1e-5),
+        "{:.3} mm apart",
+        unlike * 1e3
     );
 }
 

@@ -267,7 +267,7 @@ pub fn generate_within(
     let mut recipe_json = serde_json::json!({
             "command": recipe.command, "garments": recipe.garments, "frames": recipe.frames, "shapes": recipe.shapes,
             "seed": recipe.seed, "motions": recipe.motions.iter().map(MotionSource::name).collect::<Vec<_>>(),
-            "simulator": {"substeps": params.cloth.substeps, "iterations": params.cloth.iterations, "thickness_m": params.cloth.thickness, "friction": params.cloth.friction, "density": params.density, "stretch_compliance": params.stretch_compliance, "bend_stiffness": params.bend_stiffness, "output_fps": params.output_fps},
+            "simulator": {"substeps": params.cloth.substeps, "iterations": params.cloth.iterations, "thickness_m": params.cloth.thickness, "friction": params.cloth.friction, "density": params.density, "stretch_compliance": params.stretch_compliance, "bend_stiffness": params.bend_stiffness, "output_fps": params.output_fps, "max_step_s": params.max_step_s},
     });
     if let Some(s) = &recipe.sampling {
         recipe_json["sampling"] = serde_json::json!({

@@ -28,9 +28,9 @@ pub struct DriveParams {
     pub blend_s: f32,
     /// Output frames per second. Default: `30.0`.
     pub output_fps: f32,
-    /// Longest step when the motion comes at another rate than its source's (the runtime's
-    /// frames), seconds: poses are interpolated between frames in steps of about this. Default:
-    /// `1/120`, the CMU clips' frame, which the dataset steps at.
+    /// Longest step, seconds: a longer source frame (a 60 fps clip, a runtime frame) is
+    /// stepped in parts of about this, poses interpolated. Default: `1/120`, the CMU clips'
+    /// frame.
     pub max_step_s: f32,
 }
 
@@ -60,6 +60,12 @@ impl DriveParams {
     /// Source frames of length `source_dt` seconds an output frame spans (at least one).
     pub fn source_frames_per_output(&self, source_dt: f32) -> usize {
         ((1.0 / self.output_fps) / source_dt).round().max(1.0) as usize
+    }
+
+    /// Steps of about `max_step_s` a span of `dt` seconds is simulated in (at least one), so
+    /// that a motion is simulated alike whatever rate its clip was sampled at.
+    pub fn parts_of_step(&self, dt: f32) -> usize {
+        (dt / self.max_step_s).round().max(1.0) as usize
     }
 }
 

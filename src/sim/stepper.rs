@@ -1,8 +1,9 @@
 //! The one loop that drives garments with a body in motion, shared by the clip simulation
 //! ([`simulate_clip`](crate::sim::simulate_clip), the dataset), the outfit simulation
 //! ([`simulate_outfit`](crate::sim::simulate_outfit)) and the runtime's simulated deformer:
-//! settle (drape in the rest pose, blend to the first pose), then one step a source frame, each
-//! checked for a joint jump before it and for divergence after it. A body's garments share each
+//! settle (drape in the rest pose, blend to the first pose), then steps of at most about
+//! `max_step_s` through the source frames, each checked for a joint jump before it and for
+//! divergence after it. A body's garments share each
 //! step's posed body and collider; layered, inner garments step first and outer ones collide
 //! with them too.
 
@@ -183,7 +184,8 @@ impl<'a> GarmentStepper<'a> {
     }
 
     /// Drapes in the rest pose for the settings' `drape_s`, then blends from the rest pose to
-    /// `first` over `blend_s`, in steps of `dt`; the garments are then at `first`.
+    /// `first` over `blend_s`, in steps of `dt` (in parts of about `max_step_s`); the garments
+    /// are then at `first`.
     pub fn settle(
         &mut self,
         model: &BodyModel,
@@ -192,6 +194,7 @@ impl<'a> GarmentStepper<'a> {
         dt: f32,
     ) -> Result<()> {
         let params = *self.params();
+        let dt = dt / params.parts_of_step(dt) as f32;
         let rest_pose = Pose::rest(body.skeleton.len());
         let rest = BodyStep::at(model, body, &rest_pose)?;
         for _ in 0..(params.drape_s / dt).ceil() as usize {
@@ -234,9 +237,20 @@ impl<'a> GarmentStepper<'a> {
         clip: &RetargetedClip,
         frames: std::ops::Range<usize>,
     ) -> Result<BodyStep> {
+        // A source frame longer than the settings' `max_step_s` (60 fps clips) is stepped in
+        // parts, poses interpolated, as `replay_to` does: a limb that moves a whole 1/60 s at
+        // once can land past the middle of the cloth around it and push it out on the far
+        // side (a leg out of its trouser leg in a jog, BENCHMARKS.md, thirty-first session).
+        let parts = self.params().parts_of_step(clip.frame_time);
+        let h = clip.frame_time / parts as f32;
         let mut last = None;
         for src in frames {
-            last = Some(self.step_to(model, body, &clip.poses[src], clip.frame_time, Some(src))?);
+            let from = self.pose.clone();
+            for k in 1..parts {
+                let between = from.interpolate(&clip.poses[src], k as f32 / parts as f32);
+                self.step_to(model, body, &between, h, Some(src))?;
+            }
+            last = Some(self.step_to(model, body, &clip.poses[src], h, Some(src))?);
         }
         last.ok_or_else(|| Error::InvalidArgument("no source frame to step through".into()))
     }
@@ -252,7 +266,7 @@ impl<'a> GarmentStepper<'a> {
         posed: &PosedBody,
         dt: f32,
     ) -> Result<BodyStep> {
-        let steps = (dt / self.params().max_step_s).round().max(1.0) as usize;
+        let steps = self.params().parts_of_step(dt);
         let h = dt / steps as f32;
         let from = self.pose.clone();
         for k in 1..steps {

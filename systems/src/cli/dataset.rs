@@ -72,6 +72,25 @@ pub struct DatasetArgs {
     pub splits: String,
 }
 
+/// The command a manifest records: the binary as `deepcloth` and without `--minutes` and
+/// `--splits`, which say how a folder is made in parts, not what is in it, so that one recipe
+/// run from anywhere, in any parts, makes one manifest.
+fn recipe_command(args: impl IntoIterator<Item = String>) -> String {
+    let mut args = args.into_iter().skip(1);
+    let mut kept = vec!["deepcloth".to_string()];
+    while let Some(a) = args.next() {
+        match a.split_once('=').map_or(a.as_str(), |(flag, _)| flag) {
+            "--minutes" | "--splits" => {
+                if !a.contains('=') {
+                    args.next();
+                }
+            }
+            _ => kept.push(a),
+        }
+    }
+    kept.join(" ")
+}
+
 /// The splits a `--splits` list names; `None` for every split.
 fn parse_splits(list: &str) -> Result<Option<Vec<Split>>> {
     let mut out = Vec::new();
@@ -181,7 +200,7 @@ pub fn run(a: DatasetArgs) -> Result<()> {
         }
     }
     motions.extend((0..a.random_poses).map(MotionSource::Random));
-    let command = std::env::args().collect::<Vec<_>>().join(" ");
+    let command = recipe_command(std::env::args());
     let recipe = DatasetRecipe {
         garments: a.garments.clone(),
         motions,
@@ -293,4 +312,22 @@ pub fn run(a: DatasetArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_recorded_command_names_the_recipe_not_the_parts() {
+        let argv = |s: &str| s.split(' ').map(String::from).collect::<Vec<_>>();
+        let recorded = "deepcloth dataset --out runs/d --garments real --seed 4";
+        for called in [
+            "target/release/deepcloth dataset --out runs/d --garments real --seed 4",
+            "runs/deepcloth.bin dataset --out runs/d --minutes 40 --garments real --seed 4",
+            "./deepcloth dataset --out runs/d --garments real --splits test --seed 4 --minutes=5",
+        ] {
+            assert_eq!(recipe_command(argv(called)), recorded, "{called}");
+        }
+    }
 }

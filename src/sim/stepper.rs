@@ -3,9 +3,8 @@
 //! ([`simulate_outfit`](crate::sim::simulate_outfit)) and the runtime's simulated deformer:
 //! settle (drape in the rest pose, blend to the first pose), then steps of at most about
 //! `max_step_s` through the source frames, each checked for a joint jump before it and for
-//! divergence after it. A body's garments share each
-//! step's posed body and collider; layered, inner garments step first and outer ones collide
-//! with them too.
+//! divergence after it. A body's garments share each step's posed body and collider; layered,
+//! inner garments step first and outer ones collide with them too.
 
 use crate::body::{BodyModel, MeshId, PosedBody, ShapedBody, SkinningMethod};
 use crate::garment::PreparedGarment;

@@ -237,19 +237,14 @@ impl<'a> GarmentStepper<'a> {
         frames: std::ops::Range<usize>,
     ) -> Result<BodyStep> {
         // A source frame longer than the settings' `max_step_s` (60 fps clips) is stepped in
-        // parts, poses interpolated, as `replay_to` does: a limb that moves a whole 1/60 s at
-        // once can land past the middle of the cloth around it and push it out on the far
-        // side (a leg out of its trouser leg in a jog, BENCHMARKS.md, thirty-first session).
-        let parts = self.params().parts_of_step(clip.frame_time);
-        let h = clip.frame_time / parts as f32;
+        // parts, as `replay_to` does: a limb that moves a whole 1/60 s at once can land past
+        // the middle of the cloth around it and push it out on the far side (a leg out of its
+        // trouser leg in a jog, BENCHMARKS.md, thirty-first session).
         let mut last = None;
         for src in frames {
-            let from = self.pose.clone();
-            for k in 1..parts {
-                let between = from.interpolate(&clip.poses[src], k as f32 / parts as f32);
-                self.step_to(model, body, &between, h, Some(src))?;
-            }
-            last = Some(self.step_to(model, body, &clip.poses[src], h, Some(src))?);
+            let pose = &clip.poses[src];
+            let h = self.step_towards(model, body, pose, clip.frame_time, Some(src))?;
+            last = Some(self.step_to(model, body, pose, h, Some(src))?);
         }
         last.ok_or_else(|| Error::InvalidArgument("no source frame to step through".into()))
     }
@@ -265,18 +260,33 @@ impl<'a> GarmentStepper<'a> {
         posed: &PosedBody,
         dt: f32,
     ) -> Result<BodyStep> {
-        let steps = self.params().parts_of_step(dt);
-        let h = dt / steps as f32;
-        let from = self.pose.clone();
-        for k in 1..steps {
-            let between = from.interpolate(pose, k as f32 / steps as f32);
-            self.step_to(model, body, &between, h, None)?;
-        }
+        let h = self.step_towards(model, body, pose, dt, None)?;
         check_continuity(body, &self.pose, pose, None)?;
         let step = BodyStep::of(model, posed);
         self.step_body(&step, body, h)?;
         self.pose = pose.clone();
         Ok(step)
+    }
+
+    /// The first steps of a move from the current pose to `pose` over `dt` seconds in parts of
+    /// about `max_step_s`: every part but the last, poses interpolated. Returns the length of a
+    /// part, which the caller's last step (to `pose` itself) takes.
+    fn step_towards(
+        &mut self,
+        model: &BodyModel,
+        body: &ShapedBody,
+        pose: &Pose,
+        dt: f32,
+        frame: Option<usize>,
+    ) -> Result<f32> {
+        let parts = self.params().parts_of_step(dt);
+        let h = dt / parts as f32;
+        let from = self.pose.clone();
+        for k in 1..parts {
+            let between = from.interpolate(pose, k as f32 / parts as f32);
+            self.step_to(model, body, &between, h, frame)?;
+        }
+        Ok(h)
     }
 
     /// Steps every garment once against `step`'s body (and, layered, the garments under it).

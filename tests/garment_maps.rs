@@ -17,6 +17,33 @@ fn tmp() -> std::path::PathBuf {
     std::env::temp_dir().join(format!("dc-garments-{}", std::process::id()))
 }
 
+/// Connected surfaces of a triangle mesh (through shared vertices).
+fn surfaces(triangles: &[[u32; 3]], vertex_count: usize) -> usize {
+    let mut parent: Vec<usize> = (0..vertex_count).collect();
+    fn root(p: &mut [usize], mut x: usize) -> usize {
+        while p[x] != x {
+            p[x] = p[p[x]];
+            x = p[x];
+        }
+        x
+    }
+    for t in triangles {
+        for k in 1..3 {
+            let (a, b) = (
+                root(&mut parent, t[0] as usize),
+                root(&mut parent, t[k] as usize),
+            );
+            parent[a] = b;
+        }
+    }
+    let used: std::collections::HashSet<usize> = triangles
+        .iter()
+        .flatten()
+        .map(|&v| root(&mut parent, v as usize))
+        .collect();
+    used.len()
+}
+
 #[test]
 fn outfits_split_into_their_garments() {
     let (m, body, _) = setup();
@@ -42,6 +69,12 @@ fn outfits_split_into_their_garments() {
         vec![Upper, Lower]
     );
     assert!(c[0].1 > 2000 && c[1].1 > 2000, "{c:?}");
+    // The cut leaves no strip of the shirt's hem on the trousers' side (loose flaps the hands
+    // carried away): each garment is one connected surface.
+    let o = Outfit::load(&deepcloth::assets::outfit_path("male_casualsuit01"), &m).unwrap();
+    for g in o.split(&body) {
+        assert_eq!(surfaces(&g.triangles, g.vertices.len()), 1, "{}", g.name);
+    }
     // Overalls over a T-shirt.
     assert_eq!(
         kinds("male_worksuit01")
@@ -416,8 +449,9 @@ fn off_chart_hems_are_placed_on_the_chart_extended_past_its_border() {
         n += 1;
     }
     let (residual, on_border) = (1e3 * residual / n as f32, 1e3 * on_border / n as f32);
-    // Measured: 406 vertices, 0.26 mm left against 12.6 mm on the triangle.
-    assert!(n > 300, "{n} off-chart vertices");
+    // Measured: 248 vertices, 0.38 mm left against 14.1 mm on the triangle (406, 0.26 and
+    // 12.6 while the shirt's hem flaps by the hands went with the trousers).
+    assert!(n > 200, "{n} off-chart vertices");
     assert!(
         residual < 1.0 && on_border > 5.0 * residual,
         "{residual:.2} mm left, {on_border:.2} mm on the triangle"

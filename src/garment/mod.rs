@@ -3,6 +3,7 @@
 
 mod correspondence;
 mod coverage;
+mod cut_islands;
 mod cylindrical;
 mod kind;
 mod layer_order;

@@ -9,6 +9,7 @@ use crate::error::Place;
 use crate::garment::GarmentKind;
 use crate::garment::Mhclo;
 use crate::garment::coverage::{BodyLandmarks, LegCover, piece_cover};
+use crate::garment::cut_islands::absorb_cut_islands;
 use crate::io::read_obj;
 use crate::mesh::triangulate_polygon;
 use crate::{Error, Result};
@@ -260,7 +261,8 @@ impl Outfit {
     /// a loop round each leg makes trousers or shorts, or with the chest a jumpsuit; one loop
     /// round both legs makes a skirt. Only a piece that truly spans two garments is cut, at the
     /// waist: one with sleeves and legs (a one-piece suit) into a top and trousers, a dress into
-    /// a top and a skirt. Small pieces (belts, pockets, cuffs) go with the garment they sit on.
+    /// a top and a skirt. Small pieces (belts, pockets, cuffs) go with the garment they sit on,
+    /// and a strip a cut leaves on the wrong side (a hem below the waist) with its own garment.
     pub fn split_positions(&self, body: &ShapedBody, pos: &[Vec3]) -> Vec<Garment> {
         let s = &body.skeleton;
         let marks = BodyLandmarks::new(
@@ -340,7 +342,7 @@ impl Outfit {
         ];
         let mut out = Vec::new();
         // A triangle goes where most of its corners are (the first corner breaks a tie).
-        let tri_part: Vec<u8> = self
+        let mut tri_part: Vec<u8> = self
             .triangles
             .iter()
             .map(|t| {
@@ -348,6 +350,8 @@ impl Outfit {
                 if b == c { b } else { a }
             })
             .collect();
+        // A strip the waist cut left on the wrong side goes back to the garment it is sewn to.
+        absorb_cut_islands(&self.triangles, n, &mut tri_part);
         for p in 0..4u8 {
             let tris: Vec<usize> = (0..self.triangles.len())
                 .filter(|&t| tri_part[t] == p)

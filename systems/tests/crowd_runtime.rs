@@ -250,7 +250,7 @@ fn regenerate_mode_rebuilds_each_garment_from_its_posed_map() {
 /// Update on purpose only when the crowd's output is meant to change: run
 /// `cargo test --release --test crowd_runtime golden -- --nocapture` and paste the printed
 /// checksum here, saying in the commit why the output changed.
-const GOLDEN_CROWD_CHECKSUM: &str = "549ab04f88406fd6";
+const GOLDEN_CROWD_CHECKSUM: &str = "9ba090c77845aabd";
 
 #[test]
 fn golden_hash_of_the_crowds_vertex_buffers() {

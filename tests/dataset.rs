@@ -150,6 +150,37 @@ fn a_tiny_dataset_writes_reads_back_and_resumes() {
     std::fs::write(&victim, &bytes).unwrap();
     let (_, third) = generate(&recipe, &model, &out, &mut |_, _, _| {}).unwrap();
     assert_eq!((third.simulated, third.reused), (1, 3));
+    // A garment stored unlike the one prepared today (as after a change to the code that
+    // prepares it): its sequences are made again, the same bytes as a fresh run's.
+    let sequences_of_0: Vec<_> = manifest
+        .sequences
+        .iter()
+        .filter(|s| s.garment == 0)
+        .map(|s| {
+            let f = out.join(s.file.as_ref().unwrap());
+            (f.clone(), std::fs::read(f).unwrap())
+        })
+        .collect();
+    let garment_file = out.join(&manifest.garments[0].file);
+    let today = std::fs::read(&garment_file).unwrap();
+    let mut older = today.clone();
+    *older.last_mut().unwrap() ^= 0x01;
+    std::fs::write(&garment_file, &older).unwrap();
+    let (_, fourth) = generate(&recipe, &model, &out, &mut |_, _, _| {}).unwrap();
+    assert_eq!(
+        (fourth.simulated, fourth.stale, fourth.reused),
+        (2, 2, 2),
+        "garment 0's two sequences made again, garment 1's kept"
+    );
+    assert_eq!(std::fs::read(&garment_file).unwrap(), today);
+    for (f, bytes) in &sequences_of_0 {
+        assert_eq!(
+            &std::fs::read(f).unwrap(),
+            bytes,
+            "{} as before",
+            f.display()
+        );
+    }
     std::fs::remove_dir_all(out).ok();
 }
 

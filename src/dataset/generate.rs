@@ -7,7 +7,7 @@ use crate::dataset::Split;
 use crate::dataset::format::{
     DatasetManifest, FORMAT_VERSION, GarmentRecord, SequenceRecord, encode_garment,
 };
-use crate::dataset::jobs::{SequenceSlot, ShapeJobs};
+use crate::dataset::jobs::{SequenceSlot, ShapeJobs, forget_stale_sequences};
 use crate::dataset::{PlannedSequence, Sampling, spread_shapes};
 use crate::garment::BodySurface;
 use crate::garment::{GarmentMapping, expand_spec, prepare};
@@ -130,6 +130,9 @@ pub struct GenerateStats {
     pub simulated: usize,
     /// Sequences found complete from an earlier run.
     pub reused: usize,
+    /// Sequences an earlier run made of a garment prepared differently today (the code
+    /// changed in between), or of a layer simulated with one: forgotten and made again.
+    pub stale: usize,
     /// Sequences skipped (with a record of why).
     pub skipped: usize,
     /// Sequences left for a later run (the deadline passed before they started, or their
@@ -409,11 +412,31 @@ pub fn generate_within(
             }
         }
         let first_garment = manifest.garments.len();
-        for prep in &garments {
+        // A garment prepared today unlike the one an earlier run stored (the code changed in
+        // between) makes that run's sequences of it stale: they are simulated again.
+        // Their records go before the new garment is written, so that a run stopped in between
+        // cannot take them for finished.
+        let base = manifest.sequences.len();
+        let encoded: Vec<Vec<u8>> = garments
+            .iter()
+            .map(|prep| {
+                let corrs =
+                    (prep.mapping == GarmentMapping::Body).then_some(&prep.correspondences[..]);
+                encode_garment(&prep.rest, &prep.garment.triangles, corrs)
+            })
+            .collect();
+        let changed: Vec<bool> = encoded
+            .iter()
+            .enumerate()
+            .map(|(gi, bytes)| {
+                let file = out.join(format!("garments/{:04}.dcgar", first_garment + gi));
+                std::fs::read(file).is_ok_and(|old| &old != bytes)
+            })
+            .collect();
+        stats.stale += forget_stale_sequences(out, base, &wanted, &changed, &groups, &group_of)?;
+        for (prep, bytes) in garments.iter().zip(encoded) {
             let g_index = manifest.garments.len();
             let file = format!("garments/{g_index:04}.dcgar");
-            let corrs = (prep.mapping == GarmentMapping::Body).then_some(&prep.correspondences[..]);
-            let bytes = encode_garment(&prep.rest, &prep.garment.triangles, corrs);
             write_atomic(&out.join(&file), &bytes)?;
             manifest.garments.push(GarmentRecord {
                 name: format!("{}@shape{si}", prep.garment.name),
@@ -428,7 +451,6 @@ pub fn generate_within(
         }
         // One slot a wanted (garment, motion); finished ones from an earlier run are kept, the
         // others become jobs: a garment alone, or a real outfit's garments together.
-        let base = manifest.sequences.len();
         let mut slots: Vec<Option<SequenceRecord>> = vec![None; wanted.len()];
         let mut pending: Vec<Vec<SequenceSlot>> = Vec::new();
         let mut job_of: std::collections::HashMap<(usize, usize), usize> = Default::default();

@@ -16,6 +16,37 @@ use crate::sim::{DriveParams, simulate_clip};
 use glam::Vec3;
 use std::path::Path;
 
+/// Removes the records of the sequences of one shape an earlier run made of a garment that
+/// `changed` since (or of one simulated in layers with such a garment), so that they are
+/// simulated again; returns how many it removed. `wanted` is the shape's (garment, motion,
+/// split) slots, whose records are `sequences/{base + slot}.json` under `out`.
+pub(crate) fn forget_stale_sequences(
+    out: &Path,
+    base: usize,
+    wanted: &[(usize, usize, crate::dataset::Split)],
+    changed: &[bool],
+    groups: &[Vec<usize>],
+    group_of: &[Option<(usize, usize)>],
+) -> Result<usize> {
+    let mut removed = 0;
+    for (slot, &(gi, _, _)) in wanted.iter().enumerate() {
+        let stale = match group_of[gi] {
+            Some((k, _)) => groups[k].iter().any(|&g| changed[g]),
+            None => changed[gi],
+        };
+        if !stale {
+            continue;
+        }
+        let path = out.join(format!("sequences/{:05}.json", base + slot));
+        match std::fs::remove_file(&path) {
+            Ok(()) => removed += 1,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(crate::Error::io(&path, e)),
+        }
+    }
+    Ok(removed)
+}
+
 /// One sequence a job must produce: its slot in the shape's (garment, motion) grid, its
 /// garment and motion, and its record so far.
 #[derive(Debug, Clone)]

@@ -241,11 +241,12 @@ pub fn run(a: DatasetArgs) -> Result<()> {
     )?;
     bar.finish_and_clear();
     say!(
-        "wrote {} ({} garments, {} sequences: {} simulated, {} resumed, {} skipped, {} pending)",
+        "wrote {} ({} garments, {} sequences: {} simulated ({} of them again, their garment changed), {} resumed, {} skipped, {} pending)",
         a.out.join("manifest.json").display(),
         manifest.garments.len(),
         manifest.sequences.len(),
         stats.simulated,
+        stats.stale,
         stats.reused,
         stats.skipped,
         stats.pending

@@ -15,7 +15,10 @@ use std::path::PathBuf;
 pub struct ClipSource {
     /// Name in the manifest (the file stem).
     pub name: String,
-    /// Its file.
+    /// Its file. The manifest names a committed clip by its place in the repository
+    /// (`assets/poses/01_03.bvh`), so that the same recipe writes the same manifest wherever
+    /// the checkout lives; other paths are written as given.
+    #[serde(serialize_with = "serialize_clip_path")]
     pub path: PathBuf,
     /// Source frames.
     pub frames: usize,
@@ -23,6 +26,21 @@ pub struct ClipSource {
     pub frame_time: f32,
     /// sha256 of the file: the manifest keeps it, so that a model's data is known by content.
     pub sha256: String,
+}
+
+/// A committed clip's path relative to the repository, any other path as it is.
+fn repository_relative(path: &std::path::Path) -> PathBuf {
+    match path.strip_prefix(crate::assets::assets_dir()) {
+        Ok(rest) => std::path::Path::new("assets").join(rest),
+        Err(_) => path.to_path_buf(),
+    }
+}
+
+fn serialize_clip_path<S: serde::Serializer>(
+    path: &std::path::Path,
+    serializer: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    serde::Serialize::serialize(&repository_relative(path), serializer)
 }
 
 impl ClipSource {
@@ -214,6 +232,19 @@ pub fn spread_shapes(count: usize, seed: u64) -> Vec<MacroParams> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_committed_clip_is_named_by_its_place_in_the_repository() {
+        let committed = crate::assets::pose_clip_path("01_03");
+        assert_eq!(
+            repository_relative(&committed),
+            std::path::Path::new("assets/poses/01_03.bvh")
+        );
+        let json = serde_json::to_value(ClipSource::read(&committed).unwrap()).unwrap();
+        assert_eq!(json["path"], "assets/poses/01_03.bvh");
+        let shared = std::path::Path::new("../shared/data/motions/cmu-cc/002_03.bvh");
+        assert_eq!(repository_relative(shared), shared);
+    }
 
     fn clip(name: &str, frames: usize, sha: &str) -> ClipSource {
         ClipSource {

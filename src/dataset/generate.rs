@@ -501,7 +501,9 @@ pub fn generate_within(
             }
         }
         // The jobs run in parallel on rayon's pool (each simulation serial inside, the default);
-        // progress is reported from this thread as they finish.
+        // progress is reported from this thread as they finish. They are handed out one at a
+        // time as threads come free, longest first: a shape's batch then does not end on one
+        // core with an outfit simulation (8,000 vertices and more) still running.
         let shared = ShapeJobs {
             model,
             body: &body,
@@ -513,6 +515,7 @@ pub fn generate_within(
             params,
             out,
         };
+        pending.sort_by_key(|job| std::cmp::Reverse(shared.cost(job)));
         done += stats.reused - reused_before;
         reused_before = stats.reused;
         progress(done, total, "resumed");
@@ -520,33 +523,36 @@ pub fn generate_within(
         let results = std::thread::scope(|scope| -> Result<()> {
             let worker = scope.spawn(|| {
                 use rayon::prelude::*;
-                pending.into_par_iter().for_each_with(tx, |tx, job| {
-                    // Past the deadline or outside the splits asked for, a job is left for a
-                    // later run: no file, no record.
-                    if limits.leaves(job.iter().map(|s| s.record.split)) {
-                        let _ = tx.send(Ok(job
-                            .into_iter()
-                            .map(|s| {
-                                let mut rec = s.record;
-                                rec.skipped = Some(PENDING.into());
-                                (s.slot, rec, Outcome::Pending)
-                            })
-                            .collect()));
-                        return;
-                    }
-                    let _ = tx.send(shared.run(job).map(|v| {
-                        v.into_iter()
-                            .map(|(slot, rec, simulated)| {
-                                let o = if simulated {
-                                    Outcome::Simulated
-                                } else {
-                                    Outcome::Skipped
-                                };
-                                (slot, rec, o)
-                            })
-                            .collect()
-                    }));
-                });
+                pending
+                    .into_iter()
+                    .par_bridge()
+                    .for_each_with(tx, |tx, job| {
+                        // Past the deadline or outside the splits asked for, a job is left for a
+                        // later run: no file, no record.
+                        if limits.leaves(job.iter().map(|s| s.record.split)) {
+                            let _ = tx.send(Ok(job
+                                .into_iter()
+                                .map(|s| {
+                                    let mut rec = s.record;
+                                    rec.skipped = Some(PENDING.into());
+                                    (s.slot, rec, Outcome::Pending)
+                                })
+                                .collect()));
+                            return;
+                        }
+                        let _ = tx.send(shared.run(job).map(|v| {
+                            v.into_iter()
+                                .map(|(slot, rec, simulated)| {
+                                    let o = if simulated {
+                                        Outcome::Simulated
+                                    } else {
+                                        Outcome::Skipped
+                                    };
+                                    (slot, rec, o)
+                                })
+                                .collect()
+                        }));
+                    });
             });
             for finished in rx {
                 for (slot, rec, outcome) in finished? {

@@ -81,6 +81,21 @@ struct GarmentFrame {
 }
 
 impl ShapeJobs<'_> {
+    /// What a job costs, as garment vertices simulated: an outfit's garments are simulated
+    /// together, whichever of them the job's slots ask for.
+    pub fn cost(&self, slots: &[SequenceSlot]) -> usize {
+        let Some(first) = slots.first() else {
+            return 0;
+        };
+        match self.group_of[first.gi] {
+            Some((g, _)) => self.groups[g]
+                .iter()
+                .map(|&i| self.garments[i].rest.len())
+                .sum(),
+            None => self.garments[first.gi].rest.len(),
+        }
+    }
+
     /// Simulates the job (all `slots` share one motion, and one outfit if several) and writes
     /// its sequences: (slot, record, simulated rather than skipped) for each.
     pub fn run(&self, slots: Vec<SequenceSlot>) -> Result<Vec<(usize, SequenceRecord, bool)>> {

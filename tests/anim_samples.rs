@@ -37,6 +37,7 @@ fn a_sampled_dataset_gives_animnet_samples_that_read_back_to_its_frames() {
             ],
             random_share: 0.34,
             mirror_share: 0.0,
+            tempo: (1.0, 1.0),
         }),
     };
     let (manifest, stats) = generate(&recipe, &model, &out, &mut |_, _, _| {}).unwrap();

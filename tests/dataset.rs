@@ -21,6 +21,7 @@ fn a_tiny_dataset_writes_reads_back_and_resumes() {
                 path: deepcloth::assets::pose_clip_path("01_03"),
                 start: 900,
                 mirrored: false,
+                tempo: 1.0,
             },
             MotionSource::Random(0),
         ],

@@ -31,6 +31,9 @@ pub enum MotionSource {
         start: usize,
         /// Whether the window is played mirrored left to right (more motion from few clips).
         mirrored: bool,
+        /// How many times as fast the window is played (1: as recorded): the same poses at
+        /// other speeds give the cloth other dynamics.
+        tempo: f32,
     },
     /// The k-th random pose sequence (seeded key poses every half second, slerped).
     Random(usize),
@@ -38,16 +41,21 @@ pub enum MotionSource {
 
 impl MotionSource {
     /// The motion's name in the manifest: `01_01` (a window from frame 1), `01_01@600`,
-    /// `01_01~mirror@600` (mirrored), or `random:3`.
+    /// `01_01~mirror@600` (mirrored), `01_01~x1.25@600` (played 1.25 times as fast), or
+    /// `random:3`.
     pub fn name(&self) -> String {
         match self {
             MotionSource::Clip {
                 name,
                 start,
                 mirrored,
+                tempo,
                 ..
             } => {
-                let side = if *mirrored { "~mirror" } else { "" };
+                let mut side = if *mirrored { "~mirror" } else { "" }.to_string();
+                if *tempo != 1.0 {
+                    side += &format!("~x{tempo:.2}");
+                }
                 let at = if *start > 1 {
                     format!("@{start}")
                 } else {
@@ -281,6 +289,9 @@ pub fn generate_within(
         if s.mirror_share > 0.0 {
             recipe_json["sampling"]["mirror_share"] = serde_json::json!(s.mirror_share);
         }
+        if s.tempo != (1.0, 1.0) {
+            recipe_json["sampling"]["tempo"] = serde_json::json!([s.tempo.0, s.tempo.1]);
+        }
     }
     let mut manifest = DatasetManifest {
         format_version: FORMAT_VERSION,
@@ -365,6 +376,7 @@ pub fn generate_within(
                     path,
                     start,
                     mirrored,
+                    tempo,
                     ..
                 } => {
                     if !retargeted.contains_key(path.as_path()) {
@@ -376,6 +388,7 @@ pub fn generate_within(
                     // cgspeed frame 0 is a T-pose: windows start at frame 1 or later.
                     c.poses
                         .drain(..(*start).max(1).min(c.poses.len().saturating_sub(1)));
+                    let c = c.at_tempo(*tempo);
                     if *mirrored {
                         c.mirrored(&body.skeleton)?
                     } else {
@@ -606,6 +619,7 @@ mod tests {
             path: "x.bvh".into(),
             start,
             mirrored: false,
+            tempo: 1.0,
         };
         assert_eq!(clip("01_01", 1).name(), "01_01");
         assert_eq!(clip("01_01", 877).name(), "01_01@877");
@@ -614,9 +628,18 @@ mod tests {
             path: "x.bvh".into(),
             start,
             mirrored: true,
+            tempo: 1.0,
         };
         assert_eq!(mirrored(1).name(), "01_01~mirror");
         assert_eq!(mirrored(877).name(), "01_01~mirror@877");
+        let faster = MotionSource::Clip {
+            name: "01_01".into(),
+            path: "x.bvh".into(),
+            start: 877,
+            mirrored: true,
+            tempo: 1.25,
+        };
+        assert_eq!(faster.name(), "01_01~mirror~x1.25@877");
         // A mirrored window of the test clip is still the test clip.
         assert!(
             MotionSource::Clip {
@@ -624,6 +647,7 @@ mod tests {
                 path: "x.bvh".into(),
                 start: 5,
                 mirrored: true,
+                tempo: 0.8,
             }
             .is_evaluation_clip()
         );
@@ -646,6 +670,7 @@ mod tests {
             path: path.into(),
             start: 1,
             mirrored: false,
+            tempo: 1.0,
         };
         assert!(clip("walk_renamed", &copy).is_evaluation_clip());
         assert!(!clip("other", &other).is_evaluation_clip());

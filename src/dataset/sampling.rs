@@ -78,6 +78,10 @@ pub struct Sampling {
     /// its own, so that a recipe with mirroring holds the same garments, shapes and windows
     /// (and the same test split) as the one without: the two differ in the mirroring alone.
     pub mirror_share: f32,
+    /// Range `(slowest, fastest)` of the tempo training clip windows are played at, drawn
+    /// log-uniformly (rounded to 0.01) from a stream of its own; `(1, 1)` plays them as
+    /// recorded. Test windows are always played as recorded.
+    pub tempo: (f32, f32),
 }
 
 /// One sequence of the sampled recipe.
@@ -139,16 +143,26 @@ impl Sampling {
                 self.mirror_share
             )));
         }
+        let (slowest, fastest) = self.tempo;
+        if !(slowest > 0.0 && slowest <= fastest && fastest <= 4.0) {
+            return Err(Error::InvalidArgument(format!(
+                "the tempo range is {slowest}..{fastest}, not within 0..4 from slowest to fastest"
+            )));
+        }
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5A3D_1E5B);
         let mut mirror_rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x3D1B_0A77);
-        let window = |rng: &mut rand_chacha::ChaCha8Rng, c: &ClipSource| {
-            let need = ((frames as f32 / 30.0) / c.frame_time.max(1e-6)).ceil() as usize + 1;
+        let mut tempo_rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x7E3F_0C21);
+        // A window played faster spans more of its clip.
+        let window = |rng: &mut rand_chacha::ChaCha8Rng, c: &ClipSource, tempo: f32| {
+            let need =
+                ((frames as f32 / 30.0) * tempo / c.frame_time.max(1e-6)).ceil() as usize + 1;
             let last = c.frames.saturating_sub(need).max(1);
             MotionSource::Clip {
                 name: c.name.clone(),
                 path: c.path.clone(),
                 start: rng.random_range(1..=last),
                 mirrored: false,
+                tempo,
             }
         };
         let mut plan = Vec::with_capacity(self.samples + self.test_samples);
@@ -159,7 +173,13 @@ impl Sampling {
                 MotionSource::Random(k)
             } else {
                 let c = &self.train_clips[rng.random_range(0..self.train_clips.len())];
-                let mut w = window(&mut rng, c);
+                let tempo = if slowest == fastest {
+                    slowest
+                } else {
+                    let u: f32 = tempo_rng.random();
+                    (slowest * (fastest / slowest).powf(u) * 100.0).round() / 100.0
+                };
+                let mut w = window(&mut rng, c, tempo);
                 if let MotionSource::Clip { mirrored, .. } = &mut w {
                     *mirrored = mirror_rng.random::<f32>() < self.mirror_share;
                 }
@@ -184,7 +204,7 @@ impl Sampling {
             plan.push(PlannedSequence {
                 unit,
                 shape,
-                motion: window(&mut rng, c),
+                motion: window(&mut rng, c, 1.0),
                 split: Split::Test,
             });
         }
@@ -270,6 +290,7 @@ mod tests {
             test_clips: vec![clip("t", 300, "3")],
             random_share: random,
             mirror_share: 0.0,
+            tempo: (1.0, 1.0),
         }
     }
 
@@ -357,6 +378,56 @@ mod tests {
             "{n} of {clips} clip windows mirrored"
         );
         s.mirror_share = 1.5;
+        assert!(s.plan(5, 4, 30, 7).is_err());
+    }
+
+    #[test]
+    fn a_tempo_range_plays_training_windows_faster_or_slower_and_keeps_them_in_their_clip() {
+        let mut s = sampling(
+            300,
+            30,
+            vec![clip("a", 400, "1"), clip("b", 900, "2")],
+            0.15,
+        );
+        let plain = s.plan(5, 4, 30, 7).unwrap();
+        s.tempo = (0.7, 1.6);
+        let faster = s.plan(5, 4, 30, 7).unwrap();
+        let tempo = |p: &PlannedSequence| match p.motion {
+            MotionSource::Clip { tempo, .. } => Some(tempo),
+            MotionSource::Random(_) => None,
+        };
+        let mut tempos = Vec::new();
+        for (a, b) in plain.iter().zip(&faster) {
+            // Garments, shapes, splits and which sequences are random stay as they were.
+            assert_eq!((a.unit, a.shape, a.split), (b.unit, b.shape, b.split));
+            assert_eq!(tempo(a).is_some(), tempo(b).is_some());
+            assert!(tempo(a).is_none_or(|t| t == 1.0));
+            if let MotionSource::Clip {
+                name, start, tempo, ..
+            } = &b.motion
+            {
+                let frames = if name == "a" { 400 } else { 900 };
+                let span = (60.0 * tempo).ceil() as usize + 1;
+                assert!(*start >= 1 && start + span <= frames, "{b:?}");
+                assert_eq!((*tempo * 100.0).round() / 100.0, *tempo);
+                if b.split == Split::Test {
+                    assert_eq!(*tempo, 1.0, "test windows are played as recorded");
+                } else {
+                    tempos.push(*tempo);
+                }
+            }
+        }
+        assert!(tempos.iter().all(|t| (0.7..=1.6).contains(t)));
+        let below = tempos.iter().filter(|&&t| t < 1.0).count();
+        // log-uniform: ln(1/0.7) / ln(1.6/0.7) = 43 % below 1.
+        assert!(
+            (tempos.len() * 3 / 10..tempos.len() * 6 / 10).contains(&below),
+            "{below} of {} slower",
+            tempos.len()
+        );
+        s.tempo = (1.2, 1.0);
+        assert!(s.plan(5, 4, 30, 7).is_err());
+        s.tempo = (0.0, 1.0);
         assert!(s.plan(5, 4, 30, 7).is_err());
     }
 

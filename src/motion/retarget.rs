@@ -545,6 +545,25 @@ impl RetargetedClip {
         self.poses[i].interpolate(&self.poses[j], (x - i as f64) as f32)
     }
 
+    /// The clip played `tempo` times as fast (0.5: half speed), resampled at its own frame
+    /// time, so that a simulation steps it at the rate it steps the clip (a scaled frame time
+    /// would not divide the output frames evenly). Its poses are the clip's slerped at
+    /// `k * tempo` frames; it ends at the clip's last frame or before.
+    pub fn at_tempo(&self, tempo: f32) -> RetargetedClip {
+        if tempo == 1.0 || self.poses.len() < 2 {
+            return self.clone();
+        }
+        let tempo = tempo.max(1e-3) as f64;
+        let count = ((self.poses.len() - 1) as f64 / tempo).floor() as usize + 1;
+        let ft = self.frame_time as f64;
+        RetargetedClip {
+            poses: (0..count)
+                .map(|k| self.sample(k as f64 * tempo * ft))
+                .collect(),
+            frame_time: self.frame_time,
+        }
+    }
+
     /// Plays the clip at time `t` (seconds from its start): looping, it starts over at its end;
     /// not looping, it holds its last pose and reports itself closed past its end.
     pub fn play(&self, t: f64, looping: bool) -> (Pose, StreamState) {
@@ -579,5 +598,33 @@ mod tests {
         assert_eq!(x(clip.play(0.5, false)), (1.0, StreamState::Live));
         assert_eq!(x(clip.play(1.25, true)), (0.5, StreamState::Live));
         assert_eq!(x(clip.play(1.25, false)), (2.0, StreamState::Closed));
+    }
+
+    #[test]
+    fn a_clip_at_another_tempo_keeps_its_frame_time_and_samples_the_motion_faster() {
+        let clip = RetargetedClip {
+            poses: (0..7)
+                .map(|k| Pose {
+                    root_translation: Vec3::X * k as f32,
+                    ..Pose::rest(1)
+                })
+                .collect(),
+            frame_time: 0.1,
+        };
+        let xs = |c: &RetargetedClip| {
+            c.poses
+                .iter()
+                .map(|p| p.root_translation.x)
+                .collect::<Vec<_>>()
+        };
+        let fast = clip.at_tempo(2.0);
+        assert_eq!(fast.frame_time, 0.1);
+        assert_eq!(xs(&fast), vec![0.0, 2.0, 4.0, 6.0]);
+        let slow = clip.at_tempo(0.5);
+        assert_eq!(xs(&slow).len(), 13);
+        assert!((slow.poses[3].root_translation.x - 1.5).abs() < 1e-6);
+        assert_eq!(xs(&clip.at_tempo(1.0)), xs(&clip));
+        // 1.5 times as fast: five frames cover the clip's six intervals.
+        assert_eq!(xs(&clip.at_tempo(1.5)), vec![0.0, 1.5, 3.0, 4.5, 6.0]);
     }
 }

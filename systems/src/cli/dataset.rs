@@ -43,6 +43,11 @@ pub struct DatasetArgs {
     /// windows; test windows are never mirrored).
     #[arg(long, default_value_t = 0.0)]
     pub mirror_share: f32,
+    /// With `--sample`: the tempo training clip windows are played at, `SLOWEST,FASTEST`
+    /// (drawn log-uniformly apart from the rest of the plan) or one value; test windows are
+    /// played as recorded.
+    #[arg(long, default_value = "1")]
+    pub tempo: String,
     /// Windows of `--frames` frames taken from each clip, spread evenly over it (1: its start).
     #[arg(long, default_value_t = 1)]
     pub windows: usize,
@@ -136,6 +141,24 @@ fn clip_files(list: &str) -> Result<Vec<PathBuf>> {
     Ok(out)
 }
 
+/// `--tempo`: `SLOWEST,FASTEST` or one value for both.
+fn parse_tempo(text: &str) -> Result<(f32, f32)> {
+    let bad = || {
+        deepcloth::Error::InvalidArgument(format!(
+            "--tempo {text}: want SLOWEST,FASTEST or one number, e.g. 0.7,1.5"
+        ))
+    };
+    let values = text
+        .split(',')
+        .map(|v| v.trim().parse::<f32>().map_err(|_| bad()))
+        .collect::<Result<Vec<f32>>>()?;
+    match values[..] {
+        [t] => Ok((t, t)),
+        [a, b] => Ok((a, b)),
+        _ => Err(bad()),
+    }
+}
+
 /// Runs `dataset`.
 pub fn run(a: DatasetArgs) -> Result<()> {
     if a.frames == 0 {
@@ -169,6 +192,7 @@ pub fn run(a: DatasetArgs) -> Result<()> {
                 test_clips,
                 random_share: a.random_share,
                 mirror_share: a.mirror_share,
+                tempo: parse_tempo(&a.tempo)?,
             })
         }
         None => None,
@@ -196,6 +220,7 @@ pub fn run(a: DatasetArgs) -> Result<()> {
                 path: path.clone(),
                 start,
                 mirrored: false,
+                tempo: 1.0,
             });
         }
     }
@@ -329,6 +354,15 @@ mod tests {
             "./deepcloth dataset --out runs/d --garments real --splits test --seed 4 --minutes=5",
         ] {
             assert_eq!(recipe_command(argv(called)), recorded, "{called}");
+        }
+    }
+
+    #[test]
+    fn a_tempo_is_one_value_or_a_range() {
+        assert_eq!(parse_tempo("1").unwrap(), (1.0, 1.0));
+        assert_eq!(parse_tempo("0.7, 1.5").unwrap(), (0.7, 1.5));
+        for bad in ["", "fast", "0.5,1,2"] {
+            assert!(parse_tempo(bad).is_err(), "{bad}");
         }
     }
 }

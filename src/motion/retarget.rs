@@ -549,9 +549,9 @@ impl RetargetedClip {
     /// time, so that a simulation steps it at the rate it steps the clip (a scaled frame time
     /// would not divide the output frames evenly). Its poses are the clip's slerped at
     /// `k * tempo` frames; it ends at the clip's last frame or before.
-    pub fn at_tempo(&self, tempo: f32) -> RetargetedClip {
+    pub fn at_tempo(self, tempo: f32) -> RetargetedClip {
         if tempo == 1.0 || self.poses.len() < 2 {
-            return self.clone();
+            return self;
         }
         let tempo = tempo.max(1e-3) as f64;
         let count = ((self.poses.len() - 1) as f64 / tempo).floor() as usize + 1;
@@ -617,14 +617,17 @@ mod tests {
                 .map(|p| p.root_translation.x)
                 .collect::<Vec<_>>()
         };
-        let fast = clip.at_tempo(2.0);
+        let fast = clip.clone().at_tempo(2.0);
         assert_eq!(fast.frame_time, 0.1);
         assert_eq!(xs(&fast), vec![0.0, 2.0, 4.0, 6.0]);
-        let slow = clip.at_tempo(0.5);
+        let slow = clip.clone().at_tempo(0.5);
         assert_eq!(xs(&slow).len(), 13);
         assert!((slow.poses[3].root_translation.x - 1.5).abs() < 1e-6);
-        assert_eq!(xs(&clip.at_tempo(1.0)), xs(&clip));
+        assert_eq!(xs(&clip.clone().at_tempo(1.0)), xs(&clip));
         // 1.5 times as fast: five frames cover the clip's six intervals.
-        assert_eq!(xs(&clip.at_tempo(1.5)), vec![0.0, 1.5, 3.0, 4.5, 6.0]);
+        assert_eq!(
+            xs(&clip.clone().at_tempo(1.5)),
+            vec![0.0, 1.5, 3.0, 4.5, 6.0]
+        );
     }
 }

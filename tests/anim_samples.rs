@@ -213,7 +213,7 @@ fn motion_maps_are_the_root_frame_velocity_of_the_body_surface() {
     let before: Vec<Vec3> = now.iter().map(|p| *p - Vec3::X * 0.1).collect();
     let older: Vec<Vec3> = now.iter().map(|p| *p - Vec3::X * 0.2).collect();
     let heading = Quat::from_rotation_y(std::f32::consts::FRAC_PI_2);
-    let maps = raster.render_motion(&now, &[&before, &older], heading);
+    let maps = raster.render_motion(&now, &[&before, &older], &MOTION_LAGS_S, heading);
     let n = 64 * 64;
     assert_eq!(maps.len(), MOTION_CHANNELS * n);
     let expect = [0.1 / MOTION_LAGS_S[0], 0.2 / MOTION_LAGS_S[1]].map(|v| v / VELOCITY_SCALE_MPS);
@@ -241,7 +241,7 @@ fn motion_maps_are_the_root_frame_velocity_of_the_body_surface() {
         let p: Vec<Vec3> = now.iter().map(|p| *p - Vec3::X * d).collect();
         history.push(k as f64 / 30.0, &p);
     }
-    let from_history = history.motion(&raster, heading);
+    let from_history = history.motion(&raster, heading, &MOTION_LAGS_S);
     let linear = [0.05 / MOTION_LAGS_S[0], 0.2 / MOTION_LAGS_S[1]].map(|v| v / VELOCITY_SCALE_MPS);
     for t in (0..n).filter(|&t| raster.plan.coverage[t] == 1) {
         for (lag, e) in linear.iter().enumerate() {

@@ -41,10 +41,13 @@ pub struct AnimNetConfig {
     /// more than their FLOPs, so 2 is about 3.5 times as fast at the same widths (BENCHMARKS.md).
     #[config(default = 1)]
     pub stem_stride: usize,
-    /// The body input carries its motion maps after its normals
-    /// (`deepcloth::uv::MOTION_CHANNELS` more channels), for dynamics.
+    /// The body input carries its motion maps after its normals (three channels a lag of
+    /// `motion_lag_frames`), for dynamics.
     #[config(default = false)]
     pub motion: bool,
+    /// Lags of the motion maps, frames at 30 fps (`deepcloth::uv::MOTION_LAGS_S` by default).
+    #[config(default = "vec![1, 4]")]
+    pub motion_lag_frames: Vec<usize>,
     /// The body input carries the posed body's position map after its normals (before any
     /// motion maps; `deepcloth::uv::POSITION_CHANNELS` more channels), so the network sees
     /// where each body point is, not only which way it faces.
@@ -64,7 +67,19 @@ impl AnimNetConfig {
     pub fn body_channels(&self) -> usize {
         BODY_CHANNELS
             + if self.positions { POSITION_CHANNELS } else { 0 }
-            + if self.motion { MOTION_CHANNELS } else { 0 }
+            + if self.motion {
+                3 * self.motion_lag_frames.len()
+            } else {
+                0
+            }
+    }
+
+    /// Lags of the motion maps, seconds.
+    pub fn motion_lags_s(&self) -> Vec<f32> {
+        self.motion_lag_frames
+            .iter()
+            .map(|&f| f as f32 / 30.0)
+            .collect()
     }
 
     /// `data` opened with the body inputs this network reads.
@@ -72,7 +87,9 @@ impl AnimNetConfig {
         &self,
         data: deepcloth::dataset::AnimDataset<'m>,
     ) -> deepcloth::dataset::AnimDataset<'m> {
-        data.with_motion(self.motion).with_positions(self.positions)
+        data.with_motion(self.motion)
+            .with_motion_lags(&self.motion_lags_s())
+            .with_positions(self.positions)
     }
 
     /// Why `data` does not give the body inputs this network reads, if it does not.
@@ -80,16 +97,21 @@ impl AnimNetConfig {
         &self,
         data: &deepcloth::dataset::AnimDataset<'_>,
     ) -> Option<String> {
-        (data.motion() != self.motion || data.positions() != self.positions).then(|| {
-            format!(
-                "{}: opened with motion maps {} and position maps {}, the network reads them {} and {}",
-                data.dir.display(),
-                data.motion(),
-                data.positions(),
-                self.motion,
-                self.positions
-            )
-        })
+        let lags_differ = self.motion && data.motion_lags() != self.motion_lags_s().as_slice();
+        (data.motion() != self.motion || data.positions() != self.positions || lags_differ).then(
+            || {
+                format!(
+                    "{}: opened with motion maps {} (lags {:?} s) and position maps {}, the network reads them {} (lags {:?} s) and {}",
+                    data.dir.display(),
+                    data.motion(),
+                    data.motion_lags(),
+                    data.positions(),
+                    self.motion,
+                    self.motion_lags_s(),
+                    self.positions
+                )
+            },
+        )
     }
 
     /// Input channels: the rest map, the body input, and the skinned shifts when residual.
@@ -105,9 +127,12 @@ impl AnimNetConfig {
             || self.garment_channels < 2
             || self.stem == 0
             || !(self.stem_stride == 1 || self.stem_stride == 2)
+            || (self.motion
+                && (self.motion_lag_frames.is_empty() || self.motion_lag_frames.contains(&0)))
         {
             return Err(format!(
-                "AnimNet config {self:?}: empty widths, zero sizes or a stem stride not 1 or 2"
+                "AnimNet config {self:?}: empty widths, zero sizes, a stem stride not 1 or 2, \
+                 or motion maps without lags or with a zero lag"
             ));
         }
         if !self.res.is_power_of_two()
@@ -305,6 +330,23 @@ mod tests {
         assert_eq!(
             moving.input_channels(),
             cfg.input_channels() + MOTION_CHANNELS + POSITION_CHANNELS
+        );
+        let longer = moving.clone().with_motion_lag_frames(vec![1, 4, 12]);
+        assert_eq!(longer.input_channels(), moving.input_channels() + 3);
+        assert_eq!(longer.motion_lags_s()[2], 12.0 / 30.0);
+        assert!(
+            moving
+                .clone()
+                .with_motion_lag_frames(vec![])
+                .validate()
+                .is_err()
+        );
+        assert!(
+            moving
+                .clone()
+                .with_motion_lag_frames(vec![0, 4])
+                .validate()
+                .is_err()
         );
         let bm = Tensor::<4>::random(
             [2, moving.body_channels(), 16, 16],

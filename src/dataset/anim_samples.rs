@@ -7,7 +7,7 @@
 //!
 //! With positions on ([`AnimDataset::with_positions`]) the body input also carries the posed
 //! body's position map (`crate::uv::position_channels`); with motion on
-//! ([`AnimDataset::with_motion`]), after it, its motion maps (`crate::uv::MOTION_LAGS_S`), from
+//! ([`AnimDataset::with_motion`]), after it, its motion maps (at `crate::uv::MOTION_LAGS_S` or the lags it is given), from
 //! the stored poses before the frame.
 //!
 //! Each garment is prepared again from its name on its body (the generator's own path) and
@@ -100,6 +100,8 @@ pub struct AnimDataset<'m> {
     /// Garments whose sequences are left out: [`set_aside_changed`](Self::set_aside_changed).
     set_aside: std::collections::HashSet<usize>,
     motion: bool,
+    /// Lags of the motion maps, seconds.
+    motion_lags_s: Vec<f32>,
     positions: bool,
 }
 
@@ -159,6 +161,7 @@ impl<'m> AnimDataset<'m> {
             garments: HashMap::new(),
             set_aside: Default::default(),
             motion: false,
+            motion_lags_s: MOTION_LAGS_S.to_vec(),
             positions: false,
         })
     }
@@ -172,6 +175,17 @@ impl<'m> AnimDataset<'m> {
     /// Whether samples carry the body's motion maps.
     pub fn motion(&self) -> bool {
         self.motion
+    }
+
+    /// The same dataset with motion maps at these lags (seconds) when it has motion maps.
+    pub fn with_motion_lags(mut self, lags_s: &[f32]) -> Self {
+        self.motion_lags_s = lags_s.to_vec();
+        self
+    }
+
+    /// Lags of the motion maps, seconds.
+    pub fn motion_lags(&self) -> &[f32] {
+        &self.motion_lags_s
     }
 
     /// The same dataset with the posed body's position map in each sample's body input, or
@@ -422,7 +436,7 @@ impl<'m> AnimDataset<'m> {
         })
     }
 
-    /// The body's motion maps at `frame`, from the stored poses `MOTION_LAGS_S` before it
+    /// The body's motion maps at `frame`, from the stored poses its lags before it
     /// (clamped to the sequence's first frame, as the runtime's history is to its oldest).
     fn motion_maps(
         &self,
@@ -431,8 +445,8 @@ impl<'m> AnimDataset<'m> {
         frame: usize,
         posed: &PosedBody,
     ) -> Result<Vec<f32>> {
-        let mut earlier = Vec::with_capacity(MOTION_LAGS_S.len());
-        for lag in MOTION_LAGS_S {
+        let mut earlier = Vec::with_capacity(self.motion_lags_s.len());
+        for &lag in &self.motion_lags_s {
             let back = ((lag * seq.fps).round() as usize).max(1);
             let then = body.pose(
                 &seq.poses[frame.saturating_sub(back)],
@@ -445,6 +459,7 @@ impl<'m> AnimDataset<'m> {
         Ok(self.raster.render_motion(
             posed.mesh_positions(self.model, MeshId::Body),
             &refs,
+            &self.motion_lags_s,
             heading,
         ))
     }

@@ -1,7 +1,8 @@
 //! The body's motion as maps, for a network that should see dynamics (cloth lags behind a
 //! moving body and swings after it stops): per texel, the body surface's mean velocity over
-//! each of [`MOTION_LAGS_S`], in the current root frame (so walking forward shows as wind
-//! from the front). Two lags give velocity and, by their difference, acceleration.
+//! each of a few lags ([`MOTION_LAGS_S`] unless a network asks for others), in the current root
+//! frame (so walking forward shows as wind from the front). Two lags give velocity and, by their
+//! difference, acceleration; a longer one tells how the body moved while the cloth swung.
 //!
 //! Training reads earlier stored frames; the runtime keeps a short [`BodyHistory`]. Both clamp
 //! at the start of the motion to the oldest frame they have while dividing by the full lag, so
@@ -11,24 +12,31 @@ use crate::uv::BodyUvRaster;
 use glam::{Quat, Vec3};
 use std::collections::VecDeque;
 
-/// How far back the earlier body positions are taken, seconds (one and four frames at 30 fps).
+/// How far back the earlier body positions are taken by default, seconds (one and four frames
+/// at 30 fps).
 pub const MOTION_LAGS_S: [f32; 2] = [1.0 / 30.0, 4.0 / 30.0];
 /// Metres a second a unit of a velocity channel.
 pub const VELOCITY_SCALE_MPS: f32 = 2.0;
-/// Channels of the motion maps: a root-frame velocity a lag.
+/// Channels of the default motion maps: a root-frame velocity a lag.
 pub const MOTION_CHANNELS: usize = 3 * MOTION_LAGS_S.len();
 
 impl BodyUvRaster {
-    /// Planar `[MOTION_CHANNELS, R, R]` motion maps: for each lag `i`, the root-frame velocity
-    /// `(now - earlier[i]) / MOTION_LAGS_S[i]` of the body surface per texel, in
-    /// [`VELOCITY_SCALE_MPS`] units. `now` and `earlier` are world positions of the body mesh's
-    /// vertices; `heading` is the current root frame's. Empty texels hold zero.
-    pub fn render_motion(&self, now: &[Vec3], earlier: &[&[Vec3]], heading: Quat) -> Vec<f32> {
+    /// Planar `[3 * lags_s.len(), R, R]` motion maps: for each lag `i`, the root-frame
+    /// velocity `(now - earlier[i]) / lags_s[i]` of the body surface per texel, in
+    /// [`VELOCITY_SCALE_MPS`] units. `now` and `earlier` (one a lag) are world positions of the
+    /// body mesh's vertices; `heading` is the current root frame's. Empty texels hold zero.
+    pub fn render_motion(
+        &self,
+        now: &[Vec3],
+        earlier: &[&[Vec3]],
+        lags_s: &[f32],
+        heading: Quat,
+    ) -> Vec<f32> {
         let n = self.plan.res * self.plan.res;
         let mut out = vec![0.0; 3 * n * earlier.len()];
         let inv = heading.inverse();
         for (i, before) in earlier.iter().enumerate() {
-            let lag = MOTION_LAGS_S.get(i).copied().unwrap_or(MOTION_LAGS_S[0]);
+            let lag = lags_s.get(i).copied().unwrap_or(MOTION_LAGS_S[0]);
             let k = 1.0 / (lag * VELOCITY_SCALE_MPS);
             let base = 3 * n * i;
             for s in &self.plan.samples {
@@ -50,12 +58,29 @@ impl BodyUvRaster {
 
 /// A body's recent surface positions (world frame, body mesh vertices) with their times, as the
 /// runtime sees them frame by frame.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct BodyHistory {
     frames: VecDeque<(f64, Vec<Vec3>)>,
+    /// Seconds of history kept: the longest lag read.
+    horizon_s: f64,
+}
+
+impl Default for BodyHistory {
+    /// A history for the default lags.
+    fn default() -> Self {
+        Self::new(MOTION_LAGS_S[MOTION_LAGS_S.len() - 1])
+    }
 }
 
 impl BodyHistory {
+    /// An empty history that keeps `longest_lag_s` seconds.
+    pub fn new(longest_lag_s: f32) -> Self {
+        BodyHistory {
+            frames: VecDeque::new(),
+            horizon_s: longest_lag_s.max(0.0) as f64,
+        }
+    }
+
     /// Records the body at time `t` (seconds, increasing). Frames older than the longest lag
     /// are dropped, keeping one beyond it to interpolate from.
     pub fn push(&mut self, t: f64, positions: &[Vec3]) {
@@ -64,7 +89,7 @@ impl BodyHistory {
             self.frames.clear();
         }
         self.frames.push_back((t, positions.to_vec()));
-        let horizon = t - MOTION_LAGS_S[MOTION_LAGS_S.len() - 1] as f64;
+        let horizon = t - self.horizon_s;
         while self.frames.len() > 2 && self.frames[1].0 <= horizon {
             self.frames.pop_front();
         }
@@ -97,19 +122,20 @@ impl BodyHistory {
         Some(a.iter().zip(b).map(|(p, q)| p.lerp(*q, w)).collect())
     }
 
-    /// The motion maps of the newest frame (see [`BodyUvRaster::render_motion`]), zero when
-    /// the history is empty.
-    pub fn motion(&self, raster: &BodyUvRaster, heading: Quat) -> Vec<f32> {
+    /// The motion maps of the newest frame at `lags_s` (see
+    /// [`BodyUvRaster::render_motion`]; lags past the history's horizon read its oldest frame),
+    /// zero when the history is empty.
+    pub fn motion(&self, raster: &BodyUvRaster, heading: Quat, lags_s: &[f32]) -> Vec<f32> {
         let n = raster.plan.res * raster.plan.res;
         let Some((now_t, now)) = self.frames.back() else {
-            return vec![0.0; MOTION_CHANNELS * n];
+            return vec![0.0; 3 * lags_s.len() * n];
         };
-        let earlier: Vec<Vec<Vec3>> = MOTION_LAGS_S
+        let earlier: Vec<Vec<Vec3>> = lags_s
             .iter()
             .map(|&lag| self.at(now_t - lag as f64).expect("not empty"))
             .collect();
         let refs: Vec<&[Vec3]> = earlier.iter().map(Vec::as_slice).collect();
-        raster.render_motion(now, &refs, heading)
+        raster.render_motion(now, &refs, lags_s, heading)
     }
 }
 
@@ -135,6 +161,25 @@ mod tests {
             h.at(-1.0).unwrap()[0],
             Vec3::ONE,
             "clamped to the oldest frame"
+        );
+    }
+
+    #[test]
+    fn a_longer_lag_keeps_a_longer_history() {
+        let mut short = BodyHistory::default();
+        let mut long = BodyHistory::new(12.0 / 30.0);
+        for f in 0..30 {
+            let t = f as f64 / 30.0;
+            short.push(t, &[Vec3::splat(f as f32)]);
+            long.push(t, &[Vec3::splat(f as f32)]);
+        }
+        // Now 29/30 s: the long history still holds frame 17 exactly.
+        assert!((long.at(17.0 / 30.0).unwrap()[0].x - 17.0).abs() < 1e-4);
+        assert!(
+            short.len() <= 6 && long.len() >= 13,
+            "{} {}",
+            short.len(),
+            long.len()
         );
     }
 }

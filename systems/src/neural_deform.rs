@@ -41,6 +41,9 @@ pub struct NeuralDeformer {
     garments: HashMap<Entity, GarmentCache>,
     /// Each body's clock and recent surface, when a model reads motion.
     history: HashMap<Entity, (f64, BodyHistory)>,
+    /// Every lag a model reads motion maps at, frames at 30 fps, sorted: the maps are rendered
+    /// once a body at all of them, and each model takes its own.
+    motion_lag_frames: Vec<usize>,
     raster: Option<BodyUvRaster>,
     /// The share of a garment's last residual kept each frame, by garment kind (0: none).
     smooth: ResidualSmoothing,
@@ -85,10 +88,18 @@ impl NeuralDeformer {
             let kind = m.run.data.garment_kind()?;
             out.push((m, encoding, kind));
         }
+        let mut motion_lag_frames: Vec<usize> = out
+            .iter()
+            .filter(|(m, _, _)| m.run.net.motion)
+            .flat_map(|(m, _, _)| m.run.net.motion_lag_frames.iter().copied())
+            .collect();
+        motion_lag_frames.sort_unstable();
+        motion_lag_frames.dedup();
         Ok(NeuralDeformer {
             models: out,
             garments: HashMap::new(),
             history: HashMap::new(),
+            motion_lag_frames,
             raster: None,
             smooth: ResidualSmoothing::uniform(0.0),
             phases: Default::default(),
@@ -160,16 +171,25 @@ impl NeuralDeformer {
             self.raster = Some(BodyUvRaster::new(first.model, r));
         }
         let raster = self.raster.as_ref().expect("made above");
+        let lags_s: Vec<f32> = self
+            .motion_lag_frames
+            .iter()
+            .map(|&f| f as f32 / 30.0)
+            .collect();
+        let longest = lags_s.last().copied().unwrap_or(0.0);
         let mut seen: HashMap<Entity, Vec<f32>> = HashMap::new();
         for f in picked {
             if seen.contains_key(&f.body_entity) {
                 continue;
             }
-            let (clock, history) = self.history.entry(f.body_entity).or_default();
+            let (clock, history) = self
+                .history
+                .entry(f.body_entity)
+                .or_insert_with(|| (0.0, BodyHistory::new(longest)));
             *clock += f.dt as f64;
             history.push(*clock, f.posed.mesh_positions(f.model, MeshId::Body));
             let heading = f.posed.root.heading;
-            seen.insert(f.body_entity, history.motion(raster, heading));
+            seen.insert(f.body_entity, history.motion(raster, heading, &lags_s));
         }
         self.history.retain(|b, _| seen.contains_key(b));
         seen
@@ -205,7 +225,13 @@ impl NeuralDeformer {
             if model.run.net.motion
                 && let Some(mo) = motion.get(&f.body_entity)
             {
-                x.body.extend_from_slice(mo);
+                // This model's lags out of all the lags rendered, three planes each.
+                let planes = mo.len() / self.motion_lag_frames.len().max(1);
+                for lag in &model.run.net.motion_lag_frames {
+                    if let Ok(j) = self.motion_lag_frames.binary_search(lag) {
+                        x.body.extend_from_slice(&mo[j * planes..(j + 1) * planes]);
+                    }
+                }
             }
             x
         });

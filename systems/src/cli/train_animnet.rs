@@ -34,6 +34,10 @@ pub struct AnimNetArgs {
     /// 4/30 s) beside its normals, for dynamics.
     #[arg(long)]
     pub motion: bool,
+    /// With `--motion`: the lags of the motion maps, frames at 30 fps, comma-separated
+    /// (`1,4,12` adds the body's velocity over the last 0.4 s).
+    #[arg(long, value_delimiter = ',', default_value = "1,4")]
+    pub motion_lags: Vec<usize>,
     /// Give the network the posed body's position map (root frame, about the rest root
     /// joint) beside its normals.
     #[arg(long)]
@@ -79,6 +83,7 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
             .with_res(a.res)
             .with_residual(!a.plain)
             .with_motion(a.motion)
+            .with_motion_lag_frames(a.motion_lags.clone())
             .with_positions(a.positions)
             .with_stem_stride(a.stem_stride)
             .with_stem(a.stem)

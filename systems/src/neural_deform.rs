@@ -225,13 +225,12 @@ impl NeuralDeformer {
             if model.run.net.motion
                 && let Some(mo) = motion.get(&f.body_entity)
             {
-                // This model's lags out of all the lags rendered, three planes each.
-                let planes = mo.len() / self.motion_lag_frames.len().max(1);
-                for lag in &model.run.net.motion_lag_frames {
-                    if let Ok(j) = self.motion_lag_frames.binary_search(lag) {
-                        x.body.extend_from_slice(&mo[j * planes..(j + 1) * planes]);
-                    }
-                }
+                extend_with_lags(
+                    &mut x.body,
+                    mo,
+                    &self.motion_lag_frames,
+                    &model.run.net.motion_lag_frames,
+                );
             }
             x
         });
@@ -400,9 +399,32 @@ fn pick_model(
     })
 }
 
+/// Appends to `body` the planes of `maps` (motion maps rendered at every lag of `rendered`,
+/// sorted, three planes a lag) that belong to the lags `wanted`, in `wanted`'s order.
+fn extend_with_lags(body: &mut Vec<f32>, maps: &[f32], rendered: &[usize], wanted: &[usize]) {
+    let per_lag = maps.len() / rendered.len().max(1);
+    for lag in wanted {
+        if let Ok(j) = rendered.binary_search(lag) {
+            body.extend_from_slice(&maps[j * per_lag..(j + 1) * per_lag]);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_model_takes_its_own_lags_out_of_the_maps_rendered_for_all() {
+        // Lags 1, 4 and 12 rendered, two values a lag's planes.
+        let maps = [1.0, 1.5, 4.0, 4.5, 12.0, 12.5];
+        let mut body = vec![0.0];
+        extend_with_lags(&mut body, &maps, &[1, 4, 12], &[1, 12]);
+        assert_eq!(body, vec![0.0, 1.0, 1.5, 12.0, 12.5]);
+        let mut all = Vec::new();
+        extend_with_lags(&mut all, &maps, &[1, 4, 12], &[1, 4, 12]);
+        assert_eq!(all, maps);
+    }
 
     #[test]
     fn a_garment_goes_to_a_model_of_its_own_kind_before_one_of_every_kind() {

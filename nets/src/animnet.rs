@@ -45,8 +45,8 @@ pub struct AnimNetConfig {
     /// `motion_lag_frames`), for dynamics.
     #[config(default = false)]
     pub motion: bool,
-    /// Lags of the motion maps, frames at 30 fps (`deepcloth::uv::MOTION_LAGS_S` by default).
-    #[config(default = "vec![1, 4]")]
+    /// Lags of the motion maps, frames at 30 fps (`deepcloth::uv::MOTION_LAG_FRAMES` by default).
+    #[config(default = "deepcloth::uv::MOTION_LAG_FRAMES.to_vec()")]
     pub motion_lag_frames: Vec<usize>,
     /// The body input carries the posed body's position map after its normals (before any
     /// motion maps; `deepcloth::uv::POSITION_CHANNELS` more channels), so the network sees
@@ -76,10 +76,7 @@ impl AnimNetConfig {
 
     /// Lags of the motion maps, seconds.
     pub fn motion_lags_s(&self) -> Vec<f32> {
-        self.motion_lag_frames
-            .iter()
-            .map(|&f| f as f32 / 30.0)
-            .collect()
+        deepcloth::uv::motion_lags_in_seconds(&self.motion_lag_frames)
     }
 
     /// `data` opened with the body inputs this network reads.

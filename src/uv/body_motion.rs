@@ -12,9 +12,18 @@ use crate::uv::BodyUvRaster;
 use glam::{Quat, Vec3};
 use std::collections::VecDeque;
 
-/// How far back the earlier body positions are taken by default, seconds (one and four frames
-/// at 30 fps).
-pub const MOTION_LAGS_S: [f32; 2] = [1.0 / 30.0, 4.0 / 30.0];
+/// How far back the earlier body positions are taken by default, frames at 30 fps.
+pub const MOTION_LAG_FRAMES: [usize; 2] = [1, 4];
+/// [`MOTION_LAG_FRAMES`] in seconds.
+pub const MOTION_LAGS_S: [f32; 2] = [
+    MOTION_LAG_FRAMES[0] as f32 / 30.0,
+    MOTION_LAG_FRAMES[1] as f32 / 30.0,
+];
+
+/// Lags given as frames at 30 fps (how networks record them), in seconds.
+pub fn motion_lags_in_seconds(frames: &[usize]) -> Vec<f32> {
+    frames.iter().map(|&f| f as f32 / 30.0).collect()
+}
 /// Metres a second a unit of a velocity channel.
 pub const VELOCITY_SCALE_MPS: f32 = 2.0;
 /// Channels of the default motion maps: a root-frame velocity a lag.

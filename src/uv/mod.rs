@@ -13,7 +13,10 @@ pub use body_maps::{
     BodyMaps, BodyUvRaster, MapResolution, POSITION_CHANNELS, normal_map_rgb, position_channels,
     sample_bilinear,
 };
-pub use body_motion::{BodyHistory, MOTION_CHANNELS, MOTION_LAGS_S, VELOCITY_SCALE_MPS};
+pub use body_motion::{
+    BodyHistory, MOTION_CHANNELS, MOTION_LAG_FRAMES, MOTION_LAGS_S, VELOCITY_SCALE_MPS,
+    motion_lags_in_seconds,
+};
 pub use chart::UvChart;
 pub use distance_transform::{
     MaskEncoding, bi_distance_transform, decode_mask, distance_transform, squared_distance_to,

@@ -21,7 +21,10 @@ use deepcloth::dataset::{AnimInput, AnimLayout, FrameInputs, frame_inputs, predi
 use deepcloth::garment::GarmentKind;
 use deepcloth::garment::GarmentMapping;
 use deepcloth::garment::{CylinderFrame, CylinderMapPlan};
-use deepcloth::uv::{BodyHistory, BodyUvRaster, MapResolution, MaskEncoding, position_channels};
+use deepcloth::uv::{
+    BodyHistory, BodyUvRaster, MapResolution, MaskEncoding, motion_lags_in_seconds,
+    position_channels,
+};
 use deepcloth_nets::animnet_eval::AnimModel;
 use deepcloth_nets::residual_smoothing::{ResidualSmoothing, smooth_residual};
 use std::collections::HashMap;
@@ -171,11 +174,7 @@ impl NeuralDeformer {
             self.raster = Some(BodyUvRaster::new(first.model, r));
         }
         let raster = self.raster.as_ref().expect("made above");
-        let lags_s: Vec<f32> = self
-            .motion_lag_frames
-            .iter()
-            .map(|&f| f as f32 / 30.0)
-            .collect();
+        let lags_s = motion_lags_in_seconds(&self.motion_lag_frames);
         let longest = lags_s.last().copied().unwrap_or(0.0);
         let mut seen: HashMap<Entity, Vec<f32>> = HashMap::new();
         for f in picked {

@@ -53,6 +53,12 @@ pub struct AnimNetConfig {
     /// where each body point is, not only which way it faces.
     #[config(default = false)]
     pub positions: bool,
+    /// The body input ends with the garment's residual one frame before (3 channels; from the
+    /// simulation in training, from the network's own last output at run time): an
+    /// autoregressive network, which sees where the cloth has been, not only how the body
+    /// moves.
+    #[config(default = false)]
+    pub previous: bool,
 }
 
 /// Channels of the body's normal map.
@@ -62,11 +68,12 @@ pub use deepcloth::uv::{MOTION_CHANNELS, POSITION_CHANNELS};
 pub const SHIFT_CHANNELS: usize = 3;
 
 impl AnimNetConfig {
-    /// Channels of the body input: its normals, its position map when `positions`, and its
-    /// motion maps when `motion`.
+    /// Channels of the body input: its normals, its position map when `positions`, its
+    /// motion maps when `motion`, and the previous frame's residual when `previous`.
     pub fn body_channels(&self) -> usize {
         BODY_CHANNELS
             + if self.positions { POSITION_CHANNELS } else { 0 }
+            + if self.previous { SHIFT_CHANNELS } else { 0 }
             + if self.motion {
                 3 * self.motion_lag_frames.len()
             } else {
@@ -87,6 +94,7 @@ impl AnimNetConfig {
         data.with_motion(self.motion)
             .with_motion_lags(&self.motion_lags_s())
             .with_positions(self.positions)
+            .with_previous(self.previous)
     }
 
     /// Why `data` does not give the body inputs this network reads, if it does not.
@@ -95,20 +103,24 @@ impl AnimNetConfig {
         data: &deepcloth::dataset::AnimDataset<'_>,
     ) -> Option<String> {
         let lags_differ = self.motion && data.motion_lags() != self.motion_lags_s().as_slice();
-        (data.motion() != self.motion || data.positions() != self.positions || lags_differ).then(
-            || {
+        (data.motion() != self.motion
+            || data.positions() != self.positions
+            || data.previous() != self.previous
+            || lags_differ)
+            .then(|| {
                 format!(
-                    "{}: opened with motion maps {} (lags {:?} s) and position maps {}, the network reads them {} (lags {:?} s) and {}",
+                    "{}: opened with motion maps {} (lags {:?} s), position maps {} and the previous frame {}, the network reads them {} (lags {:?} s), {} and {}",
                     data.dir.display(),
                     data.motion(),
                     data.motion_lags(),
                     data.positions(),
+                    data.previous(),
                     self.motion,
                     self.motion_lags_s(),
-                    self.positions
+                    self.positions,
+                    self.previous
                 )
-            },
-        )
+            })
     }
 
     /// Input channels: the rest map, the body input, and the skinned shifts when residual.

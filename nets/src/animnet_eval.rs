@@ -17,7 +17,8 @@ use burn::prelude::*;
 use deepcloth::body::MeshId;
 use deepcloth::dataset::Sequence;
 use deepcloth::dataset::{
-    AnimDataset, AnimInput, AnimLayout, FrameInputs, RenderedFrame, predicted_offsets,
+    AnimDataset, AnimInput, AnimLayout, FrameInputs, RenderedFrame, masked_residual,
+    predicted_offsets,
 };
 use deepcloth::dataset::{PointSample, point_features, point_offsets};
 use deepcloth::sim::MeshCollider;
@@ -334,6 +335,26 @@ fn acceleration_gap(a: &[Vec<Vec3>], sim: &[Vec<Vec3>]) -> (f64, usize) {
     (sum, n)
 }
 
+/// An autoregressive model's shift maps over a sequence, one frame after another as the
+/// runtime meets them: each frame's previous-frame channels (the last three of its body input,
+/// the simulation's in the data) become the network's own raw residual of the frame before,
+/// before any smoothing; the first frame keeps its zeros.
+fn roll_out(model: &AnimModel, frames: &mut [RenderedFrame]) -> Result<Vec<Vec<f32>>> {
+    let mut pred: Vec<Vec<f32>> = Vec::with_capacity(frames.len());
+    for f in 0..frames.len() {
+        if let Some(last) = pred.last() {
+            let before = &frames[f - 1].sample;
+            let residual = masked_residual(last, &before.skinned, &before.region);
+            let body = &mut frames[f].sample.body;
+            let at = body.len() - residual.len();
+            body[at..].copy_from_slice(&residual);
+        }
+        let mut out = model.predict(&[frames[f].sample.input()])?;
+        pred.push(out.pop().expect("one map a frame"));
+    }
+    Ok(pred)
+}
+
 /// Evaluates `model` on sequence `seq` of `data` (its garment prepared on first use), and the
 /// PointNet baseline `pointnet` beside it when given.
 ///
@@ -351,7 +372,7 @@ pub fn evaluate_sequence(
     }
     data.garment(seq.garment, &seq.shape)?;
     let frames = seq.poses.len();
-    let rendered = {
+    let mut rendered = {
         use rayon::prelude::*;
         let d = &*data;
         (0..frames)
@@ -359,11 +380,20 @@ pub fn evaluate_sequence(
             .map(|f| d.render_frame(seq, f).map_err(NetError::from))
             .collect::<Result<Vec<_>>>()?
     };
-    let inputs: Vec<AnimInput<'_>> = rendered.iter().map(|r| r.sample.input()).collect();
-    let mut pred = model.predict(&inputs)?;
+    let mut pred = if model.run.net.previous {
+        roll_out(model, &mut rendered)?
+    } else {
+        let inputs: Vec<AnimInput<'_>> = rendered.iter().map(|r| r.sample.input()).collect();
+        model.predict(&inputs)?
+    };
     let mut previous: Option<Vec<f32>> = None;
-    for (p, i) in pred.iter_mut().zip(&inputs) {
-        previous = Some(smooth_residual(p, i.skinned, previous.as_deref(), keep));
+    for (p, r) in pred.iter_mut().zip(&rendered) {
+        previous = Some(smooth_residual(
+            p,
+            &r.sample.skinned,
+            previous.as_deref(),
+            keep,
+        ));
     }
     let garment = data.prepared(seq.garment).expect("prepared above");
     let prep = &garment.prep;

@@ -6,7 +6,7 @@
 //!
 //! A run folder: `run.json`, `metrics.jsonl`, `checkpoints/`, and at the end `model.bpk`.
 
-use crate::animnet::{AnimNet, AnimNetConfig, animnet_loss};
+use crate::animnet::{AnimNet, AnimNetConfig, SHIFT_CHANNELS, animnet_loss};
 use crate::batch::stack_channels;
 use crate::error::{NetError, Result};
 use crate::train_loop::{
@@ -14,7 +14,7 @@ use crate::train_loop::{
 };
 use crate::warm_start::WarmStart;
 use burn::prelude::*;
-use deepcloth::dataset::{AnimDataset, AnimInput, AnimSample, SHIFT_SCALE_M};
+use deepcloth::dataset::{AnimDataset, AnimInput, AnimSample, SHIFT_SCALE_M, masked_residual};
 use deepcloth::dataset::{Sequence, Split};
 use deepcloth::garment::GarmentKind;
 use rand::SeedableRng;
@@ -407,6 +407,50 @@ struct AnimNetTask<'a, 'd, 'm> {
     device: Device,
 }
 
+impl AnimNetTask<'_, '_, '_> {
+    /// An autoregressive network's inputs as it meets them at run time: each sample's residual
+    /// of the frame before is replaced by the network's own prediction of that frame (itself
+    /// from the simulation's residual two frames before), without gradients: the "pushforward"
+    /// of Brandstetter et al. (2022), so the network learns to correct its own drift rather
+    /// than trust a perfect history. A sequence's first frame keeps its zeros.
+    fn push_forward(
+        &mut self,
+        net: &AnimNet,
+        idx: &[Entry],
+        samples: &mut [AnimSample],
+    ) -> Result<()> {
+        let before: Vec<(usize, Entry)> = idx
+            .iter()
+            .enumerate()
+            .filter_map(|(i, &(d, s, f))| f.checked_sub(1).map(|b| (i, (d, s, b))))
+            .collect();
+        if before.is_empty() {
+            return Ok(());
+        }
+        let entries: Vec<Entry> = before.iter().map(|&(_, e)| e).collect();
+        let earlier = self.entries.samples(&entries)?;
+        let res = self.run.net.res;
+        let (rest, body, skinned) = stack_inputs(
+            &earlier.iter().map(AnimSample::input).collect::<Vec<_>>(),
+            res,
+            &self.device,
+        )?;
+        let pred: Vec<f32> = net
+            .forward(rest, body, skinned)
+            .into_data()
+            .try_into_vec()
+            .map_err(|e| NetError::Input(format!("{e:?}")))?;
+        let n = SHIFT_CHANNELS * res * res;
+        for ((&(i, _), e), p) in before.iter().zip(&earlier).zip(pred.chunks(n)) {
+            let residual = masked_residual(p, &e.skinned, &e.region);
+            let body = &mut samples[i].body;
+            let at = body.len() - n;
+            body[at..].copy_from_slice(&residual);
+        }
+        Ok(())
+    }
+}
+
 impl TrainTask for AnimNetTask<'_, '_, '_> {
     type Net = AnimNet;
 
@@ -421,7 +465,10 @@ impl TrainTask for AnimNetTask<'_, '_, '_> {
         device: &Device,
     ) -> Result<(Tensor<1>, Vec<f64>, usize)> {
         let idx = batch_entries(&self.entries.train, &self.run.train, step);
-        let samples = self.entries.samples(&idx)?;
+        let mut samples = self.entries.samples(&idx)?;
+        if self.run.net.previous {
+            self.push_forward(&net.valid(), &idx, &mut samples)?;
+        }
         let (rest, body, skinned, target, region) =
             stack_samples(&samples, self.run.net.res, device)?;
         let loss = animnet_loss(net.forward(rest, body, skinned), target, region);

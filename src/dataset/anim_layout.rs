@@ -97,6 +97,15 @@ impl AnimLayout<'_> {
         }
     }
 
+    /// Per texel: 1 where covered or in the dilation ring (where the loss looks and vertices
+    /// read), else 0.
+    pub fn region(&self) -> Vec<f32> {
+        self.coverage()
+            .iter()
+            .map(|&c| (c > 0) as u8 as f32)
+            .collect()
+    }
+
     /// The map `[3, R, R]` of per-vertex values `values` (the dataset's convention).
     pub fn map(&self, prep: &PreparedGarment, values: &[Vec3]) -> Vec<f32> {
         match self {

@@ -8,7 +8,10 @@
 //! With positions on ([`AnimDataset::with_positions`]) the body input also carries the posed
 //! body's position map (`crate::uv::position_channels`); with motion on
 //! ([`AnimDataset::with_motion`]), after it, its motion maps (at `crate::uv::MOTION_LAGS_S` or the lags it is given), from
-//! the stored poses before the frame.
+//! the stored poses before the frame. With the previous frame on
+//! ([`AnimDataset::with_previous`]), last of all, the simulated garment's residual over its
+//! skinned shift map one frame before (`[3, R, R]` in the region, zero at a sequence's first
+//! frame): what an autoregressive network reads of its own last output at run time.
 //!
 //! Each garment is prepared again from its name on its body (the generator's own path) and
 //! checked against the stored rest positions, so a changed garment pipeline cannot silently
@@ -36,7 +39,7 @@ pub struct AnimSample {
     pub rest: Vec<f32>,
     /// Root-frame body normals `[3, R, R]`, then, with positions, the body's position map
     /// `[POSITION_CHANNELS, R, R]`, then, with motion, its motion maps
-    /// `[MOTION_CHANNELS, R, R]`.
+    /// `[MOTION_CHANNELS, R, R]`, then, with the previous frame, its residual `[3, R, R]`.
     pub body: Vec<f32>,
     /// The garment skinned through its binding, as a shift map `[3, R, R]`.
     pub skinned: Vec<f32>,
@@ -103,6 +106,7 @@ pub struct AnimDataset<'m> {
     /// Lags of the motion maps, seconds.
     motion_lags_s: Vec<f32>,
     positions: bool,
+    previous: bool,
 }
 
 /// A garment a dataset sets aside because today's code prepares it differently.
@@ -163,6 +167,7 @@ impl<'m> AnimDataset<'m> {
             motion: false,
             motion_lags_s: MOTION_LAGS_S.to_vec(),
             positions: false,
+            previous: false,
         })
     }
 
@@ -198,6 +203,18 @@ impl<'m> AnimDataset<'m> {
     /// Whether samples carry the body's position map.
     pub fn positions(&self) -> bool {
         self.positions
+    }
+
+    /// The same dataset with the simulated garment's residual one frame before last in each
+    /// sample's body input, or not.
+    pub fn with_previous(mut self, previous: bool) -> Self {
+        self.previous = previous;
+        self
+    }
+
+    /// Whether samples carry the previous frame's residual.
+    pub fn previous(&self) -> bool {
+        self.previous
     }
 
     /// The kind of garment `g` of the manifest.
@@ -371,12 +388,7 @@ impl<'m> AnimDataset<'m> {
         }
         let maps = GarmentMaps::new(&prep, surface, self.res);
         let rest = maps.layout().rest_tensor(&prep, self.encoding);
-        let region = maps
-            .layout()
-            .coverage()
-            .iter()
-            .map(|&c| (c > 0) as u8 as f32)
-            .collect();
+        let region = maps.layout().region();
         Ok(AnimGarment {
             prep,
             maps,
@@ -423,6 +435,9 @@ impl<'m> AnimDataset<'m> {
         if self.motion {
             body_input.extend(self.motion_maps(body, seq, frame, &posed)?);
         }
+        if self.previous {
+            body_input.extend(self.previous_residual(seq, frame, garment)?);
+        }
         Ok(RenderedFrame {
             sample: AnimSample {
                 rest: garment.rest.data.clone(),
@@ -434,6 +449,33 @@ impl<'m> AnimDataset<'m> {
             posed,
             skinned: inputs.skinned,
         })
+    }
+
+    /// The simulated garment's residual over its skinned shift map at `frame − 1`, in its
+    /// region (zeros at the first frame, as the runtime starts from the skinned garment).
+    fn previous_residual(
+        &self,
+        seq: &Sequence,
+        frame: usize,
+        garment: &AnimGarment,
+    ) -> Result<Vec<f32>> {
+        let n = 3 * garment.region.len();
+        let Some(before) = frame.checked_sub(1) else {
+            return Ok(vec![0.0; n]);
+        };
+        let (_, body, _) = &self.bodies[garment.body];
+        let posed = body.pose(&seq.poses[before], SkinningMethod::Linear)?;
+        let layout = garment.maps.layout();
+        let skeleton = &posed.skeleton;
+        let skinned = layout.values(
+            self.model,
+            &posed,
+            &garment.prep,
+            &garment.prep.skinned(body, skeleton),
+        );
+        let skinned_map = layout.map(&garment.prep, &skinned);
+        let target = layout.map(&garment.prep, &seq.offsets[before]);
+        Ok(masked_residual(&target, &skinned_map, &garment.region))
     }
 
     /// The body's motion maps at `frame`, from the stored poses its lags before it
@@ -506,6 +548,19 @@ pub fn frame_inputs(
     }
 }
 
+/// `shifts − skinned` (`[3, R, R]` each) where `region` (`[R, R]`) is set, else 0: the residual
+/// an autoregressive AnimNet reads of the frame before, from the simulation in training and
+/// from its own output at run time.
+pub fn masked_residual(shifts: &[f32], skinned: &[f32], region: &[f32]) -> Vec<f32> {
+    let n = region.len();
+    shifts
+        .iter()
+        .zip(skinned)
+        .enumerate()
+        .map(|(i, (s, k))| if region[i % n] > 0.0 { s - k } else { 0.0 })
+        .collect()
+}
+
 /// Per-vertex values (the dataset's convention, see [`AnimLayout`]) from a network's map
 /// `pred` (`[3, R, R]`). A residual network's vertices are their own skinned values plus its
 /// correction read at their UVs (vertices under another layer keep their own geometry); a
@@ -532,6 +587,17 @@ pub fn predicted_offsets(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_masked_residual_is_zero_outside_the_region_in_every_channel() {
+        let region = [1.0, 0.0];
+        let shifts = [3.0, 3.0, 5.0, 5.0, 7.0, 7.0];
+        let skinned = [1.0, 1.0, 1.0, 1.0, 1.0, 1.0];
+        assert_eq!(
+            masked_residual(&shifts, &skinned, &region),
+            vec![2.0, 0.0, 4.0, 0.0, 6.0, 0.0]
+        );
+    }
 
     #[test]
     fn unit_names_drop_the_shape_suffix() {

@@ -18,7 +18,7 @@ pub mod style_maps;
 pub use anim_layout::{AnimLayout, GarmentMaps, SHIFT_SCALE_M};
 pub use anim_samples::{
     AnimDataset, AnimGarment, AnimInput, AnimSample, FrameInputs, RenderedFrame, SetAside,
-    frame_inputs, predicted_offsets,
+    frame_inputs, masked_residual, predicted_offsets,
 };
 pub use baseline::SkinnedBaseline;
 pub use format::{

@@ -11,13 +11,16 @@
 //!
 //! A model that reads the body's motion gets it from a short history of each body kept here
 //! (its surface over the last few frames, by the frames' `dt`), as training gets it from the
-//! stored poses before a frame.
+//! stored poses before a frame. An autoregressive model (`previous`) reads each garment's own
+//! raw residual of the frame before, kept here too (zeros on a garment's first frame).
 
 use crate::RuntimeFault;
 use crate::deform::{DeformInput, DeformResult, GarmentDeformer, par_garments, par_map_mut};
 use bevy_ecs::entity::Entity;
 use deepcloth::body::MeshId;
-use deepcloth::dataset::{AnimInput, AnimLayout, FrameInputs, frame_inputs, predicted_offsets};
+use deepcloth::dataset::{
+    AnimInput, AnimLayout, FrameInputs, frame_inputs, masked_residual, predicted_offsets,
+};
 use deepcloth::garment::GarmentKind;
 use deepcloth::garment::GarmentMapping;
 use deepcloth::garment::{CylinderFrame, CylinderMapPlan};
@@ -36,6 +39,17 @@ struct GarmentCache {
     cylinder: Option<(CylinderFrame, CylinderMapPlan)>,
     /// The network's residual over the skinned map last frame, smoothed.
     residual: Option<Vec<f32>>,
+    /// The network's raw residual last frame in the map's region, for a model that reads it.
+    previous: Option<Vec<f32>>,
+}
+
+/// What a garment's forward pass leaves for its next frame.
+struct Kept {
+    garment: Entity,
+    /// The smoothed residual, when its kind smooths.
+    smoothed: Option<Vec<f32>>,
+    /// The raw residual, when its model reads it (`None` after a fault: it starts afresh).
+    previous: Option<Vec<f32>>,
 }
 
 /// AnimNet behind the [`GarmentDeformer`] interface.
@@ -158,6 +172,7 @@ impl NeuralDeformer {
                 rest: Arc::new(layout.rest_tensor(f.garment, encoding).data),
                 cylinder,
                 residual: None,
+                previous: None,
             }
         });
     }
@@ -194,8 +209,8 @@ impl NeuralDeformer {
         seen
     }
 
-    /// Runs model `m` on the garments `picked` (all of its kind), writing `out`; returns each
-    /// garment's smoothed residual, to keep for the next frame.
+    /// Runs model `m` on the garments `picked` (all of its kind), writing `out`; returns what
+    /// each garment keeps for the next frame.
     fn run_model(
         &self,
         m: usize,
@@ -203,8 +218,9 @@ impl NeuralDeformer {
         motion: &HashMap<Entity, Vec<f32>>,
         out: &mut [Option<DeformResult>],
         timing: &mut [f64; 3],
-    ) -> Vec<(Entity, Vec<f32>)> {
+    ) -> Vec<Kept> {
         let (model, _, _) = &self.models[m];
+        let previous = model.run.net.previous;
         let t0 = std::time::Instant::now();
         let frames: Vec<DeformInput<'_>> = picked.iter().map(|(_, f)| *f).collect();
         let inputs: Vec<FrameInputs> = par_garments(&frames, |f| {
@@ -230,6 +246,14 @@ impl NeuralDeformer {
                     &self.motion_lag_frames,
                     &model.run.net.motion_lag_frames,
                 );
+            }
+            if previous {
+                // The garment's own last residual, which is a map of the model's resolution.
+                let n = x.skinned_map.len();
+                match &cache.previous {
+                    Some(p) if p.len() == n => x.body.extend_from_slice(p),
+                    _ => x.body.resize(x.body.len() + n, 0.0),
+                }
             }
             x
         });
@@ -259,30 +283,48 @@ impl NeuralDeformer {
                     .collect();
                 let results = par_map_mut(&mut work, |(f, x, pred)| {
                     let cache = &self.garments[&f.entity];
+                    let mut keep = Kept {
+                        garment: f.entity,
+                        smoothed: None,
+                        previous: None,
+                    };
                     if !pred.iter().all(|v| v.is_finite()) {
-                        return (Err(RuntimeFault::NotFinite { network: "AnimNet" }), None);
+                        return (Err(RuntimeFault::NotFinite { network: "AnimNet" }), keep);
+                    }
+                    let layout = layout_of(f, &cache.cylinder);
+                    if previous {
+                        // Before smoothing: the network reads back what it said, as in training.
+                        keep.previous =
+                            Some(masked_residual(pred, &x.skinned_map, &layout.region()));
                     }
                     let share = self.smooth.share(f.garment.garment.kind);
-                    let keep = (share > 0.0).then(|| {
-                        let r =
-                            smooth_residual(pred, &x.skinned_map, cache.residual.as_deref(), share);
-                        (f.entity, r)
-                    });
-                    let layout = layout_of(f, &cache.cylinder);
+                    if share > 0.0 {
+                        keep.smoothed = Some(smooth_residual(
+                            pred,
+                            &x.skinned_map,
+                            cache.residual.as_deref(),
+                            share,
+                        ));
+                    }
                     let values = predicted_offsets(f.garment, layout, pred, x, residual);
                     (Ok(layout.world(f.model, f.posed, f.garment, &values)), keep)
                 });
                 for ((i, _), (result, keep)) in picked.iter().zip(results) {
                     out[*i] = Some(result);
-                    kept.extend(keep);
+                    kept.push(keep);
                 }
             }
             Err(e) => {
-                for (i, _) in picked {
+                for (i, f) in picked {
                     out[*i] = Some(Err(RuntimeFault::Network {
                         network: "AnimNet",
                         source: e.clone(),
                     }));
+                    kept.push(Kept {
+                        garment: f.entity,
+                        smoothed: None,
+                        previous: None,
+                    });
                 }
             }
         }
@@ -335,9 +377,12 @@ impl GarmentDeformer for NeuralDeformer {
                 .map(|i| (i, frame[i]))
                 .collect();
             if !picked.is_empty() {
-                for (g, r) in self.run_model(m, &picked, &motion, &mut out, &mut timing) {
-                    if let Some(c) = self.garments.get_mut(&g) {
-                        c.residual = Some(r);
+                for k in self.run_model(m, &picked, &motion, &mut out, &mut timing) {
+                    if let Some(c) = self.garments.get_mut(&k.garment) {
+                        if k.smoothed.is_some() {
+                            c.residual = k.smoothed;
+                        }
+                        c.previous = k.previous;
                     }
                 }
             }

@@ -577,3 +577,93 @@ fn an_untrained_skirt_model_is_skinning_in_eval_and_in_the_deformer() {
     );
     std::fs::remove_dir_all(root).ok();
 }
+
+#[test]
+fn an_autoregressive_model_trains_on_its_own_last_frame_and_runs_frame_by_frame() {
+    let root = fresh_dir("dc-animnet-previous");
+    let data = root.join("data");
+    let d = data.to_str().unwrap();
+    tiny_dataset(&data, "6", "5");
+    let train = |out: &Path, steps: &str, lr: &str| {
+        run(&[
+            "train",
+            "animnet",
+            "--data",
+            d,
+            "--out",
+            out.to_str().unwrap(),
+            "--steps",
+            steps,
+            "--batch",
+            "4",
+            "--lr",
+            lr,
+            "--val-samples",
+            "3",
+            "--previous",
+        ])
+    };
+    // Zero-headed, the network reads its own last residual (zero) and adds nothing: the
+    // frame-by-frame evaluation and the runtime are the skinned garment.
+    let untrained = root.join("untrained");
+    let said = train(&untrained, "1", "1e-12");
+    assert!(said.contains("the previous frame"), "{said}");
+    let run_json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(untrained.join("run.json")).unwrap())
+            .unwrap();
+    assert_eq!(run_json["net"]["previous"], true);
+    for l in eval_lines(d, untrained.to_str().unwrap(), &["--anim-smooth", "0"]) {
+        let (a, s) = (
+            l["animnet_mean_mm"].as_f64().unwrap(),
+            l["skinned_mean_mm"].as_f64().unwrap(),
+        );
+        assert!(s > 1.0 && (a - s).abs() < 0.01, "{l}");
+    }
+    let gap = |a: &[Vec<glam::Vec3>], b: &[Vec<glam::Vec3>]| {
+        a.iter()
+            .flatten()
+            .zip(b.iter().flatten())
+            .map(|(x, y)| x.distance(*y))
+            .fold(0.0f32, f32::max)
+    };
+    let none = ResidualSmoothing::uniform(0.0);
+    let skinned = crowd_vertices(&untrained, false, none, 3, false);
+    let still = gap(&crowd_vertices(&untrained, true, none, 3, false), &skinned);
+    assert!(
+        still < 1e-4,
+        "the untrained model is {still} m from skinning"
+    );
+    // Trained, with the pushforward on every batch: the loss comes down, the evaluation's
+    // rollout is finite and moves off skinning, and so does the crowd, without faults (which
+    // `crowd_vertices` asserts), on the CPU kernels as on burn's forward pass.
+    let trained = root.join("trained");
+    train(&trained, "30", "1e-3");
+    let metrics: Vec<serde_json::Value> = std::fs::read_to_string(trained.join("metrics.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let (first, last) = (
+        metrics[0]["train_mm"].as_f64().unwrap(),
+        metrics.last().unwrap()["train_mm"].as_f64().unwrap(),
+    );
+    assert!(last < first, "training loss {first} -> {last} mm");
+    let lines = eval_lines(d, trained.to_str().unwrap(), &[]);
+    assert!(!lines.is_empty());
+    assert!(
+        lines.iter().any(|l| {
+            let a = l["animnet_mean_mm"].as_f64().unwrap();
+            a.is_finite() && (a - l["skinned_mean_mm"].as_f64().unwrap()).abs() > 0.01
+        }),
+        "{lines:?}"
+    );
+    let kernels = crowd_vertices(&trained, true, none, 3, false);
+    let moved = gap(&kernels, &skinned);
+    assert!(moved > 1e-4 && moved.is_finite(), "moved {moved} m");
+    let burn = gap(&kernels, &crowd_vertices(&trained, true, none, 3, true));
+    assert!(
+        burn < 1e-4,
+        "the kernels are {burn} m from burn's forward pass"
+    );
+    std::fs::remove_dir_all(root).ok();
+}

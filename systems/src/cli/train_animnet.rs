@@ -42,6 +42,11 @@ pub struct AnimNetArgs {
     /// joint) beside its normals.
     #[arg(long)]
     pub positions: bool,
+    /// Give the network the garment's residual one frame before (an autoregressive network:
+    /// trained on its own prediction of the frame before from the simulation's, run on its
+    /// own last output).
+    #[arg(long)]
+    pub previous: bool,
     /// Width of the network's stem.
     #[arg(long, default_value_t = 8)]
     pub stem: usize,
@@ -85,6 +90,7 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
             .with_motion(a.motion)
             .with_motion_lag_frames(a.motion_lags.clone())
             .with_positions(a.positions)
+            .with_previous(a.previous)
             .with_stem_stride(a.stem_stride)
             .with_stem(a.stem)
             .with_widths(a.widths.clone()),
@@ -110,12 +116,18 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
     let kind = run.data.garment_kind()?;
     crate::cli::common::training_sets(&mut sets, kind)?;
     say!(
-        "AnimNet ({}): {:.3} GFLOP a forward pass, {} steps of {}",
-        match (a.plain, a.motion) {
-            (true, false) => "plain",
-            (true, true) => "plain, with motion maps",
-            (false, false) => "residual over skinning",
-            (false, true) => "residual over skinning, with motion maps",
+        "AnimNet ({}{}{}{}): {:.3} GFLOP a forward pass, {} steps of {}",
+        if a.plain {
+            "plain"
+        } else {
+            "residual over skinning"
+        },
+        if a.positions { ", position maps" } else { "" },
+        if a.motion { ", motion maps" } else { "" },
+        if a.previous {
+            ", the previous frame"
+        } else {
+            ""
         },
         run.net.flops() / 1e9,
         a.training.steps,

@@ -20,6 +20,38 @@ fn eval_lines(data: &str, model: &str, extra: &[&str]) -> Vec<serde_json::Value>
         .collect()
 }
 
+/// `deepcloth train animnet` on `data` into `out`: `steps` steps of 4 at rate `lr`, then
+/// `extra`; its standard output.
+fn train_animnet(data: &str, out: &Path, steps: &str, lr: &str, extra: &[&str]) -> String {
+    let mut args = vec![
+        "train",
+        "animnet",
+        "--data",
+        data,
+        "--out",
+        out.to_str().unwrap(),
+        "--steps",
+        steps,
+        "--batch",
+        "4",
+        "--lr",
+        lr,
+        "--val-samples",
+        "3",
+    ];
+    args.extend_from_slice(extra);
+    run(&args)
+}
+
+/// The largest distance between matching vertices of two crowds' garments, m.
+fn max_gap(a: &[Vec<glam::Vec3>], b: &[Vec<glam::Vec3>]) -> f32 {
+    a.iter()
+        .flatten()
+        .zip(b.iter().flatten())
+        .map(|(x, y)| x.distance(*y))
+        .fold(0.0f32, f32::max)
+}
+
 /// Every garment's deformed vertices after three frames of a two-character crowd at 64²,
 /// deformed by the AnimNet in `model` or by skinning.
 fn neural_vertices(model: &Path, neural: bool) -> Vec<Vec<glam::Vec3>> {
@@ -96,26 +128,7 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
     let m = more.to_str().unwrap();
     tiny_dataset(&more, "4", "4");
 
-    let train = |data: &str, out: &Path, steps: &str, lr: &str, extra: &[&str]| {
-        let mut args = vec![
-            "train",
-            "animnet",
-            "--data",
-            data,
-            "--out",
-            out.to_str().unwrap(),
-            "--steps",
-            steps,
-            "--batch",
-            "4",
-            "--lr",
-            lr,
-            "--val-samples",
-            "3",
-        ];
-        args.extend_from_slice(extra);
-        run(&args)
-    };
+    let train = train_animnet;
     // One step at a negligible rate: the network is still its zero-headed start. It reads the
     // body's position and motion maps, so their path through training, eval and the runtime is
     // covered.
@@ -259,17 +272,11 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
     let neural = neural_vertices(&untrained, true);
     let skinned = neural_vertices(&untrained, false);
     assert_eq!(neural.len(), skinned.len());
-    for (a, b) in neural.iter().zip(&skinned) {
-        let gap = a
-            .iter()
-            .zip(b)
-            .map(|(x, y)| x.distance(*y))
-            .fold(0.0f32, f32::max);
-        assert!(
-            gap < 1e-4,
-            "the untrained neural deformer is {gap} m from skinning"
-        );
-    }
+    let gap = max_gap(&neural, &skinned);
+    assert!(
+        gap < 1e-4,
+        "the untrained neural deformer is {gap} m from skinning"
+    );
     // Forty steps on both parts: the training loss comes down.
     let trained = root.join("trained");
     let both = format!("{d},{m}");
@@ -378,12 +385,7 @@ fn the_cpu_kernels_animate_the_shipped_crowd_as_burns_forward_does() {
     let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models/animnet");
     let kernels = crowd_vertices(&shipped, true, ResidualSmoothing::DEFAULT, 3, false);
     let burn = crowd_vertices(&shipped, true, ResidualSmoothing::DEFAULT, 3, true);
-    let gap = kernels
-        .iter()
-        .flatten()
-        .zip(burn.iter().flatten())
-        .map(|(x, y)| x.distance(*y))
-        .fold(0.0f32, f32::max);
+    let gap = max_gap(&kernels, &burn);
     println!("kernels against burn: {gap} m at most");
     assert_eq!(
         kernels.iter().flatten().count(),
@@ -395,16 +397,9 @@ fn the_cpu_kernels_animate_the_shipped_crowd_as_burns_forward_does() {
 #[test]
 fn residual_smoothing_leaves_a_garments_first_frame_and_blends_the_next() {
     let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models/animnet");
-    let gap = |a: &[Vec<glam::Vec3>], b: &[Vec<glam::Vec3>]| {
-        a.iter()
-            .flatten()
-            .zip(b.iter().flatten())
-            .map(|(x, y)| x.distance(*y))
-            .fold(0.0f32, f32::max)
-    };
     let none = ResidualSmoothing::uniform(0.0);
     let half = ResidualSmoothing::uniform(0.5);
-    let first = gap(
+    let first = max_gap(
         &neural_vertices_smoothed(&shipped, true, none, 1),
         &neural_vertices_smoothed(&shipped, true, half, 1),
     );
@@ -413,7 +408,7 @@ fn residual_smoothing_leaves_a_garments_first_frame_and_blends_the_next() {
         "nothing to blend with on a garment's first frame"
     );
     let unsmoothed = neural_vertices_smoothed(&shipped, true, none, 3);
-    let later = gap(
+    let later = max_gap(
         &unsmoothed,
         &neural_vertices_smoothed(&shipped, true, half, 3),
     );
@@ -426,7 +421,7 @@ fn residual_smoothing_leaves_a_garments_first_frame_and_blends_the_next() {
     // a top's share alone and a lower garment's alone each move something.
     use deepcloth::garment::GarmentKind;
     let moved = |keep: ResidualSmoothing| {
-        gap(
+        max_gap(
             &unsmoothed,
             &neural_vertices_smoothed(&shipped, true, keep, 3),
         )
@@ -584,25 +579,8 @@ fn an_autoregressive_model_trains_on_its_own_last_frame_and_runs_frame_by_frame(
     let data = root.join("data");
     let d = data.to_str().unwrap();
     tiny_dataset(&data, "6", "5");
-    let train = |out: &Path, steps: &str, lr: &str| {
-        run(&[
-            "train",
-            "animnet",
-            "--data",
-            d,
-            "--out",
-            out.to_str().unwrap(),
-            "--steps",
-            steps,
-            "--batch",
-            "4",
-            "--lr",
-            lr,
-            "--val-samples",
-            "3",
-            "--previous",
-        ])
-    };
+    let train =
+        |out: &Path, steps: &str, lr: &str| train_animnet(d, out, steps, lr, &["--previous"]);
     // Zero-headed, the network reads its own last residual (zero) and adds nothing: the
     // frame-by-frame evaluation and the runtime are the skinned garment.
     let untrained = root.join("untrained");
@@ -619,16 +597,9 @@ fn an_autoregressive_model_trains_on_its_own_last_frame_and_runs_frame_by_frame(
         );
         assert!(s > 1.0 && (a - s).abs() < 0.01, "{l}");
     }
-    let gap = |a: &[Vec<glam::Vec3>], b: &[Vec<glam::Vec3>]| {
-        a.iter()
-            .flatten()
-            .zip(b.iter().flatten())
-            .map(|(x, y)| x.distance(*y))
-            .fold(0.0f32, f32::max)
-    };
     let none = ResidualSmoothing::uniform(0.0);
     let skinned = crowd_vertices(&untrained, false, none, 3, false);
-    let still = gap(&crowd_vertices(&untrained, true, none, 3, false), &skinned);
+    let still = max_gap(&crowd_vertices(&untrained, true, none, 3, false), &skinned);
     assert!(
         still < 1e-4,
         "the untrained model is {still} m from skinning"
@@ -658,9 +629,9 @@ fn an_autoregressive_model_trains_on_its_own_last_frame_and_runs_frame_by_frame(
         "{lines:?}"
     );
     let kernels = crowd_vertices(&trained, true, none, 3, false);
-    let moved = gap(&kernels, &skinned);
+    let moved = max_gap(&kernels, &skinned);
     assert!(moved > 1e-4 && moved.is_finite(), "moved {moved} m");
-    let burn = gap(&kernels, &crowd_vertices(&trained, true, none, 3, true));
+    let burn = max_gap(&kernels, &crowd_vertices(&trained, true, none, 3, true));
     assert!(
         burn < 1e-4,
         "the kernels are {burn} m from burn's forward pass"

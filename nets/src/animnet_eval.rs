@@ -17,7 +17,7 @@ use burn::prelude::*;
 use deepcloth::body::MeshId;
 use deepcloth::dataset::Sequence;
 use deepcloth::dataset::{
-    AnimDataset, AnimInput, AnimLayout, FrameInputs, RenderedFrame, masked_residual,
+    AnimDataset, AnimInput, AnimLayout, AnimSample, FrameInputs, RenderedFrame, masked_residual,
     predicted_offsets,
 };
 use deepcloth::dataset::{PointSample, point_features, point_offsets};
@@ -335,22 +335,24 @@ fn acceleration_gap(a: &[Vec<Vec3>], sim: &[Vec<Vec3>]) -> (f64, usize) {
     (sum, n)
 }
 
-/// An autoregressive model's shift maps over a sequence, one frame after another as the
-/// runtime meets them: each frame's previous-frame channels (the last three of its body input,
-/// the simulation's in the data) become the network's own raw residual of the frame before,
-/// before any smoothing; the first frame keeps its zeros.
-fn roll_out(model: &AnimModel, frames: &mut [RenderedFrame]) -> Result<Vec<Vec<f32>>> {
-    let mut pred: Vec<Vec<f32>> = Vec::with_capacity(frames.len());
-    for f in 0..frames.len() {
-        if let Some(last) = pred.last() {
-            let before = &frames[f - 1].sample;
-            let residual = masked_residual(last, &before.skinned, &before.region);
-            let body = &mut frames[f].sample.body;
-            let at = body.len() - residual.len();
-            body[at..].copy_from_slice(&residual);
+/// An autoregressive model's shift maps over a sequence's frames `samples`, one frame after
+/// another as the runtime meets them: each frame's previous-frame channels (the last three of
+/// its body input, the simulation's in the data) become the network's own raw residual of the
+/// frame before, before any smoothing; the first frame keeps its own.
+fn roll_out<'a>(
+    model: &AnimModel,
+    samples: impl IntoIterator<Item = &'a mut AnimSample>,
+) -> Result<Vec<Vec<f32>>> {
+    let mut pred = Vec::new();
+    let mut last: Option<Vec<f32>> = None;
+    for s in samples {
+        if let Some(residual) = &last {
+            let at = s.body.len() - residual.len();
+            s.body[at..].copy_from_slice(residual);
         }
-        let mut out = model.predict(&[frames[f].sample.input()])?;
-        pred.push(out.pop().expect("one map a frame"));
+        let p = model.predict(&[s.input()])?.pop().expect("one map a frame");
+        last = Some(masked_residual(&p, &s.skinned, &s.region));
+        pred.push(p);
     }
     Ok(pred)
 }
@@ -381,7 +383,7 @@ pub fn evaluate_sequence(
             .collect::<Result<Vec<_>>>()?
     };
     let mut pred = if model.run.net.previous {
-        roll_out(model, &mut rendered)?
+        roll_out(model, rendered.iter_mut().map(|r| &mut r.sample))?
     } else {
         let inputs: Vec<AnimInput<'_>> = rendered.iter().map(|r| r.sample.input()).collect();
         model.predict(&inputs)?
@@ -572,5 +574,58 @@ mod tests {
         let (sum, n) = acceleration_gap(&b, &a);
         assert_eq!(n, 4);
         assert!((sum - 3.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_rollout_feeds_each_frame_the_networks_own_residual_of_the_frame_before() {
+        let mut run = read_run(
+            br#"{"net": {"garment_channels": 2, "res": 16, "stem": 4, "widths": [8, 16],
+            "residual": false, "norm": true},
+            "train": {"steps": 1, "batch": 1, "lr": 0.001, "lr_min": 1e-05, "warmup": 1,
+                "seed": 1, "val_every": 1, "val_samples": 1, "checkpoint_minutes": 5.0},
+            "data": {"dir": "x", "manifest_sha256": "ab", "kind": "all",
+                "encoding": "bidistance", "tau": 8.0}}"#,
+        )
+        .unwrap();
+        run.net.previous = true;
+        let device = Device::flex();
+        let model = AnimModel::from_parts(run.clone(), run.net.init(&device), &device);
+        let texels = 16 * 16;
+        let value = |i: usize| ((i * 7919) % 101) as f32 / 50.0 - 1.0;
+        let fill =
+            |c: usize, o: usize| -> Vec<f32> { (0..c * texels).map(|i| value(i + o)).collect() };
+        // The left half of each map is the garment's region; the data's previous-frame
+        // channels hold 9, which no rollout writes.
+        let region: Vec<f32> = (0..texels).map(|t| ((t % 16) < 8) as u8 as f32).collect();
+        let mut samples: Vec<AnimSample> = (0..4)
+            .map(|k| {
+                let mut body = fill(run.net.body_channels() - 3, 3 * k);
+                body.extend(std::iter::repeat_n(9.0, 3 * texels));
+                AnimSample {
+                    rest: fill(2, k),
+                    body,
+                    skinned: fill(3, 5 * k),
+                    target: vec![0.0; 3 * texels],
+                    region: region.clone(),
+                }
+            })
+            .collect();
+        let pred = roll_out(&model, samples.iter_mut()).unwrap();
+        let tail = |s: &AnimSample| s.body[s.body.len() - 3 * texels..].to_vec();
+        assert!(
+            tail(&samples[0]).iter().all(|&v| v == 9.0),
+            "the first frame keeps its own"
+        );
+        for f in 1..samples.len() {
+            let fed = tail(&samples[f]);
+            let before = &samples[f - 1];
+            assert_eq!(
+                fed,
+                masked_residual(&pred[f - 1], &before.skinned, &before.region)
+            );
+            assert!(fed.iter().any(|&v| v != 0.0) && fed[8..16].iter().all(|&v| v == 0.0));
+            // And the frame's map is the network's on exactly that input.
+            assert_eq!(pred[f], model.predict(&[samples[f].input()]).unwrap()[0]);
+        }
     }
 }

@@ -493,9 +493,9 @@ mod tests {
         assert!(read_run(br#"{"net": {}}"#).is_err());
     }
 
-    #[test]
-    fn a_sharded_batch_predicts_what_the_whole_batch_does() {
-        let mut run = read_run(
+    /// The run of a plain AnimNet at 16² with two levels, for tests on made-up samples.
+    fn tiny_plain_run() -> AnimNetRun {
+        read_run(
             br#"{"net": {"garment_channels": 2, "res": 16, "stem": 4, "widths": [8, 16],
             "residual": false, "norm": true},
             "train": {"steps": 1, "batch": 1, "lr": 0.001, "lr_min": 1e-05, "warmup": 1,
@@ -503,7 +503,12 @@ mod tests {
             "data": {"dir": "x", "manifest_sha256": "ab", "kind": "all",
                 "encoding": "bidistance", "tau": 8.0}}"#,
         )
-        .unwrap();
+        .unwrap()
+    }
+
+    #[test]
+    fn a_sharded_batch_predicts_what_the_whole_batch_does() {
+        let mut run = tiny_plain_run();
         run.net.positions = true;
         let device = Device::flex();
         let model = AnimModel::from_parts(run.clone(), run.net.init(&device), &device);
@@ -578,15 +583,7 @@ mod tests {
 
     #[test]
     fn a_rollout_feeds_each_frame_the_networks_own_residual_of_the_frame_before() {
-        let mut run = read_run(
-            br#"{"net": {"garment_channels": 2, "res": 16, "stem": 4, "widths": [8, 16],
-            "residual": false, "norm": true},
-            "train": {"steps": 1, "batch": 1, "lr": 0.001, "lr_min": 1e-05, "warmup": 1,
-                "seed": 1, "val_every": 1, "val_samples": 1, "checkpoint_minutes": 5.0},
-            "data": {"dir": "x", "manifest_sha256": "ab", "kind": "all",
-                "encoding": "bidistance", "tau": 8.0}}"#,
-        )
-        .unwrap();
+        let mut run = tiny_plain_run();
         run.net.previous = true;
         let device = Device::flex();
         let model = AnimModel::from_parts(run.clone(), run.net.init(&device), &device);

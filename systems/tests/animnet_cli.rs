@@ -43,6 +43,19 @@ fn train_animnet(data: &str, out: &Path, steps: &str, lr: &str, extra: &[&str]) 
     run(&args)
 }
 
+/// A training run's first and last training loss, mm (its `metrics.jsonl`).
+fn first_and_last_training_mm(run: &Path) -> (f64, f64) {
+    let metrics: Vec<serde_json::Value> = std::fs::read_to_string(run.join("metrics.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    (
+        metrics[0]["train_mm"].as_f64().unwrap(),
+        metrics.last().unwrap()["train_mm"].as_f64().unwrap(),
+    )
+}
+
 /// The largest distance between matching vertices of two crowds' garments, m.
 fn max_gap(a: &[Vec<glam::Vec3>], b: &[Vec<glam::Vec3>]) -> f32 {
     a.iter()
@@ -282,15 +295,7 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
     let both = format!("{d},{m}");
     let out = train(&both, &trained, "40", "1e-3", &[]);
     assert!(out.contains(m), "{out}");
-    let metrics: Vec<serde_json::Value> = std::fs::read_to_string(trained.join("metrics.jsonl"))
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
-    let (first, last) = (
-        metrics[0]["train_mm"].as_f64().unwrap(),
-        metrics.last().unwrap()["train_mm"].as_f64().unwrap(),
-    );
+    let (first, last) = first_and_last_training_mm(&trained);
     assert!(last < first, "training loss {first} -> {last} mm");
     assert!(trained.join("loss.png").exists() && trained.join("model.bpk").exists());
     // A model of one kind warm-started from the model of every kind: at a negligible rate it
@@ -609,15 +614,7 @@ fn an_autoregressive_model_trains_on_its_own_last_frame_and_runs_frame_by_frame(
     // `crowd_vertices` asserts), on the CPU kernels as on burn's forward pass.
     let trained = root.join("trained");
     train(&trained, "30", "1e-3");
-    let metrics: Vec<serde_json::Value> = std::fs::read_to_string(trained.join("metrics.jsonl"))
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
-    let (first, last) = (
-        metrics[0]["train_mm"].as_f64().unwrap(),
-        metrics.last().unwrap()["train_mm"].as_f64().unwrap(),
-    );
+    let (first, last) = first_and_last_training_mm(&trained);
     assert!(last < first, "training loss {first} -> {last} mm");
     let lines = eval_lines(d, trained.to_str().unwrap(), &[]);
     assert!(!lines.is_empty());

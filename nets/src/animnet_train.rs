@@ -44,6 +44,10 @@ pub struct AnimNetTrainConfig {
     pub val_samples: usize,
     /// Minutes between checkpoints (at most).
     pub checkpoint_minutes: f64,
+    /// Decoupled weight decay (AdamW) a step, times the learning rate; 0 for plain Adam (runs
+    /// made before it was a setting load as 0).
+    #[serde(default)]
+    pub weight_decay: f64,
 }
 
 impl RunPacing for AnimNetTrainConfig {
@@ -77,6 +81,7 @@ impl Default for AnimNetTrainConfig {
             val_every: 250,
             val_samples: 256,
             checkpoint_minutes: 5.0,
+            weight_decay: 0.0,
         }
     }
 }
@@ -465,10 +470,16 @@ impl TrainTask for AnimNetTask<'_, '_, '_> {
         device: &Device,
     ) -> Result<(Tensor<1>, Vec<f64>, usize)> {
         let idx = batch_entries(&self.entries.train, &self.run.train, step);
-        let mut samples = self.entries.samples(&idx)?;
-        if self.run.net.previous {
+        let samples = if self.run.net.previous {
+            // The previous frame's part is the network's own, put in by the pushforward.
+            let mut samples = self
+                .entries
+                .frames(&idx, |d, q, f, _| d.sample_without_previous(q, f))?;
             self.push_forward(&net.valid(), &idx, &mut samples)?;
-        }
+            samples
+        } else {
+            self.entries.samples(&idx)?
+        };
         let (rest, body, skinned, target, region) =
             stack_samples(&samples, self.run.net.res, device)?;
         let loss = animnet_loss(net.forward(rest, body, skinned), target, region);
@@ -561,7 +572,7 @@ pub fn train(
     if let Some(warm) = crate::warm_start::to_load(run.init_from.as_ref(), dir, resume)? {
         init = warm_start(warm, run, init)?;
     }
-    let (net, optim, state) = open_run(dir, run, init, resume)?;
+    let (net, optim, state) = open_run(dir, run, init, resume, run.train.weight_decay)?;
     let mut task = AnimNetTask {
         run,
         val: Vec::new(),

@@ -510,7 +510,7 @@ pub fn train(
     if let Some(warm) = crate::warm_start::to_load(run.init_from.as_ref(), dir, resume)? {
         init = warm_start(warm, run, style, init)?;
     }
-    let (net, optim, state) = open_run(dir, run, init, resume)?;
+    let (net, optim, state) = open_run(dir, run, init, resume, run.train.weight_decay)?;
     let mut task = InferNetTask {
         run,
         entries,

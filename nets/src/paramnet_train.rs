@@ -500,7 +500,7 @@ pub fn train(
             (init, Some(z))
         }
     };
-    let (net, optim, state) = open_run(dir, run, init, resume)?;
+    let (net, optim, state) = open_run(dir, run, init, resume, 0.0)?;
     let mut task = ParamNetTask {
         run,
         set,

@@ -266,7 +266,8 @@ pub fn train(
     let entries = AnimEntries::new(data, kind, run.train.val_samples, run.train.seed)?;
     let ad = device.clone().autodiff();
     ad.seed(run.train.seed);
-    let (net, optim, state) = open_run(dir, run, run.net.init(&ad), resume)?;
+    let (net, optim, state) =
+        open_run(dir, run, run.net.init(&ad), resume, run.train.weight_decay)?;
     let mut task = PointNetTask {
         run,
         val: Vec::new(),

@@ -7,7 +7,7 @@
 use crate::checkpoint;
 use crate::error::{NetError, Result};
 use burn::module::Module;
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::optim::{AdamConfig, AdamWConfig, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use serde::{Serialize, de::DeserializeOwned};
 use std::io::Write;
@@ -114,20 +114,34 @@ pub trait RunPacing {
     fn checkpoint_minutes(&self) -> f64;
 }
 
+/// The optimiser of a run: Adam, or AdamW (decoupled weight decay, Loshchilov and Hutter
+/// 2019) when `weight_decay` is above zero, so runs without it step exactly as before.
+pub fn optimizer(weight_decay: f64) -> ModuleOptimizer {
+    if weight_decay > 0.0 {
+        AdamWConfig::new()
+            .with_weight_decay(weight_decay as f32)
+            .init()
+    } else {
+        AdamConfig::new().init()
+    }
+}
+
 /// Opens the run folder `dir` for `run`: a new run writes `run.json`; `resume` loads the last
 /// checkpoint into `net` (refusing a different `run.json`) and drops the metrics lines after it.
+/// The optimiser is [`optimizer`]`(weight_decay)`.
 pub fn open_run<R, M>(
     dir: &Path,
     run: &R,
     net: M,
     resume: bool,
+    weight_decay: f64,
 ) -> Result<(M, ModuleOptimizer, TrainState)>
 where
     R: Serialize + DeserializeOwned + PartialEq + std::fmt::Debug,
     M: Module,
 {
     let run_path = dir.join("run.json");
-    let optim: ModuleOptimizer = AdamConfig::new().init();
+    let optim = optimizer(weight_decay);
     match (resume, checkpoint::latest(dir)?) {
         (true, Some(ckpt)) => {
             let bytes = std::fs::read(&run_path).map_err(|e| deepcloth::Error::io(&run_path, e))?;
@@ -348,5 +362,30 @@ mod tests {
         assert!((c.at(100) - 1e-3).abs() < 1e-12);
         assert!((c.at(600) - 0.5 * (1e-3 + 1e-5)).abs() < 1e-9);
         assert!((c.at(1100) - 1e-5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn weight_decay_shrinks_weights_by_the_rate_times_the_decay_and_adam_alone_does_not() {
+        use burn::nn::{Linear, LinearConfig};
+        let ad = Device::flex().autodiff();
+        let step = |weight_decay: f64| -> (Vec<f32>, Vec<f32>) {
+            let net: Linear = LinearConfig::new(3, 2).init(&ad);
+            let before: Vec<f32> = net.weight.val().into_data().try_to_vec::<f32>().unwrap();
+            // A loss whose gradient is zero: only the decay can move the weights.
+            let x = Tensor::<2>::ones([1, 3], &ad);
+            let loss = net.forward(x).sum() * 0.0;
+            let grads = GradientsParams::from_grads(loss.backward(), &net);
+            let net = optimizer(weight_decay).step(0.1, net, grads);
+            (
+                before,
+                net.weight.val().into_data().try_to_vec::<f32>().unwrap(),
+            )
+        };
+        let (before, after) = step(0.5);
+        for (b, a) in before.iter().zip(&after) {
+            assert!((a - b * (1.0 - 0.1 * 0.5)).abs() < 1e-6, "{b} -> {a}");
+        }
+        let (before, after) = step(0.0);
+        assert_eq!(before, after);
     }
 }

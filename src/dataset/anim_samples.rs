@@ -404,8 +404,26 @@ impl<'m> AnimDataset<'m> {
         Ok(self.render_frame(seq, frame)?.sample)
     }
 
+    /// [`sample`](Self::sample) with the previous frame's residual left as zeros, for a caller
+    /// that puts its own there (training's pushforward), so the frame before is not posed and
+    /// skinned for nothing.
+    pub fn sample_without_previous(&self, seq: &Sequence, frame: usize) -> Result<AnimSample> {
+        Ok(self.render(seq, frame, false)?.sample)
+    }
+
     /// [`sample`](Self::sample) with the posed body and the skinned offsets it was made from.
     pub fn render_frame(&self, seq: &Sequence, frame: usize) -> Result<RenderedFrame> {
+        self.render(seq, frame, true)
+    }
+
+    /// The frame's sample; with `previous` on, its last channels are the simulated residual
+    /// of the frame before when `simulated_previous`, else zeros.
+    fn render(
+        &self,
+        seq: &Sequence,
+        frame: usize,
+        simulated_previous: bool,
+    ) -> Result<RenderedFrame> {
         let pose = seq.poses.get(frame).ok_or_else(|| {
             Error::InvalidArgument(format!(
                 "the sequence has {} frames, not {}",
@@ -435,8 +453,10 @@ impl<'m> AnimDataset<'m> {
         if self.motion {
             body_input.extend(self.motion_maps(body, seq, frame, &posed)?);
         }
-        if self.previous {
+        if self.previous && simulated_previous {
             body_input.extend(self.previous_residual(seq, frame, garment)?);
+        } else if self.previous {
+            body_input.resize(body_input.len() + 3 * garment.region.len(), 0.0);
         }
         Ok(RenderedFrame {
             sample: AnimSample {

@@ -41,6 +41,9 @@ struct GarmentCache {
     residual: Option<Vec<f32>>,
     /// The network's raw residual last frame in the map's region, for a model that reads it.
     previous: Option<Vec<f32>>,
+    /// The map's region (`AnimLayout::region`), kept for a model that reads its previous
+    /// frame, which masks each frame's residual by it.
+    region: Option<Vec<f32>>,
 }
 
 /// What a garment's forward pass leaves for its next frame.
@@ -153,6 +156,7 @@ impl NeuralDeformer {
     fn cache(&mut self, f: &DeformInput<'_>, model: usize) {
         let res = self.res();
         let encoding = self.models[model].1;
+        let previous = self.models[model].0.run.net.previous;
         self.garments.entry(f.entity).or_insert_with(|| {
             let cylinder = match f.garment.mapping {
                 GarmentMapping::Cylinder(frame) => {
@@ -170,6 +174,7 @@ impl NeuralDeformer {
             let layout = layout_of(f, &cylinder);
             GarmentCache {
                 rest: Arc::new(layout.rest_tensor(f.garment, encoding).data),
+                region: previous.then(|| layout.region()),
                 cylinder,
                 residual: None,
                 previous: None,
@@ -292,10 +297,9 @@ impl NeuralDeformer {
                         return (Err(RuntimeFault::NotFinite { network: "AnimNet" }), keep);
                     }
                     let layout = layout_of(f, &cache.cylinder);
-                    if previous {
+                    if let Some(region) = &cache.region {
                         // Before smoothing: the network reads back what it said, as in training.
-                        keep.previous =
-                            Some(masked_residual(pred, &x.skinned_map, &layout.region()));
+                        keep.previous = Some(masked_residual(pred, &x.skinned_map, region));
                     }
                     let share = self.smooth.share(f.garment.garment.kind);
                     if share > 0.0 {

@@ -96,4 +96,15 @@ fn crowd_and_bench_refuse_bad_arguments() {
     assert!(splits.contains("split `bogus`"), "{splits}");
     assert!(err(&["dataset", "--out", d, "--splits", ","]).contains("names no split"));
     assert!(!data.exists(), "nothing written for a refused dataset");
+    let run = out.join("run");
+    let r = run.to_str().unwrap();
+    for decay in ["-0.1", "NaN"] {
+        let flag = format!("--weight-decay={decay}");
+        let wd = err(&["train", "animnet", "--data", d, "--out", r, &flag]);
+        assert!(
+            wd.contains("--weight-decay must be zero or positive"),
+            "{wd}"
+        );
+    }
+    assert!(!run.exists(), "nothing written for a refused training run");
 }

@@ -32,6 +32,9 @@ pub struct AnimRunArgs {
     /// Validation samples (a seeded subset of the validation split's frames).
     #[arg(long, default_value_t = 256)]
     pub val_samples: usize,
+    /// Decoupled weight decay (AdamW); 0 trains with plain Adam.
+    #[arg(long, default_value_t = 0.0)]
+    pub weight_decay: f64,
 }
 
 /// What every training command shares: where the run lives, whether it goes on, the backend,
@@ -64,7 +67,14 @@ impl AnimRunArgs {
             self.lr,
             self.run.minutes,
             self.run.checkpoint_minutes,
-        )
+        )?;
+        if !(self.weight_decay >= 0.0 && self.weight_decay.is_finite()) {
+            return Err(deepcloth::Error::InvalidArgument(format!(
+                "--weight-decay must be zero or positive, not {}",
+                self.weight_decay
+            )));
+        }
+        Ok(())
     }
 
     /// The training configuration these arguments give (the rest at its defaults).
@@ -76,6 +86,7 @@ impl AnimRunArgs {
             seed: self.seed,
             val_samples: self.val_samples,
             checkpoint_minutes: self.run.checkpoint_minutes,
+            weight_decay: self.weight_decay,
             ..Default::default()
         }
     }

@@ -44,8 +44,8 @@ pub struct AnimNetTrainConfig {
     pub val_samples: usize,
     /// Minutes between checkpoints (at most).
     pub checkpoint_minutes: f64,
-    /// Decoupled weight decay (AdamW) a step, times the learning rate; 0 for plain Adam (runs
-    /// made before it was a setting load as 0).
+    /// Decoupled weight decay (AdamW): each step multiplies the weights by 1 − lr · this; 0
+    /// for plain Adam (runs made before it was a setting load as 0).
     #[serde(default)]
     pub weight_decay: f64,
 }

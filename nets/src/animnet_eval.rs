@@ -506,17 +506,33 @@ mod tests {
         .unwrap()
     }
 
+    /// Texels of [`tiny_plain_run`]'s maps.
+    const TINY_TEXELS: usize = 16 * 16;
+
+    /// `run`'s network, freshly initialised, on flex.
+    fn fresh_model(run: &AnimNetRun) -> AnimModel {
+        let device = Device::flex();
+        AnimModel::from_parts(run.clone(), run.net.init(&device), &device)
+    }
+
+    /// Made-up values in [-1, 1) for `channels` maps of [`tiny_plain_run`]'s size, distinct
+    /// for each `offset`.
+    fn made_up_maps(channels: usize, offset: usize) -> Vec<f32> {
+        (0..channels * TINY_TEXELS)
+            .map(|i| (((i + offset) * 7919) % 101) as f32 / 50.0 - 1.0)
+            .collect()
+    }
+
     #[test]
     fn a_sharded_batch_predicts_what_the_whole_batch_does() {
         let mut run = tiny_plain_run();
         run.net.positions = true;
         let device = Device::flex();
-        let model = AnimModel::from_parts(run.clone(), run.net.init(&device), &device);
-        let texels = 16 * 16;
-        let value = |i: usize| ((i * 7919) % 101) as f32 / 50.0 - 1.0;
+        let model = fresh_model(&run);
+        let texels = TINY_TEXELS;
+        let fill = made_up_maps;
         let samples: Vec<[Vec<f32>; 3]> = (0..9)
             .map(|k| {
-                let fill = |c: usize, o: usize| (0..c * texels).map(|i| value(i + o)).collect();
                 [
                     fill(2, k),
                     fill(run.net.body_channels(), 3 * k),
@@ -585,12 +601,9 @@ mod tests {
     fn a_rollout_feeds_each_frame_the_networks_own_residual_of_the_frame_before() {
         let mut run = tiny_plain_run();
         run.net.previous = true;
-        let device = Device::flex();
-        let model = AnimModel::from_parts(run.clone(), run.net.init(&device), &device);
-        let texels = 16 * 16;
-        let value = |i: usize| ((i * 7919) % 101) as f32 / 50.0 - 1.0;
-        let fill =
-            |c: usize, o: usize| -> Vec<f32> { (0..c * texels).map(|i| value(i + o)).collect() };
+        let model = fresh_model(&run);
+        let texels = TINY_TEXELS;
+        let fill = made_up_maps;
         // The left half of each map is the garment's region; the data's previous-frame
         // channels hold 9, which no rollout writes.
         let region: Vec<f32> = (0..texels).map(|t| ((t % 16) < 8) as u8 as f32).collect();

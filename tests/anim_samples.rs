@@ -168,6 +168,29 @@ fn a_sampled_dataset_gives_animnet_samples_that_read_back_to_its_frames() {
     assert_eq!(moving.body[..3 * r * r], plain.body[..]);
     assert!(moving.body[3 * r * r..].iter().any(|v| v.abs() > 1e-3));
 
+    // The loss weighs texels by the region unless asked to weigh vertices: then each texel
+    // by the bilinear weights with which the garment's vertices read it, in the region only,
+    // summing to the vertex count, and nothing else in the sample changes.
+    assert_eq!(plain.loss_weights, plain.region);
+    let data = data.with_vertex_weights(true);
+    let weighted = data.sample(&seq, 2).unwrap();
+    assert_eq!(weighted.body, moving.body);
+    assert_eq!(
+        (&weighted.target, &weighted.region),
+        (&plain.target, &plain.region)
+    );
+    let vertices = data.prepared(seq.garment).unwrap().prep.rest.len();
+    let total: f32 = weighted.loss_weights.iter().sum();
+    assert!(
+        (total - vertices as f32).abs() < 1e-2 * vertices as f32,
+        "{total} for {vertices}"
+    );
+    assert!(
+        (0..r * r).all(|t| weighted.loss_weights[t] == 0.0 || weighted.region[t] > 0.0),
+        "a vertex reads a texel outside the region"
+    );
+    assert_ne!(weighted.loss_weights, weighted.region);
+
     // A stored garment that today's code prepares differently (here another garment's file
     // put in its place) sets its sequences aside, and the rest of the dataset stays usable.
     let garments = &manifest.garments;

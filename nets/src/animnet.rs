@@ -300,15 +300,17 @@ impl AnimNet {
 
 /// The paper's loss: L1 between predicted and ground-truth shift maps inside `region` (the
 /// ground-truth mask and its dilation ring, which boundary vertices read), averaged over the
-/// region's texels and the three channels.
+/// region's texels and the three channels. `region` may hold non-negative weights instead of
+/// 0 and 1 (the vertices' footprint: `AnimSample::loss_weights`); the loss is then the
+/// weighted mean.
 ///
 /// # Shapes
-/// - pred, target: `[batch, 3, R, R]`; region: `[batch, 1, R, R]` of 0 and 1
+/// - pred, target: `[batch, 3, R, R]`; region: `[batch, 1, R, R]`, at least 0
 /// - output: `[1]`
 pub fn animnet_loss(pred: Tensor<4>, target: Tensor<4>, region: Tensor<4>) -> Tensor<1> {
-    let texels = region.clone().sum().clamp_min(1.0);
+    let weight = region.clone().sum().clamp_min(1.0);
     let diff = (pred - target).abs() * region;
-    diff.sum() / (texels * SHIFT_CHANNELS as f32)
+    diff.sum() / (weight * SHIFT_CHANNELS as f32)
 }
 
 #[cfg(test)]

@@ -617,6 +617,7 @@ mod tests {
                     skinned: fill(3, 5 * k),
                     target: vec![0.0; 3 * texels],
                     region: region.clone(),
+                    loss_weights: region.clone(),
                 }
             })
             .collect();

@@ -48,6 +48,11 @@ pub struct AnimNetTrainConfig {
     /// for plain Adam (runs made before it was a setting load as 0).
     #[serde(default)]
     pub weight_decay: f64,
+    /// Weight the loss by the garment's vertices (each texel by the bilinear weights with which
+    /// vertices read it) instead of by texels, as the per-vertex error counts; runs made before
+    /// it was a setting load as off.
+    #[serde(default)]
+    pub vertex_weights: bool,
 }
 
 impl RunPacing for AnimNetTrainConfig {
@@ -82,6 +87,7 @@ impl Default for AnimNetTrainConfig {
             val_samples: 256,
             checkpoint_minutes: 5.0,
             weight_decay: 0.0,
+            vertex_weights: false,
         }
     }
 }
@@ -233,7 +239,8 @@ impl AnimMetricsLine {
     }
 }
 
-/// A batch of samples as tensors: (rest maps, body inputs, skinned shifts, targets, regions).
+/// A batch of samples as tensors: (rest maps, body inputs, skinned shifts, targets, loss
+/// weights).
 pub type AnimBatch = (Tensor<4>, Tensor<4>, Tensor<4>, Tensor<4>, Tensor<4>);
 
 /// Stacks samples into a batch on `device`.
@@ -241,7 +248,7 @@ pub fn stack_samples(samples: &[AnimSample], res: usize, device: &Device) -> Res
     let inputs: Vec<AnimInput<'_>> = samples.iter().map(AnimSample::input).collect();
     let (rest, body, skinned) = stack_inputs(&inputs, res, device)?;
     let target: Vec<&[f32]> = samples.iter().map(|s| s.target.as_slice()).collect();
-    let region: Vec<&[f32]> = samples.iter().map(|s| s.region.as_slice()).collect();
+    let region: Vec<&[f32]> = samples.iter().map(|s| s.loss_weights.as_slice()).collect();
     Ok((
         rest,
         body,
@@ -564,6 +571,24 @@ pub fn train(
 ) -> Result<Option<(TrainState, PathBuf)>> {
     run.net.validate().map_err(|e| NetError::run(dir, e))?;
     check_data(dir, &run.data, Some(&run.net), data)?;
+    if let Some(set) = data
+        .iter()
+        .find(|d| d.vertex_weights() != run.train.vertex_weights)
+    {
+        return Err(NetError::run(
+            dir,
+            format!(
+                "{} is opened with vertex weights {}, the run's loss has them {}",
+                set.dir.display(),
+                if set.vertex_weights() { "on" } else { "off" },
+                if run.train.vertex_weights {
+                    "on"
+                } else {
+                    "off"
+                },
+            ),
+        ));
+    }
     let kind = run.data.garment_kind()?;
     let entries = AnimEntries::new(data, kind, run.train.val_samples, run.train.seed)?;
     let ad = device.clone().autodiff();

@@ -11,7 +11,7 @@ use crate::garment::GarmentMapPlan;
 use crate::garment::{BodySurface, MapTensor};
 use crate::garment::{CylinderFrame, CylinderMapPlan};
 use crate::garment::{GarmentMapping, PreparedGarment};
-use crate::uv::{MapResolution, MaskEncoding, sample_bilinear};
+use crate::uv::{MapResolution, MaskEncoding, bilinear_footprint, sample_bilinear};
 use glam::{Vec2, Vec3};
 
 /// Metres a unit of a shift map tensor: offsets from the body are centimetres to a decimetre.
@@ -104,6 +104,19 @@ impl AnimLayout<'_> {
             .iter()
             .map(|&c| (c > 0) as u8 as f32)
             .collect()
+    }
+
+    /// Per texel `[R, R]`: the bilinear weights with which the garment's vertices read it
+    /// ([`read`](Self::read)); summed over the texels, the vertex count. Zero outside the
+    /// region, and on the region's texels that no vertex reads.
+    pub fn vertex_footprint(&self, prep: &PreparedGarment) -> Vec<f32> {
+        let res = self.res();
+        match self {
+            AnimLayout::Body(_) => {
+                bilinear_footprint(prep.correspondences.iter().map(|c| c.uv), res)
+            }
+            AnimLayout::Cylinder(_, p) => bilinear_footprint(p.uvs.iter().copied(), res),
+        }
     }
 
     /// The map `[3, R, R]` of per-vertex values `values` (the dataset's convention).

@@ -47,6 +47,10 @@ pub struct AnimSample {
     pub target: Vec<f32>,
     /// 1 where the loss counts (the mask and its dilation ring), else 0 `[R, R]`.
     pub region: Vec<f32>,
+    /// The loss's weight of each texel `[R, R]`: the region, or with vertex weights
+    /// ([`AnimDataset::with_vertex_weights`]) the garment's vertices' bilinear footprint, so
+    /// that the loss counts vertices as the per-vertex error does, not texels.
+    pub loss_weights: Vec<f32>,
 }
 
 /// What the network reads of a sample (borrowed, so the runtime need not copy its cached rest
@@ -107,6 +111,7 @@ pub struct AnimDataset<'m> {
     motion_lags_s: Vec<f32>,
     positions: bool,
     previous: bool,
+    vertex_weights: bool,
 }
 
 /// A garment a dataset sets aside because today's code prepares it differently.
@@ -168,6 +173,7 @@ impl<'m> AnimDataset<'m> {
             motion_lags_s: MOTION_LAGS_S.to_vec(),
             positions: false,
             previous: false,
+            vertex_weights: false,
         })
     }
 
@@ -215,6 +221,18 @@ impl<'m> AnimDataset<'m> {
     /// Whether samples carry the previous frame's residual.
     pub fn previous(&self) -> bool {
         self.previous
+    }
+
+    /// The same dataset with each sample's loss weights the garment's vertex footprint
+    /// ([`AnimLayout::vertex_footprint`]) instead of its region, or not.
+    pub fn with_vertex_weights(mut self, vertex_weights: bool) -> Self {
+        self.vertex_weights = vertex_weights;
+        self
+    }
+
+    /// Whether samples weight the loss by vertices.
+    pub fn vertex_weights(&self) -> bool {
+        self.vertex_weights
     }
 
     /// The kind of garment `g` of the manifest.
@@ -465,6 +483,11 @@ impl<'m> AnimDataset<'m> {
                 skinned: inputs.skinned_map,
                 target: layout.map(&garment.prep, &seq.offsets[frame]),
                 region: garment.region.clone(),
+                loss_weights: if self.vertex_weights {
+                    layout.vertex_footprint(&garment.prep)
+                } else {
+                    garment.region.clone()
+                },
             },
             posed,
             skinned: inputs.skinned,

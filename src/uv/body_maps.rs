@@ -180,6 +180,26 @@ where
     top * (1.0 - fy) + bottom * fy
 }
 
+/// The adjoint of [`sample_bilinear`] over a set of reads: per texel, the sum of the bilinear
+/// weights with which the reads at `uvs` take it. `Σ_t footprint[t]·map[t]` equals
+/// `Σ_uv sample_bilinear(map, uv)`, so a per-texel loss weighted by it counts every read (every
+/// garment vertex) once, as per-vertex errors do, instead of every texel once.
+pub fn bilinear_footprint(uvs: impl IntoIterator<Item = Vec2>, res: usize) -> Vec<f32> {
+    let mut w = vec![0.0f32; res * res];
+    let max = (res - 1) as f32;
+    for uv in uvs {
+        let t = crate::uv::raster::uv_to_texel(uv, res).clamp(Vec2::ZERO, Vec2::splat(max));
+        let (x0, y0) = (t.x.floor() as usize, t.y.floor() as usize);
+        let (x1, y1) = ((x0 + 1).min(res - 1), (y0 + 1).min(res - 1));
+        let (fx, fy) = (t.x - x0 as f32, t.y - y0 as f32);
+        w[y0 * res + x0] += (1.0 - fx) * (1.0 - fy);
+        w[y0 * res + x1] += fx * (1.0 - fy);
+        w[y1 * res + x0] += (1.0 - fx) * fy;
+        w[y1 * res + x1] += fx * fy;
+    }
+    w
+}
+
 /// The normal map as RGB8 (n * 0.5 + 0.5), black where empty.
 pub fn normal_map_rgb(maps: &BodyMaps) -> Vec<u8> {
     let mut rgb = vec![0u8; maps.res * maps.res * 3];
@@ -195,6 +215,25 @@ pub fn normal_map_rgb(maps: &BodyMaps) -> Vec<u8> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_footprint_is_the_adjoint_of_the_bilinear_read() {
+        let res = 4;
+        let map: Vec<f32> = (0..res * res).map(|i| ((i * 7) % 5) as f32 - 1.5).collect();
+        // Inside, on a texel centre, and past both edges (clamped reads).
+        let uvs = [
+            Vec2::new(0.31, 0.62),
+            Vec2::new(0.375, 0.125),
+            Vec2::new(-0.2, 0.5),
+            Vec2::new(0.99, 1.3),
+        ];
+        let footprint = bilinear_footprint(uvs, res);
+        let splatted: f32 = footprint.iter().zip(&map).map(|(w, m)| w * m).sum();
+        let read: f32 = uvs.iter().map(|uv| sample_bilinear(&map, res, *uv)).sum();
+        assert!((splatted - read).abs() < 1e-5, "{splatted} against {read}");
+        assert!((footprint.iter().sum::<f32>() - uvs.len() as f32).abs() < 1e-5);
+        assert!(footprint.iter().all(|w| *w >= 0.0));
+    }
 
     #[test]
     fn position_channels_are_about_the_rest_root_and_zero_off_the_body() {

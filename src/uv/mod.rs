@@ -10,8 +10,8 @@ mod raster;
 
 pub(crate) use body_maps::planar;
 pub use body_maps::{
-    BodyMaps, BodyUvRaster, MapResolution, POSITION_CHANNELS, normal_map_rgb, position_channels,
-    sample_bilinear,
+    BodyMaps, BodyUvRaster, MapResolution, POSITION_CHANNELS, bilinear_footprint, normal_map_rgb,
+    position_channels, sample_bilinear,
 };
 pub use body_motion::{
     BodyHistory, MOTION_CHANNELS, MOTION_LAG_FRAMES, MOTION_LAGS_S, VELOCITY_SCALE_MPS,

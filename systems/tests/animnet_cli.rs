@@ -635,3 +635,52 @@ fn an_autoregressive_model_trains_on_its_own_last_frame_and_runs_frame_by_frame(
     );
     std::fs::remove_dir_all(root).ok();
 }
+
+#[test]
+fn a_loss_weighted_by_vertices_is_recorded_and_trains() {
+    let root = fresh_dir("dc-animnet-vertex-weights");
+    let data = root.join("data");
+    let d = data.to_str().unwrap();
+    tiny_dataset(&data, "6", "5");
+    let by_texels = root.join("texels");
+    let by_vertices = root.join("vertices");
+    train_animnet(d, &by_texels, "30", "1e-3", &[]);
+    let said = train_animnet(d, &by_vertices, "30", "1e-3", &["--vertex-weights"]);
+    assert!(said.contains("loss by vertices"), "{said}");
+    let run_json = |dir: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.join("run.json")).unwrap()).unwrap()
+    };
+    assert_eq!(run_json(&by_vertices)["train"]["vertex_weights"], true);
+    assert_eq!(run_json(&by_texels)["train"]["vertex_weights"], false);
+    let (first, last) = first_and_last_training_mm(&by_vertices);
+    assert!(last < first, "training loss {first} -> {last} mm");
+    // The same seed and batches, weighed otherwise: the loss of the first steps moves.
+    let (by_texels_first, _) = first_and_last_training_mm(&by_texels);
+    assert!(
+        (by_texels_first - first).abs() > 1e-3,
+        "{by_texels_first} mm by texels, {first} by vertices"
+    );
+    // A run is resumed with its own loss only.
+    let refused = Command::new(BIN)
+        .args(["train", "animnet", "--data", d, "--out"])
+        .arg(&by_texels)
+        .args([
+            "--steps",
+            "20",
+            "--batch",
+            "4",
+            "--lr",
+            "1e-3",
+            "--val-samples",
+            "3",
+        ])
+        .args(["--resume", "--vertex-weights"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        !refused.status.success() && stderr.contains("same arguments"),
+        "{stderr}"
+    );
+    std::fs::remove_dir_all(root).ok();
+}

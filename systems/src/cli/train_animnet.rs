@@ -10,7 +10,7 @@ use deepcloth::Result;
 use deepcloth::dataset::AnimDataset;
 use deepcloth::uv::{MapResolution, MaskEncoding};
 use deepcloth_nets::AnimNetConfig;
-use deepcloth_nets::animnet_train::{AnimDataRecipe, AnimNetRun, train};
+use deepcloth_nets::animnet_train::{AnimDataRecipe, AnimNetRun, AnimNetTrainConfig, train};
 use deepcloth_nets::warm_start::WarmStart;
 use std::path::PathBuf;
 
@@ -47,6 +47,10 @@ pub struct AnimNetArgs {
     /// own last output).
     #[arg(long)]
     pub previous: bool,
+    /// Weight the loss by the garment's vertices (the bilinear weights with which they read
+    /// each texel) instead of by texels, as the per-vertex error counts.
+    #[arg(long)]
+    pub vertex_weights: bool,
     /// Width of the network's stem.
     #[arg(long, default_value_t = 8)]
     pub stem: usize,
@@ -94,7 +98,10 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
             .with_stem_stride(a.stem_stride)
             .with_stem(a.stem)
             .with_widths(a.widths.clone()),
-        train: a.training.train_config(),
+        train: AnimNetTrainConfig {
+            vertex_weights: a.vertex_weights,
+            ..a.training.train_config()
+        },
         data,
         init_from: a
             .init_from
@@ -110,13 +117,14 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
     for dir in &a.training.data {
         sets.push(
             run.net
-                .body_inputs_of(AnimDataset::open(dir, &model, res, encoding)?),
+                .body_inputs_of(AnimDataset::open(dir, &model, res, encoding)?)
+                .with_vertex_weights(run.train.vertex_weights),
         );
     }
     let kind = run.data.garment_kind()?;
     crate::cli::common::training_sets(&mut sets, kind)?;
     say!(
-        "AnimNet ({}{}{}{}): {:.3} GFLOP a forward pass, {} steps of {}",
+        "AnimNet ({}{}{}{}{}): {:.3} GFLOP a forward pass, {} steps of {}",
         if a.plain {
             "plain"
         } else {
@@ -126,6 +134,11 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
         if a.motion { ", motion maps" } else { "" },
         if a.previous {
             ", the previous frame"
+        } else {
+            ""
+        },
+        if a.vertex_weights {
+            ", loss by vertices"
         } else {
             ""
         },

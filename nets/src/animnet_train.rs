@@ -248,13 +248,13 @@ pub fn stack_samples(samples: &[AnimSample], res: usize, device: &Device) -> Res
     let inputs: Vec<AnimInput<'_>> = samples.iter().map(AnimSample::input).collect();
     let (rest, body, skinned) = stack_inputs(&inputs, res, device)?;
     let target: Vec<&[f32]> = samples.iter().map(|s| s.target.as_slice()).collect();
-    let region: Vec<&[f32]> = samples.iter().map(|s| s.loss_weights.as_slice()).collect();
+    let weights: Vec<&[f32]> = samples.iter().map(|s| s.loss_weights.as_slice()).collect();
     Ok((
         rest,
         body,
         skinned,
         stack_channels(&target, 3, res, device)?,
-        stack_channels(&region, 1, res, device)?,
+        stack_channels(&weights, 1, res, device)?,
     ))
 }
 

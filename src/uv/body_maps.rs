@@ -163,17 +163,24 @@ pub fn position_channels(maps: &BodyMaps, rest_root: Vec3) -> Vec<f32> {
     planar(&about_root, 1.0)
 }
 
-/// Bilinear read of a map at a square UV (texel centres as in `raster.rs`), clamped at the edge.
-pub fn sample_bilinear<T>(map: &[T], res: usize, uv: Vec2) -> T
-where
-    T: Copy + std::ops::Mul<f32, Output = T> + std::ops::Add<Output = T>,
-{
+/// The four texels a bilinear read at `uv` takes, and its fractions between them: `[x0, y0,
+/// x1, y1]` (clamped at the edge) and `(fx, fy)`. [`sample_bilinear`] reads through it and
+/// [`bilinear_footprint`] splats through it, so the two stay each other's adjoint.
+fn bilinear_corners(uv: Vec2, res: usize) -> ([usize; 4], (f32, f32)) {
     let t = crate::uv::raster::uv_to_texel(uv, res);
     let max = (res - 1) as f32;
     let t = t.clamp(Vec2::ZERO, Vec2::splat(max));
     let (x0, y0) = (t.x.floor() as usize, t.y.floor() as usize);
     let (x1, y1) = ((x0 + 1).min(res - 1), (y0 + 1).min(res - 1));
-    let (fx, fy) = (t.x - x0 as f32, t.y - y0 as f32);
+    ([x0, y0, x1, y1], (t.x - x0 as f32, t.y - y0 as f32))
+}
+
+/// Bilinear read of a map at a square UV (texel centres as in `raster.rs`), clamped at the edge.
+pub fn sample_bilinear<T>(map: &[T], res: usize, uv: Vec2) -> T
+where
+    T: Copy + std::ops::Mul<f32, Output = T> + std::ops::Add<Output = T>,
+{
+    let ([x0, y0, x1, y1], (fx, fy)) = bilinear_corners(uv, res);
     let at = |x: usize, y: usize| map[y * res + x];
     let top = at(x0, y0) * (1.0 - fx) + at(x1, y0) * fx;
     let bottom = at(x0, y1) * (1.0 - fx) + at(x1, y1) * fx;
@@ -186,12 +193,8 @@ where
 /// garment vertex) once, as per-vertex errors do, instead of every texel once.
 pub fn bilinear_footprint(uvs: impl IntoIterator<Item = Vec2>, res: usize) -> Vec<f32> {
     let mut w = vec![0.0f32; res * res];
-    let max = (res - 1) as f32;
     for uv in uvs {
-        let t = crate::uv::raster::uv_to_texel(uv, res).clamp(Vec2::ZERO, Vec2::splat(max));
-        let (x0, y0) = (t.x.floor() as usize, t.y.floor() as usize);
-        let (x1, y1) = ((x0 + 1).min(res - 1), (y0 + 1).min(res - 1));
-        let (fx, fy) = (t.x - x0 as f32, t.y - y0 as f32);
+        let ([x0, y0, x1, y1], (fx, fy)) = bilinear_corners(uv, res);
         w[y0 * res + x0] += (1.0 - fx) * (1.0 - fy);
         w[y0 * res + x1] += fx * (1.0 - fy);
         w[y1 * res + x0] += (1.0 - fx) * fy;

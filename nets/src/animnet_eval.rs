@@ -60,6 +60,9 @@ pub struct AnimModel {
     pools: std::sync::OnceLock<Vec<rayon::ThreadPool>>,
     /// The network on the CPU kernels, used on the flex device (see [`Self::with_burn_cpu`]).
     cpu: Option<AnimNetCpu>,
+    /// Further models whose shift maps are averaged with this one's: an ensemble (see
+    /// [`Self::load_ensemble`]); empty for one model.
+    members: Vec<AnimModel>,
 }
 
 impl AnimModel {
@@ -81,6 +84,74 @@ impl AnimModel {
         Ok(Self::from_parts(run, net, device))
     }
 
+    /// The models in `dirs` as one ensemble that predicts the mean of their shift maps (the
+    /// first one's run describes its inputs). Every member must read the same inputs
+    /// (resolution, mask encoding, kind, rest-map and body channels, residual or not); none
+    /// may read its own previous frame when there are several, since each would need its own
+    /// rollout.
+    ///
+    /// Why: two networks trained alike from other seeds differ by a millimetre or two on
+    /// unseen motion (BENCHMARKS.md); their mean says how much of the error is that spread.
+    pub fn load_ensemble(dirs: &[std::path::PathBuf], device: &Device) -> Result<Self> {
+        let Some((first, rest)) = dirs.split_first() else {
+            return Err(NetError::Input(
+                "an ensemble needs at least one model".into(),
+            ));
+        };
+        let mut lead = Self::load(first, device)?;
+        for dir in rest {
+            let m = Self::load(dir, device)?;
+            if let Some(why) = lead.inputs_differ(&m) {
+                return Err(NetError::run(
+                    dir,
+                    format!("cannot join {} in an ensemble: {why}", first.display()),
+                ));
+            }
+            lead.members.push(m);
+        }
+        Ok(lead)
+    }
+
+    /// How `other`'s inputs differ from this model's, if they do (see [`Self::load_ensemble`]).
+    fn inputs_differ(&self, other: &AnimModel) -> Option<String> {
+        let (a, b) = (&self.run, &other.run);
+        let same = a.net.res == b.net.res
+            && a.net.garment_channels == b.net.garment_channels
+            && a.net.body_channels() == b.net.body_channels()
+            && a.net.positions == b.net.positions
+            && a.net.motion == b.net.motion
+            && (!a.net.motion || a.net.motion_lag_frames == b.net.motion_lag_frames)
+            && a.net.residual == b.net.residual
+            && a.data.kind == b.data.kind
+            && a.data.encoding == b.data.encoding
+            && a.data.tau == b.data.tau;
+        if a.net.previous || b.net.previous {
+            return Some("a model that reads its previous frame runs alone".into());
+        }
+        (!same).then(|| {
+            format!(
+                "it reads {}² maps, kind {}, {} encoding, {} body channels (motion lags {:?}), residual {}; the other {}², {}, {}, {} ({:?}), {}",
+                b.net.res,
+                b.data.kind,
+                b.data.encoding,
+                b.net.body_channels(),
+                b.net.motion_lag_frames,
+                b.net.residual,
+                a.net.res,
+                a.data.kind,
+                a.data.encoding,
+                a.net.body_channels(),
+                a.net.motion_lag_frames,
+                a.net.residual
+            )
+        })
+    }
+
+    /// Models in this one: 1, or the members of an ensemble.
+    pub fn members(&self) -> usize {
+        1 + self.members.len()
+    }
+
     /// A model of `net`, made by `run`, on `device`.
     /// On the flex device it runs on the CPU kernels of [`AnimNetCpu`] when they take the
     /// network (they take every AnimNet this crate builds).
@@ -95,6 +166,7 @@ impl AnimModel {
             shards: 1,
             pools: std::sync::OnceLock::new(),
             cpu,
+            members: Vec::new(),
         }
     }
 
@@ -102,12 +174,16 @@ impl AnimModel {
     /// comparisons of the two.
     pub fn with_burn_cpu(mut self) -> Self {
         self.cpu = None;
+        self.members = std::mem::take(&mut self.members)
+            .into_iter()
+            .map(AnimModel::with_burn_cpu)
+            .collect();
         self
     }
 
-    /// Whether the forward pass runs on the CPU kernels.
+    /// Whether the forward pass runs on the CPU kernels (every member's, in an ensemble).
     pub fn on_cpu_kernels(&self) -> bool {
-        self.cpu.is_some()
+        self.cpu.is_some() && self.members.iter().all(AnimModel::on_cpu_kernels)
     }
 
     /// The model running `shards` parts of a batch at once on the CPU (see [`Self::shards`]);
@@ -118,11 +194,31 @@ impl AnimModel {
     pub fn with_shards(mut self, shards: usize) -> Self {
         self.shards = shards.max(1);
         self.pools = std::sync::OnceLock::new();
+        self.members = std::mem::take(&mut self.members)
+            .into_iter()
+            .map(|m| m.with_shards(shards))
+            .collect();
         self
     }
 
-    /// The network's shift maps for `inputs` (`[3, R, R]` each).
+    /// The network's shift maps for `inputs` (`[3, R, R]` each); an ensemble's mean.
     pub fn predict(&self, inputs: &[AnimInput<'_>]) -> Result<Vec<Vec<f32>>> {
+        let mut out = self.predict_alone(inputs)?;
+        if self.members.is_empty() {
+            return Ok(out);
+        }
+        for m in &self.members {
+            for (o, p) in out.iter_mut().zip(m.predict_alone(inputs)?) {
+                o.iter_mut().zip(p).for_each(|(a, b)| *a += b);
+            }
+        }
+        let k = 1.0 / self.members() as f32;
+        out.iter_mut().flatten().for_each(|v| *v *= k);
+        Ok(out)
+    }
+
+    /// This network's own shift maps, without the ensemble's other members.
+    fn predict_alone(&self, inputs: &[AnimInput<'_>]) -> Result<Vec<Vec<f32>>> {
         let res = self.run.net.res;
         let body = self.run.net.body_channels() * res * res;
         if let Some(bad) = inputs.iter().find(|i| i.body.len() != body) {
@@ -523,6 +619,31 @@ mod tests {
             .collect()
     }
 
+    /// `count` made-up (rest, body, skinned) maps for `run`'s network, distinct for each.
+    fn made_up_samples(run: &AnimNetRun, count: usize) -> Vec<[Vec<f32>; 3]> {
+        (0..count)
+            .map(|k| {
+                [
+                    made_up_maps(2, k),
+                    made_up_maps(run.net.body_channels(), 3 * k),
+                    made_up_maps(3, 5 * k),
+                ]
+            })
+            .collect()
+    }
+
+    /// The network inputs of `samples`.
+    fn inputs_of(samples: &[[Vec<f32>; 3]]) -> Vec<AnimInput<'_>> {
+        samples
+            .iter()
+            .map(|[rest, body, skinned]| AnimInput {
+                rest,
+                body,
+                skinned,
+            })
+            .collect()
+    }
+
     #[test]
     fn a_sharded_batch_predicts_what_the_whole_batch_does() {
         let mut run = tiny_plain_run();
@@ -530,24 +651,8 @@ mod tests {
         let device = Device::flex();
         let model = fresh_model(&run);
         let texels = TINY_TEXELS;
-        let fill = made_up_maps;
-        let samples: Vec<[Vec<f32>; 3]> = (0..9)
-            .map(|k| {
-                [
-                    fill(2, k),
-                    fill(run.net.body_channels(), 3 * k),
-                    fill(3, 5 * k),
-                ]
-            })
-            .collect();
-        let inputs: Vec<AnimInput<'_>> = samples
-            .iter()
-            .map(|[rest, body, skinned]| AnimInput {
-                rest,
-                body,
-                skinned,
-            })
-            .collect();
+        let samples = made_up_samples(&run, 9);
+        let inputs = inputs_of(&samples);
         let whole = model.predict(&inputs).unwrap();
         let sharded = AnimModel::from_parts(run.clone(), model.net.clone(), &device)
             .with_shards(2)
@@ -638,5 +743,32 @@ mod tests {
             // And the frame's map is the network's on exactly that input.
             assert_eq!(pred[f], model.predict(&[samples[f].input()]).unwrap()[0]);
         }
+    }
+
+    #[test]
+    fn an_ensemble_predicts_the_mean_of_its_members_and_refuses_other_inputs() {
+        let run = tiny_plain_run();
+        let (a, b) = (fresh_model(&run), fresh_model(&run));
+        let samples = made_up_samples(&run, 3);
+        let inputs = inputs_of(&samples);
+        let (pa, pb) = (a.predict(&inputs).unwrap(), b.predict(&inputs).unwrap());
+        // Two fresh initialisations differ, or the mean would prove nothing.
+        assert_ne!(pa, pb);
+        assert_eq!(a.inputs_differ(&b), None);
+        let mut both = a;
+        both.members.push(b);
+        assert_eq!(both.members(), 2);
+        let mean = both.predict(&inputs).unwrap();
+        for ((m, x), y) in mean.iter().zip(&pa).zip(&pb) {
+            for ((m, x), y) in m.iter().zip(x).zip(y) {
+                assert!((m - 0.5 * (x + y)).abs() < 1e-6, "{m} against {x} and {y}");
+            }
+        }
+        let mut other = run.clone();
+        other.net.positions = true;
+        assert!(both.inputs_differ(&fresh_model(&other)).is_some());
+        let mut autoregressive = run;
+        autoregressive.net.previous = true;
+        assert!(both.inputs_differ(&fresh_model(&autoregressive)).is_some());
     }
 }

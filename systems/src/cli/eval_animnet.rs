@@ -20,9 +20,10 @@ pub struct EvalAnimNetArgs {
     /// Split: test, val, train, or all (every sequence, e.g. of motions never seen).
     #[arg(long, default_value = "test")]
     pub split: String,
-    /// The model folder (run.json, model.bpk).
-    #[arg(long)]
-    pub model: PathBuf,
+    /// The model folder (run.json, model.bpk); several, comma-separated, make an ensemble
+    /// whose shift map is the mean of theirs (they must read the same inputs).
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub model: Vec<PathBuf>,
     /// The PointNet baseline's model folder (`train pointnet`): its mean error is reported
     /// beside AnimNet's on the same sequences.
     #[arg(long)]
@@ -62,7 +63,8 @@ fn motion_of(name: &str) -> &str {
 pub fn run(a: EvalAnimNetArgs) -> Result<()> {
     let split = deepcloth::dataset::Split::parse_or_all(&a.split)?;
     let device = crate::cli::train::device(&a.device)?;
-    let model = AnimModel::load(&a.model, &device)?.with_shards(rayon::current_num_threads());
+    let model =
+        AnimModel::load_ensemble(&a.model, &device)?.with_shards(rayon::current_num_threads());
     let pointnet = match &a.pointnet {
         Some(dir) => Some(PointModel::load(dir, &device)?),
         None => None,

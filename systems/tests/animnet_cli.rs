@@ -298,6 +298,23 @@ fn a_tiny_dataset_trains_and_evaluates_and_untrained_is_the_skinned_baseline() {
     let (first, last) = first_and_last_training_mm(&trained);
     assert!(last < first, "training loss {first} -> {last} mm");
     assert!(trained.join("loss.png").exists() && trained.join("model.bpk").exists());
+    // An ensemble of the model with itself is the model; one with a network that reads other
+    // inputs (the untrained one reads position and motion maps) is refused, naming it.
+    let alone = eval_lines(d, trained.to_str().unwrap(), &[]);
+    let twice = format!("{},{}", trained.display(), trained.display());
+    assert_eq!(eval_lines(d, &twice, &[]), alone);
+    let mixed = Command::new(BIN)
+        .args(["eval", "animnet", "--data", d, "--split", "all", "--model"])
+        .arg(format!("{},{}", trained.display(), untrained.display()))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&mixed.stderr);
+    assert!(
+        !mixed.status.success()
+            && stderr.contains("ensemble")
+            && stderr.contains(untrained.to_str().unwrap()),
+        "{stderr}"
+    );
     // A model of one kind warm-started from the model of every kind: at a negligible rate it
     // is the source on that kind, and `run.json` names the source's weights.
     let lower = root.join("trained_lower");

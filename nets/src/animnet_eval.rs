@@ -115,9 +115,11 @@ impl AnimModel {
     /// How `other`'s inputs differ from this model's, if they do (see [`Self::load_ensemble`]).
     fn inputs_differ(&self, other: &AnimModel) -> Option<String> {
         let (a, b) = (&self.run, &other.run);
+        if a.net.previous || b.net.previous {
+            return Some("a model that reads its previous frame runs alone".into());
+        }
+        // The kind fixes the rest-map channels, and these flags the body channels.
         let same = a.net.res == b.net.res
-            && a.net.garment_channels == b.net.garment_channels
-            && a.net.body_channels() == b.net.body_channels()
             && a.net.positions == b.net.positions
             && a.net.motion == b.net.motion
             && (!a.net.motion || a.net.motion_lag_frames == b.net.motion_lag_frames)
@@ -125,9 +127,6 @@ impl AnimModel {
             && a.data.kind == b.data.kind
             && a.data.encoding == b.data.encoding
             && a.data.tau == b.data.tau;
-        if a.net.previous || b.net.previous {
-            return Some("a model that reads its previous frame runs alone".into());
-        }
         (!same).then(|| {
             format!(
                 "it reads {}² maps, kind {}, {} encoding, {} body channels (motion lags {:?}), residual {}; the other {}², {}, {}, {} ({:?}), {}",

@@ -352,6 +352,14 @@ pub struct SequenceFigures {
     /// errors (metres), and the vertices counted. Shows whether the error is set by where a
     /// frame sits in its sequence (the start-up from the rest pose, a drift) or by its pose.
     pub per_frame: Vec<(f64, f64, usize)>,
+    /// The error split over each sequence (network, skinned; sums over vertex-frames, metres):
+    /// the part every frame shares (the length of a vertex's mean error over the sequence) and
+    /// the part that changes from frame to frame (its distance from that mean). A feed-forward
+    /// network that misses the cloth's drape leaves the first; one that misses its swing, the
+    /// second.
+    pub static_sum: (f64, f64),
+    /// See [`static_sum`](Self::static_sum).
+    pub dynamic_sum: (f64, f64),
 }
 
 impl SequenceFigures {
@@ -369,6 +377,10 @@ impl SequenceFigures {
         self.inside.1 += other.inside.1;
         self.pointnet.0 += other.pointnet.0;
         self.pointnet.1 += other.pointnet.1;
+        self.static_sum.0 += other.static_sum.0;
+        self.static_sum.1 += other.static_sum.1;
+        self.dynamic_sum.0 += other.dynamic_sum.0;
+        self.dynamic_sum.1 += other.dynamic_sum.1;
         if self.per_frame.len() < other.per_frame.len() {
             self.per_frame.resize(other.per_frame.len(), (0.0, 0.0, 0));
         }
@@ -410,10 +422,34 @@ impl SequenceFigures {
             "skinned_temporal_noise_raw_mm": self.noise_raw_sum.1 / nc * 1e3,
             "penetration_before": self.inside.0 as f64 / n,
             "penetration_after": self.inside.1 as f64 / n,
+            "animnet_static_mm": self.static_sum.0 / n * 1e3,
+            "animnet_dynamic_mm": self.dynamic_sum.0 / n * 1e3,
+            "skinned_static_mm": self.static_sum.1 / n * 1e3,
+            "skinned_dynamic_mm": self.dynamic_sum.1 / n * 1e3,
             "pointnet_mean_mm": (self.pointnet.1 > 0)
                 .then(|| self.pointnet.0 / self.pointnet.1 as f64 * 1e3),
         })
     }
+}
+
+/// Sums over vertex-frames of a sequence's per-vertex errors `errors` (a frame each) split in
+/// two: `(Σ |ē_v|, Σ |e_vt − ē_v|)`, ē_v the vertex's mean error over the frames; each frame
+/// counts the static part once, so both divide by the vertex-frames as the mean does.
+fn static_and_dynamic(errors: &[Vec<Vec3>]) -> (f64, f64) {
+    let Some(first) = errors.first() else {
+        return (0.0, 0.0);
+    };
+    let frames = errors.len() as f32;
+    let (mut fixed, mut moving) = (0f64, 0f64);
+    for v in 0..first.len() {
+        let mean = errors.iter().map(|e| e[v]).sum::<Vec3>() / frames;
+        fixed += (mean.length() * frames) as f64;
+        moving += errors
+            .iter()
+            .map(|e| e[v].distance(mean) as f64)
+            .sum::<f64>();
+    }
+    (fixed, moving)
 }
 
 /// Mean over vertices and inner frames of |a − a_sim|, a the second difference of positions.
@@ -515,6 +551,7 @@ pub fn evaluate_sequence(
     let (mut net_world, mut skin_world, mut sim_world) = (Vec::new(), Vec::new(), Vec::new());
     // The same before the collision resolve.
     let (mut net_raw, mut skin_raw_world) = (Vec::new(), Vec::new());
+    let (mut net_errors, mut skin_errors) = (Vec::new(), Vec::new());
     for (f, frame) in rendered.into_iter().enumerate() {
         let RenderedFrame {
             sample,
@@ -538,6 +575,15 @@ pub fn evaluate_sequence(
             fig.ceiling_sum += ceiling[v].distance(truth[v]) as f64;
         }
         fig.skinned_sum += this_frame.1;
+        net_errors.push(offsets.iter().zip(truth).map(|(o, t)| *o - *t).collect());
+        skin_errors.push(
+            inputs
+                .skinned
+                .iter()
+                .zip(truth)
+                .map(|(o, t)| *o - *t)
+                .collect::<Vec<_>>(),
+        );
         fig.per_frame.push(this_frame);
         let raw = layout.world(body_model, &posed, prep, &offsets);
         let collider = MeshCollider::new(posed.mesh_positions(body_model, MeshId::Body), tris);
@@ -557,6 +603,10 @@ pub fn evaluate_sequence(
         skin_raw_world.push(skin_raw);
         sim_world.push(layout.world(body_model, &posed, prep, truth));
     }
+    let (net_static, net_dynamic) = static_and_dynamic(&net_errors);
+    let (skin_static, skin_dynamic) = static_and_dynamic(&skin_errors);
+    fig.static_sum = (net_static, skin_static);
+    fig.dynamic_sum = (net_dynamic, skin_dynamic);
     let (a, n) = acceleration_gap(&net_world, &sim_world);
     let (b, _) = acceleration_gap(&skin_world, &sim_world);
     fig.noise_sum = (a, b);
@@ -686,6 +736,23 @@ mod tests {
         assert_eq!((rows[0].0, rows[0].3, rows[1].3), (0, 4, 1));
         assert!((rows[0].1 - 1.5).abs() < 1e-9 && (rows[0].2 - 1.5).abs() < 1e-9);
         assert!((rows[1].1 - 3.0).abs() < 1e-9 && (rows[1].2 - 6.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn an_error_splits_into_what_the_frames_share_and_what_they_do_not() {
+        // One vertex: a constant error is all static; one that flips sign is all dynamic.
+        let constant = vec![vec![Vec3::X * 2.0]; 3];
+        assert_eq!(static_and_dynamic(&constant), (6.0, 0.0));
+        let flipping = vec![vec![Vec3::Y], vec![-Vec3::Y]];
+        assert_eq!(static_and_dynamic(&flipping), (0.0, 2.0));
+        // Mean (1, 0, 0) shared; each frame ±(0, 1, 0) about it.
+        let both = vec![
+            vec![Vec3::new(1.0, 1.0, 0.0)],
+            vec![Vec3::new(1.0, -1.0, 0.0)],
+        ];
+        let (f, m) = static_and_dynamic(&both);
+        assert!((f - 2.0).abs() < 1e-6 && (m - 2.0).abs() < 1e-6);
+        assert_eq!(static_and_dynamic(&[]), (0.0, 0.0));
     }
 
     #[test]

@@ -1,13 +1,15 @@
 //! The body's UV layout as image space: the main chart (torso, arms, legs) fitted into the unit
-//! square, the triangle rasterizer over it, the body normal and position maps, and its motion
-//! maps.
+//! square, the triangle rasterizer over it, the body normal and position maps, its motion
+//! maps and its local frames.
 
+mod body_frames;
 mod body_maps;
 mod body_motion;
 mod chart;
 mod distance_transform;
 mod raster;
 
+pub use body_frames::rotate_by_frames;
 pub(crate) use body_maps::planar;
 pub use body_maps::{
     BodyMaps, BodyUvRaster, MapResolution, POSITION_CHANNELS, bilinear_footprint, normal_map_rgb,

@@ -544,6 +544,16 @@ fn an_untrained_skirt_model_is_skinning_in_eval_and_in_the_deformer() {
             "untrained {a} mm against skinned {s} mm: {l}"
         );
         assert!(l["map_ceiling_mm"].as_f64().unwrap() < s, "{l}");
+        // The error's two parts bound it (triangle inequality) and each is at most it.
+        let (st, dy) = (
+            l["animnet_static_mm"].as_f64().unwrap(),
+            l["animnet_dynamic_mm"].as_f64().unwrap(),
+        );
+        assert!(st + dy >= a - 1e-6 && st <= a + 1e-6, "{l}");
+        assert!(
+            (l["skinned_static_mm"].as_f64().unwrap() - st).abs() < 0.01,
+            "{l}"
+        );
     }
 
     // The deformer takes the skirt on its cylinder and, untrained, gives the skinned skirt.

@@ -30,6 +30,7 @@ fn a_tiny_dataset_writes_reads_back_and_resumes() {
         seed: 4,
         command: "test".into(),
         sampling: None,
+        keep_contact_sides: false,
     };
     let (manifest, stats) = generate(&recipe, &model, &out, &mut |_, _, _| {}).unwrap();
     assert_eq!(
@@ -199,6 +200,7 @@ fn a_run_past_its_deadline_leaves_pending_sequences_that_the_next_run_makes() {
         seed: 4,
         command: "test".into(),
         sampling: None,
+        keep_contact_sides: false,
     };
     // A deadline already past: nothing is simulated, and the manifest says so.
     let past = GenerateLimits {
@@ -237,6 +239,7 @@ fn a_run_of_one_split_leaves_the_others_pending_and_the_next_run_makes_them_alik
         seed: 4,
         command: "test".into(),
         sampling: None,
+        keep_contact_sides: false,
     };
     let val_only = GenerateLimits {
         deadline: None,
@@ -269,4 +272,38 @@ fn a_run_of_one_split_leaves_the_others_pending_and_the_next_run_makes_them_alik
     for d in [out, whole] {
         std::fs::remove_dir_all(d).ok();
     }
+}
+
+#[test]
+fn a_recipe_with_the_side_keeping_contact_simulates_and_records_it_only_when_on() {
+    let model = BodyModel::load_default().unwrap();
+    let run = |keep_contact_sides: bool| {
+        let out = std::env::temp_dir().join(format!(
+            "dc-dataset-sides-{keep_contact_sides}-{}",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&out);
+        let recipe = DatasetRecipe {
+            garments: "procedural/pants_000".into(),
+            motions: vec![MotionSource::Random(0)],
+            frames: 3,
+            shapes: 1,
+            seed: 4,
+            command: "test".into(),
+            sampling: None,
+            keep_contact_sides,
+        };
+        let (manifest, stats) = generate(&recipe, &model, &out, &mut |_, _, _| {}).unwrap();
+        assert_eq!(stats.simulated, 1);
+        std::fs::remove_dir_all(out).ok();
+        manifest
+    };
+    let (plain, sides) = (run(false), run(true));
+    assert!(
+        plain.recipe["simulator"]
+            .get("keep_contact_sides")
+            .is_none()
+    );
+    assert_eq!(sides.recipe["simulator"]["keep_contact_sides"], true);
+    assert!(plain.sequences[0].sha256.is_some() && sides.sequences[0].sha256.is_some());
 }

@@ -129,6 +129,8 @@ pub struct DatasetRecipe {
     /// The sampled recipe: each sequence one draw of (garment, shape, motion window), and
     /// `motions` unused. `None`: every garment on every motion and shape.
     pub sampling: Option<Sampling>,
+    /// Simulate with the side-keeping contact ([`ClothParams::keep_sides`](crate::sim::ClothParams::keep_sides)).
+    pub keep_contact_sides: bool,
 }
 
 /// How a run went.
@@ -274,12 +276,17 @@ pub fn generate_within(
         }
         None => None,
     };
-    let params = DriveParams::default();
+    let mut params = DriveParams::default();
+    params.cloth.keep_sides = recipe.keep_contact_sides;
     let mut recipe_json = serde_json::json!({
             "command": recipe.command, "garments": recipe.garments, "frames": recipe.frames, "shapes": recipe.shapes,
             "seed": recipe.seed, "motions": recipe.motions.iter().map(MotionSource::name).collect::<Vec<_>>(),
             "simulator": {"substeps": params.cloth.substeps, "iterations": params.cloth.iterations, "thickness_m": params.cloth.thickness, "friction": params.cloth.friction, "density": params.density, "stretch_compliance": params.stretch_compliance, "bend_stiffness": params.bend_stiffness, "output_fps": params.output_fps, "max_step_s": params.max_step_s},
     });
+    // Only when on, so that the manifests of recipes made before it stay as they were.
+    if recipe.keep_contact_sides {
+        recipe_json["simulator"]["keep_contact_sides"] = serde_json::json!(true);
+    }
     if let Some(s) = &recipe.sampling {
         recipe_json["sampling"] = serde_json::json!({
             "samples": s.samples, "test_samples": s.test_samples, "random_share": s.random_share,

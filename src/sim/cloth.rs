@@ -6,6 +6,7 @@ use crate::sim::constraints::{
     Attachment, Dihedral, Distance, LongRange, dihedral_angle, dihedral_step, distance_step,
     solve_attachment,
 };
+use crate::sim::contact_side::SurfaceSide;
 use glam::Vec3;
 use rayon::prelude::*;
 use std::collections::HashMap;
@@ -30,6 +31,11 @@ pub struct ClothParams {
     /// dataset's jobs, the runtime's bodies) and must not start rayon work inside it; a single
     /// simulation (`deepcloth sim`) turns it on.
     pub parallel: bool,
+    /// Each particle keeps the body point it was last outside of and, found behind it with the
+    /// closest surface facing the other way, goes back out on that side instead of through the
+    /// limb (`contact_side.rs`). Default: `false`, the closest-point push alone, which every
+    /// dataset and model so far was made with.
+    pub keep_sides: bool,
 }
 
 /// Maps `f` over a colour, on rayon's pool when `parallel` and the colour is big enough to pay
@@ -56,6 +62,7 @@ impl Default for ClothParams {
             thickness: 0.003,
             friction: 0.3,
             parallel: false,
+            keep_sides: false,
         }
     }
 }
@@ -77,6 +84,10 @@ pub struct Cloth {
     pub attachments: Vec<Attachment>,
     /// Long-range attachments.
     pub long_range: Vec<LongRange>,
+    /// Per particle and collider (particle-major), the surface point it was last outside of
+    /// ([`Collider::resolve_from_side`]); made at the first step with colliders, and again
+    /// when their number changes.
+    pub sides: Vec<Option<SurfaceSide>>,
 }
 
 impl Cloth {
@@ -146,6 +157,7 @@ impl Cloth {
             bends,
             attachments: Vec::new(),
             long_range: Vec::new(),
+            sides: Vec::new(),
         }
     }
 
@@ -164,6 +176,10 @@ impl Cloth {
         let mut lambda_b = vec![0f32; self.bends.len()];
         let mut lambda_a = vec![0f32; self.attachments.len()];
         let mut contact = vec![None::<Vec3>; n];
+        let k = colliders.len();
+        if params.keep_sides && self.sides.len() != n * k {
+            self.sides = vec![None; n * k];
+        }
         // Constraints of a colour share no particle: solving them from the same positions is
         // solving them one after another, so the result is the same on any number of threads.
         let distance_colors = color_constraints(
@@ -251,13 +267,18 @@ impl Cloth {
                     continue;
                 }
                 let x_prev = &self.x;
-                let resolve = |i: usize, pi: Vec3| -> (Vec3, Option<Vec3>) {
-                    if self.inv_mass[i] == 0.0 {
+                let inv_mass = &self.inv_mass;
+                let resolve = |i: usize, pi: Vec3, sides: &mut [Option<SurfaceSide>]| {
+                    if inv_mass[i] == 0.0 {
                         return (pi, None);
                     }
                     let (mut pi, mut hit) = (pi, None);
-                    for col in colliders {
-                        if let Some((q, normal)) = col.resolve(pi, params.thickness) {
+                    for (c, col) in colliders.iter().enumerate() {
+                        let found = match sides.get_mut(c) {
+                            Some(side) => col.resolve_from_side(pi, params.thickness, side),
+                            None => col.resolve(pi, params.thickness),
+                        };
+                        if let Some((q, normal)) = found {
                             // Position-level Coulomb friction (Macklin et al. 2014): the
                             // tangential motion this substep is cancelled up to mu times the
                             // penetration depth, so resting cloth stays put.
@@ -277,18 +298,35 @@ impl Cloth {
                     (pi, hit)
                 };
                 if !colliders.is_empty() {
-                    let resolved: Vec<(Vec3, Option<Vec3>)> = if params.parallel && n >= 2048 {
-                        p.par_iter()
-                            .enumerate()
-                            .with_min_len(256)
-                            .map(|(i, &pi)| resolve(i, pi))
-                            .collect()
-                    } else {
-                        p.iter()
-                            .enumerate()
-                            .map(|(i, &pi)| resolve(i, pi))
-                            .collect()
-                    };
+                    // Without side memory each particle gets no slots: the closest push.
+                    let sides = &mut self.sides;
+                    let resolved: Vec<(Vec3, Option<Vec3>)> =
+                        match (params.parallel && n >= 2048, params.keep_sides) {
+                            (true, true) => p
+                                .par_iter()
+                                .zip(sides.par_chunks_mut(k))
+                                .enumerate()
+                                .with_min_len(256)
+                                .map(|(i, (&pi, s))| resolve(i, pi, s))
+                                .collect(),
+                            (true, false) => p
+                                .par_iter()
+                                .enumerate()
+                                .with_min_len(256)
+                                .map(|(i, &pi)| resolve(i, pi, &mut []))
+                                .collect(),
+                            (false, true) => p
+                                .iter()
+                                .zip(sides.chunks_mut(k))
+                                .enumerate()
+                                .map(|(i, (&pi, s))| resolve(i, pi, s))
+                                .collect(),
+                            (false, false) => p
+                                .iter()
+                                .enumerate()
+                                .map(|(i, &pi)| resolve(i, pi, &mut []))
+                                .collect(),
+                        };
                     for (i, (pi, hit)) in resolved.into_iter().enumerate() {
                         p[i] = pi;
                         contact[i] = hit;

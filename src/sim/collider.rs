@@ -3,6 +3,7 @@
 
 use crate::geometry::TriangleBvh;
 use crate::mesh::vertex_normals;
+use crate::sim::contact_side::{SideHit, SurfaceSide};
 use glam::Vec3;
 
 /// Something particles must stay outside of, by `thickness`.
@@ -10,6 +11,19 @@ pub trait Collider: Sync {
     /// If `p` is closer than `thickness` (or inside), the point it must move to and the
     /// surface normal there.
     fn resolve(&self, p: Vec3, thickness: f32) -> Option<(Vec3, Vec3)>;
+
+    /// [`resolve`](Self::resolve) for a particle that remembers the surface point it was last
+    /// outside of (`side`, kept by the caller from call to call; see `contact_side.rs`). The
+    /// default ignores it.
+    fn resolve_from_side(
+        &self,
+        p: Vec3,
+        thickness: f32,
+        side: &mut Option<SurfaceSide>,
+    ) -> Option<(Vec3, Vec3)> {
+        let _ = side;
+        self.resolve(p, thickness)
+    }
 }
 
 /// A solid sphere.
@@ -33,8 +47,8 @@ impl Collider for SphereCollider {
 /// A closed triangle mesh (the posed body).
 #[derive(Debug, Clone)]
 pub struct MeshCollider {
-    bvh: TriangleBvh,
-    normals: Vec<Vec3>,
+    pub(crate) bvh: TriangleBvh,
+    pub(crate) normals: Vec<Vec3>,
 }
 
 impl MeshCollider {
@@ -64,17 +78,28 @@ impl MeshCollider {
     /// [`MeshCollider::signed_distance`] starting the search at triangle `hint` (see
     /// `TriangleBvh::closest_near`), also giving the closest triangle.
     pub fn signed_distance_near(&self, p: Vec3, hint: Option<u32>) -> (f32, Vec3, Vec3, u32) {
+        let h = self.closest_hit(p, hint);
+        (h.distance, h.point, h.normal, h.side.triangle)
+    }
+
+    /// The closest point to `p` with its signed distance, normal and weights.
+    pub(crate) fn closest_hit(&self, p: Vec3, hint: Option<u32>) -> SideHit {
         let hit = self
             .bvh
             .closest_near(p, hint)
             .expect("the collider has triangles");
-        let t = self.bvh.triangles()[hit.triangle as usize];
-        let n = (self.normals[t[0] as usize] * hit.bary.x
-            + self.normals[t[1] as usize] * hit.bary.y
-            + self.normals[t[2] as usize] * hit.bary.z)
-            .normalize_or_zero();
-        let side = (p - hit.point).dot(n);
-        (hit.distance.copysign(side), hit.point, n, hit.triangle)
+        let side = SurfaceSide {
+            triangle: hit.triangle,
+            bary: hit.bary,
+        };
+        let (_, n) = self.surface_point(side);
+        let sign = (p - hit.point).dot(n);
+        SideHit {
+            distance: hit.distance.copysign(sign),
+            point: hit.point,
+            normal: n,
+            side,
+        }
     }
 
     /// Moves the collider to new vertex positions of the same mesh (the next frame of a posed
@@ -173,6 +198,15 @@ impl Collider for MeshCollider {
         }
         let out = self.push_out(q, n, t, thickness);
         Some((out.point, out.push_normal))
+    }
+
+    fn resolve_from_side(
+        &self,
+        p: Vec3,
+        thickness: f32,
+        side: &mut Option<SurfaceSide>,
+    ) -> Option<(Vec3, Vec3)> {
+        self.resolve_keeping_side(p, thickness, side)
     }
 }
 

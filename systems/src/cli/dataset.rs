@@ -66,6 +66,11 @@ pub struct DatasetArgs {
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Simulate with the side-keeping contact: cloth a limb passes, or a constraint pulls
+    /// most of the way through one, goes back out on the side it came from (off by default:
+    /// the closest-point push every shipped model's data was made with).
+    #[arg(long)]
+    pub keep_contact_sides: bool,
     /// Start no new simulation after this many minutes: the manifest lists what is done, and
     /// the same command goes on from there.
     #[arg(long)]
@@ -234,6 +239,7 @@ pub fn run(a: DatasetArgs) -> Result<()> {
         seed: a.seed,
         command,
         sampling,
+        keep_contact_sides: a.keep_contact_sides,
     };
     let bar = indicatif::ProgressBar::new(1);
     bar.set_style(

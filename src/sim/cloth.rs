@@ -85,8 +85,8 @@ pub struct Cloth {
     /// Long-range attachments.
     pub long_range: Vec<LongRange>,
     /// Per particle and collider (particle-major), the surface point it was last outside of
-    /// ([`Collider::resolve_from_side`]); made at the first step with colliders, and again
-    /// when their number changes.
+    /// ([`Collider::resolve_from_side`]), when [`ClothParams::keep_sides`]; made at the first
+    /// such step, and again when the number of colliders changes. Empty otherwise.
     pub sides: Vec<Option<SurfaceSide>>,
 }
 

@@ -4,8 +4,8 @@
 //! swung through a sleeve) lands with the cloth in front of it past its middle, where the
 //! closest surface is the far side, and the push puts the cloth out there: the limb has passed
 //! through it, and a trouser leg then hangs beside the leg (BENCHMARKS.md, thirty-first and
-//! fortieth sessions). The same happens when a constraint pulls cloth most of the way through a
-//! limb in one substep (a long-range limit drawn straight through a bent knee). A particle
+//! fortieth sessions). The same would happen where a constraint pulls cloth most of the way
+//! through a limb in one substep (a long-range limit is a straight line). A particle
 //! therefore keeps the body point it was last outside of (a triangle and barycentric weights,
 //! which move with the body), and when it is inside, behind that point, and the closest surface
 //! faces the other way, it goes back out on the side it came from. A particle only a little
@@ -13,8 +13,9 @@
 //! the closest point as before.
 //!
 //! Asking that the body have moved past the particle (not the cloth into the body) kept the
-//! leggings of the jog `002_03` outside their leg no better than the closest push did: a
-//! constraint, not the limb, carried the cloth through (BENCHMARKS.md, fortieth session).
+//! leggings of the jog `002_03` outside their leg no better than the closest push did, so there
+//! the cloth most likely went in by itself, carried by a constraint (BENCHMARKS.md, fortieth
+//! session).
 
 use crate::sim::MeshCollider;
 use glam::Vec3;

@@ -16,5 +16,6 @@ pub use import::{
 pub use macros::{MACRO_NAMES, MacroParams};
 pub use model::{BodyModel, MeshId, PosedBody, ShapedBody};
 pub use skinning::{
-    BoneTransforms, SkinningMethod, skin_dual_quaternion, skin_linear, top_four_influences,
+    BoneTransforms, SkinningMethod, blended_transform, skin_dual_quaternion, skin_linear,
+    top_four_influences,
 };

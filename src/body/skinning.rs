@@ -57,15 +57,7 @@ pub fn skin_linear(
 ) {
     for (k, o) in out.iter_mut().enumerate() {
         let r = first + k;
-        let (a, b) = (weights.offsets[r] as usize, weights.offsets[r + 1] as usize);
-        let mut m = Mat3A::ZERO;
-        let mut tr = Vec3A::ZERO;
-        for i in a..b {
-            let w = weights.weights[i];
-            let bone = weights.bones[i] as usize;
-            m += t.matrices[bone] * w;
-            tr += t.translations[bone] * w;
-        }
+        let (m, tr) = blended_transform(weights, r, t);
         *o = Vec3::from(m * Vec3A::from(rest[r]) + tr);
         if let (Some(rn), Some(ns)) = (rest_normals, normals.as_deref_mut()) {
             // The blend of rotations is close to a rotation; its inverse transpose would differ
@@ -73,6 +65,21 @@ pub fn skin_linear(
             ns[k] = Vec3::from(m * Vec3A::from(rn[k])).normalize_or_zero();
         }
     }
+}
+
+/// Row `r`'s linear blend of its bones' transforms: the blended rotation matrices (near a
+/// rotation, not one) and translations.
+pub fn blended_transform(weights: &SkinWeights, r: usize, t: &BoneTransforms) -> (Mat3A, Vec3A) {
+    let (a, b) = (weights.offsets[r] as usize, weights.offsets[r + 1] as usize);
+    let mut m = Mat3A::ZERO;
+    let mut tr = Vec3A::ZERO;
+    for i in a..b {
+        let w = weights.weights[i];
+        let bone = weights.bones[i] as usize;
+        m += t.matrices[bone] * w;
+        tr += t.translations[bone] * w;
+    }
+    (m, tr)
 }
 
 /// Dual-quaternion skinning of the same rows (Kavan et al. 2007).

@@ -85,8 +85,8 @@ pub struct Cloth {
     /// Long-range attachments.
     pub long_range: Vec<LongRange>,
     /// Per particle and collider (particle-major), the surface point it was last outside of
-    /// ([`Collider::resolve_from_side`]), when [`ClothParams::keep_sides`]; made at the first
-    /// such step, and again when the number of colliders changes. Empty otherwise.
+    /// ([`Collider::resolve_from_side`]), kept when [`ClothParams::keep_sides`]; made at the
+    /// first step, and again when the number of colliders changes.
     pub sides: Vec<Option<SurfaceSide>>,
 }
 
@@ -177,7 +177,7 @@ impl Cloth {
         let mut lambda_a = vec![0f32; self.attachments.len()];
         let mut contact = vec![None::<Vec3>; n];
         let k = colliders.len();
-        if params.keep_sides && self.sides.len() != n * k {
+        if self.sides.len() != n * k {
             self.sides = vec![None; n * k];
         }
         // Constraints of a colour share no particle: solving them from the same positions is
@@ -273,10 +273,11 @@ impl Cloth {
                         return (pi, None);
                     }
                     let (mut pi, mut hit) = (pi, None);
-                    for (c, col) in colliders.iter().enumerate() {
-                        let found = match sides.get_mut(c) {
-                            Some(side) => col.resolve_from_side(pi, params.thickness, side),
-                            None => col.resolve(pi, params.thickness),
+                    for (col, side) in colliders.iter().zip(sides) {
+                        let found = if params.keep_sides {
+                            col.resolve_from_side(pi, params.thickness, side)
+                        } else {
+                            col.resolve(pi, params.thickness)
                         };
                         if let Some((q, normal)) = found {
                             // Position-level Coulomb friction (Macklin et al. 2014): the
@@ -298,35 +299,21 @@ impl Cloth {
                     (pi, hit)
                 };
                 if !colliders.is_empty() {
-                    // Without side memory each particle gets no slots: the closest push.
                     let sides = &mut self.sides;
-                    let resolved: Vec<(Vec3, Option<Vec3>)> =
-                        match (params.parallel && n >= 2048, params.keep_sides) {
-                            (true, true) => p
-                                .par_iter()
-                                .zip(sides.par_chunks_mut(k))
-                                .enumerate()
-                                .with_min_len(256)
-                                .map(|(i, (&pi, s))| resolve(i, pi, s))
-                                .collect(),
-                            (true, false) => p
-                                .par_iter()
-                                .enumerate()
-                                .with_min_len(256)
-                                .map(|(i, &pi)| resolve(i, pi, &mut []))
-                                .collect(),
-                            (false, true) => p
-                                .iter()
-                                .zip(sides.chunks_mut(k))
-                                .enumerate()
-                                .map(|(i, (&pi, s))| resolve(i, pi, s))
-                                .collect(),
-                            (false, false) => p
-                                .iter()
-                                .enumerate()
-                                .map(|(i, &pi)| resolve(i, pi, &mut []))
-                                .collect(),
-                        };
+                    let resolved: Vec<(Vec3, Option<Vec3>)> = if params.parallel && n >= 2048 {
+                        p.par_iter()
+                            .zip(sides.par_chunks_mut(k))
+                            .enumerate()
+                            .with_min_len(256)
+                            .map(|(i, (&pi, s))| resolve(i, pi, s))
+                            .collect()
+                    } else {
+                        p.iter()
+                            .zip(sides.chunks_mut(k))
+                            .enumerate()
+                            .map(|(i, (&pi, s))| resolve(i, pi, s))
+                            .collect()
+                    };
                     for (i, (pi, hit)) in resolved.into_iter().enumerate() {
                         p[i] = pi;
                         contact[i] = hit;

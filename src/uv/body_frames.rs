@@ -3,7 +3,7 @@
 //! frame. A network may predict the cloth's residual over skinning in these frames, so that a
 //! fold or an offset that rides with a limb reads the same whichever way the limb points.
 
-use crate::body::{BodyModel, BoneTransforms, MeshId, PosedBody, ShapedBody};
+use crate::body::{BodyModel, BoneTransforms, MeshId, PosedBody, ShapedBody, blended_transform};
 use crate::uv::BodyUvRaster;
 use glam::{Mat3, Vec3};
 
@@ -38,13 +38,7 @@ fn vertex_rotations(model: &BodyModel, body: &ShapedBody, posed: &PosedBody) -> 
     let to_root = Mat3::from_quat(posed.root.heading.inverse());
     (0..mesh.row_count as usize)
         .map(|k| {
-            let r = mesh.row_start as usize + k;
-            let (a, b) = (weights.offsets[r] as usize, weights.offsets[r + 1] as usize);
-            let mut m = Mat3::ZERO;
-            for i in a..b {
-                m += Mat3::from(t.matrices[weights.bones[i] as usize]) * weights.weights[i];
-            }
-            to_root * m
+            to_root * Mat3::from(blended_transform(weights, mesh.row_start as usize + k, &t).0)
         })
         .collect()
 }

@@ -40,6 +40,7 @@ fn a_sampled_dataset_gives_animnet_samples_that_read_back_to_its_frames() {
             tempo: (1.0, 1.0),
         }),
         keep_contact_sides: false,
+        lead_in_frames: 0,
     };
     let (manifest, stats) = generate(&recipe, &model, &out, &mut |_, _, _| {}).unwrap();
     let skipped: Vec<_> = manifest

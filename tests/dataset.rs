@@ -31,6 +31,7 @@ fn a_tiny_dataset_writes_reads_back_and_resumes() {
         command: "test".into(),
         sampling: None,
         keep_contact_sides: false,
+        lead_in_frames: 0,
     };
     let (manifest, stats) = generate(&recipe, &model, &out, &mut |_, _, _| {}).unwrap();
     assert_eq!(
@@ -201,6 +202,7 @@ fn a_run_past_its_deadline_leaves_pending_sequences_that_the_next_run_makes() {
         command: "test".into(),
         sampling: None,
         keep_contact_sides: false,
+        lead_in_frames: 0,
     };
     // A deadline already past: nothing is simulated, and the manifest says so.
     let past = GenerateLimits {
@@ -240,6 +242,7 @@ fn a_run_of_one_split_leaves_the_others_pending_and_the_next_run_makes_them_alik
         command: "test".into(),
         sampling: None,
         keep_contact_sides: false,
+        lead_in_frames: 0,
     };
     let val_only = GenerateLimits {
         deadline: None,
@@ -292,6 +295,7 @@ fn a_recipe_with_the_side_keeping_contact_simulates_and_records_it_only_when_on(
             command: "test".into(),
             sampling: None,
             keep_contact_sides,
+            lead_in_frames: 0,
         };
         let (manifest, stats) = generate(&recipe, &model, &out, &mut |_, _, _| {}).unwrap();
         assert_eq!(stats.simulated, 1);
@@ -306,4 +310,57 @@ fn a_recipe_with_the_side_keeping_contact_simulates_and_records_it_only_when_on(
     );
     assert_eq!(sides.recipe["simulator"]["keep_contact_sides"], true);
     assert!(plain.sequences[0].sha256.is_some() && sides.sequences[0].sha256.is_some());
+}
+
+#[test]
+fn a_lead_in_keeps_the_windows_poses_changes_the_cloth_and_is_recorded() {
+    let model = BodyModel::load_default().unwrap();
+    let run = |lead_in_frames: usize| {
+        let out = std::env::temp_dir().join(format!(
+            "dc-dataset-lead-in-{lead_in_frames}-{}",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&out);
+        let recipe = DatasetRecipe {
+            garments: "procedural/pants_000".into(),
+            motions: vec![MotionSource::Clip {
+                name: "01_01".into(),
+                path: deepcloth::assets::pose_clip_path("01_01"),
+                start: 200,
+                mirrored: false,
+                tempo: 1.0,
+            }],
+            frames: 2,
+            shapes: 1,
+            seed: 4,
+            command: "test".into(),
+            sampling: None,
+            keep_contact_sides: false,
+            lead_in_frames,
+        };
+        let (manifest, stats) = generate(&recipe, &model, &out, &mut |_, _, _| {}).unwrap();
+        assert_eq!(stats.simulated, 1);
+        let file = manifest.sequences[0].file.clone().unwrap();
+        let seq = deepcloth::dataset::read_sequence(&out.join(file)).unwrap();
+        std::fs::remove_dir_all(out).ok();
+        (manifest, seq)
+    };
+    let ((plain_manifest, plain), (led_manifest, led)) = (run(0), run(3));
+    assert!(
+        plain_manifest.recipe["simulator"]
+            .get("lead_in_frames")
+            .is_none()
+    );
+    assert_eq!(led_manifest.recipe["simulator"]["lead_in_frames"], 3);
+    assert_eq!(led.poses.len(), 2);
+    assert_eq!(led.poses, plain.poses, "the stored window is the same");
+    let moved = led.offsets[0]
+        .iter()
+        .zip(&plain.offsets[0])
+        .map(|(a, b)| a.distance(*b))
+        .fold(0.0f32, f32::max);
+    assert!(
+        moved > 1e-4,
+        "the motion before the window moves the cloth: {moved} m"
+    );
 }

@@ -111,6 +111,47 @@ pub fn clip_windows(
     }
 }
 
+/// The window of `clip` from source frame `start` (at least 1: cgspeed frame 0 is a T-pose)
+/// played `tempo` times as fast, preceded by `lead_in` output frames (at `fps`) of the clip's
+/// motion before it. Where the clip has fewer frames before `start`, the lead-in holds the
+/// window's first pose instead ([`held_lead_in`]), so the stored frames are the same window
+/// whatever the lead-in.
+pub fn with_lead_in(
+    clip: &RetargetedClip,
+    start: usize,
+    tempo: f32,
+    lead_in: usize,
+    fps: f32,
+) -> RetargetedClip {
+    let clamp = |f: usize| f.max(1).min(clip.poses.len().saturating_sub(1));
+    let window = |from: usize| {
+        let mut c = clip.clone();
+        c.poses.drain(..clamp(from));
+        c.at_tempo(tempo)
+    };
+    let per_output = ((1.0 / fps) / clip.frame_time.max(1e-6)).round().max(1.0) as usize;
+    let before = (lead_in * per_output) as f32 * tempo;
+    // Only a whole number of source frames keeps the window's poses those of the plain one.
+    if lead_in > 0 && before.fract() == 0.0 && start > before as usize {
+        let from = start - before as usize;
+        if clamp(from) == from && clamp(start) == start {
+            return window(from);
+        }
+    }
+    held_lead_in(window(start), lead_in, fps)
+}
+
+/// `clip` with its first pose held for `lead_in` output frames (at `fps`) before it.
+pub fn held_lead_in(mut clip: RetargetedClip, lead_in: usize, fps: f32) -> RetargetedClip {
+    let Some(first) = clip.poses.first().cloned() else {
+        return clip;
+    };
+    let per_output = ((1.0 / fps) / clip.frame_time.max(1e-6)).round().max(1.0) as usize;
+    let held = std::iter::repeat_n(first, lead_in * per_output);
+    clip.poses.splice(0..0, held);
+    clip
+}
+
 /// What to generate.
 #[derive(Debug, Clone)]
 pub struct DatasetRecipe {
@@ -131,6 +172,11 @@ pub struct DatasetRecipe {
     pub sampling: Option<Sampling>,
     /// Simulate with the side-keeping contact ([`ClothParams::keep_sides`](crate::sim::ClothParams::keep_sides)).
     pub keep_contact_sides: bool,
+    /// Output frames simulated before each sequence's first stored one and not stored: the
+    /// clip's own motion before the window ([`with_lead_in`]), so that the cloth at frame 0
+    /// carries the motion that led to it rather than the settle's blend out of the rest pose.
+    /// 0: the settle ends at the window's first frame.
+    pub lead_in_frames: usize,
 }
 
 /// How a run went.
@@ -287,6 +333,9 @@ pub fn generate_within(
     if recipe.keep_contact_sides {
         recipe_json["simulator"]["keep_contact_sides"] = serde_json::json!(true);
     }
+    if recipe.lead_in_frames > 0 {
+        recipe_json["simulator"]["lead_in_frames"] = serde_json::json!(recipe.lead_in_frames);
+    }
     if let Some(s) = &recipe.sampling {
         recipe_json["sampling"] = serde_json::json!({
             "samples": s.samples, "test_samples": s.test_samples, "random_share": s.random_share,
@@ -391,20 +440,24 @@ pub fn generate_within(
                         let rt = Retargeter::for_clip(&bvh, &body.skeleton)?;
                         retargeted.insert(path, rt.clip(&bvh)?);
                     }
-                    let mut c = retargeted[path.as_path()].clone();
-                    // cgspeed frame 0 is a T-pose: windows start at frame 1 or later.
-                    c.poses
-                        .drain(..(*start).max(1).min(c.poses.len().saturating_sub(1)));
-                    let c = c.at_tempo(*tempo);
+                    let c = with_lead_in(
+                        &retargeted[path.as_path()],
+                        *start,
+                        *tempo,
+                        recipe.lead_in_frames,
+                        params.output_fps,
+                    );
                     if *mirrored {
                         c.mirrored(&body.skeleton)?
                     } else {
                         c
                     }
                 }
-                MotionSource::Random(k) => {
-                    random_pose_clip(&body.skeleton, recipe.seed, *k, recipe.frames)
-                }
+                MotionSource::Random(k) => held_lead_in(
+                    random_pose_clip(&body.skeleton, recipe.seed, *k, recipe.frames),
+                    recipe.lead_in_frames,
+                    params.output_fps,
+                ),
             };
             clips.push(clip);
         }
@@ -532,6 +585,7 @@ pub fn generate_within(
             group_of: &group_of,
             clips: &clips,
             frames: recipe.frames,
+            lead_in: recipe.lead_in_frames,
             params,
             out,
         };
@@ -611,6 +665,68 @@ pub fn generate_within(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rig::Pose;
+
+    /// A 120 fps clip whose frame `f` has its root at `f` mm: each pose says where it came from.
+    fn numbered_clip(frames: usize) -> RetargetedClip {
+        RetargetedClip {
+            poses: (0..frames)
+                .map(|f| {
+                    let mut p = Pose::rest(2);
+                    p.root_translation.x = f as f32 * 1e-3;
+                    p
+                })
+                .collect(),
+            frame_time: 1.0 / 120.0,
+        }
+    }
+
+    fn roots(c: &RetargetedClip) -> Vec<f32> {
+        c.poses
+            .iter()
+            .map(|p| (p.root_translation.x * 1e3).round())
+            .collect()
+    }
+
+    #[test]
+    fn a_lead_in_plays_the_motion_before_the_window_and_keeps_the_window() {
+        let clip = numbered_clip(400);
+        let plain = with_lead_in(&clip, 100, 1.0, 0, 30.0);
+        assert_eq!(roots(&plain)[..3], [100.0, 101.0, 102.0]);
+        // 5 output frames at 30 fps are 20 source frames at 120 fps, from frame 80.
+        let led = with_lead_in(&clip, 100, 1.0, 5, 30.0);
+        assert_eq!(roots(&led)[..2], [80.0, 81.0]);
+        assert_eq!(roots(&led)[20..], roots(&plain)[..]);
+        // At twice the tempo the same 5 output frames span 40 source frames.
+        let fast = with_lead_in(&clip, 100, 2.0, 5, 30.0);
+        assert_eq!(roots(&fast)[..2], [60.0, 62.0]);
+        assert_eq!(
+            roots(&fast)[20..],
+            roots(&with_lead_in(&clip, 100, 2.0, 0, 30.0))[..]
+        );
+    }
+
+    #[test]
+    fn a_window_without_enough_motion_before_it_holds_its_first_pose() {
+        let clip = numbered_clip(400);
+        // Frame 0 (a cgspeed T-pose) is never played: a window at frame 10 has 9 frames before it.
+        let held = with_lead_in(&clip, 10, 1.0, 5, 30.0);
+        assert_eq!(roots(&held)[..21], [10.0; 21]);
+        assert_eq!(
+            roots(&held)[20..],
+            roots(&with_lead_in(&clip, 10, 1.0, 0, 30.0))[..]
+        );
+        // A tempo whose lead-in is not a whole number of source frames holds too.
+        let odd = with_lead_in(&clip, 100, 1.3, 1, 30.0);
+        assert_eq!(roots(&odd)[..5], [100.0; 5]);
+        // A random-pose clip (one more source frame a 30 fps frame at 30 fps).
+        let mut thirty = numbered_clip(5);
+        thirty.frame_time = 1.0 / 30.0;
+        assert_eq!(
+            roots(&held_lead_in(thirty, 2, 30.0)),
+            [0.0, 0.0, 0.0, 1.0, 2.0, 3.0, 4.0]
+        );
+    }
 
     #[test]
     fn windows_spread_over_the_clip_and_name_their_start() {

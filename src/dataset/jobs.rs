@@ -68,6 +68,8 @@ pub(crate) struct ShapeJobs<'a> {
     pub group_of: &'a [Option<(usize, usize)>],
     pub clips: &'a [RetargetedClip],
     pub frames: usize,
+    /// Output frames simulated before the stored ones and dropped (the recipe's lead-in).
+    pub lead_in: usize,
     pub params: DriveParams,
     pub out: &'a Path,
 }
@@ -111,7 +113,7 @@ impl ShapeJobs<'_> {
                     self.model,
                     self.body,
                     clip,
-                    self.frames,
+                    self.frames + self.lead_in,
                     &self.params,
                 );
                 slots
@@ -120,6 +122,7 @@ impl ShapeJobs<'_> {
                         let k = self.group_of[s.gi].expect("an outfit member").1;
                         run.as_ref().map_err(crate::Error::clone).map(|fs| {
                             fs.iter()
+                                .skip(self.lead_in)
                                 .map(|f| GarmentFrame {
                                     garment: f.garments[k].clone(),
                                     pose: f.pose.clone(),
@@ -137,11 +140,12 @@ impl ShapeJobs<'_> {
                     self.model,
                     self.body,
                     clip,
-                    self.frames,
+                    self.frames + self.lead_in,
                     &self.params,
                 )
                 .map(|fs| {
                     fs.into_iter()
+                        .skip(self.lead_in)
                         .map(|f| GarmentFrame {
                             garment: f.garment,
                             pose: f.pose,

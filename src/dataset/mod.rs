@@ -27,7 +27,7 @@ pub use format::{
 };
 pub use generate::{
     DatasetRecipe, GenerateLimits, GenerateStats, MotionSource, PENDING, clip_windows, generate,
-    generate_within, random_pose_clip,
+    generate_within, held_lead_in, random_pose_clip, with_lead_in,
 };
 pub use point_samples::{
     BODY_POINT_FEATURES, BODY_POINTS, GARMENT_POINT_FEATURES, PointSample, body_point_vertices,

@@ -71,6 +71,13 @@ pub struct DatasetArgs {
     /// the closest-point push every shipped model's data was made with).
     #[arg(long)]
     pub keep_contact_sides: bool,
+    /// Output frames simulated before each sequence's first stored frame and not stored: the
+    /// clip's own motion before the window (the window's first pose held where the clip has
+    /// too little before it, and for random poses), so that the cloth at frame 0 carries the
+    /// motion that led to it, not the settle's blend out of the rest pose. The stored frames
+    /// are the same window's either way.
+    #[arg(long, default_value_t = 0)]
+    pub lead_in: usize,
     /// Start no new simulation after this many minutes: the manifest lists what is done, and
     /// the same command goes on from there.
     #[arg(long)]
@@ -240,6 +247,7 @@ pub fn run(a: DatasetArgs) -> Result<()> {
         command,
         sampling,
         keep_contact_sides: a.keep_contact_sides,
+        lead_in_frames: a.lead_in,
     };
     let bar = indicatif::ProgressBar::new(1);
     bar.set_style(

@@ -112,8 +112,8 @@ pub fn clip_windows(
 }
 
 /// The window of `clip` from source frame `start` (at least 1: cgspeed frame 0 is a T-pose)
-/// played `tempo` times as fast, preceded by `lead_in` output frames (at `fps`) of the clip's
-/// motion before it. Where the clip has fewer frames before `start`, the lead-in holds the
+/// played `tempo` times as fast, preceded by `lead_in` output frames (of `params`) of the
+/// clip's motion before it. Where the clip has fewer frames before `start`, the lead-in holds the
 /// window's first pose instead ([`held_lead_in`]), so the stored frames are the same window
 /// whatever the lead-in.
 pub fn with_lead_in(
@@ -121,7 +121,7 @@ pub fn with_lead_in(
     start: usize,
     tempo: f32,
     lead_in: usize,
-    fps: f32,
+    params: &DriveParams,
 ) -> RetargetedClip {
     let clamp = |f: usize| f.max(1).min(clip.poses.len().saturating_sub(1));
     let window = |from: usize| {
@@ -129,8 +129,7 @@ pub fn with_lead_in(
         c.poses.drain(..clamp(from));
         c.at_tempo(tempo)
     };
-    let per_output = ((1.0 / fps) / clip.frame_time.max(1e-6)).round().max(1.0) as usize;
-    let before = (lead_in * per_output) as f32 * tempo;
+    let before = (lead_in * params.source_frames_per_output(clip.frame_time)) as f32 * tempo;
     // Only a whole number of source frames keeps the window's poses those of the plain one.
     if lead_in > 0 && before.fract() == 0.0 && start > before as usize {
         let from = start - before as usize;
@@ -138,15 +137,19 @@ pub fn with_lead_in(
             return window(from);
         }
     }
-    held_lead_in(window(start), lead_in, fps)
+    held_lead_in(window(start), lead_in, params)
 }
 
-/// `clip` with its first pose held for `lead_in` output frames (at `fps`) before it.
-pub fn held_lead_in(mut clip: RetargetedClip, lead_in: usize, fps: f32) -> RetargetedClip {
+/// `clip` with its first pose held for `lead_in` output frames (of `params`) before it.
+pub fn held_lead_in(
+    mut clip: RetargetedClip,
+    lead_in: usize,
+    params: &DriveParams,
+) -> RetargetedClip {
     let Some(first) = clip.poses.first().cloned() else {
         return clip;
     };
-    let per_output = ((1.0 / fps) / clip.frame_time.max(1e-6)).round().max(1.0) as usize;
+    let per_output = params.source_frames_per_output(clip.frame_time);
     let held = std::iter::repeat_n(first, lead_in * per_output);
     clip.poses.splice(0..0, held);
     clip
@@ -445,7 +448,7 @@ pub fn generate_within(
                         *start,
                         *tempo,
                         recipe.lead_in_frames,
-                        params.output_fps,
+                        &params,
                     );
                     if *mirrored {
                         c.mirrored(&body.skeleton)?
@@ -456,7 +459,7 @@ pub fn generate_within(
                 MotionSource::Random(k) => held_lead_in(
                     random_pose_clip(&body.skeleton, recipe.seed, *k, recipe.frames),
                     recipe.lead_in_frames,
-                    params.output_fps,
+                    &params,
                 ),
             };
             clips.push(clip);
@@ -690,40 +693,42 @@ mod tests {
 
     #[test]
     fn a_lead_in_plays_the_motion_before_the_window_and_keeps_the_window() {
+        let at30 = DriveParams::default();
         let clip = numbered_clip(400);
-        let plain = with_lead_in(&clip, 100, 1.0, 0, 30.0);
+        let plain = with_lead_in(&clip, 100, 1.0, 0, &at30);
         assert_eq!(roots(&plain)[..3], [100.0, 101.0, 102.0]);
         // 5 output frames at 30 fps are 20 source frames at 120 fps, from frame 80.
-        let led = with_lead_in(&clip, 100, 1.0, 5, 30.0);
+        let led = with_lead_in(&clip, 100, 1.0, 5, &at30);
         assert_eq!(roots(&led)[..2], [80.0, 81.0]);
         assert_eq!(roots(&led)[20..], roots(&plain)[..]);
         // At twice the tempo the same 5 output frames span 40 source frames.
-        let fast = with_lead_in(&clip, 100, 2.0, 5, 30.0);
+        let fast = with_lead_in(&clip, 100, 2.0, 5, &at30);
         assert_eq!(roots(&fast)[..2], [60.0, 62.0]);
         assert_eq!(
             roots(&fast)[20..],
-            roots(&with_lead_in(&clip, 100, 2.0, 0, 30.0))[..]
+            roots(&with_lead_in(&clip, 100, 2.0, 0, &at30))[..]
         );
     }
 
     #[test]
     fn a_window_without_enough_motion_before_it_holds_its_first_pose() {
+        let at30 = DriveParams::default();
         let clip = numbered_clip(400);
         // Frame 0 (a cgspeed T-pose) is never played: a window at frame 10 has 9 frames before it.
-        let held = with_lead_in(&clip, 10, 1.0, 5, 30.0);
+        let held = with_lead_in(&clip, 10, 1.0, 5, &at30);
         assert_eq!(roots(&held)[..21], [10.0; 21]);
         assert_eq!(
             roots(&held)[20..],
-            roots(&with_lead_in(&clip, 10, 1.0, 0, 30.0))[..]
+            roots(&with_lead_in(&clip, 10, 1.0, 0, &at30))[..]
         );
         // A tempo whose lead-in is not a whole number of source frames holds too.
-        let odd = with_lead_in(&clip, 100, 1.3, 1, 30.0);
+        let odd = with_lead_in(&clip, 100, 1.3, 1, &at30);
         assert_eq!(roots(&odd)[..5], [100.0; 5]);
         // A random-pose clip (one more source frame a 30 fps frame at 30 fps).
         let mut thirty = numbered_clip(5);
         thirty.frame_time = 1.0 / 30.0;
         assert_eq!(
-            roots(&held_lead_in(thirty, 2, 30.0)),
+            roots(&held_lead_in(thirty, 2, &at30)),
             [0.0, 0.0, 0.0, 1.0, 2.0, 3.0, 4.0]
         );
     }

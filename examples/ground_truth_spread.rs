@@ -11,7 +11,7 @@
 
 use clap::Parser;
 use deepcloth::body::BodyModel;
-use deepcloth::dataset::{AnimDataset, Split};
+use deepcloth::dataset::{AnimDataset, Split, static_and_dynamic};
 use deepcloth::garment::GarmentKind;
 use deepcloth::uv::{MapResolution, MaskEncoding};
 use glam::Vec3;
@@ -27,10 +27,13 @@ struct Args {
     split: String,
 }
 
-/// Sums of one kind, a frame each: mean pairwise distance, mean distance to the draws' mean.
+/// Sums of one kind, a frame each: mean pairwise distance, mean distance to the draws' mean;
+/// and, a sequence each, the pairwise distance split into what the sequence's frames share and
+/// what changes (`static_and_dynamic`), per vertex-frame.
 #[derive(Default)]
 struct KindSums {
     pairwise: Vec<(f64, usize)>,
+    split: (f64, f64),
     to_mean: Vec<f64>,
     skinned: Vec<f64>,
     sequences: usize,
@@ -87,6 +90,21 @@ fn main() -> deepcloth::Result<()> {
                 .map_or(0.0, |e| e as f64 * 1e3)
         }));
         let frames = seqs.iter().map(|s| s.offsets.len()).min().unwrap_or(0);
+        let pairs = seqs.len() * (seqs.len() - 1) / 2;
+        for a in 0..seqs.len() {
+            for b in a + 1..seqs.len() {
+                let diff: Vec<Vec<Vec3>> = (0..frames)
+                    .map(|f| {
+                        let (p, q) = (&seqs[a].offsets[f], &seqs[b].offsets[f]);
+                        p.iter().zip(q).map(|(p, q)| *p - *q).collect()
+                    })
+                    .collect();
+                let (fixed, moving) = static_and_dynamic(&diff);
+                let n = (frames * diff.first().map_or(0, Vec::len)).max(1) as f64;
+                k.split.0 += 1e3 * fixed / n / pairs as f64;
+                k.split.1 += 1e3 * moving / n / pairs as f64;
+            }
+        }
         if k.pairwise.len() < frames {
             k.pairwise.resize(frames, (0.0, 0));
             k.to_mean.resize(frames, 0.0);
@@ -121,7 +139,7 @@ fn main() -> deepcloth::Result<()> {
         }
     }
     println!(
-        "{} folders; a kind a line: sequences, mean pairwise distance mm (the floor under a window-only network is half of it), to the draws' mean, skinning's mean error, and the pairwise distance by frame",
+        "{} folders; a kind a line: sequences, mean pairwise distance mm (the floor under a window-only network is half of it), to the draws' mean, skinning's mean error, the pairwise distance split into what a sequence's frames share and what changes, and by frame",
         sets.len()
     );
     for (kind, k) in &kinds {
@@ -139,11 +157,13 @@ fn main() -> deepcloth::Result<()> {
             .filter_map(|&f| per_frame.get(f).map(|d| format!("{f}:{d:.1}")))
             .collect();
         println!(
-            "{kind:?}, {}: pairwise {pair:.2} (floor {:.2}, {:.3} of skinning); to the mean {to_mean:.2} ({:.3}); skinned {skinned:.2}; by frame {}",
+            "{kind:?}, {}: pairwise {pair:.2} (floor {:.2}, {:.3} of skinning); to the mean {to_mean:.2} ({:.3}); skinned {skinned:.2}; static {:.2}, dynamic {:.2}; by frame {}",
             k.sequences,
             pair / 2.0,
             pair / 2.0 / skinned,
             to_mean / skinned,
+            k.split.0 / k.sequences.max(1) as f64,
+            k.split.1 / k.sequences.max(1) as f64,
             profile.join(" ")
         );
     }

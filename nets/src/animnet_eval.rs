@@ -15,12 +15,12 @@ use crate::pointnet_train::PointModel;
 use crate::residual_smoothing::smooth_residual;
 use burn::prelude::*;
 use deepcloth::body::MeshId;
-use deepcloth::dataset::Sequence;
 use deepcloth::dataset::{
     AnimDataset, AnimInput, AnimLayout, AnimSample, FrameInputs, RenderedFrame, masked_residual,
     predicted_offsets,
 };
 use deepcloth::dataset::{PointSample, point_features, point_offsets};
+use deepcloth::dataset::{Sequence, static_and_dynamic};
 use deepcloth::sim::MeshCollider;
 use deepcloth::sim::{DEFAULT_EPSILON_M, resolve_body_collisions};
 use glam::Vec3;
@@ -432,26 +432,6 @@ impl SequenceFigures {
     }
 }
 
-/// Sums over vertex-frames of a sequence's per-vertex errors `errors` (a frame each) split in
-/// two: `(Σ |ē_v|, Σ |e_vt − ē_v|)`, ē_v the vertex's mean error over the frames; each frame
-/// counts the static part once, so both divide by the vertex-frames as the mean does.
-fn static_and_dynamic(errors: &[Vec<Vec3>]) -> (f64, f64) {
-    let Some(first) = errors.first() else {
-        return (0.0, 0.0);
-    };
-    let frames = errors.len() as f32;
-    let (mut fixed, mut moving) = (0f64, 0f64);
-    for v in 0..first.len() {
-        let mean = errors.iter().map(|e| e[v]).sum::<Vec3>() / frames;
-        fixed += (mean.length() * frames) as f64;
-        moving += errors
-            .iter()
-            .map(|e| e[v].distance(mean) as f64)
-            .sum::<f64>();
-    }
-    (fixed, moving)
-}
-
 /// Mean over vertices and inner frames of |a − a_sim|, a the second difference of positions.
 fn acceleration_gap(a: &[Vec<Vec3>], sim: &[Vec<Vec3>]) -> (f64, usize) {
     let (mut sum, mut n) = (0f64, 0usize);
@@ -736,23 +716,6 @@ mod tests {
         assert_eq!((rows[0].0, rows[0].3, rows[1].3), (0, 4, 1));
         assert!((rows[0].1 - 1.5).abs() < 1e-9 && (rows[0].2 - 1.5).abs() < 1e-9);
         assert!((rows[1].1 - 3.0).abs() < 1e-9 && (rows[1].2 - 6.0).abs() < 1e-9);
-    }
-
-    #[test]
-    fn an_error_splits_into_what_the_frames_share_and_what_they_do_not() {
-        // One vertex: a constant error is all static; one that flips sign is all dynamic.
-        let constant = vec![vec![Vec3::X * 2.0]; 3];
-        assert_eq!(static_and_dynamic(&constant), (6.0, 0.0));
-        let flipping = vec![vec![Vec3::Y], vec![-Vec3::Y]];
-        assert_eq!(static_and_dynamic(&flipping), (0.0, 2.0));
-        // Mean (1, 0, 0) shared; each frame ±(0, 1, 0) about it.
-        let both = vec![
-            vec![Vec3::new(1.0, 1.0, 0.0)],
-            vec![Vec3::new(1.0, -1.0, 0.0)],
-        ];
-        let (f, m) = static_and_dynamic(&both);
-        assert!((f - 2.0).abs() < 1e-6 && (m - 2.0).abs() < 1e-6);
-        assert_eq!(static_and_dynamic(&[]), (0.0, 0.0));
     }
 
     #[test]

@@ -5,6 +5,7 @@
 mod anim_layout;
 mod anim_samples;
 mod baseline;
+mod error_split;
 mod format;
 mod generate;
 mod jobs;
@@ -21,6 +22,7 @@ pub use anim_samples::{
     frame_inputs, masked_residual, predicted_offsets,
 };
 pub use baseline::SkinnedBaseline;
+pub use error_split::static_and_dynamic;
 pub use format::{
     DatasetManifest, FORMAT_VERSION, GarmentRecord, Sequence, SequenceRecord, read_garment,
     read_sequence,

@@ -90,7 +90,11 @@ fn main() -> deepcloth::Result<()> {
                 .map_or(0.0, |e| e as f64 * 1e3)
         }));
         let frames = seqs.iter().map(|s| s.offsets.len()).min().unwrap_or(0);
-        let pairs = seqs.len() * (seqs.len() - 1) / 2;
+        if k.pairwise.len() < frames {
+            k.pairwise.resize(frames, (0.0, 0));
+            k.to_mean.resize(frames, 0.0);
+        }
+        let pairs = (seqs.len() * (seqs.len() - 1) / 2) as f64;
         for a in 0..seqs.len() {
             for b in a + 1..seqs.len() {
                 let diff: Vec<Vec<Vec3>> = (0..frames)
@@ -99,31 +103,20 @@ fn main() -> deepcloth::Result<()> {
                         p.iter().zip(q).map(|(p, q)| *p - *q).collect()
                     })
                     .collect();
+                let vertices = diff.first().map_or(0, Vec::len).max(1) as f64;
+                for (f, d) in diff.iter().enumerate() {
+                    let sum: f64 = d.iter().map(|v| v.length() as f64).sum();
+                    k.pairwise[f].0 += 1e3 * sum / vertices / pairs;
+                }
                 let (fixed, moving) = static_and_dynamic(&diff);
-                let n = (frames * diff.first().map_or(0, Vec::len)).max(1) as f64;
-                k.split.0 += 1e3 * fixed / n / pairs as f64;
-                k.split.1 += 1e3 * moving / n / pairs as f64;
+                let n = frames.max(1) as f64 * vertices;
+                k.split.0 += 1e3 * fixed / n / pairs;
+                k.split.1 += 1e3 * moving / n / pairs;
             }
-        }
-        if k.pairwise.len() < frames {
-            k.pairwise.resize(frames, (0.0, 0));
-            k.to_mean.resize(frames, 0.0);
         }
         for f in 0..frames {
+            k.pairwise[f].1 += 1;
             let draws: Vec<&[Vec3]> = seqs.iter().map(|s| s.offsets[f].as_slice()).collect();
-            let n = draws[0].len().max(1) as f64;
-            let (mut pair, mut pairs) = (0.0, 0);
-            for a in 0..draws.len() {
-                for b in a + 1..draws.len() {
-                    let d: f64 = draws[a]
-                        .iter()
-                        .zip(draws[b])
-                        .map(|(p, q)| p.distance(*q) as f64)
-                        .sum();
-                    pair += d / n;
-                    pairs += 1;
-                }
-            }
             let mut to_mean = 0.0;
             for v in 0..draws[0].len() {
                 let mean = draws.iter().map(|d| d[v]).sum::<Vec3>() / draws.len() as f32;
@@ -133,9 +126,7 @@ fn main() -> deepcloth::Result<()> {
                     .sum::<f64>()
                     / draws.len() as f64;
             }
-            k.pairwise[f].0 += 1e3 * pair / pairs as f64;
-            k.pairwise[f].1 += 1;
-            k.to_mean[f] += 1e3 * to_mean / n;
+            k.to_mean[f] += 1e3 * to_mean / draws[0].len().max(1) as f64;
         }
     }
     println!(

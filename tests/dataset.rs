@@ -277,30 +277,51 @@ fn a_run_of_one_split_leaves_the_others_pending_and_the_next_run_makes_them_alik
     }
 }
 
+/// One pants sequence of `frames` frames on `motion`, with the contact and lead-in given: its
+/// manifest and stored sequence (the folder is removed).
+fn one_pants_sequence(
+    tag: &str,
+    motion: MotionSource,
+    frames: usize,
+    keep_contact_sides: bool,
+    lead_in_frames: usize,
+) -> (
+    deepcloth::dataset::DatasetManifest,
+    deepcloth::dataset::Sequence,
+) {
+    let model = BodyModel::load_default().unwrap();
+    let out = std::env::temp_dir().join(format!("dc-dataset-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let recipe = DatasetRecipe {
+        garments: "procedural/pants_000".into(),
+        motions: vec![motion],
+        frames,
+        shapes: 1,
+        seed: 4,
+        command: "test".into(),
+        sampling: None,
+        keep_contact_sides,
+        lead_in_frames,
+    };
+    let (manifest, stats) = generate(&recipe, &model, &out, &mut |_, _, _| {}).unwrap();
+    assert_eq!(stats.simulated, 1);
+    let file = manifest.sequences[0].file.clone().unwrap();
+    let seq = deepcloth::dataset::read_sequence(&out.join(file)).unwrap();
+    std::fs::remove_dir_all(out).ok();
+    (manifest, seq)
+}
+
 #[test]
 fn a_recipe_with_the_side_keeping_contact_simulates_and_records_it_only_when_on() {
-    let model = BodyModel::load_default().unwrap();
-    let run = |keep_contact_sides: bool| {
-        let out = std::env::temp_dir().join(format!(
-            "dc-dataset-sides-{keep_contact_sides}-{}",
-            std::process::id()
-        ));
-        let _ = std::fs::remove_dir_all(&out);
-        let recipe = DatasetRecipe {
-            garments: "procedural/pants_000".into(),
-            motions: vec![MotionSource::Random(0)],
-            frames: 3,
-            shapes: 1,
-            seed: 4,
-            command: "test".into(),
-            sampling: None,
-            keep_contact_sides,
-            lead_in_frames: 0,
-        };
-        let (manifest, stats) = generate(&recipe, &model, &out, &mut |_, _, _| {}).unwrap();
-        assert_eq!(stats.simulated, 1);
-        std::fs::remove_dir_all(out).ok();
-        manifest
+    let run = |sides: bool| {
+        one_pants_sequence(
+            &format!("sides-{sides}"),
+            MotionSource::Random(0),
+            3,
+            sides,
+            0,
+        )
+        .0
     };
     let (plain, sides) = (run(false), run(true));
     assert!(
@@ -314,36 +335,15 @@ fn a_recipe_with_the_side_keeping_contact_simulates_and_records_it_only_when_on(
 
 #[test]
 fn a_lead_in_keeps_the_windows_poses_changes_the_cloth_and_is_recorded() {
-    let model = BodyModel::load_default().unwrap();
-    let run = |lead_in_frames: usize| {
-        let out = std::env::temp_dir().join(format!(
-            "dc-dataset-lead-in-{lead_in_frames}-{}",
-            std::process::id()
-        ));
-        let _ = std::fs::remove_dir_all(&out);
-        let recipe = DatasetRecipe {
-            garments: "procedural/pants_000".into(),
-            motions: vec![MotionSource::Clip {
-                name: "01_01".into(),
-                path: deepcloth::assets::pose_clip_path("01_01"),
-                start: 200,
-                mirrored: false,
-                tempo: 1.0,
-            }],
-            frames: 2,
-            shapes: 1,
-            seed: 4,
-            command: "test".into(),
-            sampling: None,
-            keep_contact_sides: false,
-            lead_in_frames,
+    let run = |lead_in: usize| {
+        let window = MotionSource::Clip {
+            name: "01_01".into(),
+            path: deepcloth::assets::pose_clip_path("01_01"),
+            start: 200,
+            mirrored: false,
+            tempo: 1.0,
         };
-        let (manifest, stats) = generate(&recipe, &model, &out, &mut |_, _, _| {}).unwrap();
-        assert_eq!(stats.simulated, 1);
-        let file = manifest.sequences[0].file.clone().unwrap();
-        let seq = deepcloth::dataset::read_sequence(&out.join(file)).unwrap();
-        std::fs::remove_dir_all(out).ok();
-        (manifest, seq)
+        one_pants_sequence(&format!("lead-in-{lead_in}"), window, 2, false, lead_in)
     };
     let ((plain_manifest, plain), (led_manifest, led)) = (run(0), run(3));
     assert!(

@@ -8,6 +8,7 @@
 //! starts at zero, so an untrained residual network is exactly the skinning baseline.
 
 use crate::blocks::{ResDown, apply, conv3x3, norm};
+use crate::conv_gru::ConvGru;
 use burn::nn::conv::Conv2d;
 use burn::nn::interpolate::{Interpolate2d, Interpolate2dConfig, InterpolateMode};
 use burn::nn::{GroupNorm, Initializer};
@@ -59,6 +60,12 @@ pub struct AnimNetConfig {
     /// moves.
     #[config(default = false)]
     pub previous: bool,
+    /// Channels of a recurrent state at the bottleneck ([`ConvGru`]), carried from frame to
+    /// frame through a sequence; 0 for a feed-forward network. A recurrent network runs on
+    /// whole sequences ([`AnimNet::forward_sequences`]) or a frame at a time with its state
+    /// ([`AnimNet::forward_step`]).
+    #[config(default = 0)]
+    pub recurrent: usize,
 }
 
 /// Channels of the body's normal map.
@@ -138,10 +145,12 @@ impl AnimNetConfig {
             || !(self.stem_stride == 1 || self.stem_stride == 2)
             || (self.motion
                 && (self.motion_lag_frames.is_empty() || self.motion_lag_frames.contains(&0)))
+            || (self.recurrent > 0 && self.previous)
         {
             return Err(format!(
                 "AnimNet config {self:?}: empty widths, zero sizes, a stem stride not 1 or 2, \
-                 or motion maps without lags or with a zero lag"
+                 motion maps without lags or with a zero lag, or a recurrent state beside the \
+                 previous frame's residual"
             ));
         }
         if !self.res.is_power_of_two()
@@ -195,6 +204,13 @@ impl AnimNetConfig {
                     .with_mode(InterpolateMode::Linear)
                     .init()
             }),
+            gru: (self.recurrent > 0).then(|| {
+                ConvGru::new(
+                    *self.widths.last().expect("validated"),
+                    self.recurrent,
+                    device,
+                )
+            }),
             residual: self.residual,
         }
     }
@@ -212,11 +228,15 @@ impl AnimNetConfig {
             f += conv(side, prev, w, 3) + conv(side, w, w, 3) + conv(side, prev, w, 1);
             prev = w;
         }
+        let prev_bottom = prev;
         for i in (0..self.widths.len()).rev() {
             let skip = if i > 0 { self.widths[i - 1] } else { self.stem };
             side *= 2;
             f += conv(side, prev + skip, skip, 3);
             prev = skip;
+        }
+        if self.recurrent > 0 {
+            f += ConvGru::flops(top >> self.widths.len(), prev_bottom, self.recurrent);
         }
         f + conv(top, self.stem, SHIFT_CHANNELS, 3)
     }
@@ -261,6 +281,8 @@ pub struct AnimNet {
     pub(crate) up: Vec<SkipUp>,
     pub(crate) head: Conv2d,
     pub(crate) up_out: Option<Interpolate2d>,
+    /// The recurrent bottleneck, when the config has `recurrent`.
+    pub(crate) gru: Option<ConvGru>,
     pub(crate) residual: bool,
 }
 
@@ -274,7 +296,88 @@ impl AnimNet {
     ///   the config has `motion`)
     /// - skinned: `[batch, 3, R, R]` (the skinned shift map; used only when residual)
     /// - output: `[batch, 3, R, R]`
+    ///
+    /// A recurrent network reads each sample as the first frame of a sequence (a zero state).
     pub fn forward(&self, garment: Tensor<4>, body: Tensor<4>, skinned: Tensor<4>) -> Tensor<4> {
+        self.forward_sequences(garment, body, skinned, 1)
+    }
+
+    /// The shift maps of whole sequences of `steps` frames, sequence-major (frame `t` of
+    /// sequence `s` at `s * steps + t`), each begun from a zero state: the frames run through
+    /// the encoder and decoder together, and one after another only through the recurrent
+    /// bottleneck. A feed-forward network gives what [`Self::forward`] does.
+    ///
+    /// # Shapes
+    /// - garment, body, skinned: as [`Self::forward`]'s, with `batch * steps` samples
+    /// - output: `[batch * steps, 3, R, R]`
+    pub fn forward_sequences(
+        &self,
+        garment: Tensor<4>,
+        body: Tensor<4>,
+        skinned: Tensor<4>,
+        steps: usize,
+    ) -> Tensor<4> {
+        self.forward_sequences_from(garment, body, skinned, steps, None)
+            .0
+    }
+
+    /// [`Self::forward_sequences`] from the states `state` an earlier part of the same
+    /// sequences left (`None`: they begin here), with the states after the last frame (`None`
+    /// for a feed-forward network): sequences run in parts.
+    ///
+    /// # Shapes
+    /// - garment, body, skinned: as [`Self::forward`]'s, with `batch * steps` samples
+    /// - state: `[batch, recurrent, …]` as [`Self::forward_step`]'s
+    /// - output: (`[batch * steps, 3, R, R]`, the state's shape)
+    pub fn forward_sequences_from(
+        &self,
+        garment: Tensor<4>,
+        body: Tensor<4>,
+        skinned: Tensor<4>,
+        steps: usize,
+        state: Option<Tensor<4>>,
+    ) -> (Tensor<4>, Option<Tensor<4>>) {
+        self.decode(garment, body, skinned, |bottom| match &self.gru {
+            Some(gru) => {
+                let (y, s) = gru.sequences_from(bottom, steps, state);
+                (y, Some(s))
+            }
+            None => (bottom, None),
+        })
+    }
+
+    /// One frame of each of `batch` sequences, from the state `state` the frame before left
+    /// (`None`: the sequences begin here); returns the shift maps and the new state (`None`
+    /// for a feed-forward network).
+    ///
+    /// # Shapes
+    /// - garment, body, skinned: as [`Self::forward`]'s
+    /// - state: `[batch, recurrent, R / 2^levels / stem_stride, …]`
+    /// - output: (`[batch, 3, R, R]`, the state's shape)
+    pub fn forward_step(
+        &self,
+        garment: Tensor<4>,
+        body: Tensor<4>,
+        skinned: Tensor<4>,
+        state: Option<Tensor<4>>,
+    ) -> (Tensor<4>, Option<Tensor<4>>) {
+        self.decode(garment, body, skinned, |bottom| match &self.gru {
+            Some(gru) => {
+                let (y, s) = gru.step(bottom, state);
+                (y, Some(s))
+            }
+            None => (bottom, None),
+        })
+    }
+
+    /// The encoder, `bottleneck` on its deepest features, and the decoder.
+    fn decode(
+        &self,
+        garment: Tensor<4>,
+        body: Tensor<4>,
+        skinned: Tensor<4>,
+        bottleneck: impl FnOnce(Tensor<4>) -> (Tensor<4>, Option<Tensor<4>>),
+    ) -> (Tensor<4>, Option<Tensor<4>>) {
         let x = if self.residual {
             Tensor::cat(vec![garment, body, skinned.clone()], 1)
         } else {
@@ -287,6 +390,7 @@ impl AnimNet {
             skips.push(x.clone());
         }
         skips.pop(); // the bottom itself
+        let (mut x, state) = bottleneck(x);
         for u in &self.up {
             x = u.forward(x, skips.pop().expect("one skip a level"));
         }
@@ -294,7 +398,12 @@ impl AnimNet {
         if let Some(up) = &self.up_out {
             out = up.forward(out);
         }
-        if self.residual { skinned + out } else { out }
+        (if self.residual { skinned + out } else { out }, state)
+    }
+
+    /// Whether the network carries a state from frame to frame.
+    pub fn is_recurrent(&self) -> bool {
+        self.gru.is_some()
     }
 }
 
@@ -372,6 +481,53 @@ mod tests {
         let shipped = AnimNetConfig::new(2);
         assert!(shipped.flops() < 0.1e9, "{} GFLOP", shipped.flops() / 1e9);
         assert!(shipped.flops() > 0.03e9, "{} GFLOP", shipped.flops() / 1e9);
+    }
+
+    #[test]
+    fn a_recurrent_net_over_whole_sequences_is_the_same_net_stepped_frame_by_frame() {
+        let device = Device::flex();
+        let cfg = AnimNetConfig::new(2)
+            .with_res(16)
+            .with_widths(vec![8, 16])
+            .with_recurrent(4);
+        assert!(cfg.clone().with_previous(true).validate().is_err());
+        assert!(
+            cfg.flops()
+                > AnimNetConfig::new(2)
+                    .with_res(16)
+                    .with_widths(vec![8, 16])
+                    .flops()
+        );
+        let mut net = cfg.init(&device);
+        assert!(net.is_recurrent());
+        // A state that reaches the output, so the frames before matter.
+        let gru = net.gru.as_mut().unwrap();
+        gru.project = burn::nn::conv::Conv2dConfig::new([4, 16], [1, 1]).init(&device);
+        net.head = conv3x3(8, SHIFT_CHANNELS, 1, &device);
+        let rand = |c: usize| {
+            Tensor::<4>::random([6, c, 16, 16], burn::tensor::Distribution::Default, &device)
+        };
+        let (g, b, s) = (rand(2), rand(3), rand(3));
+        // Two sequences of three frames, sequence-major.
+        let all = net.forward_sequences(g.clone(), b.clone(), s.clone(), 3);
+        assert_eq!(all.dims(), [6, 3, 16, 16]);
+        let mut state = None;
+        for t in 0..3 {
+            let pick = |x: &Tensor<4>| x.clone().narrow(0, 3 + t, 1);
+            let (y, next) = net.forward_step(pick(&g), pick(&b), pick(&s), state);
+            state = next;
+            let gap: f32 = (y - all.clone().narrow(0, 3 + t, 1))
+                .abs()
+                .max()
+                .into_scalar();
+            assert!(gap < 1e-5, "frame {t}: {gap}");
+        }
+        let alone = net.forward(g.narrow(0, 4, 1), b.narrow(0, 4, 1), s.narrow(0, 4, 1));
+        let gap: f32 = (alone - all.narrow(0, 4, 1)).abs().max().into_scalar();
+        assert!(
+            gap > 0.0,
+            "a frame after the first reads the state the frames before left"
+        );
     }
 
     #[test]

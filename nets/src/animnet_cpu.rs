@@ -59,6 +59,10 @@ impl AnimNetCpu {
     /// The kernels of `net`, which `config` built.
     pub fn new(net: &AnimNet, config: &AnimNetConfig) -> Result<Self> {
         let bad = |e: String| NetError::Input(format!("AnimNet on the CPU kernels: {e}"));
+        if net.gru.is_some() {
+            // Its state steps frame by frame; it runs on burn.
+            return Err(bad("a recurrent bottleneck".into()));
+        }
         let conv = |c| Conv::from_burn(c).map_err(bad);
         let norm = |n: &Option<burn::nn::GroupNorm>| -> Result<Option<Norm>> {
             n.as_ref()

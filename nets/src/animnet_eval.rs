@@ -118,6 +118,9 @@ impl AnimModel {
         if a.net.previous || b.net.previous {
             return Some("a model that reads its previous frame runs alone".into());
         }
+        if a.net.recurrent > 0 || b.net.recurrent > 0 {
+            return Some("a recurrent model runs alone".into());
+        }
         // The kind fixes the rest-map channels, and these flags the body channels.
         let same = a.net.res == b.net.res
             && a.net.positions == b.net.positions
@@ -200,8 +203,15 @@ impl AnimModel {
         self
     }
 
-    /// The network's shift maps for `inputs` (`[3, R, R]` each); an ensemble's mean.
+    /// The network's shift maps for `inputs` (`[3, R, R]` each); an ensemble's mean. A
+    /// recurrent network is refused: it reads frames in order ([`Self::predict_sequence`]).
     pub fn predict(&self, inputs: &[AnimInput<'_>]) -> Result<Vec<Vec<f32>>> {
+        if self.net.is_recurrent() {
+            return Err(NetError::Input(
+                "a recurrent AnimNet reads a sequence's frames in order, not a batch of frames"
+                    .into(),
+            ));
+        }
         let mut out = self.predict_alone(inputs)?;
         if self.members.is_empty() {
             return Ok(out);
@@ -216,8 +226,28 @@ impl AnimModel {
         Ok(out)
     }
 
-    /// This network's own shift maps, without the ensemble's other members.
-    fn predict_alone(&self, inputs: &[AnimInput<'_>]) -> Result<Vec<Vec<f32>>> {
+    /// The shift maps of one sequence's frames `inputs`, in order: a recurrent network's state
+    /// carried from each frame to the next (from zero at the first), a feed-forward one's as
+    /// [`Self::predict`] gives them.
+    pub fn predict_sequence(&self, inputs: &[AnimInput<'_>]) -> Result<Vec<Vec<f32>>> {
+        if !self.net.is_recurrent() {
+            return self.predict(inputs);
+        }
+        self.check_body(inputs)?;
+        let res = self.run.net.res;
+        let (rest, body, skinned) = stack_inputs(inputs, res, &self.device)?;
+        let pred = self
+            .net
+            .forward_sequences(rest, body, skinned, inputs.len());
+        let data: Vec<f32> = pred
+            .into_data()
+            .try_into_vec()
+            .map_err(|e| NetError::Input(format!("{e:?}")))?;
+        Ok(data.chunks(3 * res * res).map(<[f32]>::to_vec).collect())
+    }
+
+    /// Refuses inputs whose body maps are not the size the network reads.
+    fn check_body(&self, inputs: &[AnimInput<'_>]) -> Result<()> {
         let res = self.run.net.res;
         let body = self.run.net.body_channels() * res * res;
         if let Some(bad) = inputs.iter().find(|i| i.body.len() != body) {
@@ -227,6 +257,12 @@ impl AnimModel {
                 bad.body.len()
             )));
         }
+        Ok(())
+    }
+
+    /// This network's own shift maps, without the ensemble's other members.
+    fn predict_alone(&self, inputs: &[AnimInput<'_>]) -> Result<Vec<Vec<f32>>> {
+        self.check_body(inputs)?;
         if self.cpu.is_some() && !inputs.is_empty() {
             // The kernels run on the calling thread: parts of the batch go to rayon's threads.
             use rayon::prelude::*;
@@ -497,7 +533,7 @@ pub fn evaluate_sequence(
         roll_out(model, rendered.iter_mut().map(|r| &mut r.sample))?
     } else {
         let inputs: Vec<AnimInput<'_>> = rendered.iter().map(|r| r.sample.input()).collect();
-        model.predict(&inputs)?
+        model.predict_sequence(&inputs)?
     };
     let mut previous: Option<Vec<f32>> = None;
     for (p, r) in pred.iter_mut().zip(&rendered) {
@@ -671,6 +707,36 @@ mod tests {
                 skinned,
             })
             .collect()
+    }
+
+    #[test]
+    fn a_recurrent_model_reads_a_sequence_in_order_and_refuses_loose_frames() {
+        let mut run = tiny_plain_run();
+        run.net.recurrent = 4;
+        let device = Device::flex();
+        let mut net = run.net.init(&device);
+        // A state that reaches the output (a fresh one adds nothing to the features).
+        net.gru.as_mut().unwrap().project =
+            burn::nn::conv::Conv2dConfig::new([4, 16], [1, 1]).init(&device);
+        let model = AnimModel::from_parts(run.clone(), net, &device);
+        assert!(!model.on_cpu_kernels(), "the state runs on burn");
+        let samples = made_up_samples(&run, 3);
+        let inputs = inputs_of(&samples);
+        assert!(model.predict(&inputs).is_err());
+        let seq = model.predict_sequence(&inputs).unwrap();
+        assert_eq!(seq.len(), 3);
+        assert!(seq.iter().all(|m| m.len() == 3 * TINY_TEXELS));
+        let alone = model.predict_sequence(&inputs[2..]).unwrap();
+        assert_ne!(
+            alone[0], seq[2],
+            "the last frame reads the state the first two left"
+        );
+        assert_eq!(model.predict_sequence(&inputs[..1]).unwrap()[0], seq[0]);
+        let other = fresh_model(&tiny_plain_run());
+        assert!(
+            model.inputs_differ(&other).is_some(),
+            "a recurrent model joins no ensemble"
+        );
     }
 
     #[test]

@@ -28,7 +28,8 @@ use std::sync::Arc;
 pub struct AnimNetTrainConfig {
     /// Optimiser steps in all.
     pub steps: u64,
-    /// Samples a step.
+    /// Samples a step: frames, or for a recurrent network whole sequences (every frame of
+    /// each, in order).
     pub batch: usize,
     /// Peak learning rate (Adam), reached after `warmup` steps.
     pub lr: f64,
@@ -53,6 +54,22 @@ pub struct AnimNetTrainConfig {
     /// it was a setting load as off.
     #[serde(default)]
     pub vertex_weights: bool,
+    /// Frames of each part of a sequence a step trains on: `batch` sequences are played part
+    /// by part over consecutive steps, a recurrent network's each part from the state the
+    /// one before left (without its gradient: truncated backpropagation through time); 0 (and
+    /// runs made before it was a setting) for loose frames, or a recurrent network's whole
+    /// sequences a step.
+    #[serde(default)]
+    pub chunk_frames: usize,
+}
+
+impl AnimNetTrainConfig {
+    /// Whether batches are whole sequences or parts of them (a recurrent network, or parts
+    /// asked for: a feed-forward network on the same batches is the recurrent one's control),
+    /// rather than loose frames.
+    pub fn by_sequence(&self, net: &AnimNetConfig) -> bool {
+        net.recurrent > 0 || self.chunk_frames > 0
+    }
 }
 
 impl RunPacing for AnimNetTrainConfig {
@@ -88,6 +105,7 @@ impl Default for AnimNetTrainConfig {
             checkpoint_minutes: 5.0,
             weight_decay: 0.0,
             vertex_weights: false,
+            chunk_frames: 0,
         }
     }
 }
@@ -296,11 +314,37 @@ impl<'d, 'm> AnimEntries<'d, 'm> {
         val_samples: usize,
         seed: u64,
     ) -> Result<Self> {
+        Self::with_unit(data, kind, val_samples, seed, false)
+    }
+
+    /// The same for a network that reads whole sequences (`sequences`): one training entry a
+    /// sequence (its frame 0; [`Self::sequence_frames`] gives the rest), and a validation
+    /// subset of whole sequences, about `val_samples` frames. Every dataset must then have
+    /// sequences of one length.
+    pub fn with_unit(
+        data: &'d mut [AnimDataset<'m>],
+        kind: Option<GarmentKind>,
+        val_samples: usize,
+        seed: u64,
+        sequences: bool,
+    ) -> Result<Self> {
+        let lengths: Vec<usize> = data.iter().map(|d| d.frames()).collect();
+        if sequences && lengths.windows(2).any(|w| w[0] != w[1]) {
+            let dirs: Vec<String> = data.iter().map(|d| d.dir.display().to_string()).collect();
+            return Err(NetError::Input(format!(
+                "{}: sequences of {lengths:?} frames; a recurrent AnimNet trains on datasets of \
+                 one sequence length",
+                dirs.join(", ")
+            )));
+        }
+        let frames = lengths.first().copied().unwrap_or(1).max(1);
+        let unit = if sequences { frames } else { 1 };
+        // Frames, or each sequence's frame 0 when whole sequences are the unit.
         let expand = |split: Split| -> Vec<Entry> {
             data.iter()
                 .enumerate()
                 .flat_map(|(d, set)| {
-                    let frames = set.frames();
+                    let frames = if sequences { 1 } else { set.frames() };
                     set.sequences(Some(split), kind)
                         .into_iter()
                         .flat_map(move |s| (0..frames).map(move |f| (d, s, f)))
@@ -311,8 +355,11 @@ impl<'d, 'm> AnimEntries<'d, 'm> {
         let mut val = expand(Split::Val);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x7A1D_5EED);
         val.shuffle(&mut rng);
-        val.truncate(val_samples);
+        val.truncate(val_samples.div_ceil(unit));
         val.sort_unstable();
+        if sequences {
+            val = sequence_frames(&val, frames);
+        }
         if train.is_empty() {
             let dirs: Vec<String> = data.iter().map(|d| d.dir.display().to_string()).collect();
             return Err(NetError::Input(format!(
@@ -367,6 +414,21 @@ impl<'d, 'm> AnimEntries<'d, 'm> {
     }
 }
 
+/// Every frame of the sequences whose frame-0 entries are `starts`, sequence by sequence, in
+/// order: the sequence-major batch [`AnimNet::forward_sequences`] reads.
+pub fn sequence_frames(starts: &[Entry], frames: usize) -> Vec<Entry> {
+    sequence_part(starts, 0, frames)
+}
+
+/// Frames `from..from + len` of each of the sequences whose frame-0 entries are `starts`,
+/// sequence-major.
+pub fn sequence_part(starts: &[Entry], from: usize, len: usize) -> Vec<Entry> {
+    starts
+        .iter()
+        .flat_map(|&(d, s, _)| (from..from + len).map(move |f| (d, s, f)))
+        .collect()
+}
+
 /// The seed of batch `step`'s random draws (point subsets, scan views): distinct per step so
 /// a resumed run draws what an uninterrupted one would.
 pub(crate) fn step_seed(cfg: &AnimNetTrainConfig, step: u64) -> u64 {
@@ -391,17 +453,24 @@ pub(crate) fn batch_entries<T: Copy>(train: &[T], cfg: &AnimNetTrainConfig, step
         .collect()
 }
 
-/// Mean loss of `net` and of the skinned baseline over `samples`, without gradients.
+/// Mean loss of `net` and of the skinned baseline over `samples`, without gradients. A
+/// recurrent network reads them as whole sequences of `steps` frames, sequence-major.
 pub fn evaluate(
     net: &AnimNet,
     samples: &[AnimSample],
+    steps: usize,
     res: usize,
     device: &Device,
 ) -> Result<(f32, f32)> {
     let (mut net_sum, mut skin_sum, mut n) = (0f64, 0f64, 0usize);
-    for chunk in samples.chunks(32) {
+    let (chunk_len, steps) = if net.is_recurrent() {
+        (steps.max(1), steps.max(1))
+    } else {
+        (32, 1)
+    };
+    for chunk in samples.chunks(chunk_len) {
         let (rest, body, skinned, target, region) = stack_samples(chunk, res, device)?;
-        let out = net.forward(rest, body, skinned.clone());
+        let out = net.forward_sequences(rest, body, skinned.clone(), steps);
         let w = chunk.len() as f64;
         net_sum +=
             animnet_loss(out, target.clone(), region.clone()).into_scalar::<f32>() as f64 * w;
@@ -416,10 +485,49 @@ struct AnimNetTask<'a, 'd, 'm> {
     run: &'a AnimNetRun,
     entries: AnimEntries<'d, 'm>,
     val: Vec<AnimSample>,
+    /// Frames a sequence: the steps of a recurrent network's batches.
+    frames: usize,
+    /// The recurrent state the last step's part left (on the training device, without its
+    /// gradient), with that step: the next part of the same sequences starts from it.
+    carry: Option<(u64, Tensor<4>)>,
     device: Device,
 }
 
 impl AnimNetTask<'_, '_, '_> {
+    /// Frames a recurrent step trains on: a part of each sequence, or the whole.
+    fn part_frames(&self) -> usize {
+        match self.run.train.chunk_frames {
+            0 => self.frames,
+            c => c.min(self.frames),
+        }
+    }
+
+    /// Steps that play one group of sequences part by part (1 for whole sequences).
+    fn parts(&self) -> u64 {
+        (self.frames / self.part_frames()).max(1) as u64
+    }
+
+    /// The entries and the state a recurrent network's step `step` starts from: its
+    /// sequences' part, and the state the part before left, carried from the last step (a run
+    /// stops and checkpoints only between groups, so a resume never needs it).
+    fn recurrent_batch(&mut self, step: u64) -> Result<(Vec<Entry>, usize, Option<Tensor<4>>)> {
+        let len = self.part_frames();
+        let parts = self.parts();
+        let starts = batch_entries(&self.entries.train, &self.run.train, step / parts);
+        let from = (step % parts) as usize * len;
+        let carried = self.carry.take();
+        let state = match carried {
+            _ if from == 0 || self.run.net.recurrent == 0 => None,
+            Some((s, state)) if s + 1 == step => Some(state),
+            _ => {
+                return Err(NetError::Input(format!(
+                    "AnimNet step {step} continues sequences whose recurrent state was not kept"
+                )));
+            }
+        };
+        Ok((sequence_part(&starts, from, len), len, state))
+    }
+
     /// An autoregressive network's inputs as it meets them at run time: each sample's residual
     /// of the frame before is replaced by the network's own prediction of that frame (itself
     /// from the simulation's residual two frames before), without gradients: the "pushforward"
@@ -476,7 +584,15 @@ impl TrainTask for AnimNetTask<'_, '_, '_> {
         step: u64,
         device: &Device,
     ) -> Result<(Tensor<1>, Vec<f64>, usize)> {
-        let idx = batch_entries(&self.entries.train, &self.run.train, step);
+        let (idx, steps, state) = if self.run.train.by_sequence(&self.run.net) {
+            self.recurrent_batch(step)?
+        } else {
+            (
+                batch_entries(&self.entries.train, &self.run.train, step),
+                1,
+                None,
+            )
+        };
         let samples = if self.run.net.previous {
             // The previous frame's part is the network's own, put in by the pushforward.
             let mut samples = self
@@ -489,16 +605,25 @@ impl TrainTask for AnimNetTask<'_, '_, '_> {
         };
         let (rest, body, skinned, target, region) =
             stack_samples(&samples, self.run.net.res, device)?;
-        let loss = animnet_loss(net.forward(rest, body, skinned), target, region);
+        let (pred, last) = net.forward_sequences_from(rest, body, skinned, steps, state);
+        if steps < self.frames {
+            self.carry = last.map(|s| (step, s.detach()));
+        }
+        let loss = animnet_loss(pred, target, region);
         let total = loss.clone().into_scalar::<f32>() as f64;
         Ok((loss, vec![total], idx.len()))
+    }
+
+    fn may_stop_before(&self, step: u64) -> bool {
+        // A part's state lives in memory only: stop between groups of sequences.
+        !self.run.train.by_sequence(&self.run.net) || step.is_multiple_of(self.parts())
     }
 
     fn validate(&mut self, net: &AnimNet) -> Result<Option<Vec<f64>>> {
         if self.val.is_empty() {
             return Ok(None);
         }
-        let (l, skinned) = evaluate(net, &self.val, self.run.net.res, &self.device)?;
+        let (l, skinned) = evaluate(net, &self.val, self.frames, self.run.net.res, &self.device)?;
         Ok(Some(vec![l as f64, skinned as f64]))
     }
 
@@ -590,7 +715,21 @@ pub fn train(
         ));
     }
     let kind = run.data.garment_kind()?;
-    let entries = AnimEntries::new(data, kind, run.train.val_samples, run.train.seed)?;
+    let frames = data.first().map_or(1, |d| d.frames());
+    let chunk = run.train.chunk_frames;
+    if chunk > 0 && !frames.is_multiple_of(chunk) {
+        return Err(NetError::run(
+            dir,
+            format!("parts of {chunk} frames do not divide sequences of {frames}"),
+        ));
+    }
+    let entries = AnimEntries::with_unit(
+        data,
+        kind,
+        run.train.val_samples,
+        run.train.seed,
+        run.train.by_sequence(&run.net),
+    )?;
     let ad = device.clone().autodiff();
     ad.seed(run.train.seed);
     let mut init = run.net.init(&ad);
@@ -602,6 +741,8 @@ pub fn train(
         run,
         val: Vec::new(),
         entries,
+        frames,
+        carry: None,
         device: device.clone(),
     };
     let val_idx = task.entries.val.clone();

@@ -10,6 +10,7 @@ pub mod animnet_train;
 pub mod batch;
 pub mod blocks;
 pub mod checkpoint;
+pub mod conv_gru;
 pub mod error;
 pub mod infernet;
 pub mod infernet_train;

@@ -88,6 +88,11 @@ pub trait TrainTask {
         step: u64,
         device: &Device,
     ) -> Result<(Tensor<1>, Vec<f64>, usize)>;
+    /// Whether the run may stop (and checkpoint) before step `step`: a task whose steps carry
+    /// state from one to the next in memory says no inside such a run of steps.
+    fn may_stop_before(&self, _step: u64) -> bool {
+        true
+    }
     /// Validation terms (the total first) of the plain network, or none without a validation
     /// set.
     fn validate(&mut self, net: &Self::Net) -> Result<Option<Vec<f64>>>;
@@ -230,7 +235,7 @@ pub fn run_steps<T: TrainTask>(
     let mut last_ckpt = Instant::now();
     let mut part_samples = 0u64;
     while state.step < schedule.steps {
-        if stop() {
+        if stop() && task.may_stop_before(state.step) {
             state.wall_s = wall_before + part_start.elapsed().as_secs_f64();
             checkpoint::save(dir, state.step, &net, &optim, &state)?;
             return Ok(None);
@@ -285,7 +290,9 @@ pub fn run_steps<T: TrainTask>(
             samples_per_s: part_samples as f64 / part_start.elapsed().as_secs_f64().max(1e-9),
             val,
         });
-        if last_ckpt.elapsed().as_secs_f64() >= checkpoint_minutes * 60.0 {
+        if last_ckpt.elapsed().as_secs_f64() >= checkpoint_minutes * 60.0
+            && task.may_stop_before(state.step)
+        {
             metrics
                 .flush()
                 .map_err(|e| deepcloth::Error::io(&metrics_path, e))?;

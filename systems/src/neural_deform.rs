@@ -98,6 +98,13 @@ impl NeuralDeformer {
         let res = first.run.net.res;
         let mut out = Vec::with_capacity(models.len());
         for m in models {
+            if m.run.net.recurrent > 0 {
+                return Err(deepcloth::Error::InvalidArgument(
+                    "a recurrent AnimNet (`train animnet --recurrent`) is not run by the runtime \
+                     yet: it needs a state a garment; evaluate it with `eval animnet`"
+                        .into(),
+                ));
+            }
             if m.run.net.res != res {
                 return Err(deepcloth::Error::InvalidArgument(format!(
                     "AnimNet models of {}² and {res}² maps: the runtime renders one resolution",

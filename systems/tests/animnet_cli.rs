@@ -711,3 +711,72 @@ fn a_loss_weighted_by_vertices_is_recorded_and_trains() {
     );
     std::fs::remove_dir_all(root).ok();
 }
+
+#[test]
+fn a_recurrent_model_trains_on_sequences_in_parts_and_is_evaluated_in_order() {
+    let root = fresh_dir("dc-animnet-recurrent");
+    let data = root.join("data");
+    let d = data.to_str().unwrap();
+    tiny_dataset(&data, "6", "5");
+    let recurrent = ["--recurrent", "4"];
+    // Zero-headed (and with its state's projection at zero), the untrained network is the
+    // skinned garment in the evaluation's in-order pass too.
+    let untrained = root.join("untrained");
+    let said = train_animnet(d, &untrained, "1", "1e-12", &recurrent);
+    assert!(said.contains("4-channel recurrent state"), "{said}");
+    let run_json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(untrained.join("run.json")).unwrap())
+            .unwrap();
+    assert_eq!(run_json["net"]["recurrent"], 4);
+    for l in eval_lines(d, untrained.to_str().unwrap(), &["--anim-smooth", "0"]) {
+        let (a, s) = (
+            l["animnet_mean_mm"].as_f64().unwrap(),
+            l["skinned_mean_mm"].as_f64().unwrap(),
+        );
+        assert!(s > 1.0 && (a - s).abs() < 0.01, "{l}");
+    }
+    // Trained on parts of one frame (each from the state the part before left): the loss
+    // comes down and the evaluation moves off skinning.
+    let trained = root.join("trained");
+    let mut args = recurrent.to_vec();
+    args.extend(["--chunk-frames", "1"]);
+    train_animnet(d, &trained, "30", "1e-3", &args);
+    let (first, last) = first_and_last_training_mm(&trained);
+    assert!(last < first, "training loss {first} -> {last} mm");
+    let lines = eval_lines(d, trained.to_str().unwrap(), &[]);
+    assert!(
+        !lines.is_empty()
+            && lines
+                .iter()
+                .all(|l| l["animnet_mean_mm"].as_f64().unwrap().is_finite())
+            && lines.iter().any(|l| {
+                let a = l["animnet_mean_mm"].as_f64().unwrap();
+                (a - l["skinned_mean_mm"].as_f64().unwrap()).abs() > 0.01
+            }),
+        "{lines:?}"
+    );
+    // A feed-forward network on the same batches (its control) trains too.
+    let control = root.join("control");
+    let said = train_animnet(d, &control, "6", "1e-3", &["--chunk-frames", "1"]);
+    assert!(said.contains("steps of 4 sequences"), "{said}");
+    // Parts that do not divide the sequences (3 frames) are refused, and so is the model by
+    // the runtime, which keeps no state a garment yet.
+    let refused = Command::new(BIN)
+        .args(["train", "animnet", "--data", d, "--out"])
+        .arg(root.join("uneven"))
+        .args(["--steps", "2", "--batch", "2", "--recurrent", "4"])
+        .args(["--chunk-frames", "2"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        !refused.status.success() && stderr.contains("do not divide"),
+        "{stderr}"
+    );
+    let model =
+        deepcloth_nets::animnet_eval::AnimModel::load(&trained, &burn::tensor::Device::flex())
+            .unwrap();
+    let err = deepcloth_systems::neural_deform::NeuralDeformer::new(model).unwrap_err();
+    assert!(err.to_string().contains("recurrent"), "{err}");
+    std::fs::remove_dir_all(root).ok();
+}

@@ -47,6 +47,17 @@ pub struct AnimNetArgs {
     /// own last output).
     #[arg(long)]
     pub previous: bool,
+    /// Channels of a recurrent state at the network's bottleneck (a convolutional GRU carried
+    /// through each sequence from its first frame); 0 for none. A recurrent network trains on
+    /// whole sequences: `--batch` then counts sequences a step, every frame of each.
+    #[arg(long, default_value_t = 0)]
+    pub recurrent: usize,
+    /// Train on parts of this many frames of each sequence a step: the `--batch` sequences
+    /// are played part by part over consecutive steps, with `--recurrent` each part from the
+    /// state the one before left (truncated backpropagation through time); 0 for loose
+    /// frames, or with `--recurrent` whole sequences. It must divide the sequences' length.
+    #[arg(long, default_value_t = 0)]
+    pub chunk_frames: usize,
     /// Weight the loss by the garment's vertices (the bilinear weights with which they read
     /// each texel) instead of by texels, as the per-vertex error counts.
     #[arg(long)]
@@ -95,11 +106,13 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
             .with_motion_lag_frames(a.motion_lags.clone())
             .with_positions(a.positions)
             .with_previous(a.previous)
+            .with_recurrent(a.recurrent)
             .with_stem_stride(a.stem_stride)
             .with_stem(a.stem)
             .with_widths(a.widths.clone()),
         train: AnimNetTrainConfig {
             vertex_weights: a.vertex_weights,
+            chunk_frames: a.chunk_frames,
             ..a.training.train_config()
         },
         data,
@@ -124,7 +137,7 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
     let kind = run.data.garment_kind()?;
     crate::cli::common::training_sets(&mut sets, kind)?;
     say!(
-        "AnimNet ({}{}{}{}{}): {:.3} GFLOP a forward pass, {} steps of {}",
+        "AnimNet ({}{}{}{}{}{}): {:.3} GFLOP a forward pass, {} steps of {}{}",
         if a.plain {
             "plain"
         } else {
@@ -142,9 +155,19 @@ pub fn run(a: AnimNetArgs) -> Result<()> {
         } else {
             ""
         },
+        if a.recurrent > 0 {
+            format!(", a {}-channel recurrent state", a.recurrent)
+        } else {
+            String::new()
+        },
         run.net.flops() / 1e9,
         a.training.steps,
-        a.training.batch
+        a.training.batch,
+        if a.recurrent > 0 || a.chunk_frames > 0 {
+            " sequences"
+        } else {
+            ""
+        }
     );
     if let Some(w) = &run.init_from {
         say!(

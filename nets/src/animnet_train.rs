@@ -28,8 +28,8 @@ use std::sync::Arc;
 pub struct AnimNetTrainConfig {
     /// Optimiser steps in all.
     pub steps: u64,
-    /// Samples a step: frames, or for a recurrent network whole sequences (every frame of
-    /// each, in order).
+    /// Samples a step: frames, or sequences when batches are by sequence
+    /// ([`Self::by_sequence`]: a whole sequence, or a part of each, a step).
     pub batch: usize,
     /// Peak learning rate (Adam), reached after `warmup` steps.
     pub lr: f64,
@@ -317,10 +317,10 @@ impl<'d, 'm> AnimEntries<'d, 'm> {
         Self::with_unit(data, kind, val_samples, seed, false)
     }
 
-    /// The same for a network that reads whole sequences (`sequences`): one training entry a
-    /// sequence (its frame 0; [`Self::sequence_frames`] gives the rest), and a validation
-    /// subset of whole sequences, about `val_samples` frames. Every dataset must then have
-    /// sequences of one length.
+    /// The same, or with `sequences` for batches by sequence: one training entry a sequence
+    /// (its frame 0; [`sequence_part`] gives the rest), and a validation subset of whole
+    /// sequences, about `val_samples` frames. Every dataset must then have sequences of one
+    /// length.
     pub fn with_unit(
         data: &'d mut [AnimDataset<'m>],
         kind: Option<GarmentKind>,
@@ -332,8 +332,8 @@ impl<'d, 'm> AnimEntries<'d, 'm> {
         if sequences && lengths.windows(2).any(|w| w[0] != w[1]) {
             let dirs: Vec<String> = data.iter().map(|d| d.dir.display().to_string()).collect();
             return Err(NetError::Input(format!(
-                "{}: sequences of {lengths:?} frames; a recurrent AnimNet trains on datasets of \
-                 one sequence length",
+                "{}: sequences of {lengths:?} frames; batches by sequence need datasets of one \
+                 sequence length",
                 dirs.join(", ")
             )));
         }
@@ -485,7 +485,7 @@ struct AnimNetTask<'a, 'd, 'm> {
     run: &'a AnimNetRun,
     entries: AnimEntries<'d, 'm>,
     val: Vec<AnimSample>,
-    /// Frames a sequence: the steps of a recurrent network's batches.
+    /// Frames a sequence: the steps of a batch by sequence.
     frames: usize,
     /// The recurrent state the last step's part left (on the training device, without its
     /// gradient), with that step: the next part of the same sequences starts from it.
@@ -494,7 +494,7 @@ struct AnimNetTask<'a, 'd, 'm> {
 }
 
 impl AnimNetTask<'_, '_, '_> {
-    /// Frames a recurrent step trains on: a part of each sequence, or the whole.
+    /// Frames of each sequence a step by sequence trains on: a part, or the whole.
     fn part_frames(&self) -> usize {
         match self.run.train.chunk_frames {
             0 => self.frames,
@@ -507,10 +507,10 @@ impl AnimNetTask<'_, '_, '_> {
         (self.frames / self.part_frames()).max(1) as u64
     }
 
-    /// The entries and the state a recurrent network's step `step` starts from: its
-    /// sequences' part, and the state the part before left, carried from the last step (a run
-    /// stops and checkpoints only between groups, so a resume never needs it).
-    fn recurrent_batch(&mut self, step: u64) -> Result<(Vec<Entry>, usize, Option<Tensor<4>>)> {
+    /// The entries of step `step` by sequence, their frames a sequence, and the state a
+    /// recurrent network starts from: the state the part before left, carried from the last
+    /// step (a run stops and checkpoints only between groups, so a resume never needs it).
+    fn sequence_batch(&mut self, step: u64) -> Result<(Vec<Entry>, usize, Option<Tensor<4>>)> {
         let len = self.part_frames();
         let parts = self.parts();
         let starts = batch_entries(&self.entries.train, &self.run.train, step / parts);
@@ -585,7 +585,7 @@ impl TrainTask for AnimNetTask<'_, '_, '_> {
         device: &Device,
     ) -> Result<(Tensor<1>, Vec<f64>, usize)> {
         let (idx, steps, state) = if self.run.train.by_sequence(&self.run.net) {
-            self.recurrent_batch(step)?
+            self.sequence_batch(step)?
         } else {
             (
                 batch_entries(&self.entries.train, &self.run.train, step),
@@ -757,6 +757,16 @@ pub fn train(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_part_of_each_sequence_is_laid_out_sequence_major() {
+        let starts = [(0, 4, 0), (1, 2, 0)];
+        assert_eq!(
+            sequence_part(&starts, 3, 2),
+            vec![(0, 4, 3), (0, 4, 4), (1, 2, 3), (1, 2, 4)]
+        );
+        assert_eq!(sequence_frames(&starts, 1), vec![(0, 4, 0), (1, 2, 0)]);
+    }
 
     #[test]
     fn batches_are_seeded_cover_an_epoch_and_wrap() {

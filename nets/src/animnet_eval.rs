@@ -233,6 +233,9 @@ impl AnimModel {
         if !self.net.is_recurrent() {
             return self.predict(inputs);
         }
+        if inputs.is_empty() {
+            return Ok(Vec::new());
+        }
         self.check_body(inputs)?;
         let res = self.run.net.res;
         let (rest, body, skinned) = stack_inputs(inputs, res, &self.device)?;
@@ -732,6 +735,7 @@ mod tests {
             "the last frame reads the state the first two left"
         );
         assert_eq!(model.predict_sequence(&inputs[..1]).unwrap()[0], seq[0]);
+        assert!(model.predict_sequence(&[]).unwrap().is_empty());
         let other = fresh_model(&tiny_plain_run());
         assert!(
             model.inputs_differ(&other).is_some(),

@@ -62,8 +62,8 @@ pub struct AnimNetConfig {
     pub previous: bool,
     /// Channels of a recurrent state at the bottleneck ([`ConvGru`]), carried from frame to
     /// frame through a sequence; 0 for a feed-forward network. A recurrent network runs on
-    /// whole sequences ([`AnimNet::forward_sequences`]) or a frame at a time with its state
-    /// ([`AnimNet::forward_step`]).
+    /// whole sequences ([`AnimNet::forward_sequences`]) or on parts of them from the state
+    /// the part before left ([`AnimNet::forward_sequences_from`]).
     #[config(default = 0)]
     pub recurrent: usize,
 }
@@ -217,9 +217,7 @@ impl AnimNetConfig {
 
     /// Multiply-adds ×2 of one forward pass of one sample.
     pub fn flops(&self) -> f64 {
-        let conv = |side: usize, ci: usize, co: usize, k: usize| {
-            2.0 * (side * side * ci * co * k * k) as f64
-        };
+        let conv = crate::blocks::conv_flops;
         let top = self.res / self.stem_stride.max(1);
         let mut f = conv(top, self.input_channels(), self.stem, 3);
         let (mut side, mut prev) = (top, self.stem);
@@ -323,11 +321,12 @@ impl AnimNet {
 
     /// [`Self::forward_sequences`] from the states `state` an earlier part of the same
     /// sequences left (`None`: they begin here), with the states after the last frame (`None`
-    /// for a feed-forward network): sequences run in parts.
+    /// for a feed-forward network): sequences run in parts, down to one frame at a time
+    /// (`steps` 1).
     ///
     /// # Shapes
     /// - garment, body, skinned: as [`Self::forward`]'s, with `batch * steps` samples
-    /// - state: `[batch, recurrent, …]` as [`Self::forward_step`]'s
+    /// - state: `[batch, recurrent, R / 2^levels / stem_stride, …]`
     /// - output: (`[batch * steps, 3, R, R]`, the state's shape)
     pub fn forward_sequences_from(
         &self,
@@ -336,47 +335,6 @@ impl AnimNet {
         skinned: Tensor<4>,
         steps: usize,
         state: Option<Tensor<4>>,
-    ) -> (Tensor<4>, Option<Tensor<4>>) {
-        self.decode(garment, body, skinned, |bottom| match &self.gru {
-            Some(gru) => {
-                let (y, s) = gru.sequences_from(bottom, steps, state);
-                (y, Some(s))
-            }
-            None => (bottom, None),
-        })
-    }
-
-    /// One frame of each of `batch` sequences, from the state `state` the frame before left
-    /// (`None`: the sequences begin here); returns the shift maps and the new state (`None`
-    /// for a feed-forward network).
-    ///
-    /// # Shapes
-    /// - garment, body, skinned: as [`Self::forward`]'s
-    /// - state: `[batch, recurrent, R / 2^levels / stem_stride, …]`
-    /// - output: (`[batch, 3, R, R]`, the state's shape)
-    pub fn forward_step(
-        &self,
-        garment: Tensor<4>,
-        body: Tensor<4>,
-        skinned: Tensor<4>,
-        state: Option<Tensor<4>>,
-    ) -> (Tensor<4>, Option<Tensor<4>>) {
-        self.decode(garment, body, skinned, |bottom| match &self.gru {
-            Some(gru) => {
-                let (y, s) = gru.step(bottom, state);
-                (y, Some(s))
-            }
-            None => (bottom, None),
-        })
-    }
-
-    /// The encoder, `bottleneck` on its deepest features, and the decoder.
-    fn decode(
-        &self,
-        garment: Tensor<4>,
-        body: Tensor<4>,
-        skinned: Tensor<4>,
-        bottleneck: impl FnOnce(Tensor<4>) -> (Tensor<4>, Option<Tensor<4>>),
     ) -> (Tensor<4>, Option<Tensor<4>>) {
         let x = if self.residual {
             Tensor::cat(vec![garment, body, skinned.clone()], 1)
@@ -390,7 +348,13 @@ impl AnimNet {
             skips.push(x.clone());
         }
         skips.pop(); // the bottom itself
-        let (mut x, state) = bottleneck(x);
+        let (mut x, state) = match &self.gru {
+            Some(gru) => {
+                let (y, s) = gru.sequences_from(x, steps, state);
+                (y, Some(s))
+            }
+            None => (x, None),
+        };
         for u in &self.up {
             x = u.forward(x, skips.pop().expect("one skip a level"));
         }
@@ -514,7 +478,7 @@ mod tests {
         let mut state = None;
         for t in 0..3 {
             let pick = |x: &Tensor<4>| x.clone().narrow(0, 3 + t, 1);
-            let (y, next) = net.forward_step(pick(&g), pick(&b), pick(&s), state);
+            let (y, next) = net.forward_sequences_from(pick(&g), pick(&b), pick(&s), 1, state);
             state = next;
             let gap: f32 = (y - all.clone().narrow(0, 3 + t, 1))
                 .abs()

@@ -16,6 +16,11 @@ fn groups(channels: usize) -> usize {
         .unwrap_or(1)
 }
 
+/// Multiply-adds ×2 of a `k`×`k` convolution from `ci` to `co` channels at `side`².
+pub fn conv_flops(side: usize, ci: usize, co: usize, k: usize) -> f64 {
+    2.0 * (side * side * ci * co * k * k) as f64
+}
+
 /// A 3×3 convolution with "same" padding and the given stride.
 pub fn conv3x3(cin: usize, cout: usize, stride: usize, device: &Device) -> Conv2d {
     Conv2dConfig::new([cin, cout], [3, 3])

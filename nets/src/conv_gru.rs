@@ -7,7 +7,7 @@
 //! and the features passed on are x + P(h'), with P a 1×1 convolution that starts at zero, so
 //! an untrained GRU passes its input on unchanged.
 
-use crate::blocks::conv3x3;
+use crate::blocks::{conv_flops, conv3x3};
 use burn::nn::Initializer;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::prelude::*;
@@ -40,7 +40,7 @@ impl ConvGru {
 
     /// Multiply-adds ×2 of one step at `side`² over `channels` input channels.
     pub fn flops(side: usize, channels: usize, hidden: usize) -> f64 {
-        let conv = |ci: usize, co: usize, k: usize| 2.0 * (side * side * ci * co * k * k) as f64;
+        let conv = |ci, co, k| conv_flops(side, ci, co, k);
         conv(channels + hidden, 2 * hidden, 3)
             + conv(channels + hidden, hidden, 3)
             + conv(hidden, channels, 1)

@@ -66,7 +66,14 @@ fn main() -> deepcloth::Result<()> {
     let res = MapResolution::from_texels(model.run.net.res)?;
     let encoding = MaskEncoding::parse(&model.run.data.encoding, model.run.data.tau)?;
     let body_model = BodyModel::load_default()?;
-    let raster = BodyUvRaster::new(&body_model, res);
+    // Which texels lie on the chart is the raster plan's, whatever the pose: one border map.
+    let on_body: Vec<bool> = BodyUvRaster::new(&body_model, res)
+        .plan
+        .coverage
+        .iter()
+        .map(|&c| c == 1)
+        .collect();
+    let border = distance_transform(&on_body, res.texels(), res.texels());
     let bones = body_model.triangle_bones(MeshId::Body);
     let mut tallies: BTreeMap<(String, &'static str), Tally> = BTreeMap::new();
     for dir in data.split(',') {
@@ -92,12 +99,6 @@ fn main() -> deepcloth::Result<()> {
                 .map_err(|e| deepcloth::Error::InvalidArgument(e.to_string()))?;
             let garment = set.garment(seq.garment, &seq.shape)?.clone();
             let names = set.bodies[garment.body].1.skeleton.names.clone();
-            let coverage = {
-                let frame = set.render_frame(&seq, 0)?;
-                raster.render_new(&body_model, &frame.posed).coverage
-            };
-            let on_body: Vec<bool> = coverage.iter().map(|&c| c == 1).collect();
-            let border = distance_transform(&on_body, res.texels(), res.texels());
             let places: Vec<(&'static str, &'static str)> = garment
                 .prep
                 .correspondences

@@ -4,7 +4,7 @@
 use burn::prelude::*;
 use deepcloth::dataset::AnimInput;
 use deepcloth_nets::AnimNetConfig;
-use deepcloth_nets::animnet_eval::{AnimModel, conv_reference_gflops, read_run};
+use deepcloth_nets::animnet_model::{AnimModel, conv_reference_gflops, read_run};
 
 #[path = "common/timing.rs"]
 mod timing;

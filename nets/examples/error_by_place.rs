@@ -14,7 +14,8 @@ use deepcloth::garment::GarmentKind;
 use deepcloth::uv::{
     BodyUvRaster, MapResolution, MaskEncoding, distance_transform, sample_bilinear,
 };
-use deepcloth_nets::animnet_eval::{AnimModel, evaluate_sequence};
+use deepcloth_nets::animnet_eval::evaluate_sequence;
+use deepcloth_nets::animnet_model::AnimModel;
 use std::collections::BTreeMap;
 
 /// A coarse body part from a bone's name (the hm08 rig's: `LeftUpLeg`, `RightForeArm`…).

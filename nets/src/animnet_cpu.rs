@@ -1,6 +1,6 @@
 //! AnimNet's forward pass on the CPU with the channels-last kernels of [`crate::nhwc`]: the
 //! same function as [`AnimNet::forward`] (a test holds them within 1e-4), built once from a
-//! loaded network, run on the calling thread. [`AnimModel`](crate::animnet_eval::AnimModel)
+//! loaded network, run on the calling thread. [`AnimModel`](crate::animnet_model::AnimModel)
 //! uses it on the flex device, where burn's per-call convolution setup costs about as much as
 //! AnimNet's arithmetic.
 

@@ -6,6 +6,7 @@
 pub mod animnet;
 pub mod animnet_cpu;
 pub mod animnet_eval;
+pub mod animnet_model;
 pub mod animnet_train;
 pub mod batch;
 pub mod blocks;

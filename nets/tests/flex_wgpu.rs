@@ -8,7 +8,7 @@
 #![cfg(feature = "wgpu")]
 
 use burn::prelude::*;
-use deepcloth_nets::animnet_eval::AnimModel;
+use deepcloth_nets::animnet_model::AnimModel;
 use deepcloth_nets::infernet_train::InferModel;
 use deepcloth_nets::latent_fit::{LatentFit, fit_latents};
 use deepcloth_nets::{ParamNetConfig, StyleModel};

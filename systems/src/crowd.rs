@@ -51,7 +51,7 @@ pub fn map_resolution(
     })?;
     let run_path = anim_model.join("run.json");
     let bytes = std::fs::read(&run_path).map_err(|e| Error::io(&run_path, e))?;
-    let run = deepcloth_nets::animnet_eval::read_run(&bytes)
+    let run = deepcloth_nets::animnet_model::read_run(&bytes)
         .map_err(|e| Error::parse(&run_path, deepcloth::error::Place::Whole, e))?;
     match asked {
         Some(r) if r != run.net.res => Err(Error::InvalidArgument(format!(
@@ -127,7 +127,7 @@ impl DeformKind {
                 let models = anim_models
                     .iter()
                     .map(|p| {
-                        deepcloth_nets::animnet_eval::AnimModel::load(p, &flex).map(|m| {
+                        deepcloth_nets::animnet_model::AnimModel::load(p, &flex).map(|m| {
                             let m = m.with_shards(shards);
                             if neural.burn_forward {
                                 m.with_burn_cpu()

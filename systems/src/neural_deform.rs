@@ -28,7 +28,7 @@ use deepcloth::uv::{
     BodyHistory, BodyUvRaster, MapResolution, MaskEncoding, motion_lags_in_seconds,
     position_channels,
 };
-use deepcloth_nets::animnet_eval::AnimModel;
+use deepcloth_nets::animnet_model::AnimModel;
 use deepcloth_nets::residual_smoothing::{ResidualSmoothing, smooth_residual};
 use std::collections::HashMap;
 use std::sync::Arc;

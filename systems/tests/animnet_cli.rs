@@ -101,8 +101,9 @@ fn crowd_vertices(
         ..RuntimeConfig::default()
     };
     let deformer: Box<dyn GarmentDeformer> = if neural {
-        let m = deepcloth_nets::animnet_eval::AnimModel::load(model, &burn::tensor::Device::flex())
-            .unwrap();
+        let m =
+            deepcloth_nets::animnet_model::AnimModel::load(model, &burn::tensor::Device::flex())
+                .unwrap();
         assert!(m.on_cpu_kernels(), "flex runs AnimNet on the CPU kernels");
         let m = if burn_forward { m.with_burn_cpu() } else { m };
         Box::new(
@@ -466,7 +467,7 @@ fn residual_smoothing_leaves_a_garments_first_frame_and_blends_the_next() {
         );
     }
     let shipped_model =
-        deepcloth_nets::animnet_eval::AnimModel::load(&shipped, &burn::tensor::Device::flex())
+        deepcloth_nets::animnet_model::AnimModel::load(&shipped, &burn::tensor::Device::flex())
             .unwrap();
     let refused = deepcloth_systems::neural_deform::NeuralDeformer::new(shipped_model)
         .unwrap()
@@ -571,8 +572,9 @@ fn an_untrained_skirt_model_is_skinning_in_eval_and_in_the_deformer() {
         .unwrap();
     let raster = deepcloth::uv::BodyUvRaster::new(&body_model, deepcloth::uv::MapResolution::R64);
     let maps = raster.render_new(&body_model, &posed);
-    let anim = deepcloth_nets::animnet_eval::AnimModel::load(&model, &burn::tensor::Device::flex())
-        .unwrap();
+    let anim =
+        deepcloth_nets::animnet_model::AnimModel::load(&model, &burn::tensor::Device::flex())
+            .unwrap();
     let mut deformer = NeuralDeformer::new(anim).unwrap();
     let mut world = deepcloth_systems::bevy_ecs::world::World::new();
     let input = deepcloth_systems::DeformInput {
@@ -774,7 +776,7 @@ fn a_recurrent_model_trains_on_sequences_in_parts_and_is_evaluated_in_order() {
         "{stderr}"
     );
     let model =
-        deepcloth_nets::animnet_eval::AnimModel::load(&trained, &burn::tensor::Device::flex())
+        deepcloth_nets::animnet_model::AnimModel::load(&trained, &burn::tensor::Device::flex())
             .unwrap();
     let err = deepcloth_systems::neural_deform::NeuralDeformer::new(model).unwrap_err();
     assert!(err.to_string().contains("recurrent"), "{err}");

@@ -186,7 +186,7 @@ fn decode_phases(
     }
     if let (DeformKind::Neural, Some(forward_s)) = (deform, forward_s) {
         let flex = burn::tensor::Device::flex();
-        let model = deepcloth_nets::animnet_eval::AnimModel::load(&a.anim_model[0], &flex)?;
+        let model = deepcloth_nets::animnet_model::AnimModel::load(&a.anim_model[0], &flex)?;
         let w = app.world();
         let batch = crowd
             .characters
@@ -208,7 +208,7 @@ fn decode_phases(
         out.insert("forward_gflops_per_s".into(), json!(achieved));
         out.insert(
             "conv_reference_gflops_per_s".into(),
-            json!(deepcloth_nets::animnet_eval::conv_reference_gflops(&flex)),
+            json!(deepcloth_nets::animnet_model::conv_reference_gflops(&flex)),
         );
     }
     Ok(Value::Object(out))
